@@ -1,0 +1,80 @@
+// wingbeat morphology: build morphology.json from a planform CSV or a microscope wing image,
+// and print R, S, c̄, r₂ of an existing one.
+
+#include <cstdio>
+#include <filesystem>
+
+#include "app/cli/commands.h"
+#include "core/error.h"
+#include "core/morphology.h"
+
+namespace wingbeat::cli {
+namespace {
+
+void PrintMorphology(const Morphology& m) {
+  const Planform& w = m.wing;
+  std::printf("wing length R      %.4f mm\n", w.WingLength());
+  std::printf("wing area S        %.4f mm^2\n", w.Area());
+  std::printf("mean chord c       %.4f mm\n", w.MeanChord());
+  std::printf("r2                 %.4f mm (%.3f R)\n", w.RadiusOfGyration(),
+              w.RadiusOfGyration() / w.WingLength());
+  std::printf("hinge distance l_r %.4f mm\n", m.body.HingeDistance());
+  std::printf("body length        %.4f mm, %zu ellipsoids\n", m.body.BodyLength(),
+              m.body.ellipsoids.size());
+}
+
+}  // namespace
+
+void AddMorphologyCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "morphology",
+      "Create or inspect morphology.json (wing planform + body). With --planform-csv or\n"
+      "--wing-image a new file is written from --template (body, hinges) and the new planform.");
+  struct Opts {
+    std::string input, output, csv, image, templ;
+    double mm_per_px = 0;
+    std::vector<double> base, tip;
+    int trailing_side = 0;
+    bool force = false;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("morphology", o->input, "morphology.json to print (when not creating one)");
+  cmd->add_option("--planform-csv", o->csv, "planform CSV: xi_mm,eta_mm per vertex");
+  cmd->add_option("--wing-image", o->image, "microscope image of the cut-off wing");
+  cmd->add_option("--mm-per-px", o->mm_per_px, "image scale for --wing-image");
+  cmd->add_option("--base", o->base, "wing base in the image: u v (px)")->expected(2);
+  cmd->add_option("--tip", o->tip, "a point on the pitch axis near the tip: u v (px)")
+      ->expected(2);
+  cmd->add_option("--trailing-side", o->trailing_side,
+                  "trailing edge right (+1) or left (-1) of base->tip; 0 = auto");
+  cmd->add_option("--template", o->templ, "existing morphology.json to take the body from");
+  cmd->add_option("-o,--output", o->output, "where to write the new morphology.json");
+  cmd->add_flag("--force", o->force, "overwrite an existing output file");
+  cmd->callback([o] {
+    if (o->csv.empty() && o->image.empty()) {
+      if (o->input.empty()) throw Error("morphology: give a morphology.json, or a planform source");
+      PrintMorphology(Morphology::Load(o->input));
+      return;
+    }
+    if (o->output.empty()) throw Error("morphology: --output is required when creating one");
+    if (std::filesystem::exists(o->output) && !o->force)
+      throw MakeError(o->output, ": exists; pass --force to overwrite");
+    Morphology m = o->templ.empty() ? Morphology() : Morphology::Load(o->templ);
+    if (!o->csv.empty()) {
+      m.wing = Planform::FromCsv(o->csv);
+    } else {
+      PlanformImageOptions opt;
+      opt.mm_per_pixel = o->mm_per_px;
+      if (o->base.size() != 2 || o->tip.size() != 2)
+        throw Error("morphology: --wing-image needs --base u v and --tip u v");
+      opt.base_px = {o->base[0], o->base[1]};
+      opt.tip_px = {o->tip[0], o->tip[1]};
+      opt.trailing_side = o->trailing_side;
+      m.wing = PlanformFromImage(o->image, opt);
+    }
+    m.Save(o->output);
+    PrintMorphology(m);
+  });
+}
+
+}  // namespace wingbeat::cli

@@ -1,0 +1,4 @@
+#include "app/cli/commands.h"
+namespace wingbeat::cli {
+void AddSynthCommand(CLI::App&) {}
+}

@@ -1,0 +1,7 @@
+find_package(benchmark REQUIRED)
+file(GLOB WINGBEAT_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cc)
+foreach(src ${WINGBEAT_BENCH_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE wingbeat_synth benchmark::benchmark wingbeat_warnings)
+endforeach()

@@ -1,0 +1,302 @@
+#include "core/morphology.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/conventions.h"
+#include "core/error.h"
+#include "core/json_io.h"
+
+namespace wingbeat {
+namespace {
+
+double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  return a.x() * b.y() - a.y() * b.x();
+}
+
+// Proper intersection of segments ab and cd (shared endpoints of neighbours excluded by caller).
+bool SegmentsIntersect(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                       const Eigen::Vector2d& c, const Eigen::Vector2d& d) {
+  const double d1 = Cross(b - a, c - a), d2 = Cross(b - a, d - a);
+  const double d3 = Cross(d - c, a - c), d4 = Cross(d - c, b - c);
+  return ((d1 > 0) != (d2 > 0)) && ((d3 > 0) != (d4 > 0)) && d1 != 0 && d2 != 0 && d3 != 0 &&
+         d4 != 0;
+}
+
+// Keeps the part of a polygon with ξ ≥ 0 (Sutherland–Hodgman against one half-plane).
+std::vector<Eigen::Vector2d> ClipToPositiveXi(const std::vector<Eigen::Vector2d>& poly) {
+  std::vector<Eigen::Vector2d> out;
+  const size_t n = poly.size();
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector2d& p = poly[i];
+    const Eigen::Vector2d& q = poly[(i + 1) % n];
+    const bool p_in = p.x() >= 0, q_in = q.x() >= 0;
+    if (p_in) out.push_back(p);
+    if (p_in != q_in) {
+      const double t = p.x() / (p.x() - q.x());
+      out.emplace_back(0.0, p.y() + t * (q.y() - p.y()));
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+Planform::Planform(std::vector<Eigen::Vector2d> outline, const std::string& origin)
+    : outline_(std::move(outline)) {
+  if (outline_.size() > 1 && (outline_.front() - outline_.back()).norm() < 1e-12)
+    outline_.pop_back();  // tolerate an explicitly closed polygon
+  const size_t n = outline_.size();
+  if (n < 3) throw MakeError(origin, ": a planform needs at least 3 vertices, got ", n);
+  for (size_t i = 0; i < n; ++i)
+    if (!outline_[i].allFinite())
+      throw MakeError(origin, ": vertex ", i, " is not a finite number");
+
+  // Shoelace area and the second moment ∫∫ ξ² dA, both exact for a polygon.
+  double twice_area = 0, xi2_moment12 = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector2d& a = outline_[i];
+    const Eigen::Vector2d& b = outline_[(i + 1) % n];
+    const double c = Cross(a, b);
+    twice_area += c;
+    xi2_moment12 += c * (a.x() * a.x() + a.x() * b.x() + b.x() * b.x());
+  }
+  if (std::abs(twice_area) < 1e-12) throw MakeError(origin, ": the planform has zero area");
+  if (twice_area < 0) {
+    std::reverse(outline_.begin(), outline_.end());
+    twice_area = -twice_area;
+    xi2_moment12 = -xi2_moment12;
+  }
+  for (size_t i = 0; i < n; ++i)
+    for (size_t j = i + 2; j < n; ++j) {
+      if (i == 0 && j == n - 1) continue;  // neighbours through the closing edge
+      if (SegmentsIntersect(outline_[i], outline_[i + 1], outline_[j], outline_[(j + 1) % n]))
+        throw MakeError(origin, ": the outline crosses itself (edges ", i, " and ", j, ")");
+    }
+  area_ = 0.5 * twice_area;
+  length_ = 0;
+  double xi_min = 0;
+  for (const auto& p : outline_) {
+    length_ = std::max(length_, p.x());
+    xi_min = std::min(xi_min, p.x());
+  }
+  if (length_ <= 0) throw MakeError(origin, ": the planform has no extent along ξ (R ≤ 0)");
+  if (xi_min < -1e-6 * length_)
+    throw MakeError(origin, ": vertex at ξ = ", xi_min, " mm lies behind the wing base (ξ < 0)");
+  r2_ = std::sqrt((xi2_moment12 / 12.0) / area_);
+}
+
+bool Planform::ChordAt(double xi, double* eta_min, double* eta_max) const {
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  const size_t n = outline_.size();
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector2d& a = outline_[i];
+    const Eigen::Vector2d& b = outline_[(i + 1) % n];
+    if ((a.x() - xi) * (b.x() - xi) > 0) continue;
+    if (a.x() == b.x()) {
+      lo = std::min({lo, a.y(), b.y()});
+      hi = std::max({hi, a.y(), b.y()});
+      continue;
+    }
+    const double t = (xi - a.x()) / (b.x() - a.x());
+    const double eta = a.y() + t * (b.y() - a.y());
+    lo = std::min(lo, eta);
+    hi = std::max(hi, eta);
+  }
+  if (!(lo <= hi)) return false;
+  *eta_min = lo;
+  *eta_max = hi;
+  return true;
+}
+
+Planform Planform::FromCsv(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw MakeError(path.string(), ": cannot open planform CSV");
+  std::vector<Eigen::Vector2d> pts;
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const auto first = line.find_first_not_of(" \t");
+    if (first == std::string::npos || line[first] == '#') continue;
+    std::replace(line.begin(), line.end(), ';', ',');
+    std::stringstream ss(line);
+    std::string a, b, extra;
+    if (!std::getline(ss, a, ',') || !std::getline(ss, b, ','))
+      throw MakeError(path.string(), ":", line_no, ": expected two columns xi_mm,eta_mm");
+    try {
+      size_t pa = 0, pb = 0;
+      const double xi = std::stod(a, &pa), eta = std::stod(b, &pb);
+      pts.emplace_back(xi, eta);
+    } catch (const std::exception&) {
+      if (pts.empty() && line_no == 1) continue;  // header
+      throw MakeError(path.string(), ":", line_no, ": not a number in '", line, "'");
+    }
+  }
+  return Planform(std::move(pts), path.string());
+}
+
+void Planform::WriteCsv(const std::filesystem::path& path) const {
+  std::ostringstream out;
+  out.precision(9);
+  out << "xi_mm,eta_mm\n";
+  for (const auto& p : outline_) out << p.x() << "," << p.y() << "\n";
+  WriteTextFileAtomically(path, out.str());
+}
+
+void PlanformImageOptions::Check() const {
+  if (!(mm_per_pixel > 0) || !std::isfinite(mm_per_pixel))
+    throw MakeError("planform image options: mm_per_pixel must be > 0");
+  if ((tip_px - base_px).norm() < 1.0)
+    throw MakeError("planform image options: base and tip points must differ by ≥ 1 px");
+  if (trailing_side < -1 || trailing_side > 1)
+    throw MakeError("planform image options: trailing_side must be -1, 0 or +1");
+}
+
+Planform PlanformFromImage(const std::filesystem::path& image_path,
+                           const PlanformImageOptions& options) {
+  options.Check();
+  const cv::Mat image = cv::imread(image_path.string(), cv::IMREAD_GRAYSCALE);
+  if (image.empty()) throw MakeError(image_path.string(), ": cannot read image");
+  cv::Mat mask;
+  cv::threshold(image, mask, 0, 255,
+                (options.dark_wing_on_bright ? cv::THRESH_BINARY_INV : cv::THRESH_BINARY) |
+                    cv::THRESH_OTSU);
+  // Close small gaps between membrane and hair fringe so the outline is one contour.
+  cv::morphologyEx(mask, mask, cv::MORPH_CLOSE,
+                   cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  if (contours.empty()) throw MakeError(image_path.string(), ": no wing found in the image");
+  const auto largest = std::max_element(
+      contours.begin(), contours.end(),
+      [](const auto& a, const auto& b) { return cv::contourArea(a) < cv::contourArea(b); });
+  if (cv::contourArea(*largest) < 100)
+    throw MakeError(image_path.string(), ": the largest dark region is under 100 px; no wing?");
+  std::vector<cv::Point> simplified;
+  cv::approxPolyDP(*largest, simplified, options.simplify_px, true);
+
+  const Eigen::Vector2d u = (options.tip_px - options.base_px).normalized();
+  const Eigen::Vector2d right(-u.y(), u.x());  // right of base→tip with image y pointing down
+  std::vector<Eigen::Vector2d> pts;
+  double area_right = 0;
+  for (const auto& p : simplified) {
+    const Eigen::Vector2d d = Eigen::Vector2d(p.x, p.y) - options.base_px;
+    pts.emplace_back(d.dot(u) * options.mm_per_pixel, d.dot(right) * options.mm_per_pixel);
+  }
+  for (size_t i = 0; i < pts.size(); ++i) {
+    const auto& a = pts[i];
+    const auto& b = pts[(i + 1) % pts.size()];
+    // Signed area of the part with η > 0 (trapezoids against the ξ axis, clipped at η = 0).
+    area_right += 0.5 * (b.x() - a.x()) * (std::max(a.y(), 0.0) + std::max(b.y(), 0.0));
+  }
+  double total = 0;
+  for (size_t i = 0; i < pts.size(); ++i) total += Cross(pts[i], pts[(i + 1) % pts.size()]);
+  total = std::abs(0.5 * total);
+  int side = options.trailing_side;
+  if (side == 0) side = std::abs(area_right) >= 0.5 * total ? 1 : -1;
+  if (side < 0)
+    for (auto& p : pts) p.y() = -p.y();
+  return Planform(ClipToPositiveXi(pts), image_path.string());
+}
+
+// ---------------------------------------------------------------------------------------------
+
+void BodyMorphology::Check(const std::string& origin) const {
+  const double scale = std::max(BodyLength(), 1e-9);
+  const Eigen::Vector3d mid = 0.5 * (left_hinge_b + right_hinge_b);
+  if (mid.norm() > 1e-6 * scale)
+    throw MakeError(origin, ": body: the hinge midpoint must be the body-frame origin (§2)");
+  const Eigen::Vector3d span = right_hinge_b - left_hinge_b;
+  if (span.y() <= 0 || std::abs(span.z()) > 1e-6 * scale)
+    throw MakeError(origin, ": body: right_hinge_b − left_hinge_b must point along +y_b (§2)");
+  const Eigen::Vector3d axis = abdomen_tip_b - head_b;
+  if (axis.x() <= 0 || axis.tail<2>().norm() > 1e-6 * scale)
+    throw MakeError(origin, ": body: abdomen_tip_b − head_b must point along +x_b (§2)");
+  for (const auto& e : ellipsoids)
+    if (!(e.semi_axes.minCoeff() > 0))
+      throw MakeError(origin, ": body ellipsoid '", e.name, "' needs positive semi-axes");
+}
+
+Morphology Morphology::FromJson(const nlohmann::json& j, const std::string& origin) {
+  Morphology m;
+  m.name = j.value("name", std::string());
+  const auto& wing = RequireField(j, "wing", origin);
+  const auto& outline = RequireField(wing, "planform_xi_eta_mm", origin + ": wing");
+  if (!outline.is_array())
+    throw MakeError(origin, ": wing.planform_xi_eta_mm must be an array of [ξ, η] pairs");
+  std::vector<Eigen::Vector2d> pts;
+  for (size_t i = 0; i < outline.size(); ++i) {
+    const auto& p = outline[i];
+    if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number())
+      throw MakeError(origin, ": wing.planform_xi_eta_mm[", i, "] must be [ξ, η] numbers");
+    pts.emplace_back(p[0].get<double>(), p[1].get<double>());
+  }
+  m.wing = Planform(std::move(pts), origin + ": wing.planform_xi_eta_mm");
+
+  const auto& body = RequireField(j, "body", origin);
+  const std::string bo = origin + ": body";
+  m.body.head_b = RequireVector3(body, "head_b", bo);
+  m.body.abdomen_tip_b = RequireVector3(body, "abdomen_tip_b", bo);
+  m.body.left_hinge_b = RequireVector3(body, "left_hinge_b", bo);
+  m.body.right_hinge_b = RequireVector3(body, "right_hinge_b", bo);
+  if (body.contains("ellipsoids")) {
+    for (const auto& e : body.at("ellipsoids")) {
+      Ellipsoid el;
+      el.name = e.value("name", std::string("ellipsoid"));
+      const std::string eo = bo + ".ellipsoids['" + el.name + "']";
+      el.center_b = RequireVector3(e, "center_b", eo);
+      el.semi_axes = RequireVector3(e, "semi_axes_mm", eo);
+      if (e.contains("body_from_ellipsoid_wxyz"))
+        el.body_from_ellipsoid = RequireQuaternion(e, "body_from_ellipsoid_wxyz", eo);
+      m.body.ellipsoids.push_back(el);
+    }
+  }
+  m.body.Check(origin);
+  return m;
+}
+
+nlohmann::json Morphology::ToJson() const {
+  nlohmann::json outline = nlohmann::json::array();
+  for (const auto& p : wing.outline()) outline.push_back(nlohmann::json::array({p.x(), p.y()}));
+  nlohmann::json ellipsoids = nlohmann::json::array();
+  for (const auto& e : body.ellipsoids)
+    ellipsoids.push_back({{"name", e.name},
+                          {"center_b", Vec3ToJson(e.center_b)},
+                          {"semi_axes_mm", Vec3ToJson(e.semi_axes)},
+                          {"body_from_ellipsoid_wxyz", ToJsonWxyz(e.body_from_ellipsoid)}});
+  return {{"format", "wingbeat-morphology"},
+          {"conventions", kConventionsVersion},
+          {"units", "mm"},
+          {"name", name},
+          {"wing",
+           {{"planform_xi_eta_mm", outline},
+            {"derived",
+             {{"R_mm", wing.WingLength()},
+              {"S_mm2", wing.Area()},
+              {"mean_chord_mm", wing.MeanChord()},
+              {"r2_mm", wing.RadiusOfGyration()},
+              {"r2_over_R", wing.RadiusOfGyration() / wing.WingLength()}}}}},
+          {"body",
+           {{"head_b", Vec3ToJson(body.head_b)},
+            {"abdomen_tip_b", Vec3ToJson(body.abdomen_tip_b)},
+            {"left_hinge_b", Vec3ToJson(body.left_hinge_b)},
+            {"right_hinge_b", Vec3ToJson(body.right_hinge_b)},
+            {"hinge_distance_mm", body.HingeDistance()},
+            {"ellipsoids", ellipsoids}}}};
+}
+
+Morphology Morphology::Load(const std::filesystem::path& path) {
+  return FromJson(ReadJsonFile(path), path.string());
+}
+
+void Morphology::Save(const std::filesystem::path& path) const { WriteJsonFile(path, ToJson()); }
+
+}  // namespace wingbeat

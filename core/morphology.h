@@ -1,0 +1,91 @@
+#pragma once
+// Fixed morphology of one insect: the wing planform (CONVENTIONS §6) and the body (§2) in B.
+// JSON in and out; the planform also from CSV or from a microscope image of a cut-off wing.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <nlohmann/json_fwd.hpp>
+
+namespace wingbeat {
+
+// Closed polygon in flat wing coordinates (ξ, η) in mm: ξ along the pitch axis from the base,
+// η from the pitch axis toward the trailing edge. Stored counter-clockwise in (ξ, η), without a
+// repeated last vertex. The right wing's planform; the left wing is its mirror (§5).
+class Planform {
+ public:
+  Planform() = default;
+  // Validates: ≥ 3 finite vertices, non-zero area, no self-intersection, ξ ≥ −1e-9·R.
+  // `origin` names the source in error messages.
+  explicit Planform(std::vector<Eigen::Vector2d> outline, const std::string& origin = "planform");
+
+  const std::vector<Eigen::Vector2d>& outline() const { return outline_; }
+  double WingLength() const { return length_; }      // R = max ξ
+  double Area() const { return area_; }              // S
+  double MeanChord() const { return area_ / length_; }  // c̄ = S / R
+  double RadiusOfGyration() const { return r2_; }    // r₂ = √(∫∫ ξ² dA / S)
+  // Chord extent [η_min, η_max] at span station ξ (the polygon's intersection with the line).
+  // Returns false where the station misses the planform.
+  bool ChordAt(double xi, double* eta_min, double* eta_max) const;
+
+  // CSV with two columns ξ, η in mm (an optional header line; '#' comments).
+  static Planform FromCsv(const std::filesystem::path& path);
+  void WriteCsv(const std::filesystem::path& path) const;
+
+ private:
+  std::vector<Eigen::Vector2d> outline_;
+  double length_ = 0, area_ = 0, r2_ = 0;
+};
+
+// How to turn a microscope image of a cut-off wing into a planform.
+struct PlanformImageOptions {
+  double mm_per_pixel = 0;          // image scale (required)
+  Eigen::Vector2d base_px{0, 0};    // wing base (pitch-axis origin), pixel coordinates
+  Eigen::Vector2d tip_px{0, 0};     // a point on the pitch axis at the tip side
+  // Which side of base→tip (in the image) the trailing edge lies: +1 right, −1 left, 0 = the
+  // side holding more area (a wing's pitch axis lies near its leading edge).
+  int trailing_side = 0;
+  bool dark_wing_on_bright = true;  // backlit microscope slide: wing darker than background
+  double simplify_px = 0.5;         // Douglas–Peucker tolerance of the contour
+  void Check() const;
+};
+Planform PlanformFromImage(const std::filesystem::path& image_path,
+                           const PlanformImageOptions& options);
+
+// A solid ellipsoid of the body in B: centre, semi-axes and orientation (axes columns in B).
+struct Ellipsoid {
+  std::string name;
+  Eigen::Vector3d center_b = Eigen::Vector3d::Zero();
+  Eigen::Vector3d semi_axes = Eigen::Vector3d::Ones();  // mm, along the ellipsoid's own axes
+  Eigen::Quaterniond body_from_ellipsoid = Eigen::Quaterniond::Identity();
+};
+
+// Body geometry in the body frame B (§2). Consistency with the frame's definition is checked:
+// the hinge midpoint is the origin, R_b − L_b has no z_b component, A − H points along +x_b.
+struct BodyMorphology {
+  Eigen::Vector3d head_b{-0.3, 0, 0};
+  Eigen::Vector3d abdomen_tip_b{0.4, 0, 0};
+  Eigen::Vector3d left_hinge_b{0, -0.1, 0};
+  Eigen::Vector3d right_hinge_b{0, 0.1, 0};
+  std::vector<Ellipsoid> ellipsoids;
+
+  double HingeDistance() const { return (right_hinge_b - left_hinge_b).norm(); }  // l_r
+  double BodyLength() const { return (abdomen_tip_b - head_b).norm(); }
+  void Check(const std::string& origin) const;
+};
+
+struct Morphology {
+  std::string name;
+  Planform wing;  // right wing; the left is its mirror
+  BodyMorphology body;
+
+  static Morphology FromJson(const nlohmann::json& j, const std::string& origin);
+  nlohmann::json ToJson() const;
+  static Morphology Load(const std::filesystem::path& path);
+  void Save(const std::filesystem::path& path) const;
+};
+
+}  // namespace wingbeat

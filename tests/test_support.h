@@ -1,0 +1,30 @@
+#pragma once
+// Shared helpers for the test suite: scratch folders and running the CLI.
+
+#include <filesystem>
+#include <string>
+
+namespace wingbeat::test {
+
+// A fresh, empty folder under the build's temporary area, removed when the object dies.
+class ScratchDir {
+ public:
+  explicit ScratchDir(const std::string& tag);
+  ~ScratchDir();
+  const std::filesystem::path& path() const { return path_; }
+  std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+struct CommandResult {
+  int exit_code = 0;
+  std::string output;  // stdout and stderr together
+};
+// Runs the built `wingbeat` binary with the given arguments (a shell-quoted string).
+CommandResult RunCli(const std::string& args);
+
+std::filesystem::path SourceDir();
+
+}  // namespace wingbeat::test
