@@ -1,0 +1,188 @@
+// Planform integrals against closed forms, CSV/image/JSON loading, and body consistency checks.
+
+#include "core/morphology.h"
+
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "tests/test_support.h"
+
+namespace wingbeat {
+namespace {
+
+using test::ScratchDir;
+
+Planform Rectangle(double R, double c, double eta0) {
+  return Planform({{0, eta0}, {R, eta0}, {R, eta0 + c}, {0, eta0 + c}});
+}
+
+// A semi-ellipse-ish smooth polygon: chord c(ξ) = c0 sqrt(1 − (2ξ/R − 1)²) centred on η = c0/4.
+std::vector<Eigen::Vector2d> EllipticOutline(double R, double c0, int n) {
+  std::vector<Eigen::Vector2d> pts;
+  for (int i = 0; i < n; ++i) {
+    const double t = 2 * M_PI * i / n;
+    pts.emplace_back(0.5 * R * (1 - std::cos(t)), c0 / 4 + 0.5 * c0 * std::sin(t));
+  }
+  return pts;
+}
+
+TEST(Planform, RectangleIntegralsAreExact) {
+  const Planform p = Rectangle(0.6, 0.2, -0.05);
+  EXPECT_NEAR(p.WingLength(), 0.6, 1e-15);
+  EXPECT_NEAR(p.Area(), 0.12, 1e-15);
+  EXPECT_NEAR(p.MeanChord(), 0.2, 1e-15);
+  EXPECT_NEAR(p.RadiusOfGyration(), 0.6 / std::sqrt(3.0), 1e-12);  // √(R²/3)
+}
+
+TEST(Planform, EllipseMatchesClosedForm) {
+  const double R = 0.61, c0 = 0.3;
+  const Planform p(EllipticOutline(R, c0, 2000));
+  EXPECT_NEAR(p.Area(), M_PI * R * c0 / 4, 1e-5);
+  // For an ellipse centred at R/2 with semi-axis a = R/2: ∫ ξ² dA / S = (R/2)² + a²/4.
+  EXPECT_NEAR(p.RadiusOfGyration(), std::sqrt(R * R / 4 + R * R / 16), 1e-5);
+  double lo, hi;
+  ASSERT_TRUE(p.ChordAt(R / 2, &lo, &hi));
+  EXPECT_NEAR(hi - lo, c0, 1e-4);
+  EXPECT_FALSE(p.ChordAt(R * 1.01, &lo, &hi));
+}
+
+TEST(Planform, ClockwiseInputIsReorientedAndClosedVertexDropped) {
+  const Planform p({{0, 0}, {0, 0.2}, {0.6, 0.2}, {0.6, 0}, {0, 0}});
+  EXPECT_EQ(p.outline().size(), 4u);
+  EXPECT_NEAR(p.Area(), 0.12, 1e-15);
+}
+
+TEST(Planform, RejectsBadPolygons) {
+  EXPECT_THROW(Planform({{0, 0}, {1, 0}}), Error);
+  EXPECT_THROW(Planform({{0, 0}, {1, 0}, {2, 0}}), Error);                     // zero area
+  EXPECT_THROW(Planform({{0, 0}, {1, 1}, {1, 0}, {0, 2}}), Error);             // bow tie
+  EXPECT_THROW(Planform({{-0.2, 0}, {1, 0}, {1, 1}, {-0.2, 1}}), Error);       // behind base
+  EXPECT_THROW(Planform({{0, 0}, {NAN, 0}, {1, 1}}), Error);
+  try {
+    Planform({{0, 0}, {1, 1}, {1, 0}, {0, 2}}, "wing.csv");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("wing.csv"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("crosses itself"), std::string::npos);
+  }
+}
+
+TEST(Planform, CsvRoundTripWithHeaderAndComments) {
+  ScratchDir dir("planform_csv");
+  {
+    std::ofstream f(dir / "p.csv");
+    f << "xi_mm,eta_mm\n# a comment\n0,0\n0.6,0\r\n0.6,0.2\n0,0.2\n";
+  }
+  const Planform p = Planform::FromCsv(dir / "p.csv");
+  EXPECT_NEAR(p.Area(), 0.12, 1e-15);
+  p.WriteCsv(dir / "q.csv");
+  const Planform q = Planform::FromCsv(dir / "q.csv");
+  ASSERT_EQ(q.outline().size(), p.outline().size());
+  for (size_t i = 0; i < p.outline().size(); ++i)
+    EXPECT_LT((q.outline()[i] - p.outline()[i]).norm(), 1e-9);
+}
+
+TEST(Planform, CsvErrorsNameFileAndLine) {
+  ScratchDir dir("planform_bad");
+  {
+    std::ofstream f(dir / "bad.csv");
+    f << "0,0\n0.6,zero\n";
+  }
+  try {
+    Planform::FromCsv(dir / "bad.csv");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.csv:2"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(Planform::FromCsv(dir / "missing.csv"), Error);
+}
+
+TEST(Planform, FromMicroscopeImageRecoversShapeAndScale) {
+  // Draw a known wing (dark on bright) rotated in the image, then extract it back.
+  const double R = 0.61, c0 = 0.28, mm_per_px = 0.002;  // 2 µm per pixel
+  const std::vector<Eigen::Vector2d> truth = EllipticOutline(R, c0, 400);
+  const double angle = 0.5;
+  const Eigen::Vector2d base(120, 330);
+  const Eigen::Vector2d u(std::cos(angle), -std::sin(angle));  // base→tip, up-right in image
+  const Eigen::Vector2d right(-u.y(), u.x());
+  cv::Mat img(600, 600, CV_8U, cv::Scalar(230));
+  std::vector<cv::Point> poly;
+  for (const auto& p : truth) {
+    // Trailing edge (η > 0) to the left of base→tip here.
+    const Eigen::Vector2d px = base + (p.x() * u - p.y() * right) / mm_per_px;
+    poly.emplace_back(cvRound(px.x() * 16), cvRound(px.y() * 16));
+  }
+  cv::fillPoly(img, std::vector<std::vector<cv::Point>>{poly}, cv::Scalar(60), cv::LINE_AA, 4);
+  ScratchDir dir("planform_img");
+  cv::imwrite((dir / "wing.png").string(), img);
+
+  PlanformImageOptions opt;
+  opt.mm_per_pixel = mm_per_px;
+  opt.base_px = base;
+  opt.tip_px = base + u * 100;
+  const Planform p = PlanformFromImage(dir / "wing.png", opt);  // trailing side auto
+  const Planform t(truth);
+  EXPECT_NEAR(p.WingLength(), t.WingLength(), 2 * mm_per_px);
+  EXPECT_NEAR(p.Area() / t.Area(), 1.0, 0.02);
+  EXPECT_NEAR(p.RadiusOfGyration() / t.RadiusOfGyration(), 1.0, 0.01);
+  double lo, hi;
+  ASSERT_TRUE(p.ChordAt(R / 2, &lo, &hi));
+  EXPECT_NEAR(0.5 * (lo + hi), c0 / 4, 3 * mm_per_px);  // auto side put the bulk at η > 0
+
+  opt.mm_per_pixel = 0;
+  EXPECT_THROW(PlanformFromImage(dir / "wing.png", opt), Error);
+  opt.mm_per_pixel = mm_per_px;
+  EXPECT_THROW(PlanformFromImage(dir / "nothing.png", opt), Error);
+}
+
+nlohmann::json ValidMorphologyJson() {
+  return {{"name", "test"},
+          {"wing", {{"planform_xi_eta_mm", {{0, 0}, {0.6, 0}, {0.6, 0.2}, {0, 0.2}}}}},
+          {"body",
+           {{"head_b", {-0.3, 0, 0.02}},
+            {"abdomen_tip_b", {0.4, 0, 0.02}},
+            {"left_hinge_b", {0, -0.105, 0}},
+            {"right_hinge_b", {0, 0.105, 0}},
+            {"ellipsoids",
+             {{{"name", "thorax"}, {"center_b", {0, 0, -0.05}}, {"semi_axes_mm", {0.15, 0.1, 0.1}}}}}}}};
+}
+
+TEST(Morphology, JsonRoundTrip) {
+  ScratchDir dir("morph");
+  const Morphology m = Morphology::FromJson(ValidMorphologyJson(), "m.json");
+  EXPECT_NEAR(m.body.HingeDistance(), 0.21, 1e-12);
+  m.Save(dir / "m.json");
+  const Morphology back = Morphology::Load(dir / "m.json");
+  EXPECT_NEAR(back.wing.Area(), m.wing.Area(), 1e-15);
+  ASSERT_EQ(back.body.ellipsoids.size(), 1u);
+  EXPECT_EQ(back.body.ellipsoids[0].name, "thorax");
+  EXPECT_LT((back.body.ellipsoids[0].semi_axes - Eigen::Vector3d(0.15, 0.1, 0.1)).norm(), 1e-15);
+}
+
+TEST(Morphology, RejectsBodyInconsistentWithFrameDefinition) {
+  auto j = ValidMorphologyJson();
+  j["body"]["left_hinge_b"] = {0.0, -0.105, 0.01};  // hinge line tilted out of the x_b–y_b plane
+  EXPECT_THROW(Morphology::FromJson(j, "m.json"), Error);
+  j = ValidMorphologyJson();
+  j["body"]["abdomen_tip_b"] = {-0.4, 0, 0.02};  // A − H must point along +x_b (backward)
+  EXPECT_THROW(Morphology::FromJson(j, "m.json"), Error);
+  j = ValidMorphologyJson();
+  j["body"].erase("head_b");
+  try {
+    Morphology::FromJson(j, "m.json");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("head_b"), std::string::npos) << e.what();
+  }
+  j = ValidMorphologyJson();
+  j["wing"]["planform_xi_eta_mm"][1] = "x";
+  EXPECT_THROW(Morphology::FromJson(j, "m.json"), Error);
+}
+
+}  // namespace
+}  // namespace wingbeat
