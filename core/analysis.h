@@ -1,0 +1,89 @@
+#pragma once
+// Turns per-frame kinematics into what a paper reports (CONVENTIONS §4–§7): the regressed
+// stroke plane β, wing angles relative to it, wingbeats with n and Φ, mean ± s.d. over the
+// wingbeats, smooth series with analytic derivatives, body angles and velocity, J and Re.
+//
+// Smooth series: a Fourier series in the wingbeat phase u(t) (u = k at the start of wingbeat k,
+// linear in between), so a frequency that drifts between wingbeats does not smear harmonics;
+// d/dt = (du/dt)·d/du. Or a P-spline in t. Flagged frames are gaps.
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "core/flight_numbers.h"
+#include "core/kinematic_series.h"
+#include "core/morphology.h"
+#include "core/smoothing.h"
+#include "core/stroke_plane.h"
+#include "core/wingbeats.h"
+
+namespace wingbeat {
+
+enum class SmoothingMethod { kFourier, kSpline };
+
+struct AnalysisOptions {
+  int wingbeats = 6;        // analysed wingbeats (≤ 0: all complete ones)
+  int harmonics = 0;        // Fourier harmonics (≤ 0: by GCV)
+  SmoothingMethod smoothing = SmoothingMethod::kFourier;
+  int curve_points = 101;   // samples of the mean ± s.d. curves over t/T
+  double nu_m2_s = 1.56e-5;
+  std::optional<double> stroke_plane_deg;  // impose β instead of regressing it
+  WingbeatOptions wingbeat_options;
+  void Check() const;
+};
+
+// One angle of one wing: raw per-frame values at β, the smooth representation, and the
+// mean ± s.d. over wingbeats as a function of t/T.
+struct AngleSeries {
+  std::string name;                 // "phi", "theta", "psi", "dm_over_R"
+  std::vector<double> raw;          // per frame (deg, or d_m/R); NaN = gap
+  std::vector<double> curve_mean;   // over t/T
+  std::vector<double> curve_std;
+  FourierSeries fourier;            // in wingbeat phase u (period 1)
+  PenalizedSpline spline;           // in t
+};
+
+struct WingAnalysis {
+  Side side = Side::kRight;
+  std::vector<Wingbeat> wingbeats;  // the analysed ones
+  MeanStd frequency_hz, amplitude_deg;
+  AngleSeries phi, theta, psi, dm_over_r;
+  std::vector<Eigen::Vector3d> tip_insect_mm;  // per frame, relative to the wing base
+};
+
+struct BodyAnalysis {
+  std::vector<double> yaw_deg, body_angle_deg, roll_deg;  // per frame
+  Eigen::Vector3d velocity_mm_s = Eigen::Vector3d::Zero();  // mean, least squares
+  MeanStd body_angle;
+};
+
+struct AnalysisResult {
+  std::vector<double> time_s;
+  std::vector<int> frame;
+  std::vector<bool> valid;
+  double beta = 0;  // rad
+  StrokePlaneResult stroke_plane;
+  WingAnalysis wings[2];  // [0] right, [1] left
+  BodyAnalysis body;
+  MeanStd frequency_hz, amplitude_deg;  // over the wingbeats of both wings
+  FlightNumbers numbers;
+  double hinge_distance_mm = 0;
+  AnalysisOptions options;
+  // Wingbeat phase u at time t from the right wing's wingbeats (extrapolated at the ends).
+  double PhaseAt(double t, double* du_dt = nullptr) const;
+  // A smooth angle (deg or d_m/R) with d/dt and d²/dt² at time t.
+  SmoothValue Smooth(const AngleSeries& a, double t) const;
+  const WingAnalysis& Wing(Side s) const { return wings[s == Side::kRight ? 0 : 1]; }
+
+  nlohmann::json ToJson() const;
+  // The Table-1-style row: J, n, Φ, R, S, l_r, Re.
+  std::string SummaryTable() const;
+};
+
+AnalysisResult Analyse(const KinematicSeries& series, const Morphology& morphology,
+                       const AnalysisOptions& options);
+
+}  // namespace wingbeat

@@ -1,0 +1,179 @@
+#include "core/kinematic_series.h"
+
+#include <cmath>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/json_io.h"
+
+namespace wingbeat {
+namespace {
+
+// NaN is not JSON: write null, read null back as NaN.
+nlohmann::json NumberOrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; }
+double NumberOrNan(const nlohmann::json& j, const std::string& key, const std::string& origin) {
+  if (!j.contains(key) || j.at(key).is_null()) return NAN;
+  return RequireNumber(j, key, origin);
+}
+
+}  // namespace
+
+WingAxes<double> KinematicSeries::AxesInInsect(size_t i, Side side) const {
+  const WingFrame& w = frames.at(i).Wing(side);
+  return WingAxesInInsect(w.phi, w.theta, w.psi, beta_ref, side);
+}
+
+Eigen::Matrix3d KinematicSeries::WorldFromInsect(size_t i) const {
+  const Eigen::Vector3d x_b = frames.at(i).world_from_body.RotationMatrix().col(0);
+  return WorldFromInsectRotation<double>(x_b, Up());
+}
+
+nlohmann::json KinematicSeries::ToJson() const {
+  nlohmann::json out_frames = nlohmann::json::array();
+  for (const auto& f : frames) {
+    const BodyAngles<double> a = BodyAnglesFromPose<double>(f.world_from_body.RotationMatrix(), Up());
+    nlohmann::json wings;
+    for (Side s : {Side::kRight, Side::kLeft}) {
+      const WingFrame& w = f.Wing(s);
+      wings[SideName(s)] = {
+          {"valid", w.valid},
+          {"phi_deg", RadToDeg(w.phi)},
+          {"theta_deg", RadToDeg(w.theta)},
+          {"psi_deg", RadToDeg(w.psi)},
+          {"dm_over_R", w.d_max_mm / wing_length_mm},
+          {"sd",
+           {{"phi_deg", NumberOrNull(RadToDeg(w.sd_phi))},
+            {"theta_deg", NumberOrNull(RadToDeg(w.sd_theta))},
+            {"psi_deg", NumberOrNull(RadToDeg(w.sd_psi))},
+            {"dm_over_R", NumberOrNull(w.sd_d_max_mm / wing_length_mm)}}}};
+    }
+    nlohmann::json overlap = nlohmann::json::array();
+    for (double v : f.overlap_per_view) overlap.push_back(NumberOrNull(v));
+    out_frames.push_back(
+        {{"frame", f.frame},
+         {"time_s", f.time_s},
+         {"valid", f.valid},
+         {"flag", f.flag},
+         {"body",
+          {{"rotation_wxyz", ToJsonWxyz(f.world_from_body.rotation)},
+           {"translation_mm", Vec3ToJson(f.world_from_body.translation)},
+           {"yaw_deg", RadToDeg(a.yaw)},
+           {"body_angle_deg", RadToDeg(a.body_angle)},
+           {"roll_deg", RadToDeg(a.roll)}}},
+         {"wings", wings},
+         {"cost", NumberOrNull(f.cost)},
+         {"overlap_per_view", overlap}});
+  }
+  return {{"format", "wingbeat-kinematics"},
+          {"version", 1},
+          {"conventions", kConventionsVersion},
+          {"units",
+           {{"length", "mm"}, {"time", "s"}, {"angles", "deg"}, {"bending", "d_m / R"}}},
+          {"source", source},
+          {"recording", recording},
+          {"stroke_plane_ref_deg", RadToDeg(beta_ref)},
+          {"gravity_W", Vec3ToJson(gravity_W)},
+          {"frame_rate_hz", frame_rate_hz},
+          {"wing_length_mm", wing_length_mm},
+          {"frames", out_frames}};
+}
+
+KinematicSeries KinematicSeries::FromJson(const nlohmann::json& j, const std::string& origin) {
+  if (j.value("format", std::string()) != "wingbeat-kinematics")
+    throw MakeError(origin, ": not a wingbeat kinematics file (field 'format')");
+  KinematicSeries s;
+  s.source = j.value("source", std::string());
+  s.recording = j.value("recording", std::string());
+  s.beta_ref = DegToRad(RequireNumber(j, "stroke_plane_ref_deg", origin));
+  s.gravity_W = RequireVector3(j, "gravity_W", origin);
+  s.frame_rate_hz = RequireNumber(j, "frame_rate_hz", origin);
+  s.wing_length_mm = RequireNumber(j, "wing_length_mm", origin);
+  if (!(s.wing_length_mm > 0)) throw MakeError(origin, ": wing_length_mm must be positive");
+  const auto& frames = RequireField(j, "frames", origin);
+  if (!frames.is_array()) throw MakeError(origin, ": 'frames' must be an array");
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const auto& fj = frames[i];
+    const std::string fo = origin + ": frames[" + std::to_string(i) + "]";
+    FrameKinematics f;
+    f.frame = static_cast<int>(RequireNumber(fj, "frame", fo));
+    f.time_s = RequireNumber(fj, "time_s", fo);
+    f.valid = fj.value("valid", false);
+    f.flag = fj.value("flag", std::string());
+    const auto& body = RequireField(fj, "body", fo);
+    f.world_from_body.rotation = RequireQuaternion(body, "rotation_wxyz", fo + ".body");
+    f.world_from_body.translation = RequireVector3(body, "translation_mm", fo + ".body");
+    const auto& wings = RequireField(fj, "wings", fo);
+    for (Side side : {Side::kRight, Side::kLeft}) {
+      const auto& wj = RequireField(wings, SideName(side), fo + ".wings");
+      const std::string wo = fo + ".wings." + SideName(side);
+      WingFrame& w = f.Wing(side);
+      w.valid = wj.value("valid", false);
+      w.phi = DegToRad(NumberOrNan(wj, "phi_deg", wo));
+      w.theta = DegToRad(NumberOrNan(wj, "theta_deg", wo));
+      w.psi = DegToRad(NumberOrNan(wj, "psi_deg", wo));
+      w.d_max_mm = NumberOrNan(wj, "dm_over_R", wo) * s.wing_length_mm;
+      if (w.valid && !(std::isfinite(w.phi) && std::isfinite(w.theta) && std::isfinite(w.psi) &&
+                       std::isfinite(w.d_max_mm)))
+        throw MakeError(wo, ": marked valid but an angle or dm_over_R is missing");
+      if (wj.contains("sd")) {
+        const auto& sd = wj.at("sd");
+        w.sd_phi = DegToRad(NumberOrNan(sd, "phi_deg", wo + ".sd"));
+        w.sd_theta = DegToRad(NumberOrNan(sd, "theta_deg", wo + ".sd"));
+        w.sd_psi = DegToRad(NumberOrNan(sd, "psi_deg", wo + ".sd"));
+        w.sd_d_max_mm = NumberOrNan(sd, "dm_over_R", wo + ".sd") * s.wing_length_mm;
+      }
+    }
+    f.cost = NumberOrNan(fj, "cost", fo);
+    if (fj.contains("overlap_per_view"))
+      for (const auto& v : fj.at("overlap_per_view"))
+        f.overlap_per_view.push_back(v.is_number() ? v.get<double>() : NAN);
+    s.frames.push_back(f);
+  }
+  return s;
+}
+
+KinematicSeries KinematicSeries::Load(const std::filesystem::path& path) {
+  return FromJson(ReadJsonFile(path), path.string());
+}
+
+void KinematicSeries::Save(const std::filesystem::path& path) const {
+  WriteJsonFile(path, ToJson());
+}
+
+void KinematicSeries::SaveCsv(const std::filesystem::path& path) const {
+  std::ostringstream out;
+  out.precision(10);
+  out << "frame,time_s,valid,flag,x_mm,y_mm,z_mm,yaw_deg,body_angle_deg,roll_deg";
+  for (const char* side : {"right", "left"})
+    out << "," << side << "_valid," << side << "_phi_deg," << side << "_theta_deg," << side
+        << "_psi_deg," << side << "_dm_over_R";
+  out << ",cost\n";
+  auto num = [&](double v) {
+    if (std::isfinite(v)) out << v; else out << "NaN";
+  };
+  for (const auto& f : frames) {
+    const BodyAngles<double> a = BodyAnglesFromPose<double>(f.world_from_body.RotationMatrix(), Up());
+    out << f.frame << "," << f.time_s << "," << (f.valid ? 1 : 0) << "," << f.flag;
+    for (int k = 0; k < 3; ++k) out << "," << f.world_from_body.translation(k);
+    out << "," << RadToDeg(a.yaw) << "," << RadToDeg(a.body_angle) << "," << RadToDeg(a.roll);
+    for (Side s : {Side::kRight, Side::kLeft}) {
+      const WingFrame& w = f.Wing(s);
+      out << "," << (w.valid ? 1 : 0) << ",";
+      num(RadToDeg(w.phi));
+      out << ",";
+      num(RadToDeg(w.theta));
+      out << ",";
+      num(RadToDeg(w.psi));
+      out << ",";
+      num(w.d_max_mm / wing_length_mm);
+    }
+    out << ",";
+    num(f.cost);
+    out << "\n";
+  }
+  WriteTextFileAtomically(path, out.str());
+}
+
+}  // namespace wingbeat
