@@ -2,6 +2,7 @@
 
 #include <cctype>
 #include <cstdio>
+#include <limits>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -99,16 +100,14 @@ ImageSequenceSource::ImageSequenceSource(const ImageSequenceOptions& options)
     }
   }
 
-  // A fresh Load() before the size and depth are known: cv_depth_ is set from this frame.
-  const cv::Mat image = cv::imread(first.string(), cv::IMREAD_UNCHANGED);
-  if (image.empty()) throw MakeError(first.string(), ": cannot read image");
+  const cv::Mat image = Decode(first);
   cv_depth_ = image.depth();
   if (cv_depth_ != CV_8U && cv_depth_ != CV_16U)
     throw MakeError(first.string(), ": unsupported pixel type (only 8- and 16-bit images)");
   info_.width = image.cols;
   info_.height = image.rows;
   info_.bit_depth = cv_depth_ == CV_8U ? 8 : options_.sixteen_bit_depth.value_or(16);
-  Load(first);  // checks the values against the bit depth
+  CheckFrame(first, image);
 }
 
 std::filesystem::path ImageSequenceSource::FramePath(int index) const {
@@ -123,6 +122,12 @@ cv::Mat ImageSequenceSource::Read(int index) {
 }
 
 cv::Mat ImageSequenceSource::Load(const std::filesystem::path& file) const {
+  cv::Mat image = Decode(file);
+  CheckFrame(file, image);
+  return image;
+}
+
+cv::Mat ImageSequenceSource::Decode(const std::filesystem::path& file) {
   const std::string name = file.string();
   cv::Mat image = cv::imread(name, cv::IMREAD_UNCHANGED);
   if (image.empty()) throw MakeError(name, ": cannot read image (missing or corrupt)");
@@ -133,6 +138,12 @@ cv::Mat ImageSequenceSource::Load(const std::filesystem::path& file) const {
   } else if (image.channels() != 1) {
     throw MakeError(name, ": unsupported number of channels ", image.channels());
   }
+  return image;
+}
+
+void ImageSequenceSource::CheckFrame(const std::filesystem::path& file,
+                                     const cv::Mat& image) const {
+  const std::string name = file.string();
   if (image.cols != info_.width || image.rows != info_.height)
     throw MakeError(name, ": image is ", image.cols, "x", image.rows,
                     " but the first frame of the sequence is ", info_.width, "x",
@@ -148,7 +159,6 @@ cv::Mat ImageSequenceSource::Load(const std::filesystem::path& file) const {
       throw MakeError(name, ": pixel value ", max_value, " exceeds the stated bit_depth ",
                       info_.bit_depth);
   }
-  return image;
 }
 
 }  // namespace wingbeat

@@ -45,7 +45,10 @@ class ImageSequenceSource : public FrameSource {
   std::filesystem::path FramePath(int index) const;
 
  private:
-  cv::Mat Load(const std::filesystem::path& file) const;
+  cv::Mat Load(const std::filesystem::path& file) const;  // Decode + CheckFrame
+  static cv::Mat Decode(const std::filesystem::path& file);  // grey, as stored
+  // Same size and depth as the first frame, values within the bit depth.
+  void CheckFrame(const std::filesystem::path& file, const cv::Mat& image) const;
 
   ImageSequenceOptions options_;
   NumberedFileName file_name_;
