@@ -1,5 +1,6 @@
 #include "core/analysis.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -21,10 +22,188 @@ double InterpolateAt(const std::vector<double>& t, const std::vector<double>& y,
   return (1 - u) * y[i] + u * y[i + 1];
 }
 
-nlohmann::json VectorJson(const std::vector<double>& v) {
-  nlohmann::json a = nlohmann::json::array();
-  for (double x : v) a.push_back(std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr));
-  return a;
+
+// Raw angles of both wings at the stroke plane r->beta, and the tips in the insect frame.
+void ComputeWingAngles(const KinematicSeries& series, const std::vector<WingSpanSeries>& spans,
+                       const std::vector<std::vector<Eigen::Vector3d>>& chords,
+                       double wing_length, AnalysisResult* r) {
+  const size_t n = series.frames.size();
+  for (int w = 0; w < 2; ++w) {
+    WingAnalysis& wa = r->wings[w];
+    for (AngleSeries* a : {&wa.phi, &wa.theta, &wa.psi, &wa.dm_over_r}) a->raw.clear();
+    wa.tip_insect_mm.clear();
+    double psi_prev = NAN;
+    for (size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3d& e_r = spans[w].e_r[i];
+      if (!e_r.allFinite()) {
+        for (AngleSeries* a : {&wa.phi, &wa.theta, &wa.psi, &wa.dm_over_r}) a->raw.push_back(NAN);
+        wa.tip_insect_mm.push_back(Eigen::Vector3d::Constant(NAN));
+        continue;
+      }
+      const WingAngles<double> ang =
+          WingAnglesFromAxesInInsect<double>(e_r, chords[w][i], r->beta, wa.side);
+      // Keep ψ on the branch of the fit's own value (and continuous frame to frame).
+      const double psi_ref = std::isfinite(psi_prev) ? psi_prev : series.frames[i].Wing(wa.side).psi;
+      const double psi = UnwrapNear(ang.psi, psi_ref);
+      psi_prev = psi;
+      wa.phi.raw.push_back(RadToDeg(ang.phi));
+      wa.theta.raw.push_back(RadToDeg(ang.theta));
+      wa.psi.raw.push_back(RadToDeg(psi));
+      wa.dm_over_r.raw.push_back(series.frames[i].Wing(wa.side).d_max_mm / wing_length);
+      wa.tip_insect_mm.push_back(wing_length * e_r);
+    }
+  }
+}
+
+// Wingbeats of both wings from their raw φ (the first options.wingbeats of each).
+void SegmentAll(const AnalysisOptions& options, AnalysisResult* r) {
+  for (auto& wa : r->wings) {
+    std::vector<double> phi_rad;
+    for (double v : wa.phi.raw) phi_rad.push_back(DegToRad(v));
+    wa.wingbeats = SegmentWingbeats(r->time_s, phi_rad, options.wingbeat_options);
+    if (wa.wingbeats.empty())
+      throw MakeError("analysis: no complete wingbeat of the ", SideName(wa.side),
+                      " wing in frames ", r->frame.front(), "–", r->frame.back());
+    if (options.wingbeats > 0 && static_cast<int>(wa.wingbeats.size()) > options.wingbeats)
+      wa.wingbeats.resize(options.wingbeats);
+  }
+}
+
+// Smooth representations over the analysed span: the selected one, or both.
+void FitSmooth(const AnalysisOptions& options, bool both, AnalysisResult* r) {
+  const bool fourier = both || options.smoothing == SmoothingMethod::kFourier;
+  const bool spline = both || options.smoothing == SmoothingMethod::kSpline;
+  const double t_begin = r->SpanBegin(), t_end = r->SpanEnd();
+  for (auto& wa : r->wings)
+    for (AngleSeries* a : {&wa.phi, &wa.theta, &wa.psi, &wa.dm_over_r}) {
+      std::vector<double> u, t, y;
+      for (size_t i = 0; i < r->time_s.size(); ++i) {
+        if (r->time_s[i] < t_begin - 1e-12 || r->time_s[i] > t_end + 1e-12) continue;
+        u.push_back(r->PhaseAt(r->time_s[i]));
+        t.push_back(r->time_s[i]);
+        y.push_back(a->raw[i]);
+      }
+      if (fourier) a->fourier = FourierSeries::Fit(u, y, 1.0, 0.0, options.harmonics);
+      if (spline) a->spline = PenalizedSpline::Fit(t, y);
+    }
+}
+
+// Gauss–Newton step on the boundaries τ_0 … τ_K of the right wing's wingbeats (the phase map
+// u(t) = k + (t − τ_k)/(τ_{k+1} − τ_k)) minimising Σ (y_i − F(u(t_i)))² over φ, θ, ψ of both
+// wings, with the phase-Fourier templates F held fixed. Returns the largest change (s). Only
+// for contiguous wingbeats; the overall shift is pinned later by RefineWingbeats (φ maximum).
+double RegisterPhaseMap(AnalysisResult* r) {
+  std::vector<Wingbeat>& beats = r->wings[0].wingbeats;
+  const int nb = static_cast<int>(beats.size());
+  for (int k = 0; k + 1 < nb; ++k)
+    if (std::abs(beats[k].t_end - beats[k + 1].t_start) > 1e-12) return 0;  // a gap: leave it
+  std::vector<double> tau(nb + 1);
+  for (int k = 0; k < nb; ++k) tau[k] = beats[k].t_start;
+  tau[nb] = beats.back().t_end;
+  Eigen::MatrixXd jtj = Eigen::MatrixXd::Zero(nb + 1, nb + 1);
+  Eigen::VectorXd jtr = Eigen::VectorXd::Zero(nb + 1);
+  for (const auto& wa : r->wings)
+    for (const AngleSeries* a : {&wa.phi, &wa.theta, &wa.psi}) {
+      int k = 0;
+      for (size_t i = 0; i < r->time_s.size(); ++i) {
+        const double t = r->time_s[i];
+        if (t < tau[0] || t > tau[nb] || !std::isfinite(a->raw[i])) continue;
+        while (k + 1 < nb && t >= tau[k + 1]) ++k;
+        const double period = tau[k + 1] - tau[k];
+        const double s = (t - tau[k]) / period;
+        const SmoothValue f = a->fourier.Evaluate(k + s);
+        const double res = a->raw[i] - f.value;
+        // ∂res/∂τ = −F'(u) ∂u/∂τ;  ∂u/∂τ_k = (s − 1)/P,  ∂u/∂τ_{k+1} = −s/P.
+        const double g0 = -f.d1 * (s - 1) / period, g1 = f.d1 * s / period;
+        jtj(k, k) += g0 * g0;
+        jtj(k, k + 1) += g0 * g1;
+        jtj(k + 1, k) += g0 * g1;
+        jtj(k + 1, k + 1) += g1 * g1;
+        jtr(k) += g0 * res;
+        jtr(k + 1) += g1 * res;
+      }
+    }
+  const double mean_period = (tau[nb] - tau[0]) / nb;
+  for (int k = 0; k <= nb; ++k) jtj(k, k) += 1e-9 * jtj.diagonal().maxCoeff() + 1e-30;
+  const Eigen::VectorXd step = -jtj.ldlt().solve(jtr);
+  if (!step.allFinite()) return 0;
+  double moved = 0;
+  for (int k = 0; k <= nb; ++k) {
+    const double d = std::clamp(step(k), -0.02 * mean_period, 0.02 * mean_period);
+    tau[k] += d;
+    moved = std::max(moved, std::abs(d));
+  }
+  for (int k = 0; k < nb; ++k)
+    if (!(tau[k + 1] > tau[k])) return 0;
+  for (int k = 0; k < nb; ++k) {
+    beats[k].t_start = tau[k];
+    beats[k].t_end = tau[k + 1];
+  }
+  return moved;
+}
+
+// The extremum of the smooth φ nearest t0 (within ±0.2 T): a fine scan, then Newton steps.
+bool SmoothExtremum(const AnalysisResult& r, const AngleSeries& phi, double t0, double period,
+                    bool maximum, double* t_ext, double* value_deg) {
+  const double sign = maximum ? 1 : -1;
+  double best_t = t0, best = -1e300;
+  const int steps = 80;
+  for (int k = -steps; k <= steps; ++k) {
+    const double t = t0 + 0.2 * period * k / steps;
+    const double v = sign * r.Smooth(phi, t).value;
+    if (v > best) {
+      best = v;
+      best_t = t;
+    }
+  }
+  const double h = 0.2 * period / steps;
+  if (std::abs(best_t - t0) > 0.2 * period - 1.5 * h) return false;  // no interior extremum
+  double t = best_t;
+  for (int it = 0; it < 20; ++it) {
+    const SmoothValue v = r.Smooth(phi, t);
+    if (!(sign * v.d2 < 0)) break;
+    const double step = std::clamp(-v.d1 / v.d2, -h, h);
+    t += step;
+    if (std::abs(step) < 1e-12 * period) break;
+  }
+  if (std::abs(t - best_t) > 1.5 * h) t = best_t;
+  *t_ext = t;
+  *value_deg = r.Smooth(phi, t).value;
+  return true;
+}
+
+// Foremost and rearmost instants of every analysed wingbeat from the smooth φ. All refined from
+// the current phase map first, then assigned (the map depends on the right wing's wingbeats).
+// Returns the largest change of a wingbeat start (s).
+double RefineWingbeats(AnalysisResult* r) {
+  std::vector<Wingbeat> refined[2];
+  for (int w = 0; w < 2; ++w) {
+    const WingAnalysis& wa = r->wings[w];
+    for (const Wingbeat& b : wa.wingbeats) {
+      Wingbeat nb = b;
+      const double period = b.Period();
+      double t = 0, v = 0;
+      if (SmoothExtremum(*r, wa.phi, b.t_start, period, true, &t, &v)) {
+        nb.t_start = t;
+        nb.phi_max = DegToRad(v);
+      }
+      if (SmoothExtremum(*r, wa.phi, b.t_end, period, true, &t, &v)) nb.t_end = t;
+      if (SmoothExtremum(*r, wa.phi, b.t_phi_min, period, false, &t, &v)) {
+        nb.t_phi_min = t;
+        nb.phi_min = DegToRad(v);
+      }
+      if (!(nb.t_end > nb.t_phi_min && nb.t_phi_min > nb.t_start)) nb = b;  // keep the sampled one
+      refined[w].push_back(nb);
+    }
+  }
+  double moved = 0;
+  for (int w = 0; w < 2; ++w) {
+    for (size_t k = 0; k < refined[w].size(); ++k)
+      moved = std::max({moved, std::abs(refined[w][k].t_start - r->wings[w].wingbeats[k].t_start),
+                        std::abs(refined[w][k].t_end - r->wings[w].wingbeats[k].t_end)});
+    r->wings[w].wingbeats = refined[w];
+  }
+  return moved;
 }
 
 }  // namespace
@@ -64,6 +243,9 @@ AnalysisResult Analyse(const KinematicSeries& series, const Morphology& morpholo
   r.options = options;
   r.hinge_distance_mm = morphology.body.HingeDistance();
   const double wing_length = morphology.wing.WingLength();
+  r.fits = series;
+  if (!(r.fits.wing_length_mm > 0)) r.fits.wing_length_mm = wing_length;
+  r.morphology = morphology;
 
   // Span and chord directions of each wing in its insect frame; gaps as NaN.
   std::vector<WingSpanSeries> spans(2);
@@ -87,14 +269,6 @@ AnalysisResult Analyse(const KinematicSeries& series, const Morphology& morpholo
     }
   }
 
-  if (options.stroke_plane_deg) {
-    r.beta = DegToRad(*options.stroke_plane_deg);
-  } else {
-    r.stroke_plane = EstimateStrokePlane(r.time_s, spans, wing_length, options.wingbeats,
-                                         options.wingbeat_options);
-    r.beta = r.stroke_plane.beta;
-  }
-
   for (int w = 0; w < 2; ++w) {
     WingAnalysis& wa = r.wings[w];
     wa.side = spans[w].side;
@@ -102,34 +276,65 @@ AnalysisResult Analyse(const KinematicSeries& series, const Morphology& morpholo
     wa.theta.name = "theta";
     wa.psi.name = "psi";
     wa.dm_over_r.name = "dm_over_R";
-    double psi_prev = NAN;
-    for (size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3d& e_r = spans[w].e_r[i];
-      if (!e_r.allFinite()) {
-        for (AngleSeries* a : {&wa.phi, &wa.theta, &wa.psi, &wa.dm_over_r}) a->raw.push_back(NAN);
-        wa.tip_insect_mm.push_back(Eigen::Vector3d::Constant(NAN));
-        continue;
+  }
+
+  // β: imposed, or the seed's regression. The first estimate (EstimateStrokePlane) takes the
+  // tip points at the sampled extremes; it is then refined with the smooth series: the foremost
+  // and rearmost instants and the tip positions there come from the smooth φ, θ (sub-frame
+  // exact for a clean record, where a local parabola through a few samples of an asymmetric
+  // peak is biased), the line is regressed again, and the angles re-expressed, until β settles.
+  double beta = 0;
+  if (options.stroke_plane_deg) {
+    beta = DegToRad(*options.stroke_plane_deg);
+  } else {
+    r.stroke_plane = EstimateStrokePlane(r.time_s, spans, wing_length, options.wingbeats,
+                                         options.wingbeat_options);
+    beta = r.stroke_plane.beta;
+  }
+  const int max_iterations = options.stroke_plane_deg ? 1 : 12;
+  for (int it = 1; it <= max_iterations; ++it) {
+    r.beta = beta;
+    ComputeWingAngles(series, spans, chords, wing_length, &r);
+    SegmentAll(options, &r);
+    FitSmooth(options, /*both=*/false, &r);
+    if (options.smoothing == SmoothingMethod::kFourier) {
+      // Register the wingbeat boundaries to the template: whole wingbeats of data time them,
+      // not a few samples at the peak (a phase-map error of 0.005 T is degrees at mid-stroke).
+      for (int k = 0; k < 30; ++k) {
+        const double moved = RegisterPhaseMap(&r);
+        FitSmooth(options, /*both=*/false, &r);
+        if (moved < 1e-6 * (r.SpanEnd() - r.SpanBegin()) / r.wings[0].wingbeats.size()) break;
       }
-      const WingAngles<double> ang =
-          WingAnglesFromAxesInInsect<double>(e_r, chords[w][i], r.beta, wa.side);
-      // Keep ψ on the branch of the fit's own value (and continuous frame to frame).
-      const double psi_ref = std::isfinite(psi_prev) ? psi_prev : series.frames[i].Wing(wa.side).psi;
-      const double psi = UnwrapNear(ang.psi, psi_ref);
-      psi_prev = psi;
-      wa.phi.raw.push_back(RadToDeg(ang.phi));
-      wa.theta.raw.push_back(RadToDeg(ang.theta));
-      wa.psi.raw.push_back(RadToDeg(psi));
-      wa.dm_over_r.raw.push_back(series.frames[i].Wing(wa.side).d_max_mm / wing_length);
-      wa.tip_insect_mm.push_back(wing_length * e_r);
     }
-    std::vector<double> phi_rad;
-    for (double v : wa.phi.raw) phi_rad.push_back(DegToRad(v));
-    wa.wingbeats = SegmentWingbeats(r.time_s, phi_rad, options.wingbeat_options);
-    if (wa.wingbeats.empty())
-      throw MakeError("analysis: no complete wingbeat of the ", SideName(wa.side),
-                      " wing in frames ", r.frame.front(), "–", r.frame.back());
-    if (options.wingbeats > 0 && static_cast<int>(wa.wingbeats.size()) > options.wingbeats)
-      wa.wingbeats.resize(options.wingbeats);
+    // The phase map moves with the wingbeat starts: refine and refit until they settle.
+    for (int k = 0; k < 8; ++k) {
+      const double moved = RefineWingbeats(&r);
+      FitSmooth(options, /*both=*/false, &r);
+      if (moved < 1e-5 * (r.SpanEnd() - r.SpanBegin()) / r.wings[0].wingbeats.size()) break;
+    }
+    if (options.stroke_plane_deg) break;
+    std::vector<Eigen::Vector2d> points;
+    for (const auto& wa : r.wings)
+      for (const auto& b : wa.wingbeats)
+        for (double t : {b.t_start, b.t_phi_min}) {
+          const double phi = DegToRad(r.Smooth(wa.phi, t).value);
+          const double theta = DegToRad(r.Smooth(wa.theta, t).value);
+          const Eigen::Vector3d e_r =
+              WingAxesInInsect<double>(phi, theta, 0.0, beta, wa.side).e_r;
+          points.emplace_back(wing_length * e_r.x(), wing_length * e_r.z());
+        }
+    r.stroke_plane.line = FitStrokePlaneLine(points);
+    r.stroke_plane.tip_points_xz = points;
+    r.stroke_plane.wingbeats = r.wings[0].wingbeats;
+    r.stroke_plane.iterations += 1;
+    const double change = std::abs(r.stroke_plane.line.beta - beta);
+    beta = r.stroke_plane.line.beta;
+    r.stroke_plane.beta = beta;
+    if (change < 1e-9) break;  // the angles were computed at a β within 1e-9 rad of this one
+  }
+  FitSmooth(options, /*both=*/true, &r);
+
+  for (auto& wa : r.wings) {
     std::vector<double> freq, amp;
     for (const auto& b : wa.wingbeats) {
       freq.push_back(b.Frequency());
@@ -139,20 +344,11 @@ AnalysisResult Analyse(const KinematicSeries& series, const Morphology& morpholo
     wa.amplitude_deg = ComputeMeanStd(amp);
   }
 
-  // Smooth series over the analysed span, then mean ± s.d. curves over t/T.
-  const double t_begin = r.wings[0].wingbeats.front().t_start;
-  const double t_end = r.wings[0].wingbeats.back().t_end;
+  // Mean ± s.d. curves over t/T from the raw values of the analysed wingbeats.
+  const double t_begin = r.SpanBegin();
+  const double t_end = r.SpanEnd();
   for (auto& wa : r.wings) {
     for (AngleSeries* a : {&wa.phi, &wa.theta, &wa.psi, &wa.dm_over_r}) {
-      std::vector<double> u, t, y;
-      for (size_t i = 0; i < n; ++i) {
-        if (r.time_s[i] < t_begin - 1e-12 || r.time_s[i] > t_end + 1e-12) continue;
-        u.push_back(r.PhaseAt(r.time_s[i]));
-        t.push_back(r.time_s[i]);
-        y.push_back(a->raw[i]);
-      }
-      a->fourier = FourierSeries::Fit(u, y, 1.0, 0.0, options.harmonics);
-      a->spline = PenalizedSpline::Fit(t, y);
       a->curve_mean.assign(options.curve_points, 0);
       a->curve_std.assign(options.curve_points, 0);
       for (int k = 0; k < options.curve_points; ++k) {
@@ -179,6 +375,8 @@ AnalysisResult Analyse(const KinematicSeries& series, const Morphology& morpholo
     r.body.yaw_deg.push_back(ok ? RadToDeg(a.yaw) : NAN);
     r.body.body_angle_deg.push_back(ok ? RadToDeg(a.body_angle) : NAN);
     r.body.roll_deg.push_back(ok ? RadToDeg(a.roll) : NAN);
+    r.body.position_mm.push_back(ok ? f.world_from_body.translation
+                                    : Eigen::Vector3d::Constant(NAN));
     if (!ok || f.time_s < t_begin || f.time_s > t_end) continue;
     chi.push_back(RadToDeg(a.body_angle));
     const Eigen::Vector2d row(1, f.time_s - t_begin);
@@ -188,6 +386,28 @@ AnalysisResult Analyse(const KinematicSeries& series, const Morphology& morpholo
   if (ata(0, 0) < 2) throw MakeError("analysis: fewer than two valid body poses");
   r.body.velocity_mm_s = ata.ldlt().solve(atp).row(1).transpose();
   r.body.body_angle = ComputeMeanStd(chi);
+  // Smooth body motion (every valid frame, so it can be resampled anywhere in the recording).
+  {
+    std::vector<double> yaw_unwrapped;
+    double prev = NAN;
+    for (double y : r.body.yaw_deg) {
+      if (!std::isfinite(y)) {
+        yaw_unwrapped.push_back(NAN);
+        continue;
+      }
+      const double u = std::isfinite(prev) ? RadToDeg(UnwrapNear(DegToRad(y), DegToRad(prev))) : y;
+      yaw_unwrapped.push_back(u);
+      prev = u;
+    }
+    for (int k = 0; k < 3; ++k) {
+      std::vector<double> p;
+      for (const auto& x : r.body.position_mm) p.push_back(x(k));
+      r.body.position_spline[k] = PenalizedSpline::Fit(r.time_s, p);
+    }
+    r.body.yaw_spline = PenalizedSpline::Fit(r.time_s, yaw_unwrapped);
+    r.body.body_angle_spline = PenalizedSpline::Fit(r.time_s, r.body.body_angle_deg);
+    r.body.roll_spline = PenalizedSpline::Fit(r.time_s, r.body.roll_deg);
+  }
 
   std::vector<double> all_freq, all_amp;
   for (const auto& wa : r.wings)
@@ -202,88 +422,6 @@ AnalysisResult Analyse(const KinematicSeries& series, const Morphology& morpholo
                                    r.amplitude_deg.mean,
                                    r.body.velocity_mm_s.norm() * 1e-3, options.nu_m2_s);
   return r;
-}
-
-nlohmann::json AnalysisResult::ToJson() const {
-  nlohmann::json wings_json;
-  for (const auto& wa : wings) {
-    nlohmann::json beats = nlohmann::json::array();
-    for (const auto& b : wa.wingbeats)
-      beats.push_back({{"t_start_s", b.t_start},
-                       {"t_end_s", b.t_end},
-                       {"frequency_hz", b.Frequency()},
-                       {"amplitude_deg", RadToDeg(b.Amplitude())},
-                       {"phi_max_deg", RadToDeg(b.phi_max)},
-                       {"phi_min_deg", RadToDeg(b.phi_min)},
-                       {"t_phi_min_over_T", (b.t_phi_min - b.t_start) / b.Period()}});
-    nlohmann::json angles;
-    for (const AngleSeries* a : {&wa.phi, &wa.theta, &wa.psi, &wa.dm_over_r}) {
-      const bool is_angle = a->name != "dm_over_R";
-      angles[a->name] = {
-          {"unit", is_angle ? "deg" : "d_m/R"},
-          {"raw", VectorJson(a->raw)},
-          {"mean_over_t_T", VectorJson(a->curve_mean)},
-          {"std_over_t_T", VectorJson(a->curve_std)},
-          {"fourier_in_phase",
-           {{"a", a->fourier.a()}, {"b", a->fourier.b()}, {"harmonics", a->fourier.harmonics()},
-            {"residual_rms", a->fourier.residual_rms()}}}};
-    }
-    wings_json[SideName(wa.side)] = {
-        {"wingbeats", beats},
-        {"frequency_hz", {{"mean", wa.frequency_hz.mean}, {"sd", wa.frequency_hz.std}}},
-        {"amplitude_deg", {{"mean", wa.amplitude_deg.mean}, {"sd", wa.amplitude_deg.std}}},
-        {"angles", angles}};
-  }
-  nlohmann::json plane = {{"beta_deg", RadToDeg(beta)},
-                          {"imposed", options.stroke_plane_deg.has_value()},
-                          {"points", stroke_plane.tip_points_xz.size()},
-                          {"rms_distance_mm", stroke_plane.line.rms_distance}};
-  const FlightNumbers& f = numbers;
-  return {{"format", "wingbeat-analysis"},
-          {"version", 1},
-          {"conventions", kConventionsVersion},
-          {"units",
-           {{"length", "mm"}, {"time", "s"}, {"angles", "deg"}, {"speed", "m/s"},
-            {"bending", "d_m / R"}}},
-          {"stroke_plane", plane},
-          {"frames", frame},
-          {"time_s", time_s},
-          {"wings", wings_json},
-          {"body",
-           {{"yaw_deg", VectorJson(body.yaw_deg)},
-            {"body_angle_deg", VectorJson(body.body_angle_deg)},
-            {"roll_deg", VectorJson(body.roll_deg)},
-            {"velocity_mm_s", Vec3ToJson(body.velocity_mm_s)},
-            {"body_angle_mean_deg", body.body_angle.mean}}},
-          {"summary",
-           {{"J", f.advance_ratio},
-            {"n_hz", f.frequency_hz},
-            {"n_sd_hz", frequency_hz.std},
-            {"Phi_deg", f.amplitude_deg},
-            {"Phi_sd_deg", amplitude_deg.std},
-            {"wingbeats_per_wing", wings[0].wingbeats.size()},
-            {"R_mm", f.wing_length_mm},
-            {"S_mm2", f.wing_area_mm2},
-            {"l_r_mm", hinge_distance_mm},
-            {"mean_chord_mm", f.mean_chord_mm},
-            {"r2_mm", f.r2_mm},
-            {"U_m_s", f.reference_velocity_m_s},
-            {"mean_tip_speed_m_s", f.mean_tip_speed_m_s},
-            {"Re", f.reynolds},
-            {"nu_m2_s", f.nu_m2_s},
-            {"beta_deg", RadToDeg(beta)}}}};
-}
-
-std::string AnalysisResult::SummaryTable() const {
-  char buf[512];
-  std::snprintf(buf, sizeof(buf),
-                "%-6s %-12s %-12s %-7s %-8s %-7s %-6s %-6s\n"
-                "%-6.3f %5.0f±%-6.0f %5.1f±%-6.1f %-7.3f %-8.4f %-7.3f %-6.1f %-6.1f\n",
-                "J", "n (Hz)", "Phi (deg)", "R (mm)", "S (mm2)", "l_r", "Re", "beta",
-                numbers.advance_ratio, frequency_hz.mean, frequency_hz.std, amplitude_deg.mean,
-                amplitude_deg.std, numbers.wing_length_mm,
-                numbers.wing_area_mm2, hinge_distance_mm, numbers.reynolds, RadToDeg(beta));
-  return buf;
 }
 
 }  // namespace wingbeat

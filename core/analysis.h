@@ -7,6 +7,7 @@
 // linear in between), so a frequency that drifts between wingbeats does not smear harmonics;
 // d/dt = (du/dt)·d/du. Or a P-spline in t. Flagged frames are gaps.
 
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
@@ -55,9 +56,14 @@ struct WingAnalysis {
 };
 
 struct BodyAnalysis {
-  std::vector<double> yaw_deg, body_angle_deg, roll_deg;  // per frame
+  std::vector<double> yaw_deg, body_angle_deg, roll_deg;  // per frame (NaN = gap)
+  std::vector<Eigen::Vector3d> position_mm;               // per frame: hinge midpoint in W
   Eigen::Vector3d velocity_mm_s = Eigen::Vector3d::Zero();  // mean, least squares
   MeanStd body_angle;
+  // Smooth body motion over the analysed span (P-splines in t, GCV): position x, y, z (mm in W)
+  // and yaw, body angle χ, roll (deg).
+  PenalizedSpline position_spline[3];
+  PenalizedSpline yaw_spline, body_angle_spline, roll_spline;
 };
 
 struct AnalysisResult {
@@ -72,14 +78,26 @@ struct AnalysisResult {
   FlightNumbers numbers;
   double hinge_distance_mm = 0;
   AnalysisOptions options;
+  KinematicSeries fits;   // the per-frame input (raw fits or truth), as given
+  Morphology morphology;  // the morphology analysed with
+
+  // The analysed span: start of the first to end of the last analysed wingbeat (right wing).
+  double SpanBegin() const { return wings[0].wingbeats.front().t_start; }
+  double SpanEnd() const { return wings[0].wingbeats.back().t_end; }
   // Wingbeat phase u at time t from the right wing's wingbeats (extrapolated at the ends).
   double PhaseAt(double t, double* du_dt = nullptr) const;
   // A smooth angle (deg or d_m/R) with d/dt and d²/dt² at time t.
   SmoothValue Smooth(const AngleSeries& a, double t) const;
   const WingAnalysis& Wing(Side s) const { return wings[s == Side::kRight ? 0 : 1]; }
 
+  // kinematics.json: everything above (units and conventions version stated), plus the smooth
+  // series with derivatives sampled at the frames. FromJson reads it back exactly (export →
+  // import → export reproduces the file; the smooth representations are stored as coefficients).
   nlohmann::json ToJson() const;
-  // The Table-1-style row: J, n, Φ, R, S, l_r, Re.
+  static AnalysisResult FromJson(const nlohmann::json& j, const std::string& origin);
+  static AnalysisResult Load(const std::filesystem::path& path);
+  void Save(const std::filesystem::path& path) const;
+  // The Table-1-style row: J, n ± s.d., Φ ± s.d., R, S, l_r, Re (and β).
   std::string SummaryTable() const;
 };
 

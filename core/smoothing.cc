@@ -192,6 +192,22 @@ PenalizedSpline PenalizedSpline::Fit(const std::vector<double>& t_in,
   return s;
 }
 
+PenalizedSpline PenalizedSpline::FromCoefficients(double t_min, double t_max,
+                                                  Eigen::VectorXd coef, double lambda,
+                                                  double effective_dof, double residual_rms) {
+  if (coef.size() < 5 || !(t_max > t_min))
+    throw MakeError("spline smoothing: stored spline needs ≥ 5 coefficients and t_max > t_min");
+  PenalizedSpline s;
+  s.t_min_ = t_min;
+  s.t_max_ = t_max;
+  s.h_ = (t_max - t_min) / static_cast<double>(coef.size() - 3);
+  s.coef_ = std::move(coef);
+  s.lambda_ = lambda;
+  s.edf_ = effective_dof;
+  s.rms_ = residual_rms;
+  return s;
+}
+
 SmoothValue PenalizedSpline::Evaluate(double t) const {
   const int m = static_cast<int>(coef_.size()) - 3;
   const double u = (std::clamp(t, t_min_, t_max_) - t_min_) / h_;

@@ -40,8 +40,10 @@ class FourierSeries {
   double residual_rms() const { return rms_; }
 
   // From stored coefficients (export/import round trips).
-  FourierSeries(double period, double t0, std::vector<double> a, std::vector<double> b)
-      : period_(period), t0_(t0), a_(std::move(a)), b_(std::move(b)) {}
+  FourierSeries(double period, double t0, std::vector<double> a, std::vector<double> b,
+                double gcv = 0, double residual_rms = 0)
+      : period_(period), t0_(t0), a_(std::move(a)), b_(std::move(b)), gcv_(gcv),
+        rms_(residual_rms) {}
 
  private:
   double period_ = 1, t0_ = 0;
@@ -61,6 +63,15 @@ class PenalizedSpline {
   double lambda() const { return lambda_; }
   double effective_dof() const { return edf_; }
   double residual_rms() const { return rms_; }
+  double t_min() const { return t_min_; }
+  double t_max() const { return t_max_; }
+  const Eigen::VectorXd& coefficients() const { return coef_; }  // segments + 3 B-spline weights
+
+  // From stored coefficients (export/import round trips); throws on fewer than 5 coefficients
+  // or an empty range.
+  static PenalizedSpline FromCoefficients(double t_min, double t_max, Eigen::VectorXd coef,
+                                          double lambda = 0, double effective_dof = 0,
+                                          double residual_rms = 0);
 
  private:
   double t_min_ = 0, t_max_ = 1, h_ = 1;

@@ -20,3 +20,16 @@ wingbeat_test_binary(core_tests core wingbeat_core)
 wingbeat_test_binary(calib_tests calib wingbeat_calib)
 wingbeat_test_binary(synth_tests synth wingbeat_synth)
 wingbeat_test_binary(cli_tests cli wingbeat_synth)
+wingbeat_test_binary(fitting_tests fitting wingbeat_fitting wingbeat_synth)
+# Navier-Stokes suite: own main (PETSc initialised around GoogleTest) and a 2-rank MPI run.
+file(GLOB ns_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ns/*_test.cc)
+add_executable(ns_tests ${ns_test_sources} ${CMAKE_CURRENT_SOURCE_DIR}/test_support.cc)
+target_link_libraries(ns_tests PRIVATE wingbeat_ns GTest::gtest wingbeat_warnings)
+target_compile_definitions(ns_tests PRIVATE WINGBEAT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           WINGBEAT_CLI="$<TARGET_FILE:wingbeat>")
+add_dependencies(ns_tests wingbeat)
+gtest_discover_tests(ns_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+add_test(NAME ns_tests_mpi2 COMMAND ${CMAKE_COMMAND} -E env OMPI_ALLOW_RUN_AS_ROOT=1
+         OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2
+         --oversubscribe $<TARGET_FILE:ns_tests> --gtest_filter=NsMpi.*)
+set_tests_properties(ns_tests_mpi2 PROPERTIES TIMEOUT 600)

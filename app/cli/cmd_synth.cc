@@ -1,4 +1,144 @@
+// wingbeat synth: render a synthetic three-camera recording with exact ground truth (frames,
+// calibration-target images, morphology, truth) from a preset insect.
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
 #include "app/cli/commands.h"
+#include "app/cli/progress_bar.h"
+#include "core/error.h"
+#include "synth/synth_recording.h"
+
 namespace wingbeat::cli {
-void AddSynthCommand(CLI::App&) {}
+namespace {
+
+void ParseSize(const std::string& s, int* w, int* h) {
+  const auto x = s.find_first_of("xX");
+  try {
+    if (x == std::string::npos) throw std::invalid_argument(s);
+    size_t end = 0;
+    *w = std::stoi(s.substr(0, x), &end);
+    if (end != x) throw std::invalid_argument(s);
+    *h = std::stoi(s.substr(x + 1), &end);
+    if (end != s.size() - x - 1) throw std::invalid_argument(s);
+  } catch (const std::exception&) {
+    throw MakeError("synth: expected WxH (e.g. 896x488), got '", s, "'");
+  }
 }
+
+// Removes only what `synth` writes, so --force never deletes unrelated files (e.g. a README).
+void RemoveOurOutputs(const std::filesystem::path& dir) {
+  namespace fs = std::filesystem;
+  for (const char* name : {"cam1", "cam2", "cam3", "calibration", "truth"}) fs::remove_all(dir / name);
+  for (const char* name : {"recording.json", "morphology.json"}) fs::remove(dir / name);
+}
+
+}  // namespace
+
+void AddSynthCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "synth",
+      "Render a synthetic recording with exact ground truth: three camera image sequences,\n"
+      "calibration-target images, morphology.json, recording.json and truth/ (true cameras and\n"
+      "per-frame kinematics). Presets: encarsia (rowing, clap and fling; Cheng & Sun) and\n"
+      "hover (the same wasp with normal hovering kinematics).");
+  struct Opts {
+    std::string out, preset = "encarsia", size = "896x488", target = "chessboard";
+    std::string kinematics, morphology, grid = "8x6";
+    double pitch = 0.25;
+    int frames = 0, bits = 8, poses = 15, blur_samples = 6, png = 3;
+    double wingbeats = 6.5, fps = 10000, noise = 1.0, shutter_us = 20, blur = 0.8;
+    std::optional<double> start_phase;
+    unsigned long long seed = 1;
+    std::vector<int> offsets = {0, 0, 0};
+    bool force = false, no_calibration = false, quiet = false;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("out_dir", o->out, "output folder (created; must be empty unless --force)")
+      ->required();
+  cmd->add_option("--preset", o->preset, "encarsia | hover")
+      ->check(CLI::IsMember({"encarsia", "hover"}))
+      ->capture_default_str();
+  auto* frames = cmd->add_option("--frames", o->frames, "number of synchronized frames");
+  cmd->add_option("--wingbeats", o->wingbeats, "length in wingbeats (when --frames is not given)")
+      ->excludes(frames)
+      ->capture_default_str();
+  cmd->add_option("--start-phase", o->start_phase,
+                  "wingbeat phase at t = 0 (0 = foremost position; -0.2 starts before one)");
+  cmd->add_option("--size", o->size, "image size WxH (8 um/px at the insect)")->capture_default_str();
+  cmd->add_option("--fps", o->fps, "frame rate (Hz)")->capture_default_str();
+  cmd->add_option("--bits", o->bits, "bit depth: 8 or 12 (12 = 16-bit PNG, 0..4095)")
+      ->check(CLI::IsMember({8, 12}))
+      ->capture_default_str();
+  cmd->add_option("--noise", o->noise, "noise scale: 0 = noise-free, 1 = realistic shot + read noise")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--shutter-us", o->shutter_us, "exposure time (us)")->capture_default_str();
+  cmd->add_option("--motion-blur-samples", o->blur_samples, "sub-instants per exposure")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  cmd->add_option("--blur", o->blur, "optical blur sigma (px)")->capture_default_str();
+  cmd->add_option("--frame-offsets", o->offsets, "manifest frame_offset of cam1 cam2 cam3")
+      ->expected(3)
+      ->delimiter(',');
+  cmd->add_option("--target", o->target,
+                  "calibration target: chessboard | circles_symmetric | circles_asymmetric")
+      ->capture_default_str();
+  cmd->add_option("--target-grid", o->grid, "target grid COLSxROWS (inner corners or circles)")
+      ->capture_default_str();
+  cmd->add_option("--pitch-mm", o->pitch, "target pitch (mm)")->capture_default_str();
+  cmd->add_option("--poses", o->poses, "calibration-target poses")->capture_default_str();
+  cmd->add_flag("--no-calibration", o->no_calibration, "do not render calibration images");
+  cmd->add_option("--kinematics", o->kinematics, "kinematics JSON replacing the preset's");
+  cmd->add_option("--morphology", o->morphology, "morphology.json replacing the preset's");
+  cmd->add_option("--png-compression", o->png, "PNG compression level 0-9")->capture_default_str();
+  cmd->add_option("--seed", o->seed, "random seed (noise, flicker, target poses)")->capture_default_str();
+  cmd->add_flag("--force", o->force, "write into a non-empty out_dir (replaces earlier synth output)");
+  cmd->add_flag("-q,--quiet", o->quiet, "no progress bar");
+  cmd->callback([o] {
+    namespace fs = std::filesystem;
+    const fs::path dir = o->out;
+    if (fs::exists(dir) && !fs::is_directory(dir))
+      throw MakeError(dir.string(), ": exists and is not a folder");
+    if (fs::exists(dir) && !fs::is_empty(dir)) {
+      if (!o->force)
+        throw MakeError(dir.string(), ": folder is not empty; pass --force to overwrite");
+      RemoveOurOutputs(dir);
+    }
+    synth::SynthRecordingOptions opt;
+    opt.preset = o->preset;
+    opt.kinematics_json = o->kinematics;
+    opt.morphology_json = o->morphology;
+    opt.frames = o->frames;
+    opt.wingbeats = o->wingbeats;
+    opt.start_phase = o->start_phase;
+    opt.frame_rate_hz = o->fps;
+    ParseSize(o->size, &opt.width, &opt.height);
+    opt.imaging.bit_depth = o->bits;
+    opt.imaging.noise_scale = o->noise;
+    opt.imaging.shutter_s = o->shutter_us * 1e-6;
+    opt.imaging.motion_blur_samples = o->blur_samples;
+    opt.imaging.blur_sigma_px = o->blur;
+    opt.frame_offsets = o->offsets;
+    opt.target.type = synth::TargetTypeFromName(o->target);
+    ParseSize(o->grid, &opt.target.cols, &opt.target.rows);
+    opt.target.pitch_mm = o->pitch;
+    opt.target_poses.num_poses = o->poses;
+    opt.calibration_images = !o->no_calibration;
+    opt.png_compression = o->png;
+    opt.seed = o->seed;
+    ProgressBar bar(!o->quiet);
+    const auto start = std::chrono::steady_clock::now();
+    synth::WriteSynthRecording(dir, opt, bar.MakeProgress());
+    bar.Finish();
+    const double s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (!o->quiet)
+      std::printf("wrote %s (preset %s, %s, %.1f s)\n", (dir / "recording.json").c_str(),
+                  o->preset.c_str(), o->size.c_str(), s);
+  });
+}
+
+}  // namespace wingbeat::cli

@@ -8,5 +8,11 @@ namespace wingbeat::cli {
 void AddInfoCommand(CLI::App& app);
 void AddMorphologyCommand(CLI::App& app);
 void AddSynthCommand(CLI::App& app);
+void AddFitCommand(CLI::App& app);
+void AddCfdCommand(CLI::App& app);
+void AddCalibrateCommand(CLI::App& app);
+void AddTriangulateCommand(CLI::App& app);
+void AddAnalyseCommand(CLI::App& app);
+void AddExportCommand(CLI::App& app);
 
 }  // namespace wingbeat::cli

@@ -19,6 +19,12 @@ int main(int argc, char** argv) {
   wingbeat::cli::AddInfoCommand(app);
   wingbeat::cli::AddMorphologyCommand(app);
   wingbeat::cli::AddSynthCommand(app);
+  wingbeat::cli::AddFitCommand(app);
+  wingbeat::cli::AddCfdCommand(app);
+  wingbeat::cli::AddCalibrateCommand(app);
+  wingbeat::cli::AddTriangulateCommand(app);
+  wingbeat::cli::AddAnalyseCommand(app);
+  wingbeat::cli::AddExportCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,64 @@
+// wingbeat calibrate: detect the target in calibration images, calibrate the rig, write
+// calibration.json and a report beside it.
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "app/cli/commands.h"
+#include "app/cli/progress_bar.h"
+#include "calib/calibrate.h"
+#include "core/error.h"
+#include "core/json_io.h"
+
+namespace wingbeat::cli {
+
+void AddCalibrateCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "calibrate",
+      "Calibrate the three-camera rig from target images (docs/formats.md, calibration/).\n"
+      "Writes the calibration (world = the reference target pose, gravity -Z) and\n"
+      "<output>_report.json beside it, and prints a per-pose / per-camera table.");
+  struct Opts {
+    std::string manifest, output;
+    bool fix_distortion = false, force = false, quiet = false;
+    int reference_pose = -1;
+    double focal_sigma = 0.02;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("images", o->manifest, "calibration_images.json")->required();
+  cmd->add_option("-o,--output", o->output, "calibration.json to write")->required();
+  cmd->add_flag("--fix-distortion", o->fix_distortion, "hold lens distortion at zero");
+  cmd->add_option("--reference-pose", o->reference_pose,
+                  "index of the pose that defines the world frame (default: first seen by all)");
+  cmd->add_option("--focal-prior-sigma", o->focal_sigma,
+                  "sigma of the prior on f around nominal_focal_px, relative (0 = none)");
+  cmd->add_flag("--force", o->force, "overwrite existing output files");
+  cmd->add_flag("-q,--quiet", o->quiet, "no progress bar");
+  cmd->callback([o] {
+    const std::filesystem::path out(o->output);
+    std::filesystem::path report = out;
+    report.replace_filename(out.stem().string() + "_report.json");
+    for (const auto& p : {out, report})
+      if (std::filesystem::exists(p) && !o->force)
+        throw MakeError(p.string(), ": exists; pass --force to overwrite");
+    CalibrationOptions opt;
+    opt.fix_distortion = o->fix_distortion;
+    opt.reference_pose = o->reference_pose;
+    opt.focal_prior_sigma_rel = o->focal_sigma;
+    opt.Check();
+    CalibrationResult result;
+    {
+      ProgressBar bar(!o->quiet);
+      const CalibrationInput input = DetectCalibrationImages(o->manifest, opt, bar.MakeProgress());
+      bar.Finish();
+      result = Calibrate(input, opt, bar.MakeProgress());
+    }
+    std::printf("%s", result.ReportTable().c_str());
+    result.rig.Save(out);
+    WriteJsonFile(report, result.ReportJson());
+    std::printf("wrote %s and %s\n", out.string().c_str(), report.string().c_str());
+  });
+}
+
+}  // namespace wingbeat::cli

@@ -1,0 +1,120 @@
+// wingbeat fit: headless per-frame fitting of the body and both wings, frame after frame, for a
+// number of wingbeats or a frame range; resumable; prints the accuracy when the recording has
+// ground truth (synthetic recordings).
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+#include "app/cli/commands.h"
+#include "app/cli/progress_bar.h"
+#include "calib/rig_loader.h"
+#include "core/error.h"
+#include "core/morphology.h"
+#include "core/recording.h"
+#include "core/truth_io.h"
+#include "fitting/accuracy.h"
+#include "fitting/fit_batch.h"
+
+namespace wingbeat::cli {
+
+void AddFitCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "fit",
+      "Fit the body pose and both wings (phi, theta, psi, d_m) to every frame of a recording\n"
+      "with Ceres, starting from an initial guess of the first frame (--guess, a frame object\n"
+      "as in fits.json, or --guess-from-truth for synthetic recordings). Writes fits.json and\n"
+      "fits.csv; prints the accuracy when the recording has ground truth.");
+  struct Opts {
+    std::string recording, output, guess, calibration;
+    bool guess_from_truth = false, resume = false, force = false, quiet = false;
+    int wingbeats = 6, threads = 2;
+    std::optional<int> first, end;
+    double beta = 0;
+  };
+  auto o = std::make_shared<Opts>();
+  cmd->add_option("recording", o->recording, "recording.json")->required();
+  cmd->add_option("-o,--output", o->output, "results file (default: fits.json beside the manifest)");
+  cmd->add_option("--guess", o->guess, "initial guess of the first frame (JSON)");
+  cmd->add_flag("--guess-from-truth", o->guess_from_truth,
+                "start from the recording's ground truth (synthetic recordings)");
+  cmd->add_option("--calibration", o->calibration, "calibration.json (default: the manifest's)");
+  cmd->add_option("--wingbeats", o->wingbeats, "stop after this many complete wingbeats (0: all)")
+      ->capture_default_str();
+  cmd->add_option("--first", o->first, "first synchronized frame");
+  cmd->add_option("--end", o->end, "end frame (exclusive)");
+  cmd->add_option("--beta", o->beta, "stroke plane (deg) the stored angles refer to")
+      ->capture_default_str();
+  cmd->add_option("--threads", o->threads, "threads")->capture_default_str();
+  cmd->add_flag("--resume", o->resume, "continue an interrupted run from its results file");
+  cmd->add_flag("--force", o->force, "overwrite an existing results file");
+  cmd->add_flag("-q,--quiet", o->quiet, "no progress bar");
+  cmd->callback([o] {
+    namespace fs = std::filesystem;
+    Recording rec = Recording::Open(o->recording);
+    const RecordingManifest& m = rec.Manifest();
+    const fs::path output = o->output.empty() ? m.Resolve("fits.json") : fs::path(o->output);
+    if (fs::exists(output) && !o->force && !o->resume)
+      throw MakeError(output.string(), ": exists; pass --resume to continue it or --force to replace it");
+    if (fs::exists(output) && o->force && !o->resume) fs::remove(output);
+    RecordingManifest with_calibration = m;
+    if (!o->calibration.empty()) {
+      with_calibration.calibration = fs::absolute(o->calibration).string();
+      with_calibration.dlt.clear();
+    }
+    if (with_calibration.calibration.empty() && with_calibration.dlt.empty())
+      throw MakeError(m.manifest_path.string(), ": no calibration; run wingbeat calibrate first");
+    const CameraRig rig = LoadRigForRecording(with_calibration);
+    if (m.morphology.empty()) throw MakeError(m.manifest_path.string(), ": no morphology file");
+    const Morphology morphology = Morphology::Load(m.Resolve(m.morphology));
+
+    fitting::FitBatchOptions options;
+    options.wingbeats = o->wingbeats;
+    options.first_frame = o->first;
+    options.end_frame = o->end;
+    options.beta_ref_deg = o->beta;
+    options.threads = o->threads;
+    options.resume = o->resume;
+
+    FrameKinematics initial;
+    const int first = o->first.value_or(rec.SyncBegin());
+    std::optional<KinematicSeries> truth;
+    if (!m.truth.empty() && fs::exists(m.Resolve(m.truth))) truth = LoadSyntheticTruth(m.Resolve(m.truth));
+    if (!o->guess.empty()) {
+      double beta_guess = 0;
+      initial = fitting::LoadInitialGuess(o->guess, &beta_guess, morphology.wing.WingLength());
+      // Re-express the guess's wings at the fit's stroke plane.
+      const fitting::ModelParameters p =
+          fitting::ModelParameters::FromFrame(initial, beta_guess, -m.gravity_W.normalized());
+      p.ToFrame(DegToRad(o->beta), -m.gravity_W.normalized(), &initial);
+    } else if (o->guess_from_truth) {
+      if (!truth) throw MakeError(m.manifest_path.string(), ": --guess-from-truth but no truth file");
+      const FrameKinematics* t = nullptr;
+      for (const auto& f : truth->frames)
+        if (f.frame == first) t = &f;
+      if (!t) throw MakeError("truth has no frame ", first);
+      const fitting::ModelParameters p =
+          fitting::ModelParameters::FromFrame(*t, truth->beta_ref, -m.gravity_W.normalized());
+      p.ToFrame(DegToRad(o->beta), -m.gravity_W.normalized(), &initial);
+    } else {
+      throw Error(
+          "fit: no initial guess of the first frame: give --guess G.json (a frame as in "
+          "fits.json, e.g. saved from the GUI) or --guess-from-truth for synthetic recordings");
+    }
+
+    fitting::FitBatch batch(&rec, rig, morphology, options);
+    ProgressBar bar(!o->quiet);
+    const auto start = std::chrono::steady_clock::now();
+    const KinematicSeries fits = batch.Run(initial, output, bar.MakeProgress());
+    bar.Finish();
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    int flagged = 0;
+    for (const auto& f : fits.frames) flagged += f.valid ? 0 : 1;
+    std::printf("fitted %zu frames in %.1f s (%.1f frames/s), %d flagged\nwrote %s\n",
+                fits.frames.size(), s, fits.frames.size() / std::max(s, 1e-9), flagged,
+                output.c_str());
+    if (truth) std::printf("%s", fitting::CompareWithTruth(fits, *truth).Table().c_str());
+  });
+}
+
+}  // namespace wingbeat::cli

@@ -1,0 +1,629 @@
+#include "app/plots/plots.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+
+#include <QColor>
+#include <QFont>
+#include <QFontMetricsF>
+#include <QGuiApplication>
+#include <QImage>
+#include <QPainter>
+#include <QPainterPath>
+#include <QPen>
+#include <QPolygonF>
+#include <QString>
+#include <QSvgGenerator>
+
+#include "core/conventions.h"
+#include "core/error.h"
+
+namespace wingbeat::plots {
+namespace {
+
+// Fonts need a QGuiApplication. The CLI has none: create one on the offscreen platform (never a
+// window, no display needed) and keep it for the life of the process.
+void EnsureGuiApplication() {
+  if (QCoreApplication::instance()) return;
+  qputenv("QT_QPA_PLATFORM", "offscreen");
+  static int argc = 1;
+  static char name[] = "wingbeat";
+  static char* argv[] = {name, nullptr};
+  static QGuiApplication* app = new QGuiApplication(argc, argv);
+  (void)app;
+}
+
+QString Q(const std::string& s) { return QString::fromStdString(s); }
+
+// "Nice" tick positions covering [lo, hi] with about `target` intervals.
+std::vector<double> NiceTicks(double lo, double hi, int target, double* step_out) {
+  const double raw = (hi - lo) / std::max(1, target);
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  double step = mag;
+  for (double m : {1.0, 2.0, 2.5, 5.0, 10.0})
+    if (m * mag >= raw) {
+      step = m * mag;
+      break;
+    }
+  std::vector<double> ticks;
+  for (double t = std::ceil(lo / step - 1e-9) * step; t <= hi + 1e-9 * step; t += step)
+    ticks.push_back(std::abs(t) < 1e-12 * step ? 0.0 : t);
+  if (step_out) *step_out = step;
+  return ticks;
+}
+
+QString TickLabel(double v, double step) {
+  int decimals = 0;
+  while (decimals < 6 && std::abs(step * std::pow(10.0, decimals) -
+                                  std::round(step * std::pow(10.0, decimals))) > 1e-6)
+    ++decimals;
+  QString s = QString::number(v, 'f', decimals);
+  if (s.startsWith('-') && s.toDouble() == 0) s.remove(0, 1);
+  return s.replace('-', QChar(0x2212));  // a real minus sign
+}
+
+// A data rectangle mapped onto a pixel rectangle.
+struct Frame {
+  QRectF area;
+  double x0 = 0, x1 = 1, y0 = 0, y1 = 1;
+  QPointF Map(double x, double y) const {
+    return {area.left() + (x - x0) / (x1 - x0) * area.width(),
+            area.bottom() - (y - y0) / (y1 - y0) * area.height()};
+  }
+};
+
+QFont Font(int pixel_size, bool bold = false, bool italic = false) {
+  QFont f("DejaVu Sans");
+  f.setPixelSize(pixel_size);
+  f.setBold(bold);
+  f.setItalic(italic);
+  return f;
+}
+
+void DrawAxes(QPainter& p, const Frame& f, const QString& x_label, const QString& y_label,
+              const QString& title, int target_x = 10, int target_y = 7) {
+  double xs = 0, ys = 0;
+  const std::vector<double> xt = NiceTicks(f.x0, f.x1, target_x, &xs);
+  const std::vector<double> yt = NiceTicks(f.y0, f.y1, target_y, &ys);
+  p.save();
+  p.setPen(QPen(QColor(225, 225, 225), 1));
+  for (double x : xt) p.drawLine(f.Map(x, f.y0), f.Map(x, f.y1));
+  for (double y : yt) p.drawLine(f.Map(f.x0, y), f.Map(f.x1, y));
+  p.setPen(QPen(Qt::black, 1.2));
+  p.setBrush(Qt::NoBrush);
+  p.drawRect(f.area);
+  p.setFont(Font(13));
+  const QFontMetricsF fm(p.font());
+  for (double x : xt) {
+    const QPointF a = f.Map(x, f.y0);
+    p.drawLine(a, a - QPointF(0, 6));
+    const QString s = TickLabel(x, xs);
+    p.drawText(QPointF(a.x() - fm.horizontalAdvance(s) / 2, a.y() + fm.ascent() + 5), s);
+  }
+  double widest = 0;
+  for (double y : yt) {
+    const QPointF a = f.Map(f.x0, y);
+    p.drawLine(a, a + QPointF(6, 0));
+    const QString s = TickLabel(y, ys);
+    widest = std::max(widest, fm.horizontalAdvance(s));
+    p.drawText(QPointF(a.x() - fm.horizontalAdvance(s) - 6, a.y() + fm.ascent() / 2 - 1), s);
+  }
+  p.setFont(Font(15));
+  const QFontMetricsF lm(p.font());
+  p.drawText(QPointF(f.area.center().x() - lm.horizontalAdvance(x_label) / 2,
+                     f.area.bottom() + fm.height() + lm.ascent() + 10),
+             x_label);
+  p.save();
+  p.translate(f.area.left() - widest - 16 - lm.descent(), f.area.center().y());
+  p.rotate(-90);
+  p.drawText(QPointF(-lm.horizontalAdvance(y_label) / 2, 0), y_label);
+  p.restore();
+  p.setFont(Font(16, true));
+  const QFontMetricsF tm(p.font());
+  p.drawText(QPointF(f.area.center().x() - tm.horizontalAdvance(title) / 2, f.area.top() - 14),
+             title);
+  p.restore();
+}
+
+// Polyline through the finite points (NaN breaks it).
+void DrawCurve(QPainter& p, const Frame& f, const std::vector<double>& x,
+               const std::vector<double>& y, const QPen& pen) {
+  QPainterPath path;
+  bool open = false;
+  for (size_t i = 0; i < x.size(); ++i) {
+    if (!std::isfinite(x[i]) || !std::isfinite(y[i])) {
+      open = false;
+      continue;
+    }
+    const QPointF q = f.Map(x[i], y[i]);
+    if (open) {
+      path.lineTo(q);
+    } else {
+      path.moveTo(q);
+      open = true;
+    }
+  }
+  p.save();
+  p.setClipRect(f.area);
+  p.setPen(pen);
+  p.setBrush(Qt::NoBrush);
+  p.drawPath(path);
+  p.restore();
+}
+
+// Filled band lo..hi over x (one polygon per run of finite samples).
+void DrawBand(QPainter& p, const Frame& f, const std::vector<double>& x,
+              const std::vector<double>& lo, const std::vector<double>& hi, const QColor& c) {
+  p.save();
+  p.setClipRect(f.area);
+  p.setPen(Qt::NoPen);
+  p.setBrush(c);
+  size_t i = 0;
+  while (i < x.size()) {
+    while (i < x.size() && !(std::isfinite(lo[i]) && std::isfinite(hi[i]))) ++i;
+    size_t j = i;
+    while (j < x.size() && std::isfinite(lo[j]) && std::isfinite(hi[j])) ++j;
+    if (j > i + 1) {
+      QPolygonF poly;
+      for (size_t k = i; k < j; ++k) poly << f.Map(x[k], hi[k]);
+      for (size_t k = j; k-- > i;) poly << f.Map(x[k], lo[k]);
+      p.drawPolygon(poly);
+    }
+    i = j;
+  }
+  p.restore();
+}
+
+struct LegendEntry {
+  QString label;
+  QPen pen;
+  QColor band = Qt::transparent;  // drawn behind the line when not transparent
+  bool dot = false;               // a leading-edge-style dot at the right end of the line
+  bool marker_only = false;       // just a filled dot (e.g. the wing root)
+};
+
+void DrawLegend(QPainter& p, const QPointF& top_right, const std::vector<LegendEntry>& entries) {
+  p.save();
+  p.setFont(Font(13));
+  const QFontMetricsF fm(p.font());
+  double w = 0;
+  for (const auto& e : entries) w = std::max(w, fm.horizontalAdvance(e.label));
+  const double row = fm.height() + 6, sample = 34;
+  const QRectF box(top_right.x() - w - sample - 26, top_right.y(), w + sample + 20,
+                   row * entries.size() + 8);
+  p.setPen(QPen(QColor(150, 150, 150), 1));
+  p.setBrush(QColor(255, 255, 255, 235));
+  p.drawRect(box);
+  for (size_t i = 0; i < entries.size(); ++i) {
+    const auto& e = entries[i];
+    const double y = box.top() + 4 + row * (i + 0.5);
+    const QPointF a(box.left() + 8, y), b(box.left() + 8 + sample, y);
+    if (e.band.alpha() > 0) {
+      p.setPen(Qt::NoPen);
+      p.setBrush(e.band);
+      p.drawRect(QRectF(a.x(), y - 6, sample, 12));
+    }
+    if (e.marker_only) {
+      p.setPen(Qt::NoPen);
+      p.setBrush(e.pen.color());
+      p.drawEllipse(QPointF((a.x() + b.x()) / 2, y), 4.5, 4.5);
+    } else {
+      p.setPen(e.pen);
+      p.drawLine(a, b);
+      if (e.dot) {
+        p.setPen(Qt::NoPen);
+        p.setBrush(e.pen.color());
+        p.drawEllipse(a, 3.2, 3.2);
+      }
+    }
+    p.setPen(Qt::black);
+    p.drawText(QPointF(b.x() + 8, y + fm.ascent() / 2 - 2), e.label);
+  }
+  p.restore();
+}
+
+// Draws the figure twice, onto a QImage (PNG) and a QSvgGenerator (SVG).
+std::vector<std::filesystem::path> Render(const std::filesystem::path& stem,
+                                          const PlotOptions& o, const QString& title,
+                                          const std::function<void(QPainter&)>& draw) {
+  EnsureGuiApplication();
+  if (!stem.parent_path().empty()) std::filesystem::create_directories(stem.parent_path());
+  const std::filesystem::path png = stem.string() + ".png", svg = stem.string() + ".svg";
+  {
+    QImage image(o.width, o.height, QImage::Format_ARGB32_Premultiplied);
+    image.fill(Qt::white);
+    QPainter p(&image);
+    p.setRenderHint(QPainter::Antialiasing, true);
+    p.setRenderHint(QPainter::TextAntialiasing, true);
+    draw(p);
+    p.end();
+    if (!image.save(Q(png.string()), "PNG")) throw MakeError(png.string(), ": could not write the PNG");
+  }
+  {
+    QSvgGenerator gen;
+    gen.setFileName(Q(svg.string()));
+    gen.setSize(QSize(o.width, o.height));
+    gen.setViewBox(QRect(0, 0, o.width, o.height));
+    gen.setTitle(title);
+    gen.setDescription("wingbeat analysis plot");
+    QPainter p;
+    if (!p.begin(&gen)) throw MakeError(svg.string(), ": could not write the SVG");
+    p.setRenderHint(QPainter::Antialiasing, true);
+    p.fillRect(QRectF(0, 0, o.width, o.height), Qt::white);
+    draw(p);
+    p.end();
+    std::error_code ec;
+    if (!std::filesystem::exists(svg, ec) || std::filesystem::file_size(svg, ec) == 0)
+      throw MakeError(svg.string(), ": could not write the SVG");
+  }
+  return {png, svg};
+}
+
+std::vector<double> CurveX(int n) {
+  std::vector<double> x;
+  for (int k = 0; k < n; ++k) x.push_back(static_cast<double>(k) / (n - 1));
+  return x;
+}
+
+// Linear interpolation of a mean curve at t/T = frac.
+double CurveAt(const std::vector<double>& c, double frac) {
+  const double u = std::clamp(frac, 0.0, 1.0) * (c.size() - 1);
+  const size_t i = std::min(static_cast<size_t>(u), c.size() - 2);
+  const double w = u - i;
+  return (1 - w) * c[i] + w * c[i + 1];
+}
+
+// Mean start of the forth sweep (the rearmost position) in t/T.
+double MeanRearmostFraction(const WingAnalysis& w) {
+  double s = 0;
+  for (const auto& b : w.wingbeats) s += (b.t_phi_min - b.t_start) / b.Period();
+  return w.wingbeats.empty() ? 0.5 : s / w.wingbeats.size();
+}
+
+void ShadeSweeps(QPainter& p, const Frame& f, double rear) {
+  p.save();
+  p.setPen(Qt::NoPen);
+  p.setBrush(QColor(240, 240, 240));
+  p.drawRect(QRectF(f.Map(0, f.y1), f.Map(rear, f.y0)));
+  p.setPen(QColor(110, 110, 110));
+  p.setFont(Font(12, false, true));
+  const QFontMetricsF fm(p.font());
+  const QString back = "back sweep (rowing)", forth = "forth sweep";
+  p.drawText(QPointF((f.Map(0, 0).x() + f.Map(rear, 0).x() - fm.horizontalAdvance(back)) / 2,
+                     f.area.top() + fm.ascent() + 4),
+             back);
+  p.drawText(QPointF((f.Map(rear, 0).x() + f.Map(1, 0).x() - fm.horizontalAdvance(forth)) / 2,
+                     f.area.top() + fm.ascent() + 4),
+             forth);
+  p.restore();
+}
+
+void RangeOf(const AngleSeries& a, double* lo, double* hi) {
+  for (size_t k = 0; k < a.curve_mean.size(); ++k) {
+    const double m = a.curve_mean[k], s = std::isfinite(a.curve_std[k]) ? a.curve_std[k] : 0;
+    if (!std::isfinite(m)) continue;
+    *lo = std::min(*lo, m - s);
+    *hi = std::max(*hi, m + s);
+  }
+}
+
+QString SideTitle(Side side) { return side == Side::kRight ? "right wing" : "left wing"; }
+
+}  // namespace
+
+void PlotOptions::Check() const {
+  if (width < 200 || height < 150 || width > 10000 || height > 10000)
+    throw MakeError("plots: image size ", width, "×", height, " must be within 200×150 … 10000²");
+  if (stroke_diagram_instants < 2 || stroke_diagram_instants > 200)
+    throw MakeError("plots: stroke-diagram instants must be within 2 … 200");
+}
+
+std::vector<std::filesystem::path> PlotAngles(const AnalysisResult& r, Side side,
+                                              const std::filesystem::path& stem,
+                                              const PlotOptions& o) {
+  o.Check();
+  const WingAnalysis& w = r.Wing(side);
+  double lo = 1e300, hi = -1e300;
+  for (const AngleSeries* a : {&w.phi, &w.psi, &w.theta}) RangeOf(*a, &lo, &hi);
+  if (!(hi > lo)) throw MakeError("plots: the ", SideName(side), " wing's curves are empty");
+  double step = 0;
+  NiceTicks(lo, hi, 7, &step);
+  lo = std::floor(lo / step) * step - 0.5 * step;
+  hi = std::ceil(hi / step) * step + 1.2 * step;  // room for the sweep labels
+  const QString title = QString("Euler angles, %1 (mean ± s.d., n = %2 wingbeats, β = %3°)")
+                            .arg(SideTitle(side))
+                            .arg(w.wingbeats.size())
+                            .arg(RadToDeg(r.beta), 0, 'f', 1);
+  return Render(stem, o, title, [&](QPainter& p) {
+    Frame f;
+    f.area = QRectF(90, 50, o.width - 120, o.height - 120);
+    f.x0 = 0;
+    f.x1 = 1;
+    f.y0 = lo;
+    f.y1 = hi;
+    ShadeSweeps(p, f, MeanRearmostFraction(w));
+    DrawAxes(p, f, "t / T", "angle (deg)", title);
+    const std::vector<double> x = CurveX(r.options.curve_points);
+    struct Spec {
+      const AngleSeries* a;
+      QColor color;
+      Qt::PenStyle style;
+      QString label;
+    };
+    const Spec specs[3] = {{&w.phi, QColor(0, 0, 0), Qt::SolidLine, "φ  positional angle"},
+                           {&w.psi, QColor(200, 30, 30), Qt::SolidLine, "ψ  pitch angle"},
+                           {&w.theta, QColor(30, 70, 200), Qt::SolidLine, "θ  deviation angle"}};
+    std::vector<LegendEntry> legend;
+    for (const auto& s : specs) {
+      std::vector<double> a_lo, a_hi;
+      for (size_t k = 0; k < x.size(); ++k) {
+        a_lo.push_back(s.a->curve_mean[k] - s.a->curve_std[k]);
+        a_hi.push_back(s.a->curve_mean[k] + s.a->curve_std[k]);
+      }
+      QColor band = s.color;
+      band.setAlpha(55);
+      DrawBand(p, f, x, a_lo, a_hi, band);
+      DrawCurve(p, f, x, s.a->curve_mean, QPen(s.color, 2.2, s.style));
+      legend.push_back({s.label, QPen(s.color, 2.2, s.style), band});
+    }
+    // Zero line for orientation.
+    if (lo < 0 && hi > 0) {
+      p.save();
+      p.setPen(QPen(QColor(120, 120, 120), 1, Qt::DashLine));
+      p.drawLine(f.Map(0, 0), f.Map(1, 0));
+      p.restore();
+    }
+    legend.push_back({"± 1 s.d. (shaded)", QPen(Qt::transparent), QColor(0, 0, 0, 40)});
+    DrawLegend(p, QPointF(f.area.right() - 8, f.area.top() + 30), legend);
+  });
+}
+
+std::vector<std::filesystem::path> PlotBending(const AnalysisResult& r, Side side,
+                                               const std::filesystem::path& stem,
+                                               const PlotOptions& o) {
+  o.Check();
+  const WingAnalysis& w = r.Wing(side);
+  double lo = 1e300, hi = -1e300;
+  RangeOf(w.dm_over_r, &lo, &hi);
+  if (!(hi >= lo)) throw MakeError("plots: the ", SideName(side), " wing's bending curve is empty");
+  lo = std::min(lo, 0.0);
+  hi = std::max(hi, 0.0);
+  if (hi - lo < 1e-3) hi = lo + 1e-3;
+  double step = 0;
+  NiceTicks(lo, hi, 6, &step);
+  lo = std::floor(lo / step) * step - 0.25 * step;
+  hi = std::ceil(hi / step) * step + 1.0 * step;
+  const QString title = QString("Spanwise bending, %1 (mean ± s.d., n = %2 wingbeats)")
+                            .arg(SideTitle(side))
+                            .arg(w.wingbeats.size());
+  return Render(stem, o, title, [&](QPainter& p) {
+    Frame f;
+    f.area = QRectF(90, 50, o.width - 120, o.height - 120);
+    f.x0 = 0;
+    f.x1 = 1;
+    f.y0 = lo;
+    f.y1 = hi;
+    ShadeSweeps(p, f, MeanRearmostFraction(w));
+    DrawAxes(p, f, "t / T", "d_m / R   (+: toward the dorsal side)", title);
+    const std::vector<double> x = CurveX(r.options.curve_points);
+    std::vector<double> a_lo, a_hi;
+    for (size_t k = 0; k < x.size(); ++k) {
+      a_lo.push_back(w.dm_over_r.curve_mean[k] - w.dm_over_r.curve_std[k]);
+      a_hi.push_back(w.dm_over_r.curve_mean[k] + w.dm_over_r.curve_std[k]);
+    }
+    const QColor band(0, 0, 0, 45);
+    p.save();
+    p.setPen(QPen(QColor(120, 120, 120), 1, Qt::DashLine));
+    p.drawLine(f.Map(0, 0), f.Map(1, 0));
+    p.restore();
+    DrawBand(p, f, x, a_lo, a_hi, band);
+    DrawCurve(p, f, x, w.dm_over_r.curve_mean, QPen(Qt::black, 2.2));
+    DrawLegend(p, QPointF(f.area.right() - 8, f.area.top() + 30),
+               {{"d_m / R  (maximum bending at 0.3 R)", QPen(Qt::black, 2.2), band},
+                {"± 1 s.d. (shaded)", QPen(Qt::transparent), band}});
+  });
+}
+
+std::vector<std::filesystem::path> PlotStrokeDiagram(const AnalysisResult& r, Side side,
+                                                     const std::filesystem::path& stem,
+                                                     const PlotOptions& o) {
+  o.Check();
+  const WingAnalysis& w = r.Wing(side);
+  const double R = r.numbers.wing_length_mm;
+  const double chord = r.numbers.mean_chord_mm / R;  // drawn chord length, in R
+  // Wing axes (insect frame, relative to the wing base) from the mean curves.
+  auto axes_at = [&](double frac, bool* ok) {
+    const double phi = CurveAt(w.phi.curve_mean, frac), theta = CurveAt(w.theta.curve_mean, frac),
+                 psi = CurveAt(w.psi.curve_mean, frac);
+    *ok = std::isfinite(phi) && std::isfinite(theta) && std::isfinite(psi);
+    return WingAxesInInsect<double>(DegToRad(phi), DegToRad(theta), DegToRad(psi), r.beta, side);
+  };
+  std::vector<double> path_x, path_z;
+  const int dense = 4 * (r.options.curve_points - 1) + 1;
+  for (int k = 0; k < dense; ++k) {
+    bool ok = false;
+    const WingAxes<double> a = axes_at(static_cast<double>(k) / (dense - 1), &ok);
+    path_x.push_back(ok ? a.e_r.x() : NAN);
+    path_z.push_back(ok ? a.e_r.z() : NAN);
+  }
+  struct ChordLine {
+    QPointF le, te;  // in X/R, Z/R
+    double frac;
+  };
+  std::vector<ChordLine> chords;
+  const int ni = o.stroke_diagram_instants;
+  for (int k = 0; k < ni; ++k) {
+    const double frac = static_cast<double>(k) / ni;
+    bool ok = false;
+    const WingAxes<double> a = axes_at(frac, &ok);
+    if (!ok) continue;
+    const Eigen::Vector3d c = a.e_r, le = c - 0.5 * chord * a.e_c, te = c + 0.5 * chord * a.e_c;
+    chords.push_back({QPointF(le.x(), le.z()), QPointF(te.x(), te.z()), frac});
+  }
+  if (chords.empty()) throw MakeError("plots: the ", SideName(side), " wing's curves are empty");
+
+  // The body at its mean body angle (roll 0): each ellipsoid's outline on the X–Z plane
+  // (convex hull of its projected surface), relative to this wing's base, in R.
+  const double chi = DegToRad(std::isfinite(r.body.body_angle.mean) ? r.body.body_angle.mean : 0);
+  const Eigen::Vector3d xb(std::cos(chi), 0, -std::sin(chi)), zb(std::sin(chi), 0, std::cos(chi));
+  const BodyMorphology& body = r.morphology.body;
+  const Eigen::Vector3d base_b = side == Side::kRight ? body.right_hinge_b : body.left_hinge_b;
+  auto to_xz = [&](const Eigen::Vector3d& p_b) {
+    const Eigen::Vector3d d = p_b - base_b;
+    const Eigen::Vector3d q = d.x() * xb + d.z() * zb;
+    return QPointF(q.x() / R, q.z() / R);
+  };
+  std::vector<QPolygonF> body_outlines;
+  for (const Ellipsoid& e : body.ellipsoids) {
+    std::vector<QPointF> pts;
+    for (int i = 0; i <= 24; ++i)
+      for (int j = 0; j < 48; ++j) {
+        const double th = kPi * i / 24, ph = 2 * kPi * j / 48;
+        const Eigen::Vector3d u(e.semi_axes.x() * std::sin(th) * std::cos(ph),
+                                e.semi_axes.y() * std::sin(th) * std::sin(ph),
+                                e.semi_axes.z() * std::cos(th));
+        pts.push_back(to_xz(e.center_b + e.body_from_ellipsoid * u));
+      }
+    // Convex hull (monotone chain).
+    std::sort(pts.begin(), pts.end(), [](const QPointF& a, const QPointF& b) {
+      return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
+    });
+    auto cross = [](const QPointF& o2, const QPointF& a, const QPointF& b) {
+      return (a.x() - o2.x()) * (b.y() - o2.y()) - (a.y() - o2.y()) * (b.x() - o2.x());
+    };
+    std::vector<QPointF> hull(2 * pts.size());
+    size_t k = 0;
+    for (size_t i = 0; i < pts.size(); ++i) {
+      while (k >= 2 && cross(hull[k - 2], hull[k - 1], pts[i]) <= 0) --k;
+      hull[k++] = pts[i];
+    }
+    for (size_t i = pts.size() - 1, t = k + 1; i > 0; --i) {
+      while (k >= t && cross(hull[k - 2], hull[k - 1], pts[i - 1]) <= 0) --k;
+      hull[k++] = pts[i - 1];
+    }
+    hull.resize(k > 0 ? k - 1 : 0);
+    body_outlines.emplace_back(QList<QPointF>(hull.begin(), hull.end()));
+  }
+
+  // Data bounds with equal scales on both axes.
+  double x0 = 0, x1 = 0, z0 = 0, z1 = 0;
+  auto grow = [&](const QPointF& q) {
+    x0 = std::min(x0, q.x());
+    x1 = std::max(x1, q.x());
+    z0 = std::min(z0, q.y());
+    z1 = std::max(z1, q.y());
+  };
+  for (size_t k = 0; k < path_x.size(); ++k)
+    if (std::isfinite(path_x[k])) grow(QPointF(path_x[k], path_z[k]));
+  for (const auto& c : chords) {
+    grow(c.le);
+    grow(c.te);
+  }
+  for (const auto& poly : body_outlines)
+    for (const auto& q : poly) grow(q);
+  const double pad = 0.12;
+  x0 -= pad;
+  x1 += pad;
+  z0 -= pad;
+  z1 += pad + 0.35;  // room for the legend
+  const QRectF area(90, 50, o.width - 120, o.height - 120);
+  const double sx = area.width() / (x1 - x0), sz = area.height() / (z1 - z0);
+  if (sx > sz) {
+    const double extra = (area.width() / sz - (x1 - x0)) / 2;
+    x0 -= extra;
+    x1 += extra;
+  } else {
+    const double extra = (area.height() / sx - (z1 - z0)) / 2;
+    z0 -= extra;
+    z1 += extra;
+  }
+  const QString title = QString("Stroke diagram, %1 (insect X–Z plane, mean of %2 wingbeats)")
+                            .arg(SideTitle(side))
+                            .arg(w.wingbeats.size());
+  return Render(stem, o, title, [&](QPainter& p) {
+    Frame f;
+    f.area = area;
+    f.x0 = x0;
+    f.x1 = x1;
+    f.y0 = z0;
+    f.y1 = z1;
+    DrawAxes(p, f, "X / R   (X backward: anterior to the left)", "Z / R   (up)", title, 8, 6);
+    p.save();
+    p.setClipRect(f.area);
+    // Body silhouette.
+    p.setPen(QPen(QColor(150, 150, 150), 1));
+    p.setBrush(QColor(215, 215, 215));
+    for (const auto& poly : body_outlines) {
+      QPolygonF q;
+      for (const auto& pt : poly) q << f.Map(pt.x(), pt.y());
+      p.drawPolygon(q);
+    }
+    // Stroke plane through the wing base: direction x_s = (cos β, −sin β) in (X, Z).
+    const double L = 2.0 * std::max(x1 - x0, z1 - z0);
+    p.setPen(QPen(QColor(90, 90, 90), 1.2, Qt::DashDotLine));
+    p.drawLine(f.Map(-L * std::cos(r.beta), L * std::sin(r.beta)),
+               f.Map(L * std::cos(r.beta), -L * std::sin(r.beta)));
+    p.restore();
+    // Wing-tip path (dashed) and the chords with leading-edge dots.
+    DrawCurve(p, f, path_x, path_z, QPen(QColor(60, 60, 60), 1.6, Qt::DashLine));
+    p.save();
+    p.setClipRect(f.area);
+    p.setFont(Font(12));
+    const QFontMetricsF fm(p.font());
+    for (const auto& c : chords) {
+      const QPointF le = f.Map(c.le.x(), c.le.y()), te = f.Map(c.te.x(), c.te.y());
+      p.setPen(QPen(Qt::black, 2.4, Qt::SolidLine, Qt::RoundCap));
+      p.drawLine(le, te);
+      p.setPen(Qt::NoPen);
+      p.setBrush(Qt::black);
+      p.drawEllipse(le, 3.6, 3.6);
+      const double q = c.frac * 4;
+      if (std::abs(q - std::round(q)) < 1e-9) {  // label t/T = 0, 0.25, 0.5, 0.75
+        const QPointF mid = (le + te) / 2, base = f.Map(0, 0);
+        QPointF dir = mid - base;
+        const double len = std::hypot(dir.x(), dir.y());
+        if (len > 1e-9) dir /= len;
+        const QString s = QString("%1").arg(c.frac, 0, 'g', 3);
+        const QPointF at = mid + dir * 26;
+        p.setPen(QColor(30, 30, 160));
+        p.drawText(QPointF(at.x() - fm.horizontalAdvance(s) / 2, at.y() + fm.ascent() / 2), s);
+      }
+    }
+    // Wing root.
+    p.setPen(Qt::NoPen);
+    p.setBrush(Qt::black);
+    p.drawEllipse(f.Map(0, 0), 5.5, 5.5);
+    p.restore();
+    DrawLegend(p, QPointF(f.area.right() - 8, f.area.top() + 8),
+               {{"wing-tip path", QPen(QColor(60, 60, 60), 1.6, Qt::DashLine)},
+                {QString("chord at %1 equidistant instants, dot = leading edge").arg(ni),
+                 QPen(Qt::black, 2.4), Qt::transparent, true},
+                {QString("stroke plane, β = %1°").arg(RadToDeg(r.beta), 0, 'f', 1),
+                 QPen(QColor(90, 90, 90), 1.2, Qt::DashDotLine)},
+                {"wing root", QPen(Qt::black), Qt::transparent, false, true},
+                {"blue numbers: t/T of that chord", QPen(Qt::transparent)}});
+  });
+}
+
+std::vector<std::string> AnalysisPlotStems() {
+  return {"angles_right",  "angles_left",         "bending_right",
+          "bending_left",  "stroke_diagram_right", "stroke_diagram_left"};
+}
+
+std::vector<std::filesystem::path> WriteAnalysisPlots(const AnalysisResult& r,
+                                                      const std::filesystem::path& dir,
+                                                      const PlotOptions& o) {
+  std::filesystem::create_directories(dir);
+  std::vector<std::filesystem::path> out;
+  for (Side s : {Side::kRight, Side::kLeft}) {
+    const std::string n = SideName(s);
+    for (const auto& p : PlotAngles(r, s, dir / ("angles_" + n), o)) out.push_back(p);
+    for (const auto& p : PlotBending(r, s, dir / ("bending_" + n), o)) out.push_back(p);
+    for (const auto& p : PlotStrokeDiagram(r, s, dir / ("stroke_diagram_" + n), o))
+      out.push_back(p);
+  }
+  return out;
+}
+
+}  // namespace wingbeat::plots

@@ -1,0 +1,736 @@
+#include "calib/calibrate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <map>
+#include <queue>
+#include <sstream>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "calib/triangulation.h"
+#include "core/error.h"
+#include "core/json_io.h"
+
+namespace wingbeat {
+
+// ---------------------------------------------------------------------------------------------
+// Manifest and detection
+
+CalibrationInput CalibrationInput::LoadManifest(const std::filesystem::path& path) {
+  const nlohmann::json j = ReadJsonFile(path);
+  const std::string o = path.string();
+  CalibrationInput in;
+  in.origin = o;
+  if (j.contains("format") && j["format"] != "wingbeat-calibration-images")
+    throw MakeError(o, ": format must be 'wingbeat-calibration-images'");
+  in.target = TargetSpec::FromJson(RequireField(j, "target", o), o + ": target");
+  const auto& cams = RequireField(j, "cameras", o);
+  if (!cams.is_array() || cams.empty()) throw MakeError(o, ": 'cameras' must be a non-empty array");
+  for (size_t i = 0; i < cams.size(); ++i) {
+    const std::string co = o + ": cameras[" + std::to_string(i) + "]";
+    CameraInfo c;
+    c.name = RequireString(cams[i], "name", co);
+    c.folder = cams[i].contains("folder") ? RequireString(cams[i], "folder", co) : c.name;
+    c.nominal_focal_px = RequireNumber(cams[i], "nominal_focal_px", co + " ('" + c.name + "')");
+    if (!(c.nominal_focal_px > 0))
+      throw MakeError(co, " ('", c.name, "'): nominal_focal_px must be positive");
+    for (const auto& other : in.cameras)
+      if (other.name == c.name) throw MakeError(co, ": camera name '", c.name, "' repeated");
+    in.cameras.push_back(c);
+  }
+  const auto& poses = RequireField(j, "poses", o);
+  if (!poses.is_array() || poses.empty()) throw MakeError(o, ": 'poses' must be a non-empty array");
+  for (const auto& p : poses) {
+    if (!p.is_string()) throw MakeError(o, ": 'poses' must hold image file names");
+    in.poses.push_back(p.get<std::string>());
+  }
+  if (j.contains("gravity")) {
+    const auto& g = j["gravity"];
+    in.gravity_frame = g.contains("frame") ? RequireString(g, "frame", o + ": gravity") : "target";
+    in.gravity = RequireVector3(g, "direction", o + ": gravity");
+    if (!(in.gravity.norm() > 0)) throw MakeError(o, ": gravity.direction must be non-zero");
+    bool known = in.gravity_frame == "target";
+    for (const auto& c : in.cameras) known = known || c.name == in.gravity_frame;
+    if (!known)
+      throw MakeError(o, ": gravity.frame '", in.gravity_frame,
+                      "' is neither 'target' nor a camera name");
+  }
+  return in;
+}
+
+CalibrationInput DetectCalibrationImages(const std::filesystem::path& manifest_path,
+                                         const CalibrationOptions& options,
+                                         const Progress& progress) {
+  CalibrationInput in = CalibrationInput::LoadManifest(manifest_path);
+  const int nc = static_cast<int>(in.cameras.size()), np = static_cast<int>(in.poses.size());
+  in.status.assign(nc, std::vector<ViewStatus>(np, ViewStatus::kMissing));
+  std::vector<std::optional<std::vector<Eigen::Vector2d>>> found(nc * np);
+  std::vector<cv::Size> sizes(nc * np);
+  std::vector<std::string> read_errors(nc * np);
+  const long total = static_cast<long>(nc) * np;
+  long done = 0;
+  progress.Report(0, total, "detecting");
+#pragma omp parallel for schedule(dynamic)
+  for (long k = 0; k < total; ++k) {
+    const int c = static_cast<int>(k / np), p = static_cast<int>(k % np);
+    const std::filesystem::path file =
+        ResolveRelative(manifest_path, in.cameras[c].folder + "/" + in.poses[p]);
+    if (std::filesystem::exists(file)) {
+      const cv::Mat img = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
+      if (img.empty()) {
+        read_errors[k] = file.string() + ": cannot read image";
+      } else {
+        sizes[k] = img.size();
+        found[k] = DetectTarget(img, in.target, options.detection);
+        in.status[c][p] = found[k] ? ViewStatus::kDetected : ViewStatus::kNotFound;
+      }
+    }
+#pragma omp critical
+    progress.Report(++done, total, "detecting");
+  }
+  for (const auto& e : read_errors)
+    if (!e.empty()) throw Error(e);
+  int detected = 0, present = 0;
+  for (int c = 0; c < nc; ++c) {
+    for (int p = 0; p < np; ++p) {
+      const long k = static_cast<long>(c) * np + p;
+      if (in.status[c][p] == ViewStatus::kMissing) continue;
+      ++present;
+      auto& cam = in.cameras[c];
+      if (cam.width == 0) {
+        cam.width = sizes[k].width;
+        cam.height = sizes[k].height;
+      } else if (cam.width != sizes[k].width || cam.height != sizes[k].height) {
+        throw MakeError(manifest_path.string(), ": camera '", cam.name, "': image ", in.poses[p],
+                        " is ", sizes[k].width, "x", sizes[k].height, ", earlier images are ",
+                        cam.width, "x", cam.height);
+      }
+      if (found[k]) {
+        ++detected;
+        in.observations.push_back({c, p, *found[k], {}});
+      }
+    }
+  }
+  if (present == 0)
+    throw MakeError(manifest_path.string(),
+                    ": none of the pose images exist (expected e.g. ",
+                    ResolveRelative(manifest_path, in.cameras[0].folder + "/" + in.poses[0]).string(),
+                    ")");
+  if (detected == 0)
+    throw MakeError(manifest_path.string(), ": the target (", in.target.TypeName(), " ",
+                    in.target.rows, " rows x ", in.target.cols,
+                    " cols) was not found in any of the ", present,
+                    " images: the target spec does not match the images (for a chessboard, "
+                    "rows/cols count inner corners)");
+  return in;
+}
+
+void CalibrationOptions::Check() const {
+  if (reference_pose < -1) throw MakeError("calibrate: reference pose must be >= 0");
+  if (focal_prior_sigma_rel < 0 || focal_prior_sigma_rel > 1)
+    throw MakeError("calibrate: focal prior sigma (relative) must be in [0, 1]");
+  if (!(loss_scale_px > 0)) throw MakeError("calibrate: loss scale must be positive");
+  if (outlier_rounds < 0) throw MakeError("calibrate: outlier rounds must be >= 0");
+  if (!(outlier_threshold_sigma > 0)) throw MakeError("calibrate: outlier threshold must be > 0");
+  if (num_threads < 1) throw MakeError("calibrate: num_threads must be >= 1");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Initialisation
+
+namespace {
+
+struct Candidate {
+  int sym = 0;       // symmetry element applied to the detection's labels
+  Rigid3d cam_from_target;
+  double rms = 0;
+};
+
+std::vector<Candidate> PnpCandidates(const TargetSpec& target, const TargetObservation& o,
+                                     const CalibrationInput::CameraInfo& cam, bool identity_only) {
+  const auto model = target.ModelPoints();
+  const auto syms = target.Symmetries();
+  std::vector<cv::Point3d> obj;
+  for (const auto& m : model) obj.emplace_back(m.x(), m.y(), m.z());
+  const cv::Matx33d k(cam.nominal_focal_px, 0, 0.5 * (cam.width - 1), 0, cam.nominal_focal_px,
+                      0.5 * (cam.height - 1), 0, 0, 1);
+  std::vector<Candidate> out;
+  for (size_t s = 0; s < (identity_only ? 1 : syms.size()); ++s) {
+    std::vector<cv::Point2d> img;
+    for (int i = 0; i < target.NumPoints(); ++i)
+      img.emplace_back(o.points[syms[s][i]].x(), o.points[syms[s][i]].y());
+    std::vector<cv::Mat> rvecs, tvecs;
+    cv::Mat errs;
+    try {
+      cv::solvePnPGeneric(obj, img, k, cv::noArray(), rvecs, tvecs, false, cv::SOLVEPNP_IPPE,
+                          cv::noArray(), cv::noArray(), errs);
+    } catch (const cv::Exception&) {
+      continue;
+    }
+    for (size_t i = 0; i < rvecs.size(); ++i) {
+      cv::Mat rm;
+      cv::Rodrigues(rvecs[i], rm);
+      Eigen::Matrix3d r;
+      cv::cv2eigen(rm, r);
+      Eigen::Vector3d t;
+      cv::cv2eigen(tvecs[i], t);
+      if (t.z() <= 0) continue;
+      Candidate c;
+      c.sym = static_cast<int>(s);
+      c.cam_from_target = Rigid3d(Eigen::Quaterniond(r).normalized(), t);
+      c.rms = errs.empty() ? 0.0 : errs.at<double>(static_cast<int>(i));
+      out.push_back(c);
+    }
+  }
+  // Keep the near-ambiguous ones only.
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& c : out) best = std::min(best, c.rms);
+  std::vector<Candidate> kept;
+  for (const auto& c : out)
+    if (c.rms <= 3 * best + 2.0) kept.push_back(c);
+  return kept;
+}
+
+double AngleDeg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
+  return RadToDeg(a.angularDistance(b));
+}
+
+struct PairEstimate {
+  int a = 0, b = 0;
+  int support = 0;        // shared poses agreeing
+  int shared = 0;
+  bool ambiguous = false;
+  Rigid3d b_from_a;
+};
+
+Eigen::Quaterniond MeanRotation(const std::vector<Eigen::Quaterniond>& qs) {
+  Eigen::Vector4d acc = Eigen::Vector4d::Zero();
+  for (const auto& q : qs) {
+    Eigen::Vector4d v = q.coeffs();
+    if (v.dot(qs.front().coeffs()) < 0) v = -v;
+    acc += v;
+  }
+  Eigen::Quaterniond m;
+  m.coeffs() = acc.normalized();
+  return m;
+}
+
+constexpr double kAgreeDeg = 2.0;
+
+}  // namespace
+
+RigState InitializeRig(const CalibrationInput& input, int reference_pose,
+                       std::vector<TargetObservation>* observations,
+                       std::vector<std::string>* warnings) {
+  const int nc = static_cast<int>(input.cameras.size());
+  const int np = static_cast<int>(input.poses.size());
+  auto& obs = *observations;
+  const auto syms = input.target.Symmetries();
+
+  // Anchor camera per pose: first camera in manifest order that saw it.
+  std::vector<int> anchor(np, nc);
+  std::vector<std::vector<int>> obs_index(nc, std::vector<int>(np, -1));
+  for (size_t k = 0; k < obs.size(); ++k) {
+    obs_index[obs[k].camera][obs[k].pose] = static_cast<int>(k);
+    anchor[obs[k].pose] = std::min(anchor[obs[k].pose], obs[k].camera);
+  }
+  std::vector<std::vector<Candidate>> cands(obs.size());
+  std::vector<std::vector<Candidate>> cands_id(obs.size());  // identity labels only
+  for (size_t k = 0; k < obs.size(); ++k) {
+    cands[k] = PnpCandidates(input.target, obs[k], input.cameras[obs[k].camera], false);
+    for (const auto& c : cands[k])
+      if (c.sym == 0) cands_id[k].push_back(c);
+  }
+
+  // Pairwise relative poses by consensus over shared poses.
+  std::vector<PairEstimate> pairs;
+  for (int a = 0; a < nc; ++a)
+    for (int b = a + 1; b < nc; ++b) {
+      std::vector<int> shared;
+      for (int p = 0; p < np; ++p)
+        if (obs_index[a][p] >= 0 && obs_index[b][p] >= 0) shared.push_back(p);
+      if (shared.empty()) continue;
+      // Hypotheses b_from_a from every combination in every shared pose (a: identity labels).
+      struct Hyp {
+        Rigid3d b_from_a;
+        int pose;
+      };
+      std::vector<std::vector<Hyp>> per_pose(shared.size());
+      for (size_t s = 0; s < shared.size(); ++s) {
+        const int ka = obs_index[a][shared[s]], kb = obs_index[b][shared[s]];
+        for (const auto& ca : cands_id[ka])
+          for (const auto& cb : cands[kb])
+            per_pose[s].push_back({cb.cam_from_target * ca.cam_from_target.Inverse(), shared[s]});
+      }
+      int best_support = -1;
+      double best_cost = 0;
+      Rigid3d best;
+      std::vector<std::pair<int, double>> scores;  // for ambiguity check
+      std::vector<Eigen::Quaterniond> best_rots;
+      for (const auto& hyps : per_pose)
+        for (const auto& h : hyps) {
+          int support = 0;
+          double cost = 0;
+          for (const auto& other : per_pose) {
+            double m = 1e9;
+            for (const auto& o2 : other)
+              m = std::min(m, AngleDeg(h.b_from_a.rotation, o2.b_from_a.rotation));
+            if (m < kAgreeDeg) ++support, cost += m;
+          }
+          if (support > best_support || (support == best_support && cost < best_cost)) {
+            best_support = support, best_cost = cost, best = h.b_from_a;
+          }
+        }
+      // Refine: average the closest combination of every agreeing pose.
+      std::vector<Eigen::Quaterniond> qs;
+      Eigen::Vector3d tsum = Eigen::Vector3d::Zero();
+      for (const auto& hyps : per_pose) {
+        const Hyp* closest = nullptr;
+        double m = 1e9;
+        for (const auto& h : hyps) {
+          const double d = AngleDeg(best.rotation, h.b_from_a.rotation);
+          if (d < m) m = d, closest = &h;
+        }
+        if (closest && m < kAgreeDeg) {
+          qs.push_back(closest->b_from_a.rotation);
+          tsum += closest->b_from_a.translation;
+        }
+      }
+      PairEstimate pe;
+      pe.a = a;
+      pe.b = b;
+      pe.support = best_support;
+      pe.shared = static_cast<int>(shared.size());
+      pe.b_from_a = Rigid3d(MeanRotation(qs), tsum / static_cast<double>(qs.size()));
+      pe.ambiguous = best_support < 2;
+      pairs.push_back(pe);
+    }
+
+  // Maximum-support spanning tree from camera 0 (Prim).
+  std::vector<Rigid3d> cam_from_root(nc);
+  std::vector<bool> done(nc, false);
+  done[0] = true;
+  int num_done = 1;
+  while (num_done < nc) {
+    const PairEstimate* best = nullptr;
+    for (const auto& pe : pairs) {
+      if (done[pe.a] == done[pe.b]) continue;
+      if (!best || pe.support > best->support ||
+          (pe.support == best->support && pe.shared > best->shared))
+        best = &pe;
+    }
+    if (!best) break;
+    if (done[best->a]) {
+      cam_from_root[best->b] = best->b_from_a * cam_from_root[best->a];
+      done[best->b] = true;
+    } else {
+      cam_from_root[best->a] = best->b_from_a.Inverse() * cam_from_root[best->b];
+      done[best->a] = true;
+    }
+    if (best->ambiguous && warnings)
+      warnings->push_back("cameras '" + input.cameras[best->a].name + "' and '" +
+                          input.cameras[best->b].name +
+                          "' are linked through a single shared pose: their relative pose and "
+                          "the target's 180-degree labelling cannot be cross-checked; add poses "
+                          "seen by both");
+    ++num_done;
+  }
+  if (num_done < nc) {
+    std::string linked, unlinked;
+    for (int c = 0; c < nc; ++c) {
+      std::string& list = done[c] ? linked : unlinked;
+      list += (list.empty() ? "'" : ", '") + input.cameras[c].name + "'";
+    }
+    throw MakeError(input.origin, ": the pose graph does not connect all cameras: camera(s) ",
+                    unlinked, " share no detected target pose with camera(s) ", linked,
+                    ". Each camera needs at least one pose (better several) in which the target "
+                    "is detected by it and by another camera.");
+  }
+
+  // Per pose: target pose in the root frame and every camera's labels.
+  RigState state;
+  state.world_from_target.assign(np, Rigid3d());
+  state.pose_active.assign(np, false);
+  std::vector<Rigid3d> root_from_target(np);
+  std::vector<bool> drop(obs.size(), false);
+  for (int p = 0; p < np; ++p) {
+    if (anchor[p] >= nc) continue;
+    const int ka = obs_index[anchor[p]][p];
+    const Rigid3d root_from_a = cam_from_root[anchor[p]].Inverse();
+    double best_total = std::numeric_limits<double>::infinity();
+    std::vector<std::pair<int, const Candidate*>> best_choice;
+    Rigid3d best_pose;
+    for (const auto& ca : cands_id[ka]) {
+      const Rigid3d rt = root_from_a * ca.cam_from_target;
+      double total = ca.rms * 1e-3;  // tie-break by the anchor's PnP fit
+      std::vector<std::pair<int, const Candidate*>> choice;
+      for (int c = 0; c < nc; ++c) {
+        const int kb = obs_index[c][p];
+        if (kb < 0 || c == anchor[p]) continue;
+        const Candidate* bc = nullptr;
+        double m = 1e9;
+        for (const auto& cb : cands[kb]) {
+          const double d =
+              AngleDeg((cam_from_root[c].Inverse() * cb.cam_from_target).rotation, rt.rotation);
+          if (d < m) m = d, bc = &cb;
+        }
+        total += std::min(m, 30.0);
+        choice.emplace_back(kb, m < 5.0 ? bc : nullptr);
+      }
+      if (total < best_total) best_total = total, best_choice = choice, best_pose = rt;
+    }
+    if (cands_id[ka].empty()) {
+      drop[ka] = true;
+      continue;
+    }
+    std::vector<Eigen::Quaterniond> qs{best_pose.rotation};
+    Eigen::Vector3d tsum = best_pose.translation;
+    for (const auto& [kb, bc] : best_choice) {
+      if (!bc) {
+        drop[kb] = true;
+        if (warnings)
+          warnings->push_back("pose '" + input.poses[p] + "' in camera '" +
+                              input.cameras[obs[kb].camera].name +
+                              "': its view disagrees with the rig by more than 5 degrees; skipped");
+        continue;
+      }
+      // Relabel: new label i is the detection's point syms[sym][i].
+      std::vector<Eigen::Vector2d> relabelled(obs[kb].points.size());
+      for (size_t i = 0; i < relabelled.size(); ++i)
+        relabelled[i] = obs[kb].points[syms[bc->sym][i]];
+      obs[kb].points = relabelled;
+      const Rigid3d rt = cam_from_root[obs[kb].camera].Inverse() * bc->cam_from_target;
+      qs.push_back(rt.rotation);
+      tsum += rt.translation;
+    }
+    root_from_target[p] = Rigid3d(MeanRotation(qs), tsum / static_cast<double>(qs.size()));
+    state.pose_active[p] = true;
+  }
+  std::vector<TargetObservation> kept;
+  for (size_t k = 0; k < obs.size(); ++k)
+    if (!drop[k]) kept.push_back(obs[k]);
+  obs = kept;
+
+  if (!state.pose_active[reference_pose])
+    throw MakeError(input.origin, ": reference pose '", input.poses[reference_pose],
+                    "' has no usable view");
+  const Rigid3d target_r_from_root = root_from_target[reference_pose].Inverse();
+  for (int p = 0; p < np; ++p)
+    if (state.pose_active[p]) state.world_from_target[p] = target_r_from_root * root_from_target[p];
+  state.world_from_target[reference_pose] = Rigid3d();
+  state.reference_pose = reference_pose;
+  for (int c = 0; c < nc; ++c) {
+    const auto& ci = input.cameras[c];
+    state.cameras.push_back(Camera::Pinhole(ci.name, ci.width, ci.height, ci.nominal_focal_px,
+                                            0.5 * (ci.width - 1), 0.5 * (ci.height - 1),
+                                            cam_from_root[c] * root_from_target[reference_pose]));
+  }
+  return state;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The job
+
+CalibrationResult Calibrate(const CalibrationInput& input, const CalibrationOptions& options,
+                            const Progress& progress) {
+  options.Check();
+  const int nc = static_cast<int>(input.cameras.size());
+  const int np = static_cast<int>(input.poses.size());
+  const std::string& o = input.origin;
+  if (nc == 0) throw MakeError(o, ": no cameras");
+  for (const auto& c : input.cameras)
+    if (c.width <= 0 || c.height <= 0)
+      throw MakeError(o, ": camera '", c.name, "': image size unknown (no image was read)");
+  std::vector<std::vector<ViewStatus>> status = input.status;
+  if (status.empty()) {
+    status.assign(nc, std::vector<ViewStatus>(np, ViewStatus::kMissing));
+  }
+  for (const auto& ob : input.observations) {
+    if (ob.camera < 0 || ob.camera >= nc || ob.pose < 0 || ob.pose >= np ||
+        static_cast<int>(ob.points.size()) != input.target.NumPoints())
+      throw MakeError(o, ": malformed observation (camera ", ob.camera, ", pose ", ob.pose, ")");
+    status[ob.camera][ob.pose] = ViewStatus::kDetected;
+  }
+  // Every camera needs views.
+  for (int c = 0; c < nc; ++c) {
+    int det = 0, nf = 0;
+    for (int p = 0; p < np; ++p) {
+      det += status[c][p] == ViewStatus::kDetected;
+      nf += status[c][p] == ViewStatus::kNotFound;
+    }
+    if (det == 0) {
+      if (nf == 0)
+        throw MakeError(o, ": camera '", input.cameras[c].name, "': all ", np,
+                        " pose images are missing (folder '", input.cameras[c].folder,
+                        "'); every camera needs views of the target");
+      throw MakeError(o, ": camera '", input.cameras[c].name, "': the target was not found in any of its ",
+                      nf, " images; every camera needs detected views of the target");
+    }
+  }
+  // Reference pose.
+  int ref = options.reference_pose;
+  std::vector<int> seen(np, 0);
+  for (const auto& ob : input.observations) ++seen[ob.pose];
+  if (ref >= np) throw MakeError(o, ": reference pose ", ref, " out of range (", np, " poses)");
+  if (ref >= 0 && seen[ref] == 0)
+    throw MakeError(o, ": reference pose ", ref, " ('", input.poses[ref], "') was not detected by any camera");
+  if (ref < 0) {
+    ref = static_cast<int>(std::max_element(seen.begin(), seen.end()) - seen.begin());
+    for (int p = 0; p < np; ++p)
+      if (seen[p] == nc) {
+        ref = p;
+        break;
+      }
+  }
+
+  CalibrationResult result;
+  progress.Report(0, 3, "initialising");
+  std::vector<TargetObservation> obs = input.observations;
+  RigState state = InitializeRig(input, ref, &obs, &result.warnings);
+
+  progress.Report(1, 3, "bundle adjustment");
+  BundleAdjusterOptions ba;
+  ba.loss = options.loss;
+  ba.loss_scale_px = options.loss_scale_px;
+  ba.fix_intrinsics = options.fix_intrinsics;
+  ba.fix_distortion = options.fix_distortion;
+  ba.estimate_k2_k3 = options.estimate_k2_k3;
+  ba.estimate_tangential = options.estimate_tangential;
+  if (options.focal_prior_sigma_rel > 0) {
+    for (const auto& c : input.cameras) ba.focal_prior_nominal_px.push_back(c.nominal_focal_px);
+    // One σ for all: relative to the mean nominal focal length.
+    double mean = 0;
+    for (double f : ba.focal_prior_nominal_px) mean += f / nc;
+    ba.focal_prior_sigma_px = options.focal_prior_sigma_rel * mean;
+  }
+  ba.outlier_rounds = options.outlier_rounds;
+  ba.outlier_threshold_sigma = options.outlier_threshold_sigma;
+  ba.num_threads = options.num_threads;
+  ba.compute_covariance = options.compute_covariance;
+  result.adjustment = AdjustBundle(input.target, obs, ba, &state);
+  progress.Report(2, 3, "report");
+
+  // Gravity: smallest rotation taking it to −Z.
+  Eigen::Vector3d g = input.gravity.normalized();
+  if (input.gravity_frame != "target") {
+    for (int c = 0; c < nc; ++c)
+      if (input.cameras[c].name == input.gravity_frame)
+        g = state.cameras[c].cam_from_world.rotation.conjugate() * g;
+  }
+  const Eigen::Quaterniond align = Eigen::Quaterniond::FromTwoVectors(g, Eigen::Vector3d(0, 0, -1));
+  const Rigid3d world_from_old(align, Eigen::Vector3d::Zero());
+  for (auto& cam : state.cameras) cam.cam_from_world = cam.cam_from_world * world_from_old.Inverse();
+  for (auto& wt : state.world_from_target) wt = world_from_old * wt;
+
+  result.rig.cameras = state.cameras;
+  result.rig.gravity_W = Eigen::Vector3d(0, 0, -1);
+  result.world_from_target = state.world_from_target;
+  result.reference_pose = ref;
+  result.world_from_reference_target = align;
+
+  // Statistics.
+  const auto model = input.target.ModelPoints();
+  result.cameras.resize(nc);
+  result.poses.resize(np);
+  std::vector<double> cam_ss(nc, 0), pose_ss(np, 0);
+  std::vector<long> pose_n(np, 0);
+  for (int c = 0; c < nc; ++c) {
+    result.cameras[c].name = input.cameras[c].name;
+    if (result.adjustment.covariance_ok && c < static_cast<int>(result.adjustment.sigma.size())) {
+      result.cameras[c].sigma = result.adjustment.sigma[c];
+      result.cameras[c].sigma_ok = true;
+    }
+  }
+  for (int p = 0; p < np; ++p) {
+    auto& pr = result.poses[p];
+    pr.name = input.poses[p];
+    for (int c = 0; c < nc; ++c) {
+      if (status[c][p] == ViewStatus::kDetected) pr.seen_by.push_back(input.cameras[c].name);
+      if (status[c][p] == ViewStatus::kNotFound) pr.not_found.push_back(input.cameras[c].name);
+      if (status[c][p] == ViewStatus::kMissing) pr.missing.push_back(input.cameras[c].name);
+    }
+  }
+  for (const auto& ob : obs) {
+    auto& cr = result.cameras[ob.camera];
+    auto& pr = result.poses[ob.pose];
+    ++cr.views;
+    pr.used = true;
+    for (size_t i = 0; i < ob.points.size(); ++i) {
+      if (!ob.inlier.empty() && !ob.inlier[i]) {
+        ++cr.outliers;
+        continue;
+      }
+      const double r2 = (state.cameras[ob.camera].Project(state.world_from_target[ob.pose] *
+                                                          model[i]) - ob.points[i]).squaredNorm();
+      cam_ss[ob.camera] += r2;
+      pose_ss[ob.pose] += r2;
+      ++cr.points;
+      ++pose_n[ob.pose];
+      cr.max_px = std::max(cr.max_px, std::sqrt(r2));
+      pr.max_px = std::max(pr.max_px, std::sqrt(r2));
+    }
+  }
+  for (int c = 0; c < nc; ++c)
+    if (result.cameras[c].points)
+      result.cameras[c].rms_px = std::sqrt(cam_ss[c] / (2.0 * result.cameras[c].points));
+  for (int p = 0; p < np; ++p)
+    if (pose_n[p]) result.poses[p].rms_px = std::sqrt(pose_ss[p] / (2.0 * pose_n[p]));
+
+  // 3-D check: triangulate every corner seen (as inlier) by >= 2 cameras; neighbour distances.
+  double all_ss = 0;
+  long all_n = 0;
+  for (int p = 0; p < np; ++p) {
+    std::vector<std::vector<PointObservation>> per_point(model.size());
+    for (const auto& ob : obs) {
+      if (ob.pose != p) continue;
+      for (size_t i = 0; i < ob.points.size(); ++i)
+        if (ob.inlier.empty() || ob.inlier[i])
+          per_point[i].push_back({&result.rig.cameras[ob.camera], ob.points[i]});
+    }
+    std::vector<std::optional<Eigen::Vector3d>> xyz(model.size());
+    for (size_t i = 0; i < model.size(); ++i)
+      if (per_point[i].size() >= 2) xyz[i] = TriangulatePoint(per_point[i]).point_W;
+    auto& pr = result.poses[p];
+    double ss = 0;
+    for (const auto& nb : input.target.NeighbourPairs()) {
+      if (!xyz[nb.a] || !xyz[nb.b]) continue;
+      const double e_um = 1000.0 * ((*xyz[nb.a] - *xyz[nb.b]).norm() - nb.distance_mm);
+      ss += e_um * e_um;
+      ++pr.pitch_pairs;
+      pr.pitch_max_um = std::max(pr.pitch_max_um, std::abs(e_um));
+    }
+    if (pr.pitch_pairs) pr.pitch_rms_um = std::sqrt(ss / pr.pitch_pairs);
+    all_ss += ss;
+    all_n += pr.pitch_pairs;
+    result.pitch_max_um = std::max(result.pitch_max_um, pr.pitch_max_um);
+  }
+  if (all_n) result.pitch_rms_um = std::sqrt(all_ss / all_n);
+  for (int p = 0; p < np; ++p)
+    if (!result.poses[p].used && !result.poses[p].seen_by.empty())
+      result.warnings.push_back("pose '" + input.poses[p] + "' was detected but not used");
+  result.observations = obs;
+  progress.Report(3, 3, "done");
+  return result;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Report
+
+namespace {
+nlohmann::json NumOrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+}  // namespace
+
+nlohmann::json CalibrationResult::ReportJson() const {
+  static const char* kNames[kNumIntrinsics] = {"fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"};
+  nlohmann::json cams = nlohmann::json::array();
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    const auto& cr = cameras[c];
+    const auto& cam = rig.cameras[c];
+    nlohmann::json params, sig;
+    for (int k = 0; k < kNumIntrinsics; ++k) {
+      params[kNames[k]] = cam.intrinsics[k];
+      sig[kNames[k]] = cr.sigma_ok ? NumOrNull(cr.sigma.intrinsics[k]) : nlohmann::json();
+    }
+    cams.push_back({{"name", cr.name},
+                    {"views", cr.views},
+                    {"points", cr.points},
+                    {"outliers", cr.outliers},
+                    {"rms_px", cr.rms_px},
+                    {"max_px", cr.max_px},
+                    {"intrinsics", params},
+                    {"intrinsics_sigma", sig},
+                    {"rotation_sigma_deg", cr.sigma_ok ? Vec3ToJson(cr.sigma.rotation_deg) : nlohmann::json()},
+                    {"translation_sigma_mm", cr.sigma_ok ? Vec3ToJson(cr.sigma.translation_mm) : nlohmann::json()},
+                    {"camera", cam.ToJson()}});
+  }
+  nlohmann::json poses_j = nlohmann::json::array();
+  for (size_t p = 0; p < poses.size(); ++p) {
+    const auto& pr = poses[p];
+    nlohmann::json pj = {{"name", pr.name},       {"seen_by", pr.seen_by},
+                         {"not_found", pr.not_found}, {"missing", pr.missing},
+                         {"used", pr.used},       {"rms_px", pr.rms_px},
+                         {"max_px", pr.max_px},   {"pitch_pairs", pr.pitch_pairs},
+                         {"pitch_rms_um", pr.pitch_rms_um}, {"pitch_max_um", pr.pitch_max_um}};
+    if (pr.used) {
+      pj["world_from_target"] = {{"rotation_wxyz", ToJsonWxyz(world_from_target[p].rotation)},
+                                 {"translation_mm", Vec3ToJson(world_from_target[p].translation)}};
+    }
+    poses_j.push_back(pj);
+  }
+  return {{"format", "wingbeat-calibration-report"},
+          {"version", 1},
+          {"rms_definition", "per-coordinate RMS: sqrt(sum(du^2 + dv^2) / (2 N)) over inliers"},
+          {"reference_pose", poses.empty() ? "" : poses[reference_pose].name},
+          {"world_from_reference_target_wxyz", ToJsonWxyz(world_from_reference_target)},
+          {"initial_rms_px", adjustment.initial_rms_px},
+          {"final_rms_px", adjustment.final_rms_px},
+          {"outliers", adjustment.num_outliers},
+          {"iterations", adjustment.iterations},
+          {"converged", adjustment.converged},
+          {"covariance", adjustment.covariance_note},
+          {"pitch_check", {{"rms_um", pitch_rms_um}, {"max_um", pitch_max_um}}},
+          {"warnings", warnings},
+          {"cameras", cams},
+          {"poses", poses_j}};
+}
+
+std::string CalibrationResult::ReportTable() const {
+  std::ostringstream out;
+  char buf[512];
+  out << "Target views (x = detected, . = not found, - = no image)\n";
+  std::snprintf(buf, sizeof buf, "  %-16s", "pose");
+  out << buf;
+  for (const auto& c : cameras) {
+    std::snprintf(buf, sizeof buf, " %8s", c.name.c_str());
+    out << buf;
+  }
+  out << "   rms px   max px  pitch rms um  max um\n";
+  for (size_t p = 0; p < poses.size(); ++p) {
+    const auto& pr = poses[p];
+    std::snprintf(buf, sizeof buf, "  %-16s", pr.name.c_str());
+    out << buf;
+    for (const auto& c : cameras) {
+      const char* m = "-";
+      for (const auto& s : pr.seen_by) m = s == c.name ? "x" : m;
+      for (const auto& s : pr.not_found) m = s == c.name ? "." : m;
+      std::snprintf(buf, sizeof buf, " %8s", m);
+      out << buf;
+    }
+    if (pr.used) {
+      std::snprintf(buf, sizeof buf, " %8.3f %8.3f %13.3f %7.3f%s\n", pr.rms_px, pr.max_px,
+                    pr.pitch_rms_um, pr.pitch_max_um,
+                    static_cast<int>(p) == reference_pose ? "  (reference)" : "");
+      out << buf;
+    } else {
+      out << "   (skipped)\n";
+    }
+  }
+  out << "\nCameras\n";
+  std::snprintf(buf, sizeof buf, "  %-8s %5s %6s %5s %8s %8s %12s %10s %10s %10s %12s\n", "camera",
+                "views", "points", "outl", "rms px", "max px", "f px", "+-", "cx", "cy", "k1");
+  out << buf;
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    const auto& cr = cameras[c];
+    const auto& k = rig.cameras[c].intrinsics;
+    std::snprintf(buf, sizeof buf, "  %-8s %5d %6d %5d %8.3f %8.3f %12.1f %10.1f %10.1f %10.1f %12.4g\n",
+                  cr.name.c_str(), cr.views, cr.points, cr.outliers, cr.rms_px, cr.max_px,
+                  0.5 * (k[kFx] + k[kFy]), cr.sigma_ok ? cr.sigma.intrinsics[kFx] : NAN, k[kCx],
+                  k[kCy], k[kK1]);
+    out << buf;
+  }
+  std::snprintf(buf, sizeof buf,
+                "\nRMS %.3f px (initial %.3f), %d outliers dropped; 3-D pitch check RMS %.3f um, "
+                "max %.3f um; covariance: %s\n",
+                adjustment.final_rms_px, adjustment.initial_rms_px, adjustment.num_outliers,
+                pitch_rms_um, pitch_max_um, adjustment.covariance_note.c_str());
+  out << buf;
+  for (const auto& w : warnings) out << "warning: " << w << "\n";
+  return out.str();
+}
+
+}  // namespace wingbeat

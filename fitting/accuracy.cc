@@ -1,0 +1,80 @@
+#include "fitting/accuracy.h"
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+namespace wingbeat::fitting {
+
+FitAccuracy CompareWithTruth(const KinematicSeries& fit, const KinematicSeries& truth) {
+  std::map<int, size_t> truth_index;
+  for (size_t i = 0; i < truth.frames.size(); ++i) truth_index[truth.frames[i].frame] = i;
+  FitAccuracy a;
+  double s_phi = 0, s_theta = 0, s_psi = 0, s_dm = 0, s_pos = 0, s_axis = 0;
+  int wings = 0;
+  for (size_t i = 0; i < fit.frames.size(); ++i) {
+    const FrameKinematics& f = fit.frames[i];
+    if (!f.valid) {
+      ++a.frames_flagged;
+      continue;
+    }
+    const auto it = truth_index.find(f.frame);
+    if (it == truth_index.end()) continue;
+    const FrameKinematics& t = truth.frames[it->second];
+    ++a.frames_compared;
+    s_pos += (f.world_from_body.translation - t.world_from_body.translation).squaredNorm();
+    const double axis_cos = f.world_from_body.RotationMatrix().col(0).dot(
+        t.world_from_body.RotationMatrix().col(0));
+    s_axis += std::pow(RadToDeg(std::acos(std::min(1.0, axis_cos))), 2);
+    // The fit's wing axes, from its own insect frame into the truth's stroke-plane angles.
+    const Eigen::Matrix3d fit_world_from_insect = fit.WorldFromInsect(i);
+    const Eigen::Matrix3d truth_insect_from_world = truth.WorldFromInsect(it->second).transpose();
+    double worst = 0;
+    for (Side side : {Side::kRight, Side::kLeft}) {
+      const WingAxes<double> ax = fit.AxesInInsect(i, side);
+      const WingAngles<double> got = WingAnglesFromAxesInInsect<double>(
+          truth_insect_from_world * fit_world_from_insect * ax.e_r,
+          truth_insect_from_world * fit_world_from_insect * ax.e_c, truth.beta_ref, side);
+      const WingFrame& tw = t.Wing(side);
+      const double dphi = RadToDeg(got.phi - tw.phi);
+      const double dtheta = RadToDeg(got.theta - tw.theta);
+      const double dpsi = RadToDeg(UnwrapNear(got.psi, tw.psi) - tw.psi);
+      const double ddm = (f.Wing(side).d_max_mm - tw.d_max_mm) / truth.wing_length_mm;
+      s_phi += dphi * dphi;
+      s_theta += dtheta * dtheta;
+      s_psi += dpsi * dpsi;
+      s_dm += ddm * ddm;
+      ++wings;
+      worst = std::max({worst, std::abs(dphi), std::abs(dtheta), std::abs(dpsi)});
+    }
+    a.max_angle_error_deg = std::max(a.max_angle_error_deg, worst);
+    if (worst > 10) ++a.frames_over_10deg;
+  }
+  if (wings > 0) {
+    a.rms_phi_deg = std::sqrt(s_phi / wings);
+    a.rms_theta_deg = std::sqrt(s_theta / wings);
+    a.rms_psi_deg = std::sqrt(s_psi / wings);
+    a.rms_dm_over_r = std::sqrt(s_dm / wings);
+  }
+  if (a.frames_compared > 0) {
+    a.rms_body_position_um = 1000 * std::sqrt(s_pos / a.frames_compared);
+    a.rms_body_angle_deg = std::sqrt(s_axis / a.frames_compared);
+  }
+  return a;
+}
+
+std::string FitAccuracy::Table() const {
+  char buf[768];
+  std::snprintf(buf, sizeof(buf),
+                "accuracy against truth (%d frames compared, %d flagged)\n"
+                "  RMS error   phi %.2f deg   theta %.2f deg   psi %.2f deg   d_m/R %.4f\n"
+                "              body position %.1f um   body axis %.2f deg\n"
+                "  worst angle error %.1f deg; %d frames with an error > 10 deg\n"
+                "  targets     phi <= 1, theta <= 1, psi <= 2 deg, d_m/R <= 0.01, body <= 5 um, <= 1 deg\n",
+                frames_compared, frames_flagged, rms_phi_deg, rms_theta_deg, rms_psi_deg,
+                rms_dm_over_r, rms_body_position_um, rms_body_angle_deg, max_angle_error_deg,
+                frames_over_10deg);
+  return buf;
+}
+
+}  // namespace wingbeat::fitting

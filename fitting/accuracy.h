@@ -1,0 +1,25 @@
+#pragma once
+// Accuracy of fitted kinematics against ground truth (a synthetic recording's truth), frame by
+// frame on the frames both have, with the wing angles of both compared relative to the truth's
+// stroke plane.
+
+#include <string>
+
+#include "core/kinematic_series.h"
+
+namespace wingbeat::fitting {
+
+struct FitAccuracy {
+  int frames_compared = 0;  // valid fitted frames that the truth also has
+  int frames_flagged = 0;   // fitted frames marked invalid
+  double rms_phi_deg = 0, rms_theta_deg = 0, rms_psi_deg = 0, rms_dm_over_r = 0;
+  double max_angle_error_deg = 0;  // worst of φ, θ, ψ over all valid frames and both wings
+  int frames_over_10deg = 0;       // valid frames with any angle error > 10°
+  double rms_body_position_um = 0;
+  double rms_body_angle_deg = 0;   // long-axis direction error
+  std::string Table() const;
+};
+
+FitAccuracy CompareWithTruth(const KinematicSeries& fit, const KinematicSeries& truth);
+
+}  // namespace wingbeat::fitting

@@ -1,0 +1,256 @@
+#include "fitting/fit_batch.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/json_io.h"
+#include "core/wingbeats.h"
+
+namespace wingbeat::fitting {
+namespace {
+
+double MeanOverlap(const FrameFitResult& r) {
+  if (r.overlap.empty()) return 0;
+  double s = 0;
+  for (double v : r.overlap) s += v;
+  return s / r.overlap.size();
+}
+
+// Orders the calibrated cameras like the recording's and checks their image sizes.
+CameraRig MatchRigToRecording(const CameraRig& rig, const Recording& rec) {
+  CameraRig out;
+  out.gravity_W = rig.gravity_W;
+  for (int c = 0; c < rec.NumCameras(); ++c) {
+    const RecordingCamera& rc = rec.camera(c);
+    const Camera* match = nullptr;
+    for (const auto& cam : rig.cameras)
+      if (cam.name == rc.name) match = &cam;
+    if (!match) {
+      if (static_cast<int>(rig.cameras.size()) != rec.NumCameras())
+        throw MakeError("fit: the calibration has no camera named '", rc.name, "'");
+      match = &rig.cameras[c];  // unnamed match: same order
+    }
+    if (match->width != rc.source.width || match->height != rc.source.height)
+      throw MakeError("fit: camera '", rc.name, "' records ", rc.source.width, "×",
+                      rc.source.height, " frames but was calibrated at ", match->width, "×",
+                      match->height);
+    out.cameras.push_back(*match);
+  }
+  return out;
+}
+
+}  // namespace
+
+void FitBatchOptions::Check() const {
+  frame.Check();
+  silhouette.Check();
+  if (first_frame && end_frame && *end_frame <= *first_frame)
+    throw MakeError("fit: the frame range is empty (end ≤ first)");
+  if (checkpoint_every < 1) throw MakeError("fit: checkpoint_every must be ≥ 1");
+  if (threads < 1) throw MakeError("fit: threads must be ≥ 1");
+}
+
+ModelParameters PredictNext(const ModelParameters& last, const ModelParameters* before_last,
+                            double damping) {
+  if (!before_last) return last;
+  ModelParameters p = last;
+  auto quat = [](const std::array<double, 4>& q) {
+    return Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized();
+  };
+  auto store = [](const Eigen::Quaterniond& q, std::array<double, 4>* out) {
+    *out = {q.x(), q.y(), q.z(), q.w()};
+  };
+  auto extrapolate = [&](const std::array<double, 4>& a, const std::array<double, 4>& b) {
+    const Eigen::Quaterniond qa = quat(a), qb = quat(b);
+    Eigen::AngleAxisd step(qa * qb.conjugate());
+    step.angle() *= damping;
+    return Eigen::Quaterniond(step) * qa;
+  };
+  store(extrapolate(last.body_rotation, before_last->body_rotation), &p.body_rotation);
+  for (int k = 0; k < 3; ++k)
+    p.body_translation[k] +=
+        damping * (last.body_translation[k] - before_last->body_translation[k]);
+  for (int w = 0; w < 2; ++w) {
+    store(extrapolate(last.wing_rotation[w], before_last->wing_rotation[w]), &p.wing_rotation[w]);
+    p.wing_bend[w] += damping * (last.wing_bend[w] - before_last->wing_bend[w]);
+  }
+  return p;
+}
+
+FrameKinematics LoadInitialGuess(const std::filesystem::path& path, double* beta_ref,
+                                 double wing_length_mm) {
+  const nlohmann::json j = ReadJsonFile(path);
+  if (j.value("format", std::string()) == "wingbeat-kinematics") {
+    const KinematicSeries s = KinematicSeries::FromJson(j, path.string());
+    if (s.frames.empty()) throw MakeError(path.string(), ": holds no frames");
+    *beta_ref = s.beta_ref;
+    return s.frames.front();
+  }
+  // A single frame: wrap it as a one-frame series so the same reader checks every field.
+  nlohmann::json wrapped = {{"format", "wingbeat-kinematics"},
+                            {"stroke_plane_ref_deg", j.value("stroke_plane_ref_deg", 0.0)},
+                            {"gravity_W", {0, 0, -1}},
+                            {"frame_rate_hz", 1},
+                            {"wing_length_mm", wing_length_mm},
+                            {"frames", nlohmann::json::array({j})}};
+  wrapped["frames"][0]["frame"] = j.value("frame", 0);
+  wrapped["frames"][0]["time_s"] = j.value("time_s", 0.0);
+  const KinematicSeries s = KinematicSeries::FromJson(wrapped, path.string());
+  *beta_ref = s.beta_ref;
+  return s.frames.front();
+}
+
+FitBatch::FitBatch(Recording* recording, CameraRig rig, Morphology morphology,
+                   FitBatchOptions options)
+    : recording_(recording),
+      options_(options),
+      fitter_(MatchRigToRecording(rig, *recording), morphology, options.frame) {
+  options_.Check();
+  if (recording_->FrameRateHz() <= 0)
+    throw MakeError(recording_->Manifest().manifest_path.string(),
+                    ": no frame rate (set frame_rate_hz per camera): times are needed");
+  EstimateBackgrounds();
+}
+
+void FitBatch::EstimateBackgrounds() {
+  const int begin = recording_->SyncBegin(), end = recording_->SyncEnd();
+  const int n = std::min(options_.silhouette.background_frames, end - begin);
+  if (n < 3)
+    throw MakeError(recording_->Manifest().manifest_path.string(), ": only ", end - begin,
+                    " synchronized frames; the background model needs at least 3");
+  std::vector<std::vector<cv::Mat>> frames(recording_->NumCameras());
+  for (int i = 0; i < n; ++i) {
+    const int k = begin + static_cast<int>((static_cast<long long>(i) * (end - begin - 1)) / std::max(1, n - 1));
+    for (int c = 0; c < recording_->NumCameras(); ++c)
+      frames[c].push_back(ToUnitFloat(recording_->Read(c, k), recording_->camera(c).bit_depth));
+  }
+  backgrounds_.clear();
+  for (auto& f : frames) backgrounds_.push_back(BackgroundModel::Estimate(f, options_.silhouette));
+}
+
+std::vector<Silhouette> FitBatch::Silhouettes(int k, const ModelParameters* predicted) {
+  const int n = recording_->NumCameras();
+  std::vector<cv::Mat> frames(n);
+  for (int c = 0; c < n; ++c) {
+    frames[c] = ToUnitFloat(recording_->Read(c, k), recording_->camera(c).bit_depth);
+    if (frames[c].empty())
+      throw MakeError("fit: camera '", recording_->camera(c).name, "' frame ", k, " is empty");
+  }
+  std::vector<Silhouette> views(n);
+#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
+  for (int c = 0; c < n; ++c) {
+    const cv::Rect roi = predicted ? fitter_.RoiFor(*predicted, c)
+                                   : DarkRegion(frames[c], backgrounds_[c], options_.silhouette,
+                                                options_.frame.roi_margin_px);
+    views[c] = MakeSilhouette(frames[c], backgrounds_[c], options_.silhouette,
+                              roi.empty() ? cv::Rect(0, 0, 1, 1) : roi);
+  }
+  return views;
+}
+
+KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesystem::path& output,
+                              const Progress& progress) {
+  const RecordingManifest& manifest = recording_->Manifest();
+  const Eigen::Vector3d up = -manifest.gravity_W.normalized();
+  const double beta = DegToRad(options_.beta_ref_deg);
+  const double fps = recording_->FrameRateHz();
+  KinematicSeries series;
+  series.source = "fit";
+  series.recording = manifest.manifest_path.string();
+  series.beta_ref = beta;
+  series.gravity_W = manifest.gravity_W;
+  series.frame_rate_hz = fps;
+  series.wing_length_mm = fitter_.morphology().wing.WingLength();
+
+  const int first = options_.first_frame.value_or(recording_->SyncBegin());
+  const int end = std::min(options_.end_frame.value_or(recording_->SyncEnd()), recording_->SyncEnd());
+  if (first < recording_->SyncBegin() || first >= end)
+    throw MakeError("fit: first frame ", first, " is outside the synchronized range [",
+                    recording_->SyncBegin(), ", ", recording_->SyncEnd(), ")");
+
+  std::vector<ModelParameters> history;  // valid fits, newest last
+  int start = first;
+  if (options_.resume && std::filesystem::exists(output)) {
+    series = KinematicSeries::Load(output);
+    if (!series.frames.empty()) {
+      start = series.frames.back().frame + 1;
+      for (const auto& f : series.frames)
+        if (f.valid) history.push_back(ModelParameters::FromFrame(f, series.beta_ref, up));
+    }
+  }
+  ModelParameters start_params = ModelParameters::FromFrame(initial, beta, up);
+  double psi_ref[2] = {initial.wings[0].psi, initial.wings[1].psi};
+  if (!series.frames.empty())
+    for (int w = 0; w < 2; ++w) psi_ref[w] = series.frames.back().wings[w].psi;
+
+  const long total = end - start;
+  for (int k = start; k < end; ++k) {
+    if (progress.StopRequested()) break;
+    const ModelParameters predicted =
+        history.empty() ? start_params
+                        : PredictNext(history.back(),
+                                      history.size() > 1 ? &history[history.size() - 2] : nullptr);
+    const std::vector<Silhouette> views = Silhouettes(k, &predicted);
+    FrameFitResult best = fitter_.Fit(views, predicted, &predicted);
+    if (!best.flag.empty() && best.flag.rfind("camera_sees_nothing", 0) != 0) {
+      // Alternative starts: the previous pose, and each wing's pitch mirrored (ψ → π − ψ).
+      std::vector<ModelParameters> starts;
+      if (!history.empty()) starts.push_back(history.back());
+      FrameKinematics pf;
+      predicted.ToFrame(beta, up, &pf);
+      for (int w = 0; w < 2; ++w) {
+        FrameKinematics flipped = pf;
+        flipped.wings[w].psi = kPi - pf.wings[w].psi;
+        starts.push_back(ModelParameters::FromFrame(flipped, beta, up));
+      }
+      for (const auto& s : starts) {
+        FrameFitResult r = fitter_.Fit(views, s, &s);
+        if (MeanOverlap(r) > MeanOverlap(best)) best = r;
+      }
+    }
+    FrameKinematics f;
+    f.frame = k;
+    f.time_s = k / fps;
+    best.parameters.ToFrame(beta, up, &f, psi_ref);
+    f.flag = best.flag;
+    f.valid = best.flag.empty();
+    for (auto& w : f.wings) w.valid = f.valid;
+    f.cost = best.cost;
+    f.overlap_per_view = best.overlap;
+    series.frames.push_back(f);
+    if (f.valid) {
+      history.push_back(best.parameters);
+      if (history.size() > 3) history.erase(history.begin());
+      for (int w = 0; w < 2; ++w) psi_ref[w] = f.wings[w].psi;
+    }
+    progress.Report(k - start + 1, total, "fitting");
+    if ((k - start + 1) % options_.checkpoint_every == 0) series.Save(output);
+
+    // Enough wingbeats? Count complete ones in the right wing's φ so far.
+    if (options_.wingbeats > 0 && !options_.end_frame && (k - first) % 10 == 9) {
+      std::vector<double> t, phi;
+      for (const auto& fr : series.frames) {
+        t.push_back(fr.time_s);
+        phi.push_back(fr.valid ? fr.wings[0].phi : NAN);
+      }
+      try {
+        const auto beats = SegmentWingbeats(t, phi);
+        if (static_cast<int>(beats.size()) >= options_.wingbeats &&
+            f.time_s > beats[options_.wingbeats - 1].t_end + 3.0 / fps)
+          break;
+      } catch (const Error&) {
+        // Too few frames yet to find a frequency: keep fitting.
+      }
+    }
+  }
+  series.Save(output);
+  std::filesystem::path csv = output;
+  csv.replace_extension(".csv");
+  series.SaveCsv(csv);
+  return series;
+}
+
+}  // namespace wingbeat::fitting

@@ -1,0 +1,69 @@
+#pragma once
+// Headless fitting of a frame range (or a number of wingbeats) of a recording, frame after
+// frame: each frame starts from a motion prediction of the previous fits; a frame that fits
+// badly is retried from alternative starts (the previous pose, ψ → 180° − ψ per wing) and the
+// best is kept; frames that still fit badly are flagged, never faked. Resumable: the results
+// file is written every `checkpoint_every` frames, and a rerun with `resume` continues from it.
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "calib/camera.h"
+#include "core/kinematic_series.h"
+#include "core/morphology.h"
+#include "core/progress.h"
+#include "core/recording.h"
+#include "fitting/frame_fitter.h"
+#include "fitting/silhouette.h"
+
+namespace wingbeat::fitting {
+
+struct FitBatchOptions {
+  FrameFitterOptions frame;
+  SilhouetteOptions silhouette;
+  std::optional<int> first_frame;   // default: the recording's first synchronized frame
+  std::optional<int> end_frame;     // exclusive; default: as many as `wingbeats` need
+  int wingbeats = 6;                // stop after this many complete wingbeats (≤ 0: all frames)
+  double beta_ref_deg = 0;          // stroke plane the stored angles refer to
+  int checkpoint_every = 20;
+  int threads = 2;
+  bool resume = false;
+  void Check() const;
+};
+
+class FitBatch {
+ public:
+  FitBatch(Recording* recording, CameraRig rig, Morphology morphology, FitBatchOptions options);
+
+  // `initial`: the pose of the first frame (from a guess file, the GUI, or AutoInitialize).
+  // Writes `output` (JSON; a CSV beside it at the end). Returns the series.
+  KinematicSeries Run(const FrameKinematics& initial, const std::filesystem::path& output,
+                      const Progress& progress = {});
+
+  // The silhouettes of synchronized frame k, each around the predicted model's projection.
+  std::vector<Silhouette> Silhouettes(int k, const ModelParameters* predicted);
+  FrameFitter& fitter() { return fitter_; }
+  const std::vector<BackgroundModel>& backgrounds() const { return backgrounds_; }
+
+ private:
+  void EstimateBackgrounds();
+
+  Recording* recording_;
+  FitBatchOptions options_;
+  FrameFitter fitter_;
+  std::vector<BackgroundModel> backgrounds_;
+  int bit_depth_check_ = 0;
+};
+
+// Reads an initial guess: a kinematics file's first frame (fits.json / a truth file in the
+// same format) or a single frame object {"body": …, "wings": …} as written in fits.json.
+FrameKinematics LoadInitialGuess(const std::filesystem::path& path, double* beta_ref,
+                                 double wing_length_mm);
+
+// Constant-velocity prediction from the two latest fits (damped), in parameter space.
+ModelParameters PredictNext(const ModelParameters& last, const ModelParameters* before_last,
+                            double damping = 0.9);
+
+}  // namespace wingbeat::fitting

@@ -1,0 +1,394 @@
+#include "fitting/frame_fitter.h"
+
+#include <cmath>
+#include <memory>
+
+#include <ceres/ceres.h>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "fitting/cost_functions/body_collision_cost.h"
+#include "fitting/cost_functions/body_contour_cost.h"
+#include "fitting/cost_functions/image_field.h"
+#include "fitting/cost_functions/motion_prior_cost.h"
+#include "fitting/cost_functions/silhouette_edge_cost.h"
+#include "fitting/cost_functions/wing_interior_cost.h"
+#include "fitting/cost_functions/wing_outline_cost.h"
+
+namespace wingbeat::fitting {
+namespace {
+
+constexpr int kProjectedContourPoints = 32;
+
+// The sphere-frame axis least aligned with the direction to the camera: a stable basis for the
+// contour circle (EllipsoidContourPoint).
+Eigen::Vector3d HelperAxis(const ModelParameters& p, const Ellipsoid& e, const Camera& camera) {
+  const Rigid3d body = p.WorldFromBody();
+  const Eigen::Matrix3d axes = body.RotationMatrix() * e.body_from_ellipsoid.toRotationMatrix();
+  Eigen::Vector3d o = axes.transpose() * (camera.CenterInWorld() - body * e.center_b);
+  o = o.cwiseQuotient(e.semi_axes).normalized();
+  int k = 0;
+  o.cwiseAbs().minCoeff(&k);
+  return Eigen::Vector3d::Unit(k);
+}
+
+cv::Point2f ToPoint(const Eigen::Vector2d& px) {
+  return {static_cast<float>(px.x()), static_cast<float>(px.y())};
+}
+
+// Hidden behind another part: deeper inside its outline than `margin_px`. A point within the
+// margin still lies on the union's boundary (wings pressed together at the clap, a wing edge
+// along the body), so it still tells where the silhouette's edge is.
+bool Hidden(const std::vector<cv::Point2f>& polygon, const cv::Point2f& p, double margin_px) {
+  return polygon.size() >= 3 && cv::pointPolygonTest(polygon, p, true) > margin_px;
+}
+
+}  // namespace
+
+void FrameFitterOptions::Check() const {
+  if (outline_points < 8 || span_stations < 2 || chord_stations < 1 || body_contour_points < 8)
+    throw MakeError("fit options: too few model samples");
+  if (!(robust_px > 0)) throw MakeError("fit options: robust_px must be positive");
+  if (max_iterations < 1 || outer_passes < 1) throw MakeError("fit options: iterations ≥ 1");
+  if (!(prior_body_rotation_deg > 0 && prior_body_translation_mm > 0 &&
+        prior_wing_rotation_deg > 0 && prior_bend_over_r > 0))
+    throw MakeError("fit options: prior sigmas must be positive");
+  if (!(min_overlap >= 0 && min_overlap <= 1)) throw MakeError("fit options: min_overlap in [0, 1]");
+}
+
+cv::Rect ProjectedModel::BoundingBox() const {
+  std::vector<cv::Point2f> all;
+  for (const auto& part : body_parts) all.insert(all.end(), part.begin(), part.end());
+  for (const auto& w : wings) all.insert(all.end(), w.begin(), w.end());
+  if (all.empty()) return {};
+  return cv::boundingRect(all);
+}
+
+FrameFitter::FrameFitter(const CameraRig& rig, const Morphology& morphology,
+                         FrameFitterOptions options)
+    : rig_(rig), morphology_(morphology), options_(options) {
+  options_.Check();
+  if (rig_.cameras.empty()) throw MakeError("fit: the calibration has no cameras");
+  if (morphology_.body.ellipsoids.empty())
+    throw MakeError("fit: the morphology has no body ellipsoids to fit");
+  samples_ = SamplePlanform(morphology_.wing, options_.outline_points, options_.span_stations,
+                            options_.chord_stations);
+  for (const auto& s : samples_.outline) {
+    double lo, hi;
+    leading_.push_back(morphology_.wing.ChordAt(s.x(), &lo, &hi) && s.y() < 0.5 * (lo + hi));
+  }
+}
+
+ProjectedModel FrameFitter::Project(const ModelParameters& p, int view) const {
+  const Camera& cam = rig_.cameras.at(view);
+  ProjectedModel m;
+  const Rigid3d body = p.WorldFromBody();
+  for (const Ellipsoid& e : morphology_.body.ellipsoids) {
+    const Eigen::Vector3d helper = HelperAxis(p, e, cam);
+    std::vector<cv::Point2f> pts;
+    for (int k = 0; k < kProjectedContourPoints; ++k) {
+      const Eigen::Vector3d x = EllipsoidContourPoint(
+          p.body_rotation.data(), p.body_translation.data(), e, cam.CenterInWorld(),
+          2 * kPi * k / kProjectedContourPoints, helper);
+      pts.push_back(ToPoint(cam.Project(x)));
+    }
+    std::vector<cv::Point2f> hull;
+    cv::convexHull(pts, hull);
+    m.body_parts.push_back(hull);
+  }
+  const double r = morphology_.wing.WingLength();
+  for (Side side : {Side::kRight, Side::kLeft}) {
+    const int w = WingIndex(side);
+    const Eigen::Vector3d hinge =
+        side == Side::kRight ? morphology_.body.right_hinge_b : morphology_.body.left_hinge_b;
+    const Eigen::Vector3d base = body * hinge;
+    auto world = [&](double xi, double eta) {
+      return WingPointInWorld(base, p.wing_rotation[w].data(), &p.wing_bend[w], WingSign(side),
+                              xi, eta, r);
+    };
+    for (const auto& s : samples_.outline) {
+      const cv::Point2f px = ToPoint(cam.Project(world(s.x(), s.y())));
+      m.wings[w].push_back(px);
+      if (leading_[&s - samples_.outline.data()]) m.leading_edges[w].push_back(px);
+    }
+    m.wing_bases[w] = ToPoint(cam.Project(world(0, 0)));
+    m.wing_tips[w] = ToPoint(cam.Project(world(r, 0)));
+  }
+  m.head = ToPoint(cam.Project(body * morphology_.body.head_b));
+  m.abdomen_tip = ToPoint(cam.Project(body * morphology_.body.abdomen_tip_b));
+  return m;
+}
+
+cv::Rect FrameFitter::RoiFor(const ModelParameters& p, int view) const {
+  const Camera& cam = rig_.cameras.at(view);
+  cv::Rect box = Project(p, view).BoundingBox();
+  const int m = options_.roi_margin_px;
+  box = cv::Rect(box.x - m, box.y - m, box.width + 2 * m, box.height + 2 * m);
+  return box & cv::Rect(0, 0, cam.width, cam.height);
+}
+
+double FrameFitter::Overlap(const ProjectedModel& model, const Silhouette& view) const {
+  if (view.wing_mask.empty()) return 0;
+  cv::Mat filled = cv::Mat::zeros(view.wing_mask.size(), CV_8U);
+  const cv::Point2f offset(static_cast<float>(view.roi.x), static_cast<float>(view.roi.y));
+  auto fill = [&](const std::vector<cv::Point2f>& poly) {
+    if (poly.size() < 3) return;
+    std::vector<cv::Point> pts;
+    for (const auto& q : poly) pts.emplace_back(cvRound(q.x - offset.x), cvRound(q.y - offset.y));
+    cv::fillPoly(filled, std::vector<std::vector<cv::Point>>{pts}, cv::Scalar(255));
+  };
+  for (const auto& part : model.body_parts) fill(part);
+  for (const auto& w : model.wings) fill(w);
+  const double inter = cv::countNonZero(filled & view.wing_mask);
+  const double uni = cv::countNonZero(filled | view.wing_mask);
+  return uni > 0 ? inter / uni : 0;
+}
+
+namespace {
+
+ceres::Solver::Summary SolveProblem(ceres::Problem* problem, const FrameFitterOptions& options) {
+  ceres::Solver::Options solver_options;
+  solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  solver_options.max_num_iterations = options.max_iterations;
+  solver_options.num_threads = options.num_threads;
+  solver_options.function_tolerance = 1e-7;
+  solver_options.parameter_tolerance = 1e-9;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver_options, problem, &summary);
+  return summary;
+}
+
+// Edge pixels of the membrane region that a wing must explain: the wing mask's boundary, away
+// from the opaque body and legs (whose edges the body terms or nothing explain), subsampled.
+std::vector<Eigen::Vector2d> MembraneEdges(const Silhouette& s, int step) {
+  std::vector<Eigen::Vector2d> out;
+  if (s.wing_mask.empty()) return out;
+  cv::Mat near_body;
+  cv::dilate(s.body_mask, near_body, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(7, 7)));
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(s.wing_mask.clone(), contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
+  for (const auto& c : contours) {
+    if (c.size() < 12) continue;  // specks
+    for (size_t i = 0; i < c.size(); i += step) {
+      const cv::Point& q = c[i];
+      if (q.x <= 1 || q.y <= 1 || q.x >= s.wing_mask.cols - 2 || q.y >= s.wing_mask.rows - 2)
+        continue;  // the roi's border is not an edge
+      if (near_body.at<uint8_t>(q)) continue;
+      out.emplace_back(q.x + s.roi.x, q.y + s.roi.y);
+    }
+  }
+  return out;
+}
+
+double DistanceToSegment(const cv::Point2f& a, const cv::Point2f& b, const Eigen::Vector2d& x) {
+  const Eigen::Vector2d pa(a.x, a.y), pb(b.x, b.y);
+  const Eigen::Vector2d d = pb - pa;
+  const double t = std::clamp((x - pa).dot(d) / std::max(d.squaredNorm(), 1e-12), 0.0, 1.0);
+  return (pa + t * d - x).norm();
+}
+
+}  // namespace
+
+FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
+                                const ModelParameters& initial,
+                                const ModelParameters* prior) const {
+  if (views.size() != rig_.cameras.size())
+    throw MakeError("fit: ", views.size(), " views for ", rig_.cameras.size(), " cameras");
+  FrameFitResult result;
+  result.parameters = initial;
+  ModelParameters& p = result.parameters;
+
+  std::vector<std::unique_ptr<ImageField>> body_fields, wing_fields;
+  std::vector<std::vector<Eigen::Vector2d>> edges;
+  std::string blind;
+  for (size_t c = 0; c < views.size(); ++c) {
+    const Silhouette& s = views[c];
+    if (s.frame_size != cv::Size(rig_.cameras[c].width, rig_.cameras[c].height))
+      throw MakeError("fit: camera '", rig_.cameras[c].name, "' frame is ", s.frame_size.width,
+                      "×", s.frame_size.height, " but calibrated for ", rig_.cameras[c].width,
+                      "×", rig_.cameras[c].height);
+    if (s.dark_pixels == 0) {
+      blind += (blind.empty() ? "" : ",") + rig_.cameras[c].name;
+      continue;
+    }
+    body_fields.push_back(std::make_unique<ImageField>(s.body_sdf, s.roi));
+    wing_fields.push_back(std::make_unique<ImageField>(s.wing_sdf, s.roi));
+    edges.push_back(MembraneEdges(s, options_.edge_step_px));
+  }
+  if (!blind.empty()) {
+    result.flag = "camera_sees_nothing:" + blind;
+    return result;
+  }
+  auto inner_roi = [&](size_t c) {
+    const cv::Rect roi = views[c].roi;
+    return cv::Rect2f(roi.x + 1.f, roi.y + 1.f, roi.width - 2.f, roi.height - 2.f);
+  };
+
+  // Stage 1: the body alone, from its ellipsoids' contours.
+  double* body_q = p.body_rotation.data();
+  double* body_t = p.body_translation.data();
+  for (int pass = 0; pass < options_.outer_passes; ++pass) {
+    ceres::Problem::Options problem_options;
+    problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
+    ceres::Problem problem(problem_options);
+    problem.AddParameterBlock(body_q, 4, new ceres::EigenQuaternionManifold);
+    problem.AddParameterBlock(body_t, 3);
+    ceres::LossFunction* loss = new ceres::HuberLoss(options_.robust_px);
+    int residuals = 0;
+    for (size_t c = 0; c < views.size(); ++c) {
+      const Camera& cam = rig_.cameras[c];
+      const cv::Rect2f inner = inner_roi(c);
+      const ProjectedModel pm = Project(p, static_cast<int>(c));
+      for (size_t e = 0; e < morphology_.body.ellipsoids.size(); ++e) {
+        const Ellipsoid& el = morphology_.body.ellipsoids[e];
+        const Eigen::Vector3d helper = HelperAxis(p, el, cam);
+        for (int k = 0; k < options_.body_contour_points; ++k) {
+          const double angle = 2 * kPi * (k + 0.5) / options_.body_contour_points;
+          const cv::Point2f px = ToPoint(cam.Project(
+              EllipsoidContourPoint(body_q, body_t, el, cam.CenterInWorld(), angle, helper)));
+          if (!inner.contains(px)) continue;
+          bool hidden = false;
+          for (size_t o = 0; o < pm.body_parts.size() && !hidden; ++o)
+            hidden = o != e && Hidden(pm.body_parts[o], px, options_.hidden_margin_px);
+          if (hidden) continue;
+          problem.AddResidualBlock(
+              new ceres::AutoDiffCostFunction<BodyContourCost, 1, 4, 3>(
+                  new BodyContourCost(cam, *body_fields[c], el, angle, helper)),
+              loss, body_q, body_t);
+          ++residuals;
+        }
+      }
+    }
+    if (prior) {
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<QuaternionPriorCost, 3, 4>(new QuaternionPriorCost(
+              prior->body_rotation, DegToRad(options_.prior_body_rotation_deg))),
+          nullptr, body_q);
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<VectorPriorCost<3>, 3, 3>(new VectorPriorCost<3>(
+              prior->body_translation.data(), options_.prior_body_translation_mm)),
+          nullptr, body_t);
+    }
+    const ceres::Solver::Summary summary = SolveProblem(&problem, options_);
+    result.iterations += static_cast<int>(summary.iterations.size());
+    result.body_cost = summary.final_cost;
+    result.residuals = residuals;
+    if (summary.termination_type == ceres::FAILURE) break;
+  }
+
+  // Stage 2: both wings with the body held: outlines, interiors and the membrane's edges.
+  const Rigid3d body = p.WorldFromBody();
+  const double r = morphology_.wing.WingLength();
+  const std::array<Eigen::Vector3d, 2> bases = {body * morphology_.body.right_hinge_b,
+                                                body * morphology_.body.left_hinge_b};
+  for (int pass = 0; pass < options_.outer_passes; ++pass) {
+    ceres::Problem::Options problem_options;
+    problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
+    ceres::Problem problem(problem_options);
+    for (int w = 0; w < 2; ++w) {
+      problem.AddParameterBlock(p.wing_rotation[w].data(), 4, new ceres::EigenQuaternionManifold);
+      problem.AddParameterBlock(&p.wing_bend[w], 1);
+      problem.SetParameterLowerBound(&p.wing_bend[w], 0, -options_.max_bend_over_r * r);
+      problem.SetParameterUpperBound(&p.wing_bend[w], 0, options_.max_bend_over_r * r);
+    }
+    ceres::LossFunction* loss = new ceres::HuberLoss(options_.robust_px);
+    int residuals = 0;
+    for (size_t c = 0; c < views.size(); ++c) {
+      const Camera& cam = rig_.cameras[c];
+      const cv::Rect2f inner = inner_roi(c);
+      const ProjectedModel pm = Project(p, static_cast<int>(c));
+      for (Side side : {Side::kRight, Side::kLeft}) {
+        const int w = WingIndex(side);
+        double* q = p.wing_rotation[w].data();
+        double* bend = &p.wing_bend[w];
+        for (size_t k = 0; k < samples_.outline.size(); ++k) {
+          const cv::Point2f px = pm.wings[w][k];
+          if (!inner.contains(px)) continue;
+          bool hidden = Hidden(pm.wings[1 - w], px, options_.hidden_margin_px);
+          for (const auto& part : pm.body_parts)
+            hidden = hidden || Hidden(part, px, options_.hidden_margin_px);
+          if (hidden) continue;
+          const Eigen::Vector2d s = samples_.outline[k];
+          problem.AddResidualBlock(
+              new ceres::AutoDiffCostFunction<WingOutlineCost, 1, 4, 1>(new WingOutlineCost(
+                  cam, *wing_fields[c], bases[w], WingSign(side), s.x(), s.y(), r)),
+              loss, q, bend);
+          ++residuals;
+        }
+        for (const auto& s : samples_.interior) {
+          problem.AddResidualBlock(
+              new ceres::AutoDiffCostFunction<WingInteriorCost, 1, 4, 1>(new WingInteriorCost(
+                  cam, *wing_fields[c], bases[w], WingSign(side), s.x(), s.y(), r,
+                  options_.interior_weight, options_.interior_margin_px)),
+              loss, q, bend);
+          ++residuals;
+        }
+      }
+      // Each membrane edge pixel → the nearest outline segment of either wing.
+      const size_t n = samples_.outline.size();
+      for (const Eigen::Vector2d& x : edges[c]) {
+        double best = options_.edge_max_distance_px;
+        int best_w = -1;
+        size_t best_k = 0;
+        for (int w = 0; w < 2; ++w)
+          for (size_t k = 0; k < n; ++k) {
+            const double d = DistanceToSegment(pm.wings[w][k], pm.wings[w][(k + 1) % n], x);
+            if (d < best) {
+              best = d;
+              best_w = w;
+              best_k = k;
+            }
+          }
+        if (best_w < 0) continue;
+        const Side side = best_w == 0 ? Side::kRight : Side::kLeft;
+        problem.AddResidualBlock(
+            new ceres::AutoDiffCostFunction<SilhouetteEdgeCost, 1, 4, 1>(new SilhouetteEdgeCost(
+                cam, x, bases[best_w], WingSign(side), samples_.outline[best_k],
+                samples_.outline[(best_k + 1) % n], r, options_.edge_weight)),
+            loss, p.wing_rotation[best_w].data(), &p.wing_bend[best_w]);
+        ++residuals;
+      }
+    }
+    // Wings cannot pass through the body: interior samples inside an ellipsoid cost.
+    for (Side side : {Side::kRight, Side::kLeft}) {
+      const int w = WingIndex(side);
+      for (const auto& s : samples_.interior) {
+        if (s.x() < options_.collision_min_span * r) continue;  // the stalk starts on the body
+        for (const Ellipsoid& el : morphology_.body.ellipsoids)
+          problem.AddResidualBlock(
+              new ceres::AutoDiffCostFunction<BodyCollisionCost, 1, 4, 1>(new BodyCollisionCost(
+                  body, el, bases[w], WingSign(side), s.x(), s.y(), r,
+                  options_.collision_weight)),
+              nullptr, p.wing_rotation[w].data(), &p.wing_bend[w]);
+      }
+    }
+    if (prior) {
+      for (int w = 0; w < 2; ++w) {
+        problem.AddResidualBlock(
+            new ceres::AutoDiffCostFunction<QuaternionPriorCost, 3, 4>(new QuaternionPriorCost(
+                prior->wing_rotation[w], DegToRad(options_.prior_wing_rotation_deg))),
+            nullptr, p.wing_rotation[w].data());
+        problem.AddResidualBlock(
+            new ceres::AutoDiffCostFunction<VectorPriorCost<1>, 1, 1>(
+                new VectorPriorCost<1>(&prior->wing_bend[w], options_.prior_bend_over_r * r)),
+            nullptr, &p.wing_bend[w]);
+      }
+    }
+    const ceres::Solver::Summary summary = SolveProblem(&problem, options_);
+    result.iterations += static_cast<int>(summary.iterations.size());
+    result.cost = summary.final_cost;
+    result.converged = summary.termination_type == ceres::CONVERGENCE;
+    result.residuals += residuals;
+    if (summary.termination_type == ceres::FAILURE) break;
+  }
+
+  double mean_overlap = 0;
+  for (size_t c = 0; c < views.size(); ++c) {
+    result.overlap.push_back(Overlap(Project(p, static_cast<int>(c)), views[c]));
+    mean_overlap += result.overlap.back() / views.size();
+  }
+  if (mean_overlap < options_.min_overlap) result.flag = "low_overlap";
+  return result;
+}
+
+}  // namespace wingbeat::fitting

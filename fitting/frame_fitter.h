@@ -1,0 +1,103 @@
+#pragma once
+// Fits the body pose and both wings (φ θ ψ d_m, as quaternions + bend) of one frame to the
+// silhouettes of all cameras with Ceres, in two stages so wing errors never drag the body:
+//
+//   body:  E_b = Σ_c Σ_exposed contour pts ρ(SDF_body,c)² + prior
+//   wings: E_w = Σ_c [ Σ_exposed outline pts ρ(SDF_wing,c)² + Σ_interior pts ρ(w·max(0, SDF+m))²
+//                     + Σ_membrane edge px ρ(w·dist(edge, nearest wing segment))² ] + priors
+//
+// "Exposed" is decided at the linearisation point (an outline point behind the body or the
+// other wing in that view says nothing about where the boundary is), and re-decided between
+// outer passes. ρ is a Huber loss in pixels.
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "calib/camera.h"
+#include "core/morphology.h"
+#include "fitting/insect_model.h"
+#include "fitting/silhouette.h"
+
+namespace wingbeat::fitting {
+
+struct FrameFitterOptions {
+  int outline_points = 48;          // per wing
+  int span_stations = 8;            // interior samples: span × chord stations
+  int chord_stations = 3;
+  int body_contour_points = 24;     // per ellipsoid and view
+  double robust_px = 1.5;           // Huber scale
+  double interior_weight = 0.7;
+  double interior_margin_px = 0.5;
+  double edge_weight = 0.7;         // membrane-edge pixels explained by a wing outline
+  int edge_step_px = 3;             // subsampling of the observed edge
+  double edge_max_distance_px = 25; // farther edge pixels are clutter (legs), not a wing
+  double hidden_margin_px = 3;      // an outline point deeper inside another part is hidden
+  double collision_weight = 20;     // wing inside a body ellipsoid (normalised depth)
+  double collision_min_span = 0.35; // only wing samples beyond this fraction of R collide
+  // Priors toward the motion prediction (1 σ). Weak: they only matter where the images say
+  // little (a wing hidden in one view, the clap).
+  double prior_body_rotation_deg = 15;
+  double prior_body_translation_mm = 0.05;
+  double prior_wing_rotation_deg = 25;
+  double prior_bend_over_r = 0.05;
+  double max_bend_over_r = 0.3;
+  int max_iterations = 30;
+  int outer_passes = 2;
+  int num_threads = 1;
+  double min_overlap = 0.55;        // mean IoU below this flags the frame
+  int roi_margin_px = 25;
+  void Check() const;
+};
+
+// The model projected into one view: what visibility, overlap and the GUI overlay use.
+struct ProjectedModel {
+  std::vector<std::vector<cv::Point2f>> body_parts;  // convex outline per ellipsoid
+  std::array<std::vector<cv::Point2f>, 2> wings;     // outline polygon per wing (right, left)
+  std::array<cv::Point2f, 2> wing_bases, wing_tips;
+  std::array<std::vector<cv::Point2f>, 2> leading_edges;  // outline points on the LE half
+  cv::Point2f head, abdomen_tip;
+  cv::Rect BoundingBox() const;
+};
+
+struct FrameFitResult {
+  ModelParameters parameters;
+  double cost = 0;              // final Ceres cost of the wings (½ Σ ρ)
+  double body_cost = 0;         // ... of the body
+  int residuals = 0;
+  int iterations = 0;
+  bool converged = false;
+  std::vector<double> overlap;  // IoU model vs wing mask, per view
+  std::string flag;             // empty when the frame is good
+};
+
+class FrameFitter {
+ public:
+  FrameFitter(const CameraRig& rig, const Morphology& morphology, FrameFitterOptions options);
+
+  // One silhouette per camera of the rig, in rig order. `prior` (optional): the motion
+  // prediction the weak priors pull toward (usually the same as `initial`).
+  FrameFitResult Fit(const std::vector<Silhouette>& views, const ModelParameters& initial,
+                     const ModelParameters* prior) const;
+
+  ProjectedModel Project(const ModelParameters& p, int view) const;
+  // IoU of the filled model and the silhouette's wing mask inside the silhouette's roi.
+  double Overlap(const ProjectedModel& model, const Silhouette& view) const;
+  // The region of interest of each view for a predicted model.
+  cv::Rect RoiFor(const ModelParameters& p, int view) const;
+
+  const CameraRig& rig() const { return rig_; }
+  const Morphology& morphology() const { return morphology_; }
+  const FrameFitterOptions& options() const { return options_; }
+
+ private:
+  CameraRig rig_;
+  Morphology morphology_;
+  FrameFitterOptions options_;
+  PlanformSamples samples_;
+  std::vector<bool> leading_;  // outline samples on the leading-edge half of the chord
+};
+
+}  // namespace wingbeat::fitting

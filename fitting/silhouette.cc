@@ -1,0 +1,190 @@
+#include "fitting/silhouette.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Dense>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+
+namespace wingbeat::fitting {
+
+void SilhouetteOptions::Check() const {
+  if (!(body_threshold > wing_threshold && wing_threshold > 0 && body_threshold < 1))
+    throw MakeError("silhouette options: need 0 < wing_threshold < body_threshold < 1");
+  if (background_frames < 3) throw MakeError("silhouette options: background_frames must be ≥ 3");
+  if (!(background_percentile >= 0.5 && background_percentile <= 1))
+    throw MakeError("silhouette options: background_percentile must lie in [0.5, 1]");
+}
+
+namespace {
+
+// Least-squares 2-D polynomial (degree 4 in normalised coordinates) through the pixels of
+// `image` where `use` is set, evaluated over the whole image: the smooth part of the backlight.
+cv::Mat SmoothSurface(const cv::Mat& image, const cv::Mat& use) {
+  const int w = image.cols, h = image.rows, degree = 4, step = 4;
+  std::vector<std::pair<int, int>> powers;
+  for (int i = 0; i <= degree; ++i)
+    for (int j = 0; i + j <= degree; ++j) powers.emplace_back(i, j);
+  const int m = static_cast<int>(powers.size());
+  Eigen::MatrixXd ata = Eigen::MatrixXd::Zero(m, m);
+  Eigen::VectorXd atb = Eigen::VectorXd::Zero(m);
+  Eigen::VectorXd row(m);
+  auto basis = [&](int u, int v) {
+    const double x = 2.0 * u / (w - 1) - 1, y = 2.0 * v / (h - 1) - 1;
+    for (int k = 0; k < m; ++k) row(k) = std::pow(x, powers[k].first) * std::pow(y, powers[k].second);
+  };
+  for (int v = 0; v < h; v += step)
+    for (int u = 0; u < w; u += step) {
+      if (!use.at<uint8_t>(v, u)) continue;
+      basis(u, v);
+      ata += row * row.transpose();
+      atb += row * image.at<float>(v, u);
+    }
+  const Eigen::VectorXd c = ata.ldlt().solve(atb);
+  cv::Mat out(h, w, CV_32F);
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      basis(u, v);
+      out.at<float>(v, u) = static_cast<float>(row.dot(c));
+    }
+  return out;
+}
+
+}  // namespace
+
+BackgroundModel BackgroundModel::Estimate(const std::vector<cv::Mat>& frames,
+                                          const SilhouetteOptions& options) {
+  options.Check();
+  if (frames.size() < 3) throw MakeError("background: needs at least 3 frames, got ", frames.size());
+  const cv::Size size = frames.front().size();
+  for (const auto& f : frames)
+    if (f.size() != size || f.type() != CV_32F)
+      throw MakeError("background: frames must share one size and be CV_32F");
+  const int n = static_cast<int>(frames.size());
+  const int k = std::clamp(static_cast<int>(std::lround(options.background_percentile * (n - 1))),
+                           0, n - 1);
+  cv::Mat percentile(size, CV_32F);
+  std::vector<float> values(n);
+  for (int v = 0; v < size.height; ++v)
+    for (int u = 0; u < size.width; ++u) {
+      for (int i = 0; i < n; ++i) values[i] = frames[i].at<float>(v, u);
+      std::nth_element(values.begin(), values.begin() + k, values.end());
+      percentile.at<float>(v, u) = values[k];
+    }
+  // Pixels the insect never left stay dark in the percentile image: fit the smooth backlight to
+  // the bright pixels (two robust passes) and use it wherever the percentile falls well below.
+  cv::Mat use = percentile > 0.05f;
+  cv::Mat smooth = SmoothSurface(percentile, use);
+  for (int pass = 0; pass < 2; ++pass) {
+    use = percentile > 0.93 * smooth;
+    smooth = SmoothSurface(percentile, use);
+  }
+  BackgroundModel model;
+  model.background_ = percentile.clone();
+  for (int v = 0; v < size.height; ++v)
+    for (int u = 0; u < size.width; ++u) {
+      float& b = model.background_.at<float>(v, u);
+      const float s = smooth.at<float>(v, u);
+      if (b < 0.95f * s) b = s;
+    }
+  return model;
+}
+
+cv::Mat SignedDistance(const cv::Mat& mask, double clamp_px) {
+  cv::Mat inside, outside, not_mask;
+  cv::bitwise_not(mask, not_mask);
+  cv::distanceTransform(not_mask, outside, cv::DIST_L2, cv::DIST_MASK_PRECISE);  // outside > 0
+  cv::distanceTransform(mask, inside, cv::DIST_L2, cv::DIST_MASK_PRECISE);       // inside > 0
+  // The boundary lies half a pixel between a set pixel and an unset one.
+  cv::Mat out = outside - inside;  // CV_32F: ≥ 1 outside, ≤ −1 inside
+  const float c = static_cast<float>(clamp_px);
+  out.forEach<float>([c](float& d, const int*) {
+    d = std::clamp(d > 0 ? d - 0.5f : d + 0.5f, -c, c);
+  });
+  return out;
+}
+
+namespace {
+
+// Frame / background over the roi, normalised by the frame's light level (median ratio of the
+// clearly bright pixels of the whole frame: robust to the insect, follows LED flicker).
+double LightGain(const cv::Mat& frame, const cv::Mat& background) {
+  std::vector<float> bright;
+  bright.reserve(frame.total() / 16);
+  for (int v = 0; v < frame.rows; v += 4) {
+    const float* f = frame.ptr<float>(v);
+    const float* b = background.ptr<float>(v);
+    for (int u = 0; u < frame.cols; u += 4) {
+      const float r = f[u] / std::max(b[u], 1e-3f);
+      if (r > 0.85f) bright.push_back(r);
+    }
+  }
+  if (bright.empty()) return 1.0;
+  std::nth_element(bright.begin(), bright.begin() + bright.size() / 2, bright.end());
+  return bright[bright.size() / 2];
+}
+
+cv::Mat Darkness(const cv::Mat& frame, const cv::Mat& background, double gain) {
+  cv::Mat ratio;
+  cv::divide(frame, cv::max(background, 1e-3) * gain, ratio);
+  cv::Mat d = 1.0 - ratio;
+  cv::max(d, 0.0, d);
+  cv::min(d, 1.0, d);
+  return d;
+}
+
+void CheckFrame(const cv::Mat& frame, const BackgroundModel& background) {
+  if (background.empty()) throw MakeError("silhouette: no background model");
+  if (frame.size() != background.image().size() || frame.type() != CV_32F)
+    throw MakeError("silhouette: frame of ", frame.cols, "×", frame.rows,
+                    " does not match the background of ", background.image().cols, "×",
+                    background.image().rows);
+}
+
+}  // namespace
+
+Silhouette MakeSilhouette(const cv::Mat& frame, const BackgroundModel& background,
+                          const SilhouetteOptions& options, cv::Rect roi) {
+  CheckFrame(frame, background);
+  const cv::Rect full(0, 0, frame.cols, frame.rows);
+  if (roi.empty()) roi = full;
+  roi &= full;
+  Silhouette s;
+  s.roi = roi;
+  s.frame_size = frame.size();
+  if (roi.empty()) return s;
+  s.light_gain = LightGain(frame, background.image());
+  s.darkness = Darkness(frame(roi), background.image()(roi), s.light_gain);
+  // Smooth first so single noisy pixels don't make mask speckle.
+  cv::Mat smoothed;
+  cv::GaussianBlur(s.darkness, smoothed, cv::Size(0, 0), 0.7);
+  s.body_mask = smoothed > options.body_threshold;
+  s.wing_mask = smoothed > options.wing_threshold;
+  s.dark_pixels = cv::countNonZero(s.wing_mask);
+  s.body_sdf = SignedDistance(s.body_mask, options.sdf_clamp_px);
+  s.wing_sdf = SignedDistance(s.wing_mask, options.sdf_clamp_px);
+  if (options.sdf_smoothing_px > 0) {
+    cv::GaussianBlur(s.body_sdf, s.body_sdf, cv::Size(0, 0), options.sdf_smoothing_px);
+    cv::GaussianBlur(s.wing_sdf, s.wing_sdf, cv::Size(0, 0), options.sdf_smoothing_px);
+  }
+  return s;
+}
+
+cv::Rect DarkRegion(const cv::Mat& frame, const BackgroundModel& background,
+                    const SilhouetteOptions& options, int padding_px) {
+  CheckFrame(frame, background);
+  cv::Mat d = Darkness(frame, background.image(), LightGain(frame, background.image()));
+  cv::GaussianBlur(d, d, cv::Size(0, 0), 1.0);
+  cv::Mat mask = d > options.wing_threshold;
+  if (cv::countNonZero(mask) < 20) return {};
+  cv::Rect box = cv::boundingRect(mask);
+  box.x -= padding_px;
+  box.y -= padding_px;
+  box.width += 2 * padding_px;
+  box.height += 2 * padding_px;
+  return box & cv::Rect(0, 0, frame.cols, frame.rows);
+}
+
+}  // namespace wingbeat::fitting

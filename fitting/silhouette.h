@@ -1,0 +1,72 @@
+#pragma once
+// From backlit frames to what the cost functions sample: a background model per camera, a
+// per-pixel darkness image, and signed distance fields of the dark regions.
+//
+//   background  B(x): per-pixel median over frames spread through the recording (the
+//               insect moves, the light does not), repaired by a smooth polynomial where the
+//               insect never left a pixel (slow bodies), since vignetting is smooth.
+//   darkness    D(x) = clamp(1 − I(x) / (g · B(x)), 0, 1), g the frame's light level relative
+//               to B (LED flicker), estimated from the bright pixels of the frame.
+//   masks       body: D > τ_body (opaque body, legs); wing: D > τ_wing (membrane; hairs and
+//               noise stay below it). Semi-transparent membranes never need a perfect binary
+//               mask: the costs use smooth signed distances and darkness values.
+//   SDF         signed distance (px) to the mask boundary, negative inside, Gaussian-smoothed so
+//               a bicubic interpolant has continuous derivatives.
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+namespace wingbeat::fitting {
+
+struct SilhouetteOptions {
+  double body_threshold = 0.7;   // opaque body ≈ 0.8–0.95; two membranes over each other < 0.7
+  double wing_threshold = 0.25;  // membranes (transmit 50–70 %) ≈ 0.3–0.5; hair fringe ≈ 0.15
+  double sdf_smoothing_px = 0.8;
+  double sdf_clamp_px = 40;      // distances saturate beyond this (keeps far pixels from pulling)
+  int background_frames = 25;
+  double background_percentile = 0.5;  // the median: unbiased by noise; insect-free repair below
+  void Check() const;
+};
+
+class BackgroundModel {
+ public:
+  BackgroundModel() = default;
+  // `frames` single-channel images of one camera spread through the recording, values already
+  // scaled to [0, 1] (CV_32F).
+  static BackgroundModel Estimate(const std::vector<cv::Mat>& frames,
+                                  const SilhouetteOptions& options);
+  const cv::Mat& image() const { return background_; }  // CV_32F
+  bool empty() const { return background_.empty(); }
+
+ private:
+  cv::Mat background_;
+};
+
+// One camera's frame prepared for the costs, over a region of interest (the insect's
+// neighbourhood: distance transforms of the whole frame would dominate the cost per frame).
+// Images are CV_32F over `roi`, whose offset places them in the full frame.
+struct Silhouette {
+  cv::Rect roi;
+  cv::Size frame_size;
+  cv::Mat darkness;
+  cv::Mat body_sdf;
+  cv::Mat wing_sdf;
+  cv::Mat body_mask, wing_mask;  // CV_8U, 255 inside
+  double light_gain = 1;
+  int dark_pixels = 0;           // pixels in the wing mask (0: the camera sees nothing)
+};
+
+// `frame` scaled to [0, 1] (CV_32F). An empty `roi` means the whole frame.
+Silhouette MakeSilhouette(const cv::Mat& frame, const BackgroundModel& background,
+                          const SilhouetteOptions& options, cv::Rect roi = {});
+
+// The bounding box of the dark pixels of a whole frame (padded, clipped to the frame); empty
+// when the camera sees nothing dark.
+cv::Rect DarkRegion(const cv::Mat& frame, const BackgroundModel& background,
+                    const SilhouetteOptions& options, int padding_px);
+
+// Signed distance (px) to the boundary of a binary mask: negative inside, positive outside.
+cv::Mat SignedDistance(const cv::Mat& mask, double clamp_px);
+
+}  // namespace wingbeat::fitting

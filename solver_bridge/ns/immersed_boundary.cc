@@ -1,0 +1,184 @@
+// Direct-forcing immersed boundary along grid lines: u - alpha u_o = (1 - alpha) u_b.
+#include "solver_bridge/ns/immersed_boundary.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace wingbeat::ns {
+
+double Sphere::Volume() const { return 4.0 / 3.0 * M_PI * r_ * r_ * r_; }
+
+namespace {
+// Fibonacci-lattice markers on the unit sphere: n nearly equal-area points.
+std::vector<Eigen::Vector3d> UnitSpherePoints(int n) {
+  std::vector<Eigen::Vector3d> p(n);
+  const double golden = M_PI * (3.0 - std::sqrt(5.0));
+  for (int i = 0; i < n; ++i) {
+    const double z = 1.0 - (2.0 * i + 1.0) / n;
+    const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
+    p[i] = Eigen::Vector3d(r * std::cos(golden * i), r * std::sin(golden * i), z);
+  }
+  return p;
+}
+}  // namespace
+
+SurfaceMesh Sphere::Markers(double spacing) const {
+  const int n = std::max(200, int(4 * M_PI * r_ * r_ / (spacing * spacing)));
+  SurfaceMesh m;
+  for (const auto& u : UnitSpherePoints(n)) {
+    m.points.push_back(r_ * u);
+    m.normals.push_back(u);
+    m.areas.push_back(4 * M_PI * r_ * r_ / n);
+  }
+  return m;
+}
+
+double Ellipsoid::Phi(const Eigen::Vector3d& X) const {
+  // Zero set exact; scaled so |grad phi| ~ 1 near the surface.
+  const Eigen::Vector3d q = X.cwiseQuotient(abc_);
+  const double qn = q.norm();
+  if (qn < 1e-12) return -abc_.minCoeff();
+  const double g = q.cwiseQuotient(abc_).norm() / qn;  // |grad qn|
+  return (qn - 1.0) / g;
+}
+
+double Ellipsoid::Volume() const { return 4.0 / 3.0 * M_PI * abc_.prod(); }
+
+SurfaceMesh Ellipsoid::Markers(double spacing) const {
+  // Map unit-sphere markers; area element scales with |J^-T n| det J.
+  const double a = abc_.maxCoeff();
+  const int n = std::max(200, int(4 * M_PI * a * a / (spacing * spacing)));
+  SurfaceMesh m;
+  const double det = abc_.prod();
+  for (const auto& u : UnitSpherePoints(n)) {
+    const Eigen::Vector3d x = u.cwiseProduct(abc_);
+    const Eigen::Vector3d nn = u.cwiseQuotient(abc_);
+    m.points.push_back(x);
+    m.normals.push_back(nn.normalized());
+    m.areas.push_back(4 * M_PI / n * det * nn.norm());
+  }
+  return m;
+}
+
+SurfaceMesh Body::Surface(double spacing) const {
+  if (spacing != cached_spacing_) {
+    cached_ = shape_->Markers(spacing);
+    cached_spacing_ = spacing;
+  }
+  SurfaceMesh m = cached_;
+  m.velocities.resize(m.size());
+  for (size_t i = 0; i < m.size(); ++i) {
+    m.points[i] = state_.pose * cached_.points[i];
+    m.normals[i] = state_.pose.rotation * cached_.normals[i];
+    m.velocities[i] = state_.VelocityAt(m.points[i]);
+  }
+  return m;
+}
+
+void ImmersedBoundary::Classify(const Grid& grid,
+                                const std::vector<std::shared_ptr<Body>>& bodies) {
+  const auto lo = grid.lo(), m = grid.m();
+  for (int c = 0; c < 3; ++c) points_[c].clear();
+  for (size_t b = 0; b < bodies.size(); ++b) {
+    const Body& body = *bodies[b];
+    const Eigen::Vector3d ctr = body.state().pose.translation;
+    const double rad = body.shape().BoundingRadius();
+    // Owned index range overlapping the body's bounding box plus two cells.
+    std::array<PetscInt, 3> a{}, e{};
+    for (int d = 0; d < 3; ++d) {
+      const Axis& ax = grid.axis(d);
+      a[d] = std::max<PetscInt>(lo[d], ax.CellOf(ctr[d] - rad) - 2);
+      e[d] = std::min<PetscInt>(lo[d] + m[d], ax.CellOf(ctr[d] + rad) + 3);
+    }
+    for (int c = 0; c < 3; ++c) {
+      for (PetscInt k = a[2]; k < e[2]; ++k)
+        for (PetscInt j = a[1]; j < e[1]; ++j)
+          for (PetscInt i = a[0]; i < e[0]; ++i) {
+            const PetscInt idx[3] = {i, j, k};
+            if (grid.IsBoundaryFace(c, idx[c])) continue;
+            const Eigen::Vector3d x = grid.Position(c, i, j, k);
+            const double phi = body.Phi(x);
+            IbPoint q;
+            q.i = i, q.j = j, q.k = k;
+            q.body = int(b);
+            if (phi < 0) {
+              q.inside = true;
+              q.value = body.Velocity(x)[c];
+              points_[c].push_back(q);
+              continue;
+            }
+            if (phi > 2.5 * std::max({grid.axis(0).dx(i), grid.axis(1).dx(j),
+                                      grid.axis(2).dx(k)}))
+              continue;
+            double nb_phi[6];
+            Eigen::Vector3d nbx[6];
+            bool any_inside = false;
+            for (int d = 0; d < 3; ++d)
+              for (int s = 0; s < 2; ++s) {
+                PetscInt id[3] = {i, j, k};
+                id[d] += s ? 1 : -1;
+                nbx[2 * d + s] = grid.Position(c, id[0], id[1], id[2]);
+                nb_phi[2 * d + s] = body.Phi(nbx[2 * d + s]);
+                any_inside |= nb_phi[2 * d + s] < 0;
+              }
+            if (!any_inside) continue;
+            Eigen::Vector3d normal;
+            for (int d = 0; d < 3; ++d)
+              normal[d] = (nb_phi[2 * d + 1] - nb_phi[2 * d]) /
+                          (nbx[2 * d + 1][d] - nbx[2 * d][d]);
+            normal = normal.norm() > 0 ? Eigen::Vector3d(normal.normalized())
+                                       : Eigen::Vector3d(1, 0, 0);
+            double wsum = 0, value = 0;
+            int n = 0;
+            double coef[6];
+            signed char dir[6];
+            for (int d = 0; d < 3; ++d) {
+              const bool in0 = nb_phi[2 * d] < 0, in1 = nb_phi[2 * d + 1] < 0;
+              if (!in0 && !in1) continue;
+              const double w = std::max(std::abs(normal[d]), 1e-3);
+              wsum += w;
+              if (in0 && in1) {  // a sliver thinner than two cells: no-slip at the point
+                value += w * body.Velocity(x)[c];
+                continue;
+              }
+              const int si = in0 ? 0 : 1, so = 1 - si;  // inside / outside neighbour
+              const double h_in = std::abs(nbx[2 * d + si][d] - x[d]);
+              const double h_o = std::abs(nbx[2 * d + so][d] - x[d]);
+              const double a_dist = h_in * phi / (phi - nb_phi[2 * d + si]);
+              const Eigen::Vector3d xs = x + (nbx[2 * d + si] - x) * (a_dist / h_in);
+              const double alpha = a_dist / (a_dist + h_o);
+              coef[n] = w * alpha;
+              dir[n] = static_cast<signed char>(2 * d + so);
+              ++n;
+              value += w * (1 - alpha) * body.Velocity(xs)[c];
+            }
+            q.n = n;
+            for (int t = 0; t < n; ++t) {
+              q.coef[t] = coef[t] / wsum;
+              q.dir[t] = dir[t];
+            }
+            q.value = value / wsum;
+            points_[c].push_back(q);
+          }
+    }
+  }
+  // Several bodies: keep one row per point (an inside mark wins over a forcing mark).
+  if (bodies.size() > 1) {
+    for (int c = 0; c < 3; ++c) {
+      auto& v = points_[c];
+      std::stable_sort(v.begin(), v.end(), [](const IbPoint& x, const IbPoint& y) {
+        if (x.k != y.k) return x.k < y.k;
+        if (x.j != y.j) return x.j < y.j;
+        if (x.i != y.i) return x.i < y.i;
+        return x.inside > y.inside;
+      });
+      v.erase(std::unique(v.begin(), v.end(),
+                          [](const IbPoint& x, const IbPoint& y) {
+                            return x.i == y.i && x.j == y.j && x.k == y.k;
+                          }),
+              v.end());
+    }
+  }
+}
+
+}  // namespace wingbeat::ns

@@ -1,0 +1,107 @@
+#pragma once
+// Sharp-interface direct-forcing immersed boundary for closed bodies (Fadlun et al. 2000,
+// J. Comput. Phys. 161; Balaras 2004): the no-slip condition u = u_b on the body surface
+// phi(x) = 0 is imposed implicitly in the momentum solve,
+//   inside points (phi < 0):            u = u_b(x)
+//   forcing points (phi >= 0, a grid neighbour inside): along each grid line d that crosses
+//   the surface at distance a from the point, u_b at the crossing, the point and the next
+//   fluid point (spacing h_o) are collinear:  u - alpha_d u_o = (1 - alpha_d) u_b,
+//   alpha_d = a / (a + h_o); the lines are averaged with weights |n_d|.
+// That is second order in h, keeps the 7-point stencil and needs no Lagrangian markers. The
+// surface markers of a body are used only to integrate surface stresses (forces.h).
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "solver_bridge/ns/grid.h"
+#include "solver_bridge/ns/motion.h"
+
+namespace wingbeat::ns {
+
+// A closed shape in its own frame: signed distance-like function (negative inside; its zero
+// set is the surface), bounding radius, and surface markers with outward normals.
+class Shape {
+ public:
+  virtual ~Shape() = default;
+  virtual double Phi(const Eigen::Vector3d& X) const = 0;
+  virtual double BoundingRadius() const = 0;
+  virtual double Volume() const = 0;
+  // Markers (points, outward normals, areas) about `spacing` apart; velocities left empty.
+  virtual SurfaceMesh Markers(double spacing) const = 0;
+};
+
+class Sphere : public Shape {
+ public:
+  explicit Sphere(double radius) : r_(radius) {}
+  double Phi(const Eigen::Vector3d& X) const override { return X.norm() - r_; }
+  double BoundingRadius() const override { return r_; }
+  double Volume() const override;
+  SurfaceMesh Markers(double spacing) const override;
+
+ private:
+  double r_;
+};
+
+// Ellipsoid with semi-axes a, b, c along its X, Y, Z (the insect body is a chain of these).
+class Ellipsoid : public Shape {
+ public:
+  Ellipsoid(double a, double b, double c) : abc_(a, b, c) {}
+  double Phi(const Eigen::Vector3d& X) const override;
+  double BoundingRadius() const override { return abc_.maxCoeff(); }
+  double Volume() const override;
+  SurfaceMesh Markers(double spacing) const override;
+
+ private:
+  Eigen::Vector3d abc_;
+};
+
+// A shape moving with a prescribed rigid motion.
+class Body {
+ public:
+  Body(std::string name, std::shared_ptr<const Shape> shape, std::shared_ptr<const Motion> motion)
+      : name_(std::move(name)), shape_(std::move(shape)), motion_(std::move(motion)) {}
+  const std::string& name() const { return name_; }
+  const Shape& shape() const { return *shape_; }
+  bool Moving() const { return motion_->Moving(); }
+  void SetTime(double t) { state_ = motion_->At(t); }
+  const RigidState& state() const { return state_; }
+  double Phi(const Eigen::Vector3d& x) const {
+    return shape_->Phi(state_.pose.rotation.conjugate() * (x - state_.pose.translation));
+  }
+  Eigen::Vector3d Velocity(const Eigen::Vector3d& x) const { return state_.VelocityAt(x); }
+  // Lab-frame markers at the current pose (body-frame markers cached per spacing).
+  SurfaceMesh Surface(double spacing) const;
+
+ private:
+  std::string name_;
+  std::shared_ptr<const Shape> shape_;
+  std::shared_ptr<const Motion> motion_;
+  RigidState state_;
+  mutable double cached_spacing_ = -1;
+  mutable SurfaceMesh cached_;
+};
+
+// One immersed-boundary row of component c: u(i,j,k) - sum coef[m] u(nb[m]) = value.
+struct IbPoint {
+  PetscInt i = 0, j = 0, k = 0;
+  int body = 0;
+  bool inside = false;
+  int n = 0;
+  signed char dir[6] = {0};  // neighbour code: 2 * axis + (0 = minus, 1 = plus)
+  double coef[6] = {0};
+  double value = 0;
+};
+
+class ImmersedBoundary {
+ public:
+  // Marks the owned points of every velocity component from the bodies' current poses.
+  void Classify(const Grid& grid, const std::vector<std::shared_ptr<Body>>& bodies);
+  const std::vector<IbPoint>& points(int c) const { return points_[c]; }
+  long Count() const { return long(points_[0].size() + points_[1].size() + points_[2].size()); }
+
+ private:
+  std::vector<IbPoint> points_[3];
+};
+
+}  // namespace wingbeat::ns

@@ -1,0 +1,296 @@
+// Momentum predictor (AB2 convection + Crank-Nicolson viscous, volume-scaled): see momentum.h.
+#include "solver_bridge/ns/momentum.h"
+
+namespace wingbeat::ns {
+
+namespace {
+struct Strides {
+  PetscInt s[3];
+};
+Strides GhostStrides(const Grid& g) {
+  const auto gm = g.ghost_m();
+  return {{1, gm[0], gm[0] * gm[1]}};
+}
+}  // namespace
+
+void FillVelocityGhosts(const Grid& g, int c, Vec local) {
+  VecArray arr(local);
+  const View v = g.GhostView(arr.data());
+  const auto lo = g.lo(), m = g.m(), glo = g.ghost_lo(), gm = g.ghost_m();
+  for (int d = 0; d < 3; ++d) {
+    if (g.axis(d).periodic()) continue;
+    const int N = g.n(d);
+    const int e1 = (d + 1) % 3, e2 = (d + 2) % 3;
+    for (int side = 0; side < 2; ++side) {
+      if (side == 0 && lo[d] != 0) continue;
+      if (side == 1 && lo[d] + m[d] != N) continue;
+      const BoundaryCondition& bc = g.bc(d, side);
+      const int gidx = side ? N : -1, in = side ? N - 1 : 0;
+      for (PetscInt b = glo[e2]; b < glo[e2] + gm[e2]; ++b)
+        for (PetscInt a = glo[e1]; a < glo[e1] + gm[e1]; ++a) {
+          PetscInt ig[3], ii[3];
+          ig[d] = gidx, ig[e1] = a, ig[e2] = b;
+          ii[d] = in, ii[e1] = a, ii[e2] = b;
+          double& ghost = v(ig[0], ig[1], ig[2]);
+          const double inner = v(ii[0], ii[1], ii[2]);
+          if (d == c) {
+            ghost = side == 0 ? bc.velocity[c] : inner;
+          } else if (bc.type == BcType::kDirichlet) {
+            ghost = 2 * bc.velocity[c] - inner;
+          } else {
+            ghost = inner;
+          }
+        }
+    }
+  }
+}
+
+void FillPressureGhosts(const Grid& g, Vec local) {
+  VecArray arr(local);
+  const View v = g.GhostView(arr.data());
+  const auto lo = g.lo(), m = g.m(), glo = g.ghost_lo(), gm = g.ghost_m();
+  for (int d = 0; d < 3; ++d) {
+    if (g.axis(d).periodic()) continue;
+    const int N = g.n(d);
+    const int e1 = (d + 1) % 3, e2 = (d + 2) % 3;
+    for (int side = 0; side < 2; ++side) {
+      if (side == 0 && lo[d] != 0) continue;
+      if (side == 1 && lo[d] + m[d] != N) continue;
+      for (PetscInt b = glo[e2]; b < glo[e2] + gm[e2]; ++b)
+        for (PetscInt a = glo[e1]; a < glo[e1] + gm[e1]; ++a) {
+          PetscInt ig[3], ii[3];
+          ig[d] = side ? N : -1, ig[e1] = a, ig[e2] = b;
+          ii[d] = side ? N - 1 : 0, ii[e1] = a, ii[e2] = b;
+          v(ig[0], ig[1], ig[2]) = v(ii[0], ii[1], ii[2]);
+        }
+    }
+  }
+}
+
+void Convection(const Grid& g, const Vec ul[3], int c, Vec out) {
+  VecArray a0(ul[0], true), a1(ul[1], true), a2(ul[2], true), ao(out);
+  const PetscScalar* U[3] = {a0.data(), a1.data(), a2.data()};
+  const View gv = g.GhostView(nullptr), ov = g.OwnedView(ao.data());
+  const Strides st = GhostStrides(g);
+  const auto lo = g.lo(), m = g.m();
+  const Axis* ax[3] = {&g.axis(0), &g.axis(1), &g.axis(2)};
+  for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
+    for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
+      for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i) {
+        const PetscInt idx[3] = {i, j, k};
+        if (g.IsBoundaryFace(c, idx[c])) {
+          ov(i, j, k) = 0;
+          continue;
+        }
+        const PetscInt p = gv.Index(i, j, k);
+        const PetscInt sc = st.s[c];
+        const PetscScalar* uc = U[c];
+        double n = 0;
+        for (int d = 0; d < 3; ++d) {
+          const PetscInt sd = st.s[d];
+          const int id = int(idx[d]);
+          double fp, fm;
+          if (d == c) {
+            const double up = 0.5 * (uc[p] + uc[p + sc]), um = 0.5 * (uc[p - sc] + uc[p]);
+            fp = up * up;
+            fm = um * um;
+          } else {
+            const PetscScalar* ud = U[d];
+            const int ic = int(idx[c]);
+            const double wc0 = 0.5 * ax[c]->dx(ic + 1) / ax[c]->dxc(ic);
+            const double wc1 = 0.5 * ax[c]->dx(ic) / ax[c]->dxc(ic);
+            const double adv_p = wc0 * ud[p] + wc1 * ud[p + sc];
+            const double adv_m = wc0 * ud[p - sd] + wc1 * ud[p - sd + sc];
+            const double d0 = ax[d]->dx(id - 1), d1 = ax[d]->dx(id), d2 = ax[d]->dx(id + 1);
+            const double ucp = (d2 * uc[p] + d1 * uc[p + sd]) / (d1 + d2);
+            const double ucm = (d1 * uc[p - sd] + d0 * uc[p]) / (d0 + d1);
+            fp = adv_p * ucp;
+            fm = adv_m * ucm;
+          }
+          n += (fp - fm) / g.CvWidth(c, d, id);
+        }
+        ov(i, j, k) = n;
+      }
+}
+
+FluidRow MakeFluidRow(const Grid& g, int c, PetscInt i, PetscInt j, PetscInt k, double dt,
+                      double re) {
+  FluidRow r;
+  const PetscInt idx[3] = {i, j, k};
+  double w[3];
+  r.volume = 1;
+  for (int d = 0; d < 3; ++d) r.volume *= (w[d] = g.CvWidth(c, d, int(idx[d])));
+  const double nu = 0.5 / re;
+  r.diag = r.volume / dt;
+  for (int d = 0; d < 3; ++d) {
+    const Axis& ax = g.axis(d);
+    const int id = int(idx[d]);
+    const double dm = d == c ? ax.dx(id) : ax.dxc(id - 1);
+    const double dp = d == c ? ax.dx(id + 1) : ax.dxc(id);
+    r.lap[2 * d] = r.volume / (w[d] * dm);
+    r.lap[2 * d + 1] = r.volume / (w[d] * dp);
+    for (int s = 0; s < 2; ++s) {
+      r.nb[2 * d + s] = nu * r.lap[2 * d + s];
+      r.diag += r.nb[2 * d + s];
+      r.in_matrix[2 * d + s] = true;
+    }
+    if (ax.periodic()) continue;
+    const int N = ax.n();
+    if (d == c) {
+      if (id == 0) {  // the low boundary face is a known value
+        r.lift += r.nb[2 * d] * g.bc(d, 0).velocity[c];
+        r.in_matrix[2 * d] = false;
+      }
+    } else {
+      for (int s = 0; s < 2; ++s) {
+        if (id != (s ? N - 1 : 0)) continue;
+        const BoundaryCondition& bc = g.bc(d, s);
+        const double a = r.nb[2 * d + s];
+        if (bc.type == BcType::kDirichlet) {
+          r.diag += a;
+          r.lift += 2 * a * bc.velocity[c];
+        } else {
+          r.diag -= a;
+        }
+        r.in_matrix[2 * d + s] = false;
+      }
+    }
+  }
+  return r;
+}
+
+MomentumSolver::MomentumSolver(const Grid& grid) : grid_(grid) {
+  for (int c = 0; c < 3; ++c) {
+    NS_CHECK(DMCreateMatrix(grid_.da_star(), &A_[c]));
+    NS_CHECK(MatSetOption(A_[c], MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_TRUE));
+    NS_CHECK(KSPCreate(grid_.comm(), &ksp_[c]));
+    NS_CHECK(KSPSetOptionsPrefix(ksp_[c], "vel_"));
+    NS_CHECK(KSPSetType(ksp_[c], KSPBCGS));
+    PC pc;
+    NS_CHECK(KSPGetPC(ksp_[c], &pc));
+    NS_CHECK(PCSetType(pc, PCJACOBI));
+    NS_CHECK(KSPSetTolerances(ksp_[c], 1e-8, 1e-14, PETSC_DEFAULT, 500));
+    NS_CHECK(KSPSetInitialGuessNonzero(ksp_[c], PETSC_TRUE));
+  }
+}
+
+MomentumSolver::~MomentumSolver() {
+  for (int c = 0; c < 3; ++c) {
+    KSPDestroy(&ksp_[c]);
+    MatDestroy(&A_[c]);
+  }
+}
+
+void MomentumSolver::Assemble(double dt, double re, const ImmersedBoundary& ib) {
+  dt_ = dt, re_ = re;
+  const auto lo = grid_.lo(), m = grid_.m();
+  for (int c = 0; c < 3; ++c) {
+    Mat A = A_[c];
+    NS_CHECK(MatZeroEntries(A));
+    MatStencil row, col[7];
+    double val[7];
+    for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
+      for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
+        for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i) {
+          const PetscInt idx[3] = {i, j, k};
+          row.i = i, row.j = j, row.k = k, row.c = 0;
+          const FluidRow r = MakeFluidRow(grid_, c, i, j, k, dt, re);
+          if (grid_.IsBoundaryFace(c, idx[c])) {
+            val[0] = r.volume / dt;
+            NS_CHECK(MatSetValuesStencil(A, 1, &row, 1, &row, val, INSERT_VALUES));
+            continue;
+          }
+          int n = 0;
+          col[n] = row, val[n++] = r.diag;
+          for (int q = 0; q < 6; ++q) {
+            if (!r.in_matrix[q]) continue;
+            PetscInt id[3] = {i, j, k};
+            id[q / 2] += (q % 2) ? 1 : -1;
+            col[n].i = id[0], col[n].j = id[1], col[n].k = id[2], col[n].c = 0;
+            val[n++] = -r.nb[q];
+          }
+          NS_CHECK(MatSetValuesStencil(A, 1, &row, n, col, val, INSERT_VALUES));
+        }
+    // Immersed-boundary rows replace the fluid rows (scaled by the fluid diagonal).
+    NS_CHECK(MatAssemblyBegin(A, MAT_FLUSH_ASSEMBLY));
+    NS_CHECK(MatAssemblyEnd(A, MAT_FLUSH_ASSEMBLY));
+    for (const IbPoint& q : ib.points(c)) {
+      const FluidRow r = MakeFluidRow(grid_, c, q.i, q.j, q.k, dt, re);
+      row.i = q.i, row.j = q.j, row.k = q.k, row.c = 0;
+      // Zero the old row first (all 7 entries), then write the IB row.
+      int n = 0;
+      col[n] = row, val[n++] = r.diag;
+      for (int t = 0; t < 6; ++t) {
+        PetscInt id[3] = {q.i, q.j, q.k};
+        id[t / 2] += (t % 2) ? 1 : -1;
+        if (!r.in_matrix[t]) continue;
+        col[n].i = id[0], col[n].j = id[1], col[n].k = id[2], col[n].c = 0;
+        val[n] = 0;
+        for (int s = 0; s < q.n; ++s)
+          if (q.dir[s] == t) val[n] -= r.diag * q.coef[s];
+        ++n;
+      }
+      NS_CHECK(MatSetValuesStencil(A, 1, &row, n, col, val, INSERT_VALUES));
+    }
+    NS_CHECK(MatAssemblyBegin(A, MAT_FINAL_ASSEMBLY));
+    NS_CHECK(MatAssemblyEnd(A, MAT_FINAL_ASSEMBLY));
+    NS_CHECK(KSPSetOperators(ksp_[c], A, A));
+    NS_CHECK(KSPSetFromOptions(ksp_[c]));
+  }
+}
+
+void MomentumSolver::BuildRhs(int c, const Vec un[3], Vec nstar, Vec pl, Vec boundary, double dt,
+                              double re, Vec rhs) const {
+  VecArray au(un[c], true), an(nstar, true), ap(pl, true), ab(boundary, true), ar(rhs);
+  const View gv = grid_.GhostView(nullptr), ov = grid_.OwnedView(nullptr);
+  const Strides st = GhostStrides(grid_);
+  const PetscScalar *u = au.data(), *p = ap.data(), *nn = an.data(), *bv = ab.data();
+  PetscScalar* r = ar.data();
+  const auto lo = grid_.lo(), m = grid_.m();
+  const double nu = 0.5 / re;
+  const Axis& axc = grid_.axis(c);
+  for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
+    for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
+      for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i) {
+        const PetscInt idx[3] = {i, j, k};
+        const PetscInt o = ov.Index(i, j, k), gidx = gv.Index(i, j, k);
+        const FluidRow fr = MakeFluidRow(grid_, c, i, j, k, dt, re);
+        if (grid_.IsBoundaryFace(c, idx[c])) {
+          r[o] = fr.volume / dt * bv[o];
+          continue;
+        }
+        double lap = 0;
+        for (int q = 0; q < 6; ++q) {
+          const PetscInt s = st.s[q / 2] * ((q % 2) ? 1 : -1);
+          lap += fr.lap[q] * (u[gidx + s] - u[gidx]);
+        }
+        const double gp = (p[gidx + st.s[c]] - p[gidx]) / axc.dxc(int(idx[c]));
+        r[o] = fr.volume * (u[gidx] / dt - nn[o] - gp) + nu * lap + fr.lift;
+      }
+}
+
+void MomentumSolver::SetIbRhs(int c, const ImmersedBoundary& ib, Vec rhs) const {
+  VecArray ar(rhs);
+  const View ov = grid_.OwnedView(ar.data());
+  for (const IbPoint& q : ib.points(c)) {
+    const FluidRow r = MakeFluidRow(grid_, c, q.i, q.j, q.k, dt_, re_);
+    ov(q.i, q.j, q.k) = r.diag * q.value;
+  }
+}
+
+int MomentumSolver::Solve(int c, Vec rhs, Vec x) {
+  NS_CHECK(KSPSolve(ksp_[c], rhs, x));
+  KSPConvergedReason reason;
+  NS_CHECK(KSPGetConvergedReason(ksp_[c], &reason));
+  PetscInt its;
+  NS_CHECK(KSPGetIterationNumber(ksp_[c], &its));
+  if (reason == KSP_DIVERGED_NANORINF)
+    throw MakeError("cfd: the solution diverged (NaN or Inf in the velocity solve, component ",
+                    c, "); reduce dt / cfl or refine the grid");
+  if (reason < 0)
+    throw MakeError("cfd: velocity solve (component ", c, ") did not converge: ",
+                    KSPConvergedReasons[reason], " after ", its, " iterations");
+  return int(its);
+}
+
+}  // namespace wingbeat::ns

@@ -1,0 +1,180 @@
+// Pressure Poisson equation and projection: see poisson.h.
+#include "solver_bridge/ns/poisson.h"
+
+#include <cstring>
+#include <sstream>
+
+namespace wingbeat::ns {
+
+void Divergence(const Grid& g, const Vec ul[3], Vec out) {
+  VecArray a0(ul[0], true), a1(ul[1], true), a2(ul[2], true), ao(out);
+  const PetscScalar* U[3] = {a0.data(), a1.data(), a2.data()};
+  const View gv = g.GhostView(nullptr), ov = g.OwnedView(ao.data());
+  const auto gm = g.ghost_m();
+  const PetscInt st[3] = {1, gm[0], gm[0] * gm[1]};
+  const auto lo = g.lo(), m = g.m();
+  for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
+    for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
+      for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i) {
+        const double dx = g.axis(0).dx(i), dy = g.axis(1).dx(j), dz = g.axis(2).dx(k);
+        const double A[3] = {dy * dz, dx * dz, dx * dy};
+        const PetscInt p = gv.Index(i, j, k);
+        double s = 0;
+        for (int d = 0; d < 3; ++d) s += A[d] * (U[d][p] - U[d][p - st[d]]);
+        ov(i, j, k) = s;
+      }
+}
+
+void Project(const Grid& g, Vec phil, double dt, Vec u[3]) {
+  VecArray ap(phil, true);
+  const PetscScalar* phi = ap.data();
+  const View gv = g.GhostView(nullptr);
+  const auto gm = g.ghost_m();
+  const PetscInt st[3] = {1, gm[0], gm[0] * gm[1]};
+  const auto lo = g.lo(), m = g.m();
+  for (int c = 0; c < 3; ++c) {
+    VecArray au(u[c]);
+    const View ov = g.OwnedView(au.data());
+    const Axis& ax = g.axis(c);
+    for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
+      for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
+        for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i) {
+          const PetscInt idx[3] = {i, j, k};
+          if (g.IsBoundaryFace(c, idx[c])) continue;
+          const PetscInt p = gv.Index(i, j, k);
+          ov(i, j, k) -= dt * (phi[p + st[c]] - phi[p]) / ax.dxc(int(idx[c]));
+        }
+  }
+}
+
+int DmdaMgLevels(const Grid& g) {
+  int levels = 1;
+  std::array<int, 3> n{g.n(0), g.n(1), g.n(2)};
+  while (levels < 8) {
+    bool ok = true;
+    std::array<int, 3> c{};
+    for (int d = 0; d < 3; ++d) {
+      if (g.axis(d).periodic()) {
+        ok &= n[d] % 2 == 0;
+        c[d] = n[d] / 2;
+      } else {
+        ok &= (n[d] - 1) % 2 == 0;
+        c[d] = (n[d] - 1) / 2 + 1;
+      }
+      ok &= c[d] >= 4;
+    }
+    if (!ok) break;
+    n = c;
+    ++levels;
+  }
+  return levels;
+}
+
+PoissonSolver::PoissonSolver(const Grid& g) : grid_(g) {
+  NS_CHECK(DMCreateMatrix(g.da_star(), &P_));
+  const auto lo = g.lo(), m = g.m();
+  MatStencil row, col[7];
+  double val[7];
+  for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
+    for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
+      for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i) {
+        const PetscInt idx[3] = {i, j, k};
+        const double V = g.CellVolume(i, j, k);
+        row.i = i, row.j = j, row.k = k, row.c = 0;
+        int n = 1;
+        double diag = 0;
+        for (int d = 0; d < 3; ++d) {
+          const Axis& ax = g.axis(d);
+          const int id = int(idx[d]);
+          const double A = V / ax.dx(id);
+          for (int s = 0; s < 2; ++s) {
+            if (!ax.periodic() && id == (s ? ax.n() - 1 : 0)) continue;  // Neumann
+            const double a = A / (s ? ax.dxc(id) : ax.dxc(id - 1));
+            PetscInt nid[3] = {i, j, k};
+            nid[d] += s ? 1 : -1;
+            col[n].i = nid[0], col[n].j = nid[1], col[n].k = nid[2], col[n].c = 0;
+            val[n++] = -a;
+            diag += a;
+          }
+        }
+        col[0] = row, val[0] = diag;
+        NS_CHECK(MatSetValuesStencil(P_, 1, &row, n, col, val, INSERT_VALUES));
+      }
+  NS_CHECK(MatAssemblyBegin(P_, MAT_FINAL_ASSEMBLY));
+  NS_CHECK(MatAssemblyEnd(P_, MAT_FINAL_ASSEMBLY));
+  NS_CHECK(MatSetOption(P_, MAT_SYMMETRIC, PETSC_TRUE));
+  NS_CHECK(MatSetOption(P_, MAT_SPD, PETSC_FALSE));
+  NS_CHECK(MatNullSpaceCreate(g.comm(), PETSC_TRUE, 0, nullptr, &null_));
+  NS_CHECK(MatSetNullSpace(P_, null_));
+
+  NS_CHECK(KSPCreate(g.comm(), &ksp_));
+  NS_CHECK(KSPSetOptionsPrefix(ksp_, "p_"));
+  NS_CHECK(KSPSetType(ksp_, KSPCG));
+  NS_CHECK(KSPSetOperators(ksp_, P_, P_));
+  NS_CHECK(KSPSetTolerances(ksp_, 1e-7, 1e-14, PETSC_DEFAULT, 1000));
+  NS_CHECK(KSPSetNormType(ksp_, KSP_NORM_UNPRECONDITIONED));
+  PC pc;
+  NS_CHECK(KSPGetPC(ksp_, &pc));
+  // Choose the preconditioner: -p_pc_type overrides; default GAMG.
+  char type[64] = "gamg";
+  PetscBool set = PETSC_FALSE;
+  NS_CHECK(PetscOptionsGetString(nullptr, "p_", "-pc_type", type, sizeof type, &set));
+  if (std::strcmp(type, "mg") == 0) {
+    const int levels = DmdaMgLevels(g);
+    if (levels < 2)
+      throw MakeError("cfd: -p_pc_type mg needs a grid that coarsens (", g.n(0), "x", g.n(1),
+                      "x", g.n(2), " does not); use gamg or hypre");
+    NS_CHECK(KSPSetDM(ksp_, g.da_star()));
+    NS_CHECK(KSPSetDMActive(ksp_, PETSC_FALSE));
+    NS_CHECK(PCSetType(pc, PCMG));
+    NS_CHECK(PCMGSetLevels(pc, levels, nullptr));
+    NS_CHECK(PCMGSetGalerkin(pc, PC_MG_GALERKIN_BOTH));
+    PetscBool has = PETSC_FALSE;
+    NS_CHECK(PetscOptionsHasName(nullptr, "p_", "-mg_coarse_pc_factor_shift_type", &has));
+    if (!has) NS_CHECK(PetscOptionsSetValue(nullptr, "-p_mg_coarse_pc_factor_shift_type", "nonzero"));
+    NS_CHECK(PetscOptionsHasName(nullptr, "p_", "-mg_coarse_redundant_pc_factor_shift_type", &has));
+    if (!has)
+      NS_CHECK(PetscOptionsSetValue(nullptr, "-p_mg_coarse_redundant_pc_factor_shift_type", "nonzero"));
+  } else {
+    NS_CHECK(PCSetType(pc, type));
+  }
+  NS_CHECK(KSPSetFromOptions(ksp_));
+  NS_CHECK(KSPSetUp(ksp_));
+}
+
+PoissonSolver::~PoissonSolver() {
+  KSPDestroy(&ksp_);
+  MatNullSpaceDestroy(&null_);
+  MatDestroy(&P_);
+}
+
+int PoissonSolver::Solve(Vec rhs, Vec phi) {
+  NS_CHECK(MatNullSpaceRemove(null_, rhs));
+  NS_CHECK(KSPSolve(ksp_, rhs, phi));
+  KSPConvergedReason reason;
+  NS_CHECK(KSPGetConvergedReason(ksp_, &reason));
+  PetscInt its;
+  NS_CHECK(KSPGetIterationNumber(ksp_, &its));
+  if (reason == KSP_DIVERGED_NANORINF)
+    throw MakeError("cfd: the solution diverged (NaN or Inf in the pressure solve); reduce dt "
+                    "/ cfl or refine the grid");
+  if (reason < 0)
+    throw MakeError("cfd: pressure solve did not converge: ", KSPConvergedReasons[reason],
+                    " after ", its, " iterations (try -p_pc_type hypre or a smaller dt)");
+  NS_CHECK(MatNullSpaceRemove(null_, phi));
+  return int(its);
+}
+
+std::string PoissonSolver::Describe() const {
+  KSPType kt;
+  PCType pt;
+  PC pc;
+  KSPGetType(ksp_, &kt);
+  KSPGetPC(ksp_, &pc);
+  PCGetType(pc, &pt);
+  std::ostringstream s;
+  s << (kt ? kt : "?") << "+" << (pt ? pt : "?");
+  return s.str();
+}
+
+}  // namespace wingbeat::ns

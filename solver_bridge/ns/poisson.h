@@ -1,0 +1,41 @@
+#pragma once
+// Pressure projection on the MAC grid:
+//   D G phi = D u* / dt,   u^{n+1} = u* - dt G phi,   p^{n+1/2} = p^{n-1/2} + phi,
+// volume-scaled so the matrix P = -V D G (sum over faces of A/delta) is symmetric positive
+// semi-definite; every non-periodic boundary is a zero-gradient (Neumann) boundary for phi
+// (normal velocities there are prescribed), so the constant is a null space, attached to the
+// matrix. Solved with PETSc KSP (CG) and a multigrid preconditioner: algebraic (GAMG, the
+// default), geometric on the DMDA hierarchy (-p_pc_type mg, when the sizes coarsen) or hypre
+// (-p_pc_type hypre). All options take the prefix "p_".
+
+#include "solver_bridge/ns/grid.h"
+
+namespace wingbeat::ns {
+
+// V div(u) per cell (owned), u ghosted.
+void Divergence(const Grid& grid, const Vec ul[3], Vec out);
+// u_c -= dt G_c phi at interior faces; phi ghosted; u global.
+void Project(const Grid& grid, Vec phil, double dt, Vec u[3]);
+
+class PoissonSolver {
+ public:
+  explicit PoissonSolver(const Grid& grid);
+  ~PoissonSolver();
+  PoissonSolver(const PoissonSolver&) = delete;
+  PoissonSolver& operator=(const PoissonSolver&) = delete;
+  // Solves P phi = rhs (rhs made compatible first). Returns iterations.
+  int Solve(Vec rhs, Vec phi);
+  KSP ksp() const { return ksp_; }
+  std::string Describe() const;
+
+ private:
+  const Grid& grid_;
+  Mat P_ = nullptr;
+  MatNullSpace null_ = nullptr;
+  KSP ksp_ = nullptr;
+};
+
+// Number of multigrid levels the DMDA of `grid` coarsens to (>= 1).
+int DmdaMgLevels(const Grid& grid);
+
+}  // namespace wingbeat::ns

@@ -1,0 +1,540 @@
+// Time loop of the incompressible Navier-Stokes solver: see solver.h.
+#include "solver_bridge/ns/solver.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+namespace wingbeat::ns {
+
+Solver::Solver(const Grid& grid, SolverOptions options)
+    : grid_(grid), opt_(std::move(options)), momentum_(grid), poisson_(grid) {
+  if (!(opt_.re > 0)) throw MakeError("cfd: Re must be positive, got ", opt_.re);
+  if (!(opt_.dt > 0)) throw MakeError("cfd: dt must be positive, got ", opt_.dt);
+  dt_ = dt_old_ = opt_.dt;
+  DM da = grid_.da();
+  for (int c = 0; c < 3; ++c) {
+    for (Vec* v : {&u_[c], &nold_[c], &nnew_[c], &rhs_[c], &bnd_[c]}) {
+      NS_CHECK(DMCreateGlobalVector(da, v));
+      NS_CHECK(VecSet(*v, 0));
+    }
+    NS_CHECK(DMCreateLocalVector(da, &ul_[c]));
+    NS_CHECK(VecSet(ul_[c], 0));
+  }
+  for (Vec* v : {&p_, &phi_, &div_}) {
+    NS_CHECK(DMCreateGlobalVector(da, v));
+    NS_CHECK(VecSet(*v, 0));
+  }
+  NS_CHECK(DMCreateLocalVector(da, &pl_));
+  NS_CHECK(DMCreateLocalVector(da, &phil_));
+  NS_CHECK(VecSet(pl_, 0));
+  NS_CHECK(VecSet(phil_, 0));
+  // A domain without an outflow must have zero net Dirichlet flux.
+  bool outflow = false;
+  for (int d = 0; d < 3; ++d) outflow |= grid_.bc(d, 1).type == BcType::kOutflow;
+  if (!outflow)
+    for (int d = 0; d < 3; ++d)
+      if (!grid_.axis(d).periodic() &&
+          std::abs(grid_.bc(d, 0).velocity[d] - grid_.bc(d, 1).velocity[d]) > 1e-12)
+        throw MakeError("cfd: boundary velocities on axis ", d,
+                        " give a net inflow with no outflow boundary");
+  SetInitialVelocity([](const Eigen::Vector3d&) { return Eigen::Vector3d::Zero(); });
+}
+
+Solver::~Solver() {
+  for (int c = 0; c < 3; ++c)
+    for (Vec* v : {&u_[c], &ul_[c], &nold_[c], &nnew_[c], &rhs_[c], &bnd_[c]}) VecDestroy(v);
+  for (Vec* v : {&p_, &pl_, &phi_, &phil_, &div_}) VecDestroy(v);
+}
+
+void Solver::AddBody(std::shared_ptr<Body> body) {
+  body->SetTime(t_);
+  bodies_.push_back(std::move(body));
+  ib_dirty_ = true;
+}
+
+void Solver::SetInitialVelocity(
+    const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& u0) {
+  const auto lo = grid_.lo(), m = grid_.m();
+  for (int c = 0; c < 3; ++c) {
+    VecArray a(u_[c]);
+    const View v = grid_.OwnedView(a.data());
+    for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
+      for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
+        for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i) {
+          const PetscInt idx[3] = {i, j, k};
+          double val = u0(grid_.Position(c, i, j, k))[c];
+          if (grid_.IsBoundaryFace(c, idx[c]) && grid_.bc(c, 1).type == BcType::kDirichlet)
+            val = grid_.bc(c, 1).velocity[c];
+          v(i, j, k) = val;
+        }
+  }
+  started_ = false;
+  have_nold_ = false;
+}
+
+void Solver::SetPressure(const std::function<double(const Eigen::Vector3d&)>& p0) {
+  const auto lo = grid_.lo(), m = grid_.m();
+  VecArray a(p_);
+  const View v = grid_.OwnedView(a.data());
+  for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
+    for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
+      for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i) v(i, j, k) = p0(grid_.Position(3, i, j, k));
+}
+
+void Solver::UpdateGhosts(Vec u[3]) {
+  for (int c = 0; c < 3; ++c) {
+    NS_CHECK(DMGlobalToLocalBegin(grid_.da(), u[c], INSERT_VALUES, ul_[c]));
+    NS_CHECK(DMGlobalToLocalEnd(grid_.da(), u[c], INSERT_VALUES, ul_[c]));
+    FillVelocityGhosts(grid_, c, ul_[c]);
+  }
+}
+
+void Solver::SetBoundaryFaces(double dt) {
+  const auto lo = grid_.lo(), m = grid_.m();
+  double q_local[2] = {0, 0};  // net inflow through Dirichlet faces, outflow area
+  std::vector<std::pair<int, PetscInt>> outflow_faces;
+  for (int d = 0; d < 3; ++d) {
+    const Axis& ax = grid_.axis(d);
+    if (ax.periodic()) continue;
+    const int N = ax.n(), e1 = (d + 1) % 3, e2 = (d + 2) % 3;
+    const Axis &a1 = grid_.axis(e1), &a2 = grid_.axis(e2);
+    VecArray ab(bnd_[d]), au(ul_[d], true);
+    const View bv = grid_.OwnedView(ab.data()), uv = grid_.GhostView(au.data());
+    for (PetscInt b = lo[e2]; b < lo[e2] + m[e2]; ++b)
+      for (PetscInt a = lo[e1]; a < lo[e1] + m[e1]; ++a) {
+        const double area = a1.dx(int(a)) * a2.dx(int(b));
+        if (lo[d] == 0) q_local[0] += grid_.bc(d, 0).velocity[d] * area;
+        if (lo[d] + m[d] != N) continue;
+        PetscInt id[3], im[3];
+        id[d] = N - 1, id[e1] = a, id[e2] = b;
+        im[d] = N - 2, im[e1] = a, im[e2] = b;
+        const BoundaryCondition& bc = grid_.bc(d, 1);
+        double& val = bv(id[0], id[1], id[2]);
+        if (bc.type == BcType::kDirichlet) {
+          val = bc.velocity[d];
+        } else {
+          const double uo = uv(id[0], id[1], id[2]), ui = uv(im[0], im[1], im[2]);
+          val = uo - dt * (uo - ui) / ax.dx(N - 1);
+          q_local[1] += area;
+        }
+        q_local[0] -= val * area;
+      }
+  }
+  double q[2];
+  MPI_Allreduce(q_local, q, 2, MPI_DOUBLE, MPI_SUM, grid_.comm());
+  if (q[1] <= 0) return;
+  const double corr = q[0] / q[1];
+  for (int d = 0; d < 3; ++d) {
+    if (grid_.axis(d).periodic() || grid_.bc(d, 1).type != BcType::kOutflow) continue;
+    const int N = grid_.n(d), e1 = (d + 1) % 3, e2 = (d + 2) % 3;
+    if (lo[d] + m[d] != N) continue;
+    VecArray ab(bnd_[d]);
+    const View bv = grid_.OwnedView(ab.data());
+    for (PetscInt b = lo[e2]; b < lo[e2] + m[e2]; ++b)
+      for (PetscInt a = lo[e1]; a < lo[e1] + m[e1]; ++a) {
+        PetscInt id[3];
+        id[d] = N - 1, id[e1] = a, id[e2] = b;
+        bv(id[0], id[1], id[2]) += corr;
+      }
+  }
+}
+
+void Solver::Reassemble() {
+  const double t0 = MPI_Wtime();
+  momentum_.Assemble(dt_, opt_.re, ib_);
+  assembled_dt_ = dt_;
+  timings_.ib += MPI_Wtime() - t0;
+}
+
+const StepRecord& Solver::Step() {
+  const double t_start = MPI_Wtime();
+  if (!started_) {  // project the initial field
+    UpdateGhosts(u_);
+    Divergence(grid_, ul_, div_);
+    NS_CHECK(VecScale(div_, -1.0));
+    poisson_.Solve(div_, phi_);
+    NS_CHECK(DMGlobalToLocalBegin(grid_.da(), phi_, INSERT_VALUES, phil_));
+    NS_CHECK(DMGlobalToLocalEnd(grid_.da(), phi_, INSERT_VALUES, phil_));
+    FillPressureGhosts(grid_, phil_);
+    Project(grid_, phil_, 1.0, u_);
+    started_ = true;
+  }
+  const double dt = dt_, t_new = t_ + dt;
+  const int nb = int(bodies_.size());
+  std::vector<Eigen::Vector3d> v_old(nb);
+  bool moved = ib_dirty_;
+  for (int b = 0; b < nb; ++b) {
+    v_old[b] = bodies_[b]->state().velocity;
+    bodies_[b]->SetTime(t_new);
+    moved |= bodies_[b]->Moving();
+  }
+  if (moved) {
+    const double t0 = MPI_Wtime();
+    ib_.Classify(grid_, bodies_);
+    timings_.ib += MPI_Wtime() - t0;
+    ib_dirty_ = true;
+  }
+  if (ib_dirty_ || dt != assembled_dt_) Reassemble();
+  ib_dirty_ = false;
+
+  double t0 = MPI_Wtime();
+  UpdateGhosts(u_);
+  NS_CHECK(DMGlobalToLocalBegin(grid_.da(), p_, INSERT_VALUES, pl_));
+  NS_CHECK(DMGlobalToLocalEnd(grid_.da(), p_, INSERT_VALUES, pl_));
+  FillPressureGhosts(grid_, pl_);
+  for (int c = 0; c < 3; ++c) Convection(grid_, ul_, c, nnew_[c]);
+  for (int c = 0; c < 3; ++c) {
+    if (have_nold_) {
+      const double r = dt / dt_old_;
+      NS_CHECK(VecAXPBY(nold_[c], 1 + 0.5 * r, -0.5 * r, nnew_[c]));
+    } else {
+      NS_CHECK(VecCopy(nnew_[c], nold_[c]));
+    }
+  }
+  SetBoundaryFaces(dt);
+  StepRecord rec;
+  std::vector<std::vector<double>> rhs_ib(3);
+  for (int c = 0; c < 3; ++c) {
+    momentum_.BuildRhs(c, ul_, nold_[c], pl_, bnd_[c], dt, opt_.re, rhs_[c]);
+    {
+      VecArray ar(rhs_[c], true);
+      const View ov = grid_.OwnedView(ar.data());
+      for (const IbPoint& q : ib_.points(c)) rhs_ib[c].push_back(ov(q.i, q.j, q.k));
+    }
+    momentum_.SetIbRhs(c, ib_, rhs_[c]);
+  }
+  for (int c = 0; c < 3; ++c) rec.vel_iterations += momentum_.Solve(c, rhs_[c], u_[c]);
+  for (int c = 0; c < 3; ++c) NS_CHECK(VecCopy(nnew_[c], nold_[c]));
+  have_nold_ = true;
+  UpdateGhosts(u_);
+  timings_.momentum += MPI_Wtime() - t0;
+
+  // Momentum balance of the direct forcing: force on body b = -sum f V (+ internal momentum).
+  t0 = MPI_Wtime();
+  std::vector<double> fl(3 * nb, 0.0), fg(3 * nb, 0.0);
+  for (int c = 0; c < 3; ++c) {
+    VecArray au(ul_[c], true);
+    const View gv = grid_.GhostView(au.data());
+    const auto gm = grid_.ghost_m();
+    const PetscInt st[3] = {1, gm[0], gm[0] * gm[1]};
+    const auto& pts = ib_.points(c);
+    for (size_t s = 0; s < pts.size(); ++s) {
+      const IbPoint& q = pts[s];
+      const FluidRow r = MakeFluidRow(grid_, c, q.i, q.j, q.k, dt, opt_.re);
+      const PetscInt g = gv.Index(q.i, q.j, q.k);
+      double res = r.diag * au.data()[g];
+      for (int t = 0; t < 6; ++t)
+        if (r.in_matrix[t]) res -= r.nb[t] * au.data()[g + st[t / 2] * ((t % 2) ? 1 : -1)];
+      fl[3 * q.body + c] -= (res - rhs_ib[c][s]);
+    }
+  }
+  MPI_Allreduce(fl.data(), fg.data(), 3 * nb, MPI_DOUBLE, MPI_SUM, grid_.comm());
+  timings_.ib += MPI_Wtime() - t0;
+
+  // Projection.
+  t0 = MPI_Wtime();
+  Divergence(grid_, ul_, div_);
+  NS_CHECK(VecScale(div_, -1.0 / dt));
+  rec.p_iterations = poisson_.Solve(div_, phi_);
+  NS_CHECK(DMGlobalToLocalBegin(grid_.da(), phi_, INSERT_VALUES, phil_));
+  NS_CHECK(DMGlobalToLocalEnd(grid_.da(), phi_, INSERT_VALUES, phil_));
+  FillPressureGhosts(grid_, phil_);
+  Project(grid_, phil_, dt, u_);
+  NS_CHECK(VecAXPY(p_, 1.0, phi_));
+  timings_.poisson += MPI_Wtime() - t0;
+
+  t_ = t_new;
+  dt_old_ = dt;
+  ++step_;
+
+  // Forces, checks.
+  t0 = MPI_Wtime();
+  rec.step = step_;
+  rec.time = t_;
+  rec.dt = dt;
+  if (nb > 0) {
+    UpdateGhosts(u_);
+    NS_CHECK(DMGlobalToLocalBegin(grid_.da(), p_, INSERT_VALUES, pl_));
+    NS_CHECK(DMGlobalToLocalEnd(grid_.da(), p_, INSERT_VALUES, pl_));
+    FillPressureGhosts(grid_, pl_);
+  }
+  double hmin = 1e300;
+  for (int d = 0; d < 3; ++d) hmin = std::min(hmin, grid_.axis(d).MinWidth());
+  for (int b = 0; b < nb; ++b) {
+    BodyForce f;
+    const Body& body = *bodies_[b];
+    f.total = Eigen::Vector3d(fg[3 * b], fg[3 * b + 1], fg[3 * b + 2]) +
+              body.shape().Volume() * (body.state().velocity - v_old[b]) / dt;
+    const double spacing = opt_.probe_spacing > 0 ? opt_.probe_spacing : hmin;
+    SurfaceStress(grid_, ul_, pl_, body.Surface(spacing), opt_.re, opt_.moment_reference, &f);
+    // The probe-based wall shear is too far from the wall on coarse grids; the viscous part
+    // is the momentum-balance total minus the (smoother, better resolved) pressure integral.
+    f.viscous_surface = f.viscous;
+    f.viscous = f.total - f.pressure;
+    rec.forces.push_back(f);
+  }
+  timings_.forces += MPI_Wtime() - t0;
+  rec.cfl = Cfl();
+  const double umax = MaxVelocity();
+  if (!std::isfinite(umax) || umax > opt_.divergence_limit)
+    throw MakeError("cfd: the solution diverged at step ", step_, " (t = ", t_,
+                    "): max |u| = ", umax, ", CFL = ", rec.cfl,
+                    "; reduce dt / cfl or refine the grid");
+  if (opt_.adaptive_dt) {
+    if (rec.cfl > 1.15 * opt_.cfl_target || rec.cfl < 0.7 * opt_.cfl_target) {
+      const double f = std::clamp(opt_.cfl_target / std::max(rec.cfl, 1e-12), 0.5, 1.2);
+      dt_ = dt * f;
+    }
+  } else if (rec.cfl > opt_.cfl_max) {
+    throw MakeError("cfd: CFL = ", rec.cfl, " exceeds cfl_max = ", opt_.cfl_max, " at step ",
+                    step_, " (t = ", t_, "); reduce dt or enable the adaptive time step");
+  }
+  if (step_ % 10 == 0) {
+    UpdateGhosts(u_);
+    Divergence(grid_, ul_, div_);
+    double dmax;
+    NS_CHECK(VecNorm(div_, NORM_INFINITY, &dmax));
+    rec.max_div = dmax / (hmin * hmin * hmin);
+  }
+  history_.push_back(rec);
+  if (!opt_.checkpoint_path.empty() && opt_.checkpoint_every > 0 &&
+      step_ % opt_.checkpoint_every == 0)
+    SaveCheckpoint(opt_.checkpoint_path);
+  timings_.total += MPI_Wtime() - t_start;
+  ++timings_.steps;
+  return history_.back();
+}
+
+void Solver::Run(double t_end, const Progress& progress) {
+  const long total = std::max(1L, long(std::ceil((t_end - t_) / dt_ - 1e-9)));
+  long done = 0;
+  while (t_ + 0.5 * dt_ < t_end) {
+    if (progress.StopRequested()) break;
+    Step();
+    progress.Report(++done, std::max(total, done), "cfd");
+  }
+}
+
+double Solver::MaxVelocity() const {
+  double m = 0;
+  for (int c = 0; c < 3; ++c) {
+    double v;
+    NS_CHECK(VecNorm(u_[c], NORM_INFINITY, &v));
+    if (!std::isfinite(v)) return v;
+    m = std::max(m, v);
+  }
+  return m;
+}
+
+double Solver::Cfl() const {
+  const auto lo = grid_.lo(), m = grid_.m();
+  double cfl = 0;
+  VecArray a0(u_[0], true), a1(u_[1], true), a2(u_[2], true);
+  const View v0 = grid_.OwnedView(a0.data()), v1 = grid_.OwnedView(a1.data()),
+             v2 = grid_.OwnedView(a2.data());
+  for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
+    for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
+      for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i) {
+        const double c = std::abs(v0(i, j, k)) / grid_.axis(0).dx(i) +
+                         std::abs(v1(i, j, k)) / grid_.axis(1).dx(j) +
+                         std::abs(v2(i, j, k)) / grid_.axis(2).dx(k);
+        cfl = std::max(cfl, c);
+      }
+  cfl *= dt_old_;
+  double g;
+  MPI_Allreduce(&cfl, &g, 1, MPI_DOUBLE, MPI_MAX, grid_.comm());
+  return g;
+}
+
+std::pair<double, double> Solver::VelocityError(
+    const std::function<Eigen::Vector3d(const Eigen::Vector3d&, double)>& exact) const {
+  const auto lo = grid_.lo(), m = grid_.m();
+  double loc[3] = {0, 0, 0};  // sum e^2 V, sum V, max
+  for (int c = 0; c < 3; ++c) {
+    VecArray a(u_[c], true);
+    const View v = grid_.OwnedView(a.data());
+    for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
+      for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
+        for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i) {
+          const PetscInt idx[3] = {i, j, k};
+          if (grid_.IsBoundaryFace(c, idx[c])) continue;
+          const double e = v(i, j, k) - exact(grid_.Position(c, i, j, k), t_)[c];
+          double V = 1;
+          for (int d = 0; d < 3; ++d) V *= grid_.CvWidth(c, d, int(idx[d]));
+          loc[0] += e * e * V;
+          loc[1] += V;
+          loc[2] = std::max(loc[2], std::abs(e));
+        }
+  }
+  double g[2], gm;
+  MPI_Allreduce(loc, g, 2, MPI_DOUBLE, MPI_SUM, grid_.comm());
+  MPI_Allreduce(&loc[2], &gm, 1, MPI_DOUBLE, MPI_MAX, grid_.comm());
+  return {std::sqrt(3 * g[0] / g[1]), gm};
+}
+
+namespace {
+int Rank(MPI_Comm comm) {
+  int r;
+  MPI_Comm_rank(comm, &r);
+  return r;
+}
+}  // namespace
+
+void Solver::WriteHistoryCsv(const std::string& path) const {
+  if (Rank(grid_.comm()) != 0) return;
+  std::ofstream out(path);
+  if (!out) throw MakeError(path, ": cannot write the force history");
+  out << "step,time,dt,cfl,body,Fx,Fy,Fz,Fpx,Fpy,Fpz,Fvx,Fvy,Fvz,Mx,My,Mz,power,vel_its,p_its\n";
+  out.precision(10);
+  for (const StepRecord& r : history_)
+    for (size_t b = 0; b < r.forces.size(); ++b) {
+      const BodyForce& f = r.forces[b];
+      out << r.step << ',' << r.time << ',' << r.dt << ',' << r.cfl << ','
+          << bodies_[b]->name();
+      for (const Eigen::Vector3d* v : {&f.total, &f.pressure, &f.viscous, &f.moment})
+        for (int d = 0; d < 3; ++d) out << ',' << (*v)[d];
+      out << ',' << f.power << ',' << r.vel_iterations << ',' << r.p_iterations << '\n';
+    }
+}
+
+void Solver::WriteHistoryJson(const std::string& path) const {
+  if (Rank(grid_.comm()) != 0) return;
+  nlohmann::json j;
+  j["re"] = opt_.re;
+  j["grid"] = grid_.Describe();
+  nlohmann::json steps = nlohmann::json::array();
+  auto vec = [](const Eigen::Vector3d& v) { return nlohmann::json::array({v[0], v[1], v[2]}); };
+  for (const StepRecord& r : history_) {
+    nlohmann::json s{{"step", r.step}, {"time", r.time}, {"dt", r.dt}, {"cfl", r.cfl}};
+    nlohmann::json bs = nlohmann::json::array();
+    for (size_t b = 0; b < r.forces.size(); ++b) {
+      const BodyForce& f = r.forces[b];
+      bs.push_back({{"body", bodies_[b]->name()}, {"force", vec(f.total)},
+                    {"pressure", vec(f.pressure)}, {"viscous", vec(f.viscous)},
+                    {"moment", vec(f.moment)}, {"power", f.power}});
+    }
+    s["bodies"] = bs;
+    steps.push_back(s);
+  }
+  j["history"] = steps;
+  std::ofstream out(path);
+  if (!out) throw MakeError(path, ": cannot write the force history");
+  out << j.dump(1) << '\n';
+}
+
+void Solver::SaveCheckpoint(const std::string& path) const {
+  PetscViewer v;
+  NS_CHECK(PetscViewerBinaryOpen(grid_.comm(), path.c_str(), FILE_MODE_WRITE, &v));
+  for (int c = 0; c < 3; ++c) NS_CHECK(VecView(u_[c], v));
+  NS_CHECK(VecView(p_, v));
+  for (int c = 0; c < 3; ++c) NS_CHECK(VecView(nold_[c], v));
+  NS_CHECK(PetscViewerDestroy(&v));
+  if (Rank(grid_.comm()) == 0) {
+    nlohmann::json j{{"time", t_}, {"step", step_}, {"dt", dt_}, {"dt_old", dt_old_},
+                     {"have_nold", have_nold_}, {"started", started_},
+                     {"cells", {grid_.n(0), grid_.n(1), grid_.n(2)}}, {"re", opt_.re}};
+    std::ofstream out(path + ".json");
+    if (!out) throw MakeError(path, ".json: cannot write the checkpoint header");
+    out << j.dump(1) << '\n';
+  }
+}
+
+void Solver::LoadCheckpoint(const std::string& path) {
+  std::ifstream in(path + ".json");
+  if (!in) throw MakeError(path, ".json: checkpoint header not found");
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const std::exception& e) {
+    throw MakeError(path, ".json: not a checkpoint header: ", e.what());
+  }
+  const auto cells = j.at("cells");
+  for (int d = 0; d < 3; ++d)
+    if (cells.at(d).get<int>() != grid_.n(d))
+      throw MakeError(path, ": checkpoint grid ", cells.dump(), " does not match ",
+                      grid_.Describe());
+  PetscViewer v;
+  NS_CHECK(PetscViewerBinaryOpen(grid_.comm(), path.c_str(), FILE_MODE_READ, &v));
+  for (int c = 0; c < 3; ++c) NS_CHECK(VecLoad(u_[c], v));
+  NS_CHECK(VecLoad(p_, v));
+  for (int c = 0; c < 3; ++c) NS_CHECK(VecLoad(nold_[c], v));
+  NS_CHECK(PetscViewerDestroy(&v));
+  t_ = j.at("time");
+  step_ = j.at("step");
+  dt_ = j.at("dt");
+  dt_old_ = j.at("dt_old");
+  have_nold_ = j.at("have_nold");
+  started_ = j.at("started");
+  for (auto& b : bodies_) b->SetTime(t_);
+  ib_dirty_ = true;
+}
+
+void Solver::WriteVtk(const std::string& path) const {
+  // Cell-centred fields gathered to rank 0 in natural order.
+  const auto lo = grid_.lo(), m = grid_.m();
+  Vec cc[4];
+  for (int f = 0; f < 4; ++f) NS_CHECK(DMCreateGlobalVector(grid_.da(), &cc[f]));
+  Vec ul[3];
+  for (int c = 0; c < 3; ++c) {
+    NS_CHECK(DMCreateLocalVector(grid_.da(), &ul[c]));
+    NS_CHECK(DMGlobalToLocalBegin(grid_.da(), u_[c], INSERT_VALUES, ul[c]));
+    NS_CHECK(DMGlobalToLocalEnd(grid_.da(), u_[c], INSERT_VALUES, ul[c]));
+    FillVelocityGhosts(grid_, c, ul[c]);
+    VecArray a(ul[c], true), o(cc[c]);
+    const View gv = grid_.GhostView(a.data()), ov = grid_.OwnedView(o.data());
+    for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
+      for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
+        for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i) {
+          PetscInt id[3] = {i, j, k};
+          id[c] -= 1;
+          ov(i, j, k) = 0.5 * (gv(i, j, k) + gv(id[0], id[1], id[2]));
+        }
+  }
+  NS_CHECK(VecCopy(p_, cc[3]));
+  std::vector<std::vector<double>> data(4);
+  for (int f = 0; f < 4; ++f) {
+    Vec nat, seq;
+    VecScatter sc;
+    NS_CHECK(DMDACreateNaturalVector(grid_.da(), &nat));
+    NS_CHECK(DMDAGlobalToNaturalBegin(grid_.da(), cc[f], INSERT_VALUES, nat));
+    NS_CHECK(DMDAGlobalToNaturalEnd(grid_.da(), cc[f], INSERT_VALUES, nat));
+    NS_CHECK(VecScatterCreateToZero(nat, &sc, &seq));
+    NS_CHECK(VecScatterBegin(sc, nat, seq, INSERT_VALUES, SCATTER_FORWARD));
+    NS_CHECK(VecScatterEnd(sc, nat, seq, INSERT_VALUES, SCATTER_FORWARD));
+    if (Rank(grid_.comm()) == 0) {
+      PetscInt n;
+      NS_CHECK(VecGetLocalSize(seq, &n));
+      VecArray a(seq, true);
+      data[f].assign(a.data(), a.data() + n);
+    }
+    VecScatterDestroy(&sc);
+    VecDestroy(&seq);
+    VecDestroy(&nat);
+  }
+  for (int c = 0; c < 3; ++c) VecDestroy(&ul[c]);
+  for (int f = 0; f < 4; ++f) VecDestroy(&cc[f]);
+  if (Rank(grid_.comm()) != 0) return;
+  std::FILE* out = std::fopen(path.c_str(), "w");
+  if (!out) throw MakeError(path, ": cannot write the VTK file");
+  std::fprintf(out, "# vtk DataFile Version 3.0\nwingbeat cfd t=%g\nASCII\nDATASET RECTILINEAR_GRID\n",
+               t_);
+  std::fprintf(out, "DIMENSIONS %d %d %d\n", grid_.n(0) + 1, grid_.n(1) + 1, grid_.n(2) + 1);
+  const char* names[3] = {"X_COORDINATES", "Y_COORDINATES", "Z_COORDINATES"};
+  for (int d = 0; d < 3; ++d) {
+    std::fprintf(out, "%s %d double\n", names[d], grid_.n(d) + 1);
+    for (double x : grid_.axis(d).faces()) std::fprintf(out, "%.9g\n", x);
+  }
+  const long n = grid_.CellCount();
+  std::fprintf(out, "CELL_DATA %ld\nVECTORS velocity double\n", n);
+  for (long i = 0; i < n; ++i)
+    std::fprintf(out, "%.7g %.7g %.7g\n", data[0][i], data[1][i], data[2][i]);
+  std::fprintf(out, "SCALARS pressure double 1\nLOOKUP_TABLE default\n");
+  for (long i = 0; i < n; ++i) std::fprintf(out, "%.7g\n", data[3][i]);
+  std::fclose(out);
+}
+
+}  // namespace wingbeat::ns

@@ -1,0 +1,116 @@
+#pragma once
+// Incompressible Navier-Stokes, dimensionless (reference c̄, U, time c̄/U):
+//   div u = 0,   du/dt + div(u u) = -grad p + (1/Re) lap u
+// Fractional step per time step (second order in time for the velocity):
+//   1. outflow faces: du/dt + U_c du/dn = 0, rescaled so the net boundary flux is zero;
+//   2. predictor (momentum.h): AB2 convection + Crank-Nicolson viscous, IB rows implicit;
+//   3. projection (poisson.h): P phi = -V div u*/dt, u = u* - dt G phi, p += phi;
+//   4. forces (forces.h), step checks: CFL (adaptive dt or stop), NaN / divergence (stop with
+//      a message), progress and stop flag, periodic checkpoints.
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/progress.h"
+#include "solver_bridge/ns/forces.h"
+#include "solver_bridge/ns/grid.h"
+#include "solver_bridge/ns/immersed_boundary.h"
+#include "solver_bridge/ns/momentum.h"
+#include "solver_bridge/ns/poisson.h"
+
+namespace wingbeat::ns {
+
+struct SolverOptions {
+  double re = 10;
+  double dt = 0.01;            // initial (and, without adaptive_dt, fixed) time step
+  double cfl_max = 0.8;        // stop (fixed dt) or shrink dt (adaptive) above this
+  bool adaptive_dt = false;    // keep CFL near cfl_target
+  double cfl_target = 0.5;
+  double divergence_limit = 1e3;  // max |u| / U above which the run stops as diverged
+  double probe_spacing = 0;    // surface marker spacing; 0 = the finest cell width
+  Eigen::Vector3d moment_reference = Eigen::Vector3d::Zero();
+  std::string checkpoint_path;  // write every checkpoint_every steps when non-empty
+  int checkpoint_every = 0;
+};
+
+struct StepRecord {
+  int step = 0;
+  double time = 0, dt = 0, cfl = 0, max_div = 0;
+  int vel_iterations = 0, p_iterations = 0;
+  std::vector<BodyForce> forces;  // one per body
+};
+
+struct Timings {
+  double momentum = 0, poisson = 0, ib = 0, forces = 0, total = 0;
+  long steps = 0;
+};
+
+class Solver {
+ public:
+  Solver(const Grid& grid, SolverOptions options);
+  ~Solver();
+  Solver(const Solver&) = delete;
+  Solver& operator=(const Solver&) = delete;
+
+  void AddBody(std::shared_ptr<Body> body);
+  // Initial velocity u(x); the first projection makes it divergence-free.
+  void SetInitialVelocity(const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& u0);
+  // Pressure (for exact-solution tests).
+  void SetPressure(const std::function<double(const Eigen::Vector3d&)>& p0);
+
+  const StepRecord& Step();
+  // Runs to t_end (or until the stop flag); reports progress.
+  void Run(double t_end, const Progress& progress = Progress());
+
+  double time() const { return t_; }
+  int step() const { return step_; }
+  double dt() const { return dt_; }
+  const Grid& grid() const { return grid_; }
+  const SolverOptions& options() const { return opt_; }
+  const std::vector<StepRecord>& history() const { return history_; }
+  const Timings& timings() const { return timings_; }
+  Vec velocity(int c) const { return u_[c]; }
+  Vec pressure() const { return p_; }
+  const std::vector<std::shared_ptr<Body>>& bodies() const { return bodies_; }
+  std::string PoissonDescription() const { return poisson_.Describe(); }
+
+  // Discrete L2 (volume-weighted RMS) and max errors of the velocity against u_exact(x, t).
+  std::pair<double, double> VelocityError(
+      const std::function<Eigen::Vector3d(const Eigen::Vector3d&, double)>& exact) const;
+  double MaxVelocity() const;
+  double Cfl() const;
+
+  // Force history: CSV (one row per step and body) and JSON.
+  void WriteHistoryCsv(const std::string& path) const;
+  void WriteHistoryJson(const std::string& path) const;
+  // Cell-centred velocity and pressure as a legacy VTK rectilinear grid (rank 0 writes).
+  void WriteVtk(const std::string& path) const;
+  // PETSc binary fields + a text header; restart reads them back (any rank count).
+  void SaveCheckpoint(const std::string& path) const;
+  void LoadCheckpoint(const std::string& path);
+
+ private:
+  void UpdateGhosts(Vec u[3]);
+  void SetBoundaryFaces(double dt);
+  void Reassemble();
+
+  const Grid& grid_;
+  SolverOptions opt_;
+  MomentumSolver momentum_;
+  PoissonSolver poisson_;
+  ImmersedBoundary ib_;
+  std::vector<std::shared_ptr<Body>> bodies_;
+  std::vector<double> internal_momentum_;  // per body x3, previous step
+
+  Vec u_[3] = {}, ul_[3] = {}, nold_[3] = {}, nnew_[3] = {}, rhs_[3] = {}, bnd_[3] = {};
+  Vec p_ = nullptr, pl_ = nullptr, phi_ = nullptr, phil_ = nullptr, div_ = nullptr;
+  double t_ = 0, dt_ = 0, dt_old_ = 0, assembled_dt_ = -1;
+  int step_ = 0;
+  bool have_nold_ = false, started_ = false, ib_dirty_ = true;
+  std::vector<StepRecord> history_;
+  Timings timings_;
+};
+
+}  // namespace wingbeat::ns

@@ -1,0 +1,80 @@
+// Per-frame fitting on rendered frames: the body pose is recovered from a perturbed start;
+// a camera that sees nothing and wrongly sized frames are reported, not fitted.
+
+#include "fitting/frame_fitter.h"
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "tests/fitting/fitting_fixture.h"
+
+namespace wingbeat {
+namespace {
+
+struct Scene {
+  test::RenderedInsect ins{"encarsia"};
+  fitting::SilhouetteOptions so;
+  std::vector<fitting::BackgroundModel> backgrounds;
+  Scene() {
+    std::vector<std::vector<cv::Mat>> frames(3);
+    for (int k = 0; k < 25; ++k) {
+      const auto v = ins.Render(k * 7);
+      for (int c = 0; c < 3; ++c) frames[c].push_back(v[c]);
+    }
+    for (int c = 0; c < 3; ++c) backgrounds.push_back(fitting::BackgroundModel::Estimate(frames[c], so));
+  }
+};
+
+TEST(FrameFitter, RecoversBodyPoseFromPerturbedStart) {
+  static Scene scene;
+  const auto& ins = scene.ins;
+  fitting::FrameFitter fitter(ins.rig, ins.preset.morphology, fitting::FrameFitterOptions());
+  for (int frame : {2, 30, 60}) {
+    const fitting::ModelParameters truth = ins.Truth(frame);
+    FrameKinematics f;
+    truth.ToFrame(ins.Beta(), ins.Up(), &f);
+    f.world_from_body.translation += Eigen::Vector3d(0.02, -0.015, 0.01);  // 27 µm off
+    f.world_from_body.rotation =
+        Eigen::AngleAxisd(DegToRad(4.0), Eigen::Vector3d(0.3, 1, -0.2).normalized()) *
+        f.world_from_body.rotation;
+    const fitting::ModelParameters start = fitting::ModelParameters::FromFrame(f, ins.Beta(), ins.Up());
+    const auto views = ins.Render(frame);
+    std::vector<fitting::Silhouette> sil;
+    for (int c = 0; c < 3; ++c)
+      sil.push_back(fitting::MakeSilhouette(views[c], scene.backgrounds[c], scene.so, fitter.RoiFor(truth, c)));
+    const fitting::FrameFitResult r = fitter.Fit(sil, start, nullptr);
+    const Rigid3d got = r.parameters.WorldFromBody(), want = truth.WorldFromBody();
+    EXPECT_LT((got.translation - want.translation).norm(), 0.005) << "frame " << frame;  // 5 µm
+    // The long axis (and so the body angle and heading) from the ellipsoid outlines. Roll about
+    // the long axis is not observable from bodies of revolution: the hinge line (the wings)
+    // fixes it, which this body-only check does not test.
+    const Eigen::Vector3d axis_got = got.RotationMatrix().col(0), axis_want = want.RotationMatrix().col(0);
+    EXPECT_LT(RadToDeg(std::acos(std::min(1.0, axis_got.dot(axis_want)))), 1.0) << "frame " << frame;
+    EXPECT_EQ(r.overlap.size(), 3u);
+  }
+}
+
+TEST(FrameFitter, FlagsABlindCameraAndRejectsWrongSizes) {
+  static Scene scene;
+  const auto& ins = scene.ins;
+  fitting::FrameFitter fitter(ins.rig, ins.preset.morphology, fitting::FrameFitterOptions());
+  const fitting::ModelParameters truth = ins.Truth(10);
+  const auto views = ins.Render(10);
+  std::vector<fitting::Silhouette> sil;
+  for (int c = 0; c < 3; ++c)
+    sil.push_back(fitting::MakeSilhouette(views[c], scene.backgrounds[c], scene.so, fitter.RoiFor(truth, c)));
+  // Camera 2 looks at an empty region of its frame.
+  sil[1] = fitting::MakeSilhouette(views[1], scene.backgrounds[1], scene.so, cv::Rect(0, 0, 40, 40));
+  const fitting::FrameFitResult r = fitter.Fit(sil, truth, &truth);
+  EXPECT_EQ(r.flag, "camera_sees_nothing:" + ins.rig.cameras[1].name);
+  // A frame of another size than calibrated.
+  fitting::SilhouetteOptions so;
+  const cv::Mat small(100, 120, CV_32F, cv::Scalar(0.8));
+  const fitting::BackgroundModel bg =
+      fitting::BackgroundModel::Estimate(std::vector<cv::Mat>(3, small), so);
+  sil[0] = fitting::MakeSilhouette(small, bg, so);
+  EXPECT_THROW(fitter.Fit(sil, truth, &truth), Error);
+}
+
+}  // namespace
+}  // namespace wingbeat

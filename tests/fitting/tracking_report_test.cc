@@ -1,0 +1,73 @@
+// A development report, not a check: tracks a rendered sequence from the true first frame and
+// prints per-frame errors against the truth. Run with
+//   build/tests/fitting_tests --gtest_also_run_disabled_tests --gtest_filter='*TrackingReport*'
+// (WB_PRESET=encarsia|hover, WB_FRAMES=N, WB_NOHAIR=1 to draw the wings without hairs).
+
+#include <chrono>
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include "fitting/fit_batch.h"
+#include "fitting/frame_fitter.h"
+#include "tests/fitting/fitting_fixture.h"
+
+namespace wingbeat {
+namespace {
+
+TEST(TrackingReport, DISABLED_Sequence) {
+  const char* preset = std::getenv("WB_PRESET") ? std::getenv("WB_PRESET") : "encarsia";
+  const int frames = std::getenv("WB_FRAMES") ? std::atoi(std::getenv("WB_FRAMES")) : 60;
+  test::RenderedInsect ins(preset);
+  if (std::getenv("WB_NOHAIR")) ins.preset.appearance.draw_hairs = false;
+  std::vector<std::vector<cv::Mat>> bg_frames(3);
+  for (int k = 0; k < 25; ++k) {
+    auto v = ins.Render(k * 7);
+    for (int c = 0; c < 3; ++c) bg_frames[c].push_back(v[c]);
+  }
+  fitting::SilhouetteOptions so;
+  std::vector<fitting::BackgroundModel> bgs;
+  for (int c = 0; c < 3; ++c) bgs.push_back(fitting::BackgroundModel::Estimate(bg_frames[c], so));
+  fitting::FrameFitterOptions fo;
+  if (std::getenv("WB_COLL")) fo.collision_weight = std::atof(std::getenv("WB_COLL"));
+  if (std::getenv("WB_EDGE")) fo.edge_weight = std::atof(std::getenv("WB_EDGE"));
+  if (std::getenv("WB_HID")) fo.hidden_margin_px = std::atof(std::getenv("WB_HID"));
+  if (std::getenv("WB_EDGEMAX")) fo.edge_max_distance_px = std::atof(std::getenv("WB_EDGEMAX"));
+  fitting::FrameFitter fitter(ins.rig, ins.preset.morphology, fo);
+  std::vector<fitting::ModelParameters> hist;
+  double ms_total = 0;
+  double se[4] = {0, 0, 0, 0};
+  int n = 0;
+  for (int frame = 0; frame < frames; ++frame) {
+    const auto views = ins.Render(frame);
+    const fitting::ModelParameters truth = ins.Truth(frame);
+    const fitting::ModelParameters pred = hist.empty() ? truth
+        : fitting::PredictNext(hist.back(), hist.size() > 1 ? &hist[hist.size() - 2] : nullptr);
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<fitting::Silhouette> sil;
+    for (int c = 0; c < 3; ++c)
+      sil.push_back(fitting::MakeSilhouette(views[c], bgs[c], so, fitter.RoiFor(pred, c)));
+    const fitting::FrameFitResult r = fitter.Fit(sil, pred, &pred);
+    ms_total += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    hist.push_back(r.parameters);
+    FrameKinematics tf, rf;
+    truth.ToFrame(ins.Beta(), ins.Up(), &tf);
+    r.parameters.ToFrame(ins.Beta(), ins.Up(), &rf);
+    std::printf("f%3d it%3d iou %.2f %.2f %.2f |", frame, r.iterations, r.overlap[0], r.overlap[1], r.overlap[2]);
+    for (int w = 0; w < 2; ++w) {
+      const double dphi = RadToDeg(rf.wings[w].phi - tf.wings[w].phi);
+      const double dth = RadToDeg(rf.wings[w].theta - tf.wings[w].theta);
+      const double dpsi = RadToDeg(UnwrapNear(rf.wings[w].psi, tf.wings[w].psi) - tf.wings[w].psi);
+      const double ddm = (rf.wings[w].d_max_mm - tf.wings[w].d_max_mm) / 0.61;
+      std::printf(" w%d %6.2f %6.2f %6.2f %6.3f |", w, dphi, dth, dpsi, ddm);
+      se[0] += dphi * dphi; se[1] += dth * dth; se[2] += dpsi * dpsi; se[3] += ddm * ddm; ++n;
+    }
+    std::printf(" body %.1f um  phi_true %.0f psi_true %.0f\n", 1000 * (rf.world_from_body.translation - tf.world_from_body.translation).norm(),
+                RadToDeg(tf.wings[0].phi), RadToDeg(tf.wings[0].psi));
+  }
+  std::printf("RMS phi %.2f theta %.2f psi %.2f dm/R %.4f; %.1f ms/frame\n", std::sqrt(se[0] / n), std::sqrt(se[1] / n),
+              std::sqrt(se[2] / n), std::sqrt(se[3] / n), ms_total / frames);
+}
+
+}  // namespace
+}  // namespace wingbeat

@@ -1,0 +1,17 @@
+// Test main for the Navier-Stokes suite: PETSc (and MPI) must be initialised around GoogleTest.
+#include <gtest/gtest.h>
+#include <petscsys.h>
+
+int main(int argc, char** argv) {
+  ::testing::InitGoogleTest(&argc, argv);
+  if (PetscInitialize(&argc, &argv, nullptr, nullptr) != 0) return 2;
+  int rank = 0;
+  MPI_Comm_rank(PETSC_COMM_WORLD, &rank);
+  if (rank != 0) {  // one report per run
+    auto& listeners = ::testing::UnitTest::GetInstance()->listeners();
+    delete listeners.Release(listeners.default_result_printer());
+  }
+  const int rc = RUN_ALL_TESTS();
+  PetscFinalize();
+  return rc;
+}
