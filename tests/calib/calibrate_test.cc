@@ -17,26 +17,11 @@ using test::MakeSyntheticRig;
 using test::SyntheticRig;
 using test::UsePosesForCalibration;
 
-// Under weak perspective a principal-point shift and a camera rotation are (almost) the same
-// image change, so the observable orientation of a camera is that of its image: the frame of
-// the rays through the image centre and through a pixel 200 px to its right.
-Eigen::Quaterniond ImageFrameRotation(const Camera& c) {
-  Eigen::Vector3d o, z, xr;
-  const Eigen::Vector2d centre(0.5 * (c.width - 1), 0.5 * (c.height - 1));
-  c.PixelRay(centre, &o, &z);
-  c.PixelRay(centre + Eigen::Vector2d(200, 0), &o, &xr);
-  const Eigen::Vector3d x = (xr - xr.dot(z) * z).normalized();
-  Eigen::Matrix3d r;  // image_from_world
-  r.row(0) = x;
-  r.row(1) = z.cross(x);
-  r.row(2) = z;
-  return Eigen::Quaterniond(r);
-}
-
+// Relative rotation error of two cameras, by default of their image frames (ImageFrameRotation).
 double RelativeRotationErrorDeg(const Camera& a, const Camera& b, const Camera& ta,
                                 const Camera& tb, bool image_frame = true) {
   auto rot = [&](const Camera& c) {
-    return image_frame ? ImageFrameRotation(c) : c.cam_from_world.rotation;
+    return image_frame ? test::ImageFrameRotation(c) : c.cam_from_world.rotation;
   };
   const Eigen::Quaterniond est = rot(b) * rot(a).conjugate();
   const Eigen::Quaterniond tru = rot(tb) * rot(ta).conjugate();

@@ -102,4 +102,20 @@ inline void UsePosesForCalibration(SyntheticRig& s, int num_calib) {
   s.input.poses.resize(num_calib);
 }
 
+// The orientation of a camera's image frame: the rays through the image centre and a pixel
+// 200 px to its right. At macro fields this is what the images determine (a principal-point
+// shift and a camera rotation look alike), so rotation accuracy is checked on it.
+inline Eigen::Quaterniond ImageFrameRotation(const Camera& c) {
+  Eigen::Vector3d o, z, xr;
+  const Eigen::Vector2d centre(0.5 * (c.width - 1), 0.5 * (c.height - 1));
+  c.PixelRay(centre, &o, &z);
+  c.PixelRay(centre + Eigen::Vector2d(200, 0), &o, &xr);
+  const Eigen::Vector3d x = (xr - xr.dot(z) * z).normalized();
+  Eigen::Matrix3d r;
+  r.row(0) = x;
+  r.row(1) = z.cross(x);
+  r.row(2) = z;
+  return Eigen::Quaterniond(r);
+}
+
 }  // namespace wingbeat::test

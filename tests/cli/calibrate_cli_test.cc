@@ -61,18 +61,6 @@ int CalibrateCli::blank_pose_ = -1;
 test::ScratchDir* CalibrateCli::dir_ = nullptr;
 test::SyntheticRig* CalibrateCli::rig_ = nullptr;
 
-Eigen::Quaterniond ImageFrame(const Camera& c) {
-  Eigen::Vector3d o, z, xr;
-  const Eigen::Vector2d centre(0.5 * (c.width - 1), 0.5 * (c.height - 1));
-  c.PixelRay(centre, &o, &z);
-  c.PixelRay(centre + Eigen::Vector2d(200, 0), &o, &xr);
-  const Eigen::Vector3d x = (xr - xr.dot(z) * z).normalized();
-  Eigen::Matrix3d r;
-  r.row(0) = x;
-  r.row(1) = z.cross(x);
-  r.row(2) = z;
-  return Eigen::Quaterniond(r);
-}
 
 TEST_F(CalibrateCli, CalibratesFromImagesAndRefusesOverwrite) {
   const auto manifest = dir_->path() / "calibration" / "calibration_images.json";
@@ -94,8 +82,8 @@ TEST_F(CalibrateCli, CalibratesFromImagesAndRefusesOverwrite) {
   const auto& t = rig_->cameras;
   for (int a = 0; a < 3; ++a)
     for (int b = a + 1; b < 3; ++b) {
-      const Eigen::Quaterniond est = ImageFrame(rig.cameras[b]) * ImageFrame(rig.cameras[a]).conjugate();
-      const Eigen::Quaterniond tru = ImageFrame(t[b]) * ImageFrame(t[a]).conjugate();
+      const Eigen::Quaterniond est = test::ImageFrameRotation(rig.cameras[b]) * test::ImageFrameRotation(rig.cameras[a]).conjugate();
+      const Eigen::Quaterniond tru = test::ImageFrameRotation(t[b]) * test::ImageFrameRotation(t[a]).conjugate();
       EXPECT_LT(RadToDeg(est.angularDistance(tru)), 0.05) << a << "-" << b;
     }
   // Refuses to overwrite without --force.

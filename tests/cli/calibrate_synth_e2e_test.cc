@@ -11,18 +11,6 @@
 namespace wingbeat {
 namespace {
 
-Eigen::Quaterniond ImageFrameOf(const Camera& c) {
-  Eigen::Vector3d o, z, xr;
-  const Eigen::Vector2d centre(0.5 * (c.width - 1), 0.5 * (c.height - 1));
-  c.PixelRay(centre, &o, &z);
-  c.PixelRay(centre + Eigen::Vector2d(200, 0), &o, &xr);
-  const Eigen::Vector3d x = (xr - xr.dot(z) * z).normalized();
-  Eigen::Matrix3d r;
-  r.row(0) = x;
-  r.row(1) = z.cross(x);
-  r.row(2) = z;
-  return Eigen::Quaterniond(r);
-}
 
 TEST(CalibrateSynthTargets, RendererImagesCalibrateToTruth) {
   test::ScratchDir dir("calib_e2e");
@@ -49,9 +37,9 @@ TEST(CalibrateSynthTargets, RendererImagesCalibrateToTruth) {
   for (int a = 0; a < 3; ++a)
     for (int b = a + 1; b < 3; ++b) {
       const Eigen::Quaterniond est =
-          ImageFrameOf(r.rig.cameras[b]) * ImageFrameOf(r.rig.cameras[a]).conjugate();
+          test::ImageFrameRotation(r.rig.cameras[b]) * test::ImageFrameRotation(r.rig.cameras[a]).conjugate();
       const Eigen::Quaterniond tru =
-          ImageFrameOf(rig.cameras[b]) * ImageFrameOf(rig.cameras[a]).conjugate();
+          test::ImageFrameRotation(rig.cameras[b]) * test::ImageFrameRotation(rig.cameras[a]).conjugate();
       const double e = RadToDeg(est.angularDistance(tru));
       std::printf("relative image-frame rotation error %d-%d: %.4f deg\n", a + 1, b + 1, e);
       EXPECT_LT(e, 0.05);
