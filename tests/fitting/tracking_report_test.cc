@@ -20,6 +20,7 @@ TEST(TrackingReport, DISABLED_Sequence) {
   const int frames = std::getenv("WB_FRAMES") ? std::atoi(std::getenv("WB_FRAMES")) : 60;
   test::RenderedInsect ins(preset);
   if (std::getenv("WB_NOHAIR")) ins.preset.appearance.draw_hairs = false;
+  if (std::getenv("WB_YAW")) ins.preset.kinematics.body.yaw_deg = std::atof(std::getenv("WB_YAW"));
   if (std::getenv("WB_MIRROR")) {  // cam2 on the other side (−Y): which wing is hard to see?
     Camera& c = ins.rig.cameras[1];
     const Eigen::Vector3d eye(0.06 * 210, -210, 0.04 * 210);
