@@ -39,7 +39,11 @@ TEST(TrackingReport, DISABLED_Sequence) {
   if (std::getenv("WB_EDGE")) fo.edge_weight = std::atof(std::getenv("WB_EDGE"));
   if (std::getenv("WB_HID")) fo.hidden_margin_px = std::atof(std::getenv("WB_HID"));
   if (std::getenv("WB_EDGEMAX")) fo.edge_max_distance_px = std::atof(std::getenv("WB_EDGEMAX"));
-  fitting::FrameFitter fitter(ins.rig, ins.preset.morphology, fo);
+  // WB_DROP=c fits with camera c (1-based) left out: which view misleads a wing?
+  const int drop = std::getenv("WB_DROP") ? std::atoi(std::getenv("WB_DROP")) - 1 : -1;
+  CameraRig fit_rig = ins.rig;
+  if (drop >= 0) fit_rig.cameras.erase(fit_rig.cameras.begin() + drop);
+  fitting::FrameFitter fitter(fit_rig, ins.preset.morphology, fo);
   std::vector<fitting::ModelParameters> hist;
   double ms_total = 0;
   double se[4] = {0, 0, 0, 0};
@@ -51,15 +55,19 @@ TEST(TrackingReport, DISABLED_Sequence) {
         : fitting::PredictNext(hist.back(), hist.size() > 1 ? &hist[hist.size() - 2] : nullptr);
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<fitting::Silhouette> sil;
-    for (int c = 0; c < 3; ++c)
-      sil.push_back(fitting::MakeSilhouette(views[c], bgs[c], so, fitter.RoiFor(pred, c)));
+    for (int c = 0, fc = 0; c < 3; ++c) {
+      if (c == drop) continue;
+      sil.push_back(fitting::MakeSilhouette(views[c], bgs[c], so, fitter.RoiFor(pred, fc++)));
+    }
     const fitting::FrameFitResult r = fitter.Fit(sil, pred, &pred);
     ms_total += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     hist.push_back(r.parameters);
     FrameKinematics tf, rf;
     truth.ToFrame(ins.Beta(), ins.Up(), &tf);
     r.parameters.ToFrame(ins.Beta(), ins.Up(), &rf);
-    std::printf("f%3d it%3d iou %.2f %.2f %.2f |", frame, r.iterations, r.overlap[0], r.overlap[1], r.overlap[2]);
+    std::printf("f%3d it%3d iou", frame, r.iterations);
+    for (double o : r.overlap) std::printf(" %.2f", o);
+    std::printf(" |");
     for (int w = 0; w < 2; ++w) {
       const double dphi = RadToDeg(rf.wings[w].phi - tf.wings[w].phi);
       const double dth = RadToDeg(rf.wings[w].theta - tf.wings[w].theta);
