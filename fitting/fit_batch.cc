@@ -65,7 +65,11 @@ ModelParameters PredictNext(const ModelParameters& last, const ModelParameters* 
   };
   auto extrapolate = [&](const std::array<double, 4>& a, const std::array<double, 4>& b) {
     const Eigen::Quaterniond qa = quat(a), qb = quat(b);
-    Eigen::AngleAxisd step(qa * qb.conjugate());
+    // q and −q are the same rotation: take the step the short way round, or a sign flip
+    // between two fits would extrapolate a near-full turn.
+    Eigen::Quaterniond d = qa * qb.conjugate();
+    if (d.w() < 0) d.coeffs() = -d.coeffs();
+    Eigen::AngleAxisd step(d);
     step.angle() *= damping;
     return Eigen::Quaterniond(step) * qa;
   };
