@@ -175,6 +175,29 @@ void DrawBand(QPainter& p, const Frame& f, const std::vector<double>& x,
   p.restore();
 }
 
+// An angle's mean curve over t/T with its ± 1 s.d. band.
+void DrawMeanWithBand(QPainter& p, const Frame& f, const std::vector<double>& x,
+                      const AngleSeries& a, const QColor& band, const QPen& pen) {
+  std::vector<double> lo, hi;
+  for (size_t k = 0; k < x.size(); ++k) {
+    lo.push_back(a.curve_mean[k] - a.curve_std[k]);
+    hi.push_back(a.curve_mean[k] + a.curve_std[k]);
+  }
+  DrawBand(p, f, x, lo, hi, band);
+  DrawCurve(p, f, x, a.curve_mean, pen);
+}
+
+// The plot area of a curve over one wingbeat, t/T ∈ [0, 1] against [y0, y1].
+Frame WingbeatFrame(const PlotOptions& o, double y0, double y1) {
+  Frame f;
+  f.area = QRectF(90, 50, o.width - 120, o.height - 120);
+  f.x0 = 0;
+  f.x1 = 1;
+  f.y0 = y0;
+  f.y1 = y1;
+  return f;
+}
+
 struct LegendEntry {
   QString label;
   QPen pen;
@@ -336,12 +359,7 @@ std::vector<std::filesystem::path> PlotAngles(const AnalysisResult& r, Side side
                             .arg(w.wingbeats.size())
                             .arg(RadToDeg(r.beta), 0, 'f', 1);
   return Render(stem, o, title, [&](QPainter& p) {
-    Frame f;
-    f.area = QRectF(90, 50, o.width - 120, o.height - 120);
-    f.x0 = 0;
-    f.x1 = 1;
-    f.y0 = lo;
-    f.y1 = hi;
+    const Frame f = WingbeatFrame(o, lo, hi);
     ShadeSweeps(p, f, MeanRearmostFraction(w));
     DrawAxes(p, f, "t / T", "angle (deg)", title);
     const std::vector<double> x = CurveX(r.options.curve_points);
@@ -356,15 +374,9 @@ std::vector<std::filesystem::path> PlotAngles(const AnalysisResult& r, Side side
                            {&w.theta, QColor(30, 70, 200), Qt::SolidLine, "θ  deviation angle"}};
     std::vector<LegendEntry> legend;
     for (const auto& s : specs) {
-      std::vector<double> a_lo, a_hi;
-      for (size_t k = 0; k < x.size(); ++k) {
-        a_lo.push_back(s.a->curve_mean[k] - s.a->curve_std[k]);
-        a_hi.push_back(s.a->curve_mean[k] + s.a->curve_std[k]);
-      }
       QColor band = s.color;
       band.setAlpha(55);
-      DrawBand(p, f, x, a_lo, a_hi, band);
-      DrawCurve(p, f, x, s.a->curve_mean, QPen(s.color, 2.2, s.style));
+      DrawMeanWithBand(p, f, x, *s.a, band, QPen(s.color, 2.2, s.style));
       legend.push_back({s.label, QPen(s.color, 2.2, s.style), band});
     }
     // Zero line for orientation.
@@ -398,27 +410,16 @@ std::vector<std::filesystem::path> PlotBending(const AnalysisResult& r, Side sid
                             .arg(SideTitle(side))
                             .arg(w.wingbeats.size());
   return Render(stem, o, title, [&](QPainter& p) {
-    Frame f;
-    f.area = QRectF(90, 50, o.width - 120, o.height - 120);
-    f.x0 = 0;
-    f.x1 = 1;
-    f.y0 = lo;
-    f.y1 = hi;
+    const Frame f = WingbeatFrame(o, lo, hi);
     ShadeSweeps(p, f, MeanRearmostFraction(w));
     DrawAxes(p, f, "t / T", "d_m / R   (+: toward the dorsal side)", title);
     const std::vector<double> x = CurveX(r.options.curve_points);
-    std::vector<double> a_lo, a_hi;
-    for (size_t k = 0; k < x.size(); ++k) {
-      a_lo.push_back(w.dm_over_r.curve_mean[k] - w.dm_over_r.curve_std[k]);
-      a_hi.push_back(w.dm_over_r.curve_mean[k] + w.dm_over_r.curve_std[k]);
-    }
     const QColor band(0, 0, 0, 45);
     p.save();
     p.setPen(QPen(QColor(120, 120, 120), 1, Qt::DashLine));
     p.drawLine(f.Map(0, 0), f.Map(1, 0));
     p.restore();
-    DrawBand(p, f, x, a_lo, a_hi, band);
-    DrawCurve(p, f, x, w.dm_over_r.curve_mean, QPen(Qt::black, 2.2));
+    DrawMeanWithBand(p, f, x, w.dm_over_r, band, QPen(Qt::black, 2.2));
     DrawLegend(p, QPointF(f.area.right() - 8, f.area.top() + 30),
                {{"d_m / R  (maximum bending at 0.3 R)", QPen(Qt::black, 2.2), band},
                 {"± 1 s.d. (shaded)", QPen(Qt::transparent), band}});

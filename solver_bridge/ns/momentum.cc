@@ -13,41 +13,12 @@ Strides GhostStrides(const Grid& g) {
 }
 }  // namespace
 
-void FillVelocityGhosts(const Grid& g, int c, Vec local) {
-  VecArray arr(local);
-  const View v = g.GhostView(arr.data());
-  const auto lo = g.lo(), m = g.m(), glo = g.ghost_lo(), gm = g.ghost_m();
-  for (int d = 0; d < 3; ++d) {
-    if (g.axis(d).periodic()) continue;
-    const int N = g.n(d);
-    const int e1 = (d + 1) % 3, e2 = (d + 2) % 3;
-    for (int side = 0; side < 2; ++side) {
-      if (side == 0 && lo[d] != 0) continue;
-      if (side == 1 && lo[d] + m[d] != N) continue;
-      const BoundaryCondition& bc = g.bc(d, side);
-      const int gidx = side ? N : -1, in = side ? N - 1 : 0;
-      for (PetscInt b = glo[e2]; b < glo[e2] + gm[e2]; ++b)
-        for (PetscInt a = glo[e1]; a < glo[e1] + gm[e1]; ++a) {
-          PetscInt ig[3], ii[3];
-          ig[d] = gidx, ig[e1] = a, ig[e2] = b;
-          ii[d] = in, ii[e1] = a, ii[e2] = b;
-          double& ghost = v(ig[0], ig[1], ig[2]);
-          const double inner = v(ii[0], ii[1], ii[2]);
-          if (d == c) {
-            ghost = side == 0 ? bc.velocity[c] : inner;
-          } else if (bc.type == BcType::kDirichlet) {
-            ghost = 2 * bc.velocity[c] - inner;
-          } else {
-            ghost = inner;
-          }
-        }
-    }
-  }
-}
+namespace {
 
-void FillPressureGhosts(const Grid& g, Vec local) {
-  VecArray arr(local);
-  const View v = g.GhostView(arr.data());
+// Calls fn(d, side, ghost, inner) for every ghost value just outside a non-periodic domain face
+// of this rank, with `inner` the adjacent interior value across that face.
+template <typename Fn>
+void ForEachBoundaryGhost(const Grid& g, const View& v, Fn fn) {
   const auto lo = g.lo(), m = g.m(), glo = g.ghost_lo(), gm = g.ghost_m();
   for (int d = 0; d < 3; ++d) {
     if (g.axis(d).periodic()) continue;
@@ -61,10 +32,33 @@ void FillPressureGhosts(const Grid& g, Vec local) {
           PetscInt ig[3], ii[3];
           ig[d] = side ? N : -1, ig[e1] = a, ig[e2] = b;
           ii[d] = side ? N - 1 : 0, ii[e1] = a, ii[e2] = b;
-          v(ig[0], ig[1], ig[2]) = v(ii[0], ii[1], ii[2]);
+          fn(d, side, v(ig[0], ig[1], ig[2]), v(ii[0], ii[1], ii[2]));
         }
     }
   }
+}
+
+}  // namespace
+
+void FillVelocityGhosts(const Grid& g, int c, Vec local) {
+  VecArray arr(local);
+  const View v = g.GhostView(arr.data());
+  ForEachBoundaryGhost(g, v, [&](int d, int side, double& ghost, double inner) {
+    const BoundaryCondition& bc = g.bc(d, side);
+    if (d == c) {
+      ghost = side == 0 ? bc.velocity[c] : inner;
+    } else if (bc.type == BcType::kDirichlet) {
+      ghost = 2 * bc.velocity[c] - inner;
+    } else {
+      ghost = inner;
+    }
+  });
+}
+
+void FillPressureGhosts(const Grid& g, Vec local) {
+  VecArray arr(local);
+  const View v = g.GhostView(arr.data());
+  ForEachBoundaryGhost(g, v, [](int, int, double& ghost, double inner) { ghost = inner; });
 }
 
 void Convection(const Grid& g, const Vec ul[3], int c, Vec out) {
