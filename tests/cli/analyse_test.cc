@@ -8,6 +8,7 @@
 #include <random>
 #include <sstream>
 
+#include <Eigen/Dense>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -162,7 +163,8 @@ TEST(AnalysePresetNoise, SmoothingRemovesOneDegreeNoiseAndKeepsTheDerivatives) {
   const synth::Preset preset = synth::MakePreset("encarsia");
   const synth::KinematicsModel& m = preset.kinematics;
   // 12 wingbeats at 10 kHz (≈ 28 frames per wingbeat): 333 samples fitted per angle.
-  const KinematicSeries s = NoisyPresetSeries(preset, 380, 1.0, 11);
+  const double sigma = 1.0;
+  const KinematicSeries s = NoisyPresetSeries(preset, 380, sigma, 11);
   AnalysisOptions opt;
   opt.wingbeats = 12;
   const AnalysisResult r = Analyse(s, preset.morphology, opt);
@@ -209,8 +211,43 @@ TEST(AnalysePresetNoise, SmoothingRemovesOneDegreeNoiseAndKeepsTheDerivatives) {
                 std::sqrt(e1 / ref1));
     EXPECT_GT(std::sqrt(raw / cnt), 0.9);  // the noise is there
     EXPECT_LT(std::sqrt(e0 / cnt), 0.4) << fitted[a]->name;
-    // θ moves least, so its rate carries the noise most (≈ 6 % with 12 wingbeats, K = 10).
-    EXPECT_LT(std::sqrt(e1 / ref1), a == 1 ? 0.08 : 0.05) << fitted[a]->name;
+    // The rate error a least-squares fit of these harmonics must have at this noise: the
+    // preset's angles are exact K = 10 phase-Fourier series, so the smoother is unbiased at
+    // K = 10 and its rate error is pure variance, Var ḟ(t_i) = σ² D_i (AᵀA)⁻¹ D_iᵀ with A the
+    // design matrix over the samples' phases u_i and D_i = u̇_i ∂/∂u of the basis at u_i (the
+    // Cramér–Rao bound for unbiased estimators under Gaussian noise). The smoother must reach
+    // it; no unbiased smoother can beat it.
+    const int k_h = fitted[a]->fourier.harmonics();
+    std::vector<double> us, udots;
+    for (size_t i = 0; i < s.frames.size(); ++i) {
+      const double t = s.frames[i].time_s;
+      if (t < r.SpanBegin() || t > r.SpanEnd()) continue;
+      double udot = 0;
+      us.push_back(r.PhaseAt(t, &udot));
+      udots.push_back(udot);
+    }
+    Eigen::MatrixXd design(us.size(), 2 * k_h + 1), d_design(us.size(), 2 * k_h + 1);
+    for (size_t i = 0; i < us.size(); ++i) {
+      design(i, 0) = 1;
+      d_design(i, 0) = 0;
+      for (int k = 1; k <= k_h; ++k) {
+        const double w = 2 * kPi * k;
+        design(i, 2 * k - 1) = std::cos(w * us[i]);
+        design(i, 2 * k) = std::sin(w * us[i]);
+        d_design(i, 2 * k - 1) = -w * udots[i] * std::sin(w * us[i]);
+        d_design(i, 2 * k) = w * udots[i] * std::cos(w * us[i]);
+      }
+    }
+    const Eigen::MatrixXd inv_ata = (design.transpose() * design).inverse();
+    const double var_sum = sigma * sigma * (d_design * inv_ata * d_design.transpose()).trace();
+    const double bound = std::sqrt(var_sum / ref1);
+    std::printf("%s: K %d, d/dt rel. rms error at the least-squares variance %.4f\n",
+                fitted[a]->name.c_str(), k_h, bound);
+    EXPECT_EQ(k_h, 10) << fitted[a]->name;
+    EXPECT_LT(std::sqrt(e1 / ref1), 1.2 * bound) << fitted[a]->name;
+    // φ̇ and ψ̇ within 5 %. θ moves least, so the same 1° noise is a larger share of its rate:
+    // the bound itself is ≈ 6 % here, and the smoother must stay within 1.2× of it (above).
+    if (a != 1) EXPECT_LT(std::sqrt(e1 / ref1), 0.05) << fitted[a]->name;
     pooled_e1 += e1;
     pooled_ref1 += ref1;
   }
