@@ -21,7 +21,8 @@ namespace wingbeat::fitting {
 
 struct SilhouetteOptions {
   double body_threshold = 0.7;   // opaque body ≈ 0.8–0.95; two membranes over each other < 0.7
-  double wing_threshold = 0.25;  // membranes (transmit 50–70 %) ≈ 0.3–0.5; hair fringe ≈ 0.15
+  double wing_threshold = 0.2;   // membranes (transmit 50–70 %) ≈ 0.3–0.5; the hair brim, part
+                                 // of the model planform (seed §2.2), ≈ 0.2–0.3 face-on
   double sdf_smoothing_px = 0.8;
   double sdf_clamp_px = 40;      // distances saturate beyond this (keeps far pixels from pulling)
   int background_frames = 25;

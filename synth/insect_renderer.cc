@@ -90,6 +90,37 @@ void InsectRenderer::Projected::AddSegment(const Eigen::Vector2d& a, const Eigen
   Add(quad, 4, w, l);
 }
 
+namespace {
+
+// Length and direction of the marginal hair rooted where the outline's outward normal is
+// `out` (long at the hind margin and tip, short along the leading edge, leaning distally).
+double HairLength(const InsectAppearance& ap, const Eigen::Vector2d& out) {
+  const double w = std::clamp(0.5 + 0.5 * out.y() + 0.5 * std::max(out.x(), 0.0), 0.0, 1.0);
+  return ap.hair_length_leading_mm + (ap.hair_length_trailing_mm - ap.hair_length_leading_mm) * w;
+}
+Eigen::Vector2d HairDirection(const InsectAppearance& ap, const Eigen::Vector2d& out) {
+  return (out + ap.hair_distal_lean * Eigen::Vector2d(1, 0)).normalized();
+}
+
+// The membrane inside a planform that includes the hair brim: each outline vertex moved back
+// along its hair by the hair's length (ramped in over 0.1 R beyond the hairless stalk).
+Planform MembraneInside(const Planform& planform, const InsectAppearance& ap) {
+  const auto& o = planform.outline();
+  const int n = static_cast<int>(o.size());
+  const double r = planform.WingLength();
+  std::vector<Eigen::Vector2d> inner(n);
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector2d t0 = (o[i] - o[(i + n - 1) % n]).normalized();
+    const Eigen::Vector2d t1 = (o[(i + 1) % n] - o[i]).normalized();
+    const Eigen::Vector2d out = Eigen::Vector2d(t0.y() + t1.y(), -t0.x() - t1.x()).normalized();
+    const double ramp = std::clamp((o[i].x() / r - ap.hair_start) / 0.1, 0.0, 1.0);
+    inner[i] = o[i] - ramp * HairLength(ap, out) * HairDirection(ap, out);
+  }
+  return Planform(inner, "membrane inside the hair brim");
+}
+
+}  // namespace
+
 InsectRenderer::InsectRenderer(Morphology morphology, InsectAppearance appearance,
                                ImagingOptions imaging)
     : morphology_(std::move(morphology)),
@@ -97,9 +128,15 @@ InsectRenderer::InsectRenderer(Morphology morphology, InsectAppearance appearanc
       imaging_(imaging) {
   appearance_.Check();
   imaging_.Check();
-  const Planform& wing = morphology_.wing;
-  const double r = wing.WingLength();
+  const double r = morphology_.wing.WingLength();
   if (!(r > 0)) throw Error("insect renderer: the morphology has no wing planform");
+  // The morphology's planform is the membrane plus the brim of marginal hairs, as the seed's
+  // model wing (§2.2: "the hairs that line the wing are modeled as an extension of the
+  // membranous wing"). With hairs drawn, the membrane is that planform inset along each
+  // hair's direction by the hair's length, so the hair tips reach the planform's outline.
+  const Planform membrane = appearance_.draw_hairs ? MembraneInside(morphology_.wing, appearance_)
+                                                   : morphology_.wing;
+  const Planform& wing = membrane;
   // Span stations: every outline vertex ξ plus a uniform grid. Because bending depends on ξ
   // only, the surface is straight along η at each station, so strips between stations are
   // exact for planforms whose every station cuts one chord interval.
@@ -134,11 +171,10 @@ InsectRenderer::InsectRenderer(Morphology morphology, InsectAppearance appearanc
       const Eigen::Vector2d root = a + s * t;
       ++index;
       if (root.x() < appearance_.hair_start * r) continue;
-      const Eigen::Vector2d dir = (out + appearance_.hair_distal_lean * Eigen::Vector2d(1, 0)).normalized();
-      const double w = std::clamp(0.5 + 0.5 * out.y() + 0.5 * std::max(out.x(), 0.0), 0.0, 1.0);
-      double length = appearance_.hair_length_leading_mm +
-                      (appearance_.hair_length_trailing_mm - appearance_.hair_length_leading_mm) * w;
-      length *= 0.85 + 0.3 * Hash01(index);  // natural variation, deterministic
+      const Eigen::Vector2d dir = HairDirection(appearance_, out);
+      const double ramp = std::clamp((root.x() / r - appearance_.hair_start) / 0.1, 0.0, 1.0);
+      // Natural variation (deterministic) around the length that reaches the planform's edge.
+      const double length = ramp * HairLength(appearance_, out) * (0.85 + 0.3 * Hash01(index));
       hairs_.push_back({root, root + length * dir});
     }
     carry = appearance_.hair_spacing_mm - std::fmod(len - carry, appearance_.hair_spacing_mm);

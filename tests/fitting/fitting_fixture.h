@@ -20,6 +20,7 @@ struct RenderedInsect {
   CameraRig rig;
   synth::ImagingOptions imaging;
   double fps = 10000;
+  double t0 = 0;  // time of frame 0 (s)
 
   explicit RenderedInsect(const std::string& preset_name, int width = 896, int height = 488)
       : preset(synth::MakePreset(preset_name)) {
@@ -29,7 +30,7 @@ struct RenderedInsect {
     rig = synth::PresetRig(ro);
   }
 
-  double Time(int frame) const { return frame / fps; }
+  double Time(int frame) const { return t0 + frame / fps; }
 
   // The three views of a frame, scaled to [0, 1].
   std::vector<cv::Mat> Render(int frame) const {

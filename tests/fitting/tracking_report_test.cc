@@ -7,6 +7,8 @@
 #include <cstdio>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "fitting/fit_batch.h"
 #include "fitting/frame_fitter.h"
@@ -19,6 +21,7 @@ TEST(TrackingReport, DISABLED_Sequence) {
   const char* preset = std::getenv("WB_PRESET") ? std::getenv("WB_PRESET") : "encarsia";
   const int frames = std::getenv("WB_FRAMES") ? std::atoi(std::getenv("WB_FRAMES")) : 60;
   test::RenderedInsect ins(preset);
+  if (std::getenv("WB_T0")) ins.t0 = std::atof(std::getenv("WB_T0")) / ins.preset.kinematics.frequency_hz;
   if (std::getenv("WB_NOHAIR")) ins.preset.appearance.draw_hairs = false;
   if (std::getenv("WB_YAW")) ins.preset.kinematics.body.yaw_deg = std::atof(std::getenv("WB_YAW"));
   if (std::getenv("WB_MIRROR")) {  // cam2 on the other side (−Y): which wing is hard to see?
@@ -32,6 +35,7 @@ TEST(TrackingReport, DISABLED_Sequence) {
     for (int c = 0; c < 3; ++c) bg_frames[c].push_back(v[c]);
   }
   fitting::SilhouetteOptions so;
+  if (std::getenv("WB_WTH")) so.wing_threshold = std::atof(std::getenv("WB_WTH"));
   std::vector<fitting::BackgroundModel> bgs;
   for (int c = 0; c < 3; ++c) bgs.push_back(fitting::BackgroundModel::Estimate(bg_frames[c], so));
   fitting::FrameFitterOptions fo;
@@ -60,6 +64,43 @@ TEST(TrackingReport, DISABLED_Sequence) {
       sil.push_back(fitting::MakeSilhouette(views[c], bgs[c], so, fitter.RoiFor(pred, fc++)));
     }
     const fitting::FrameFitResult r = fitter.Fit(sil, pred, &pred);
+    if (const char* dump = std::getenv("WB_DUMP")) {  // darkness + wing mask + truth outline
+      for (size_t c = 0; c < sil.size(); ++c) {
+        cv::Mat img;
+        sil[c].darkness.convertTo(img, CV_8U, 255);
+        cv::cvtColor(img, img, cv::COLOR_GRAY2BGR);
+        std::vector<std::vector<cv::Point>> cs;
+        cv::findContours(sil[c].wing_mask.clone(), cs, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
+        cv::drawContours(img, cs, -1, cv::Scalar(0, 255, 0), 1);
+        const fitting::ProjectedModel pm = fitter.Project(truth, static_cast<int>(c));
+        auto poly = [&](const std::vector<cv::Point2f>& q, cv::Scalar col) {
+          std::vector<cv::Point> pts;
+          for (const auto& x : q) pts.emplace_back(cvRound(x.x - sil[c].roi.x), cvRound(x.y - sil[c].roi.y));
+          cv::polylines(img, std::vector<std::vector<cv::Point>>{pts}, true, col, 1);
+        };
+        for (const auto& b : pm.body_parts) poly(b, cv::Scalar(255, 0, 0));
+        poly(pm.wings[0], cv::Scalar(0, 0, 255));
+        poly(pm.wings[1], cv::Scalar(255, 0, 255));
+        const fitting::ProjectedModel fm = fitter.Project(r.parameters, static_cast<int>(c));
+        poly(fm.wings[0], cv::Scalar(0, 255, 255));
+        poly(fm.wings[1], cv::Scalar(255, 255, 0));
+        for (int w = 0; w < 2; ++w) {
+          cv::Mat m = cv::Mat::zeros(sil[c].darkness.size(), CV_8U);
+          std::vector<cv::Point> pts;
+          for (const auto& x : pm.wings[w]) pts.emplace_back(cvRound(x.x - sil[c].roi.x), cvRound(x.y - sil[c].roi.y));
+          cv::fillPoly(m, std::vector<std::vector<cv::Point>>{pts}, cv::Scalar(255));
+          cv::erode(m, m, cv::Mat());
+          std::vector<float> v;
+          for (int y = 0; y < m.rows; ++y)
+            for (int x = 0; x < m.cols; ++x)
+              if (m.at<uint8_t>(y, x) && !sil[c].body_mask.at<uint8_t>(y, x)) v.push_back(sil[c].darkness.at<float>(y, x));
+          std::sort(v.begin(), v.end());
+          if (!v.empty()) std::printf("  c%zu w%d darkness p10 %.2f p50 %.2f p90 %.2f (n %zu)\n", c, w, v[v.size() / 10], v[v.size() / 2], v[v.size() * 9 / 10], v.size());
+        }
+        cv::resize(img, img, cv::Size(), 3, 3, cv::INTER_NEAREST);
+        cv::imwrite(std::string(dump) + "_f" + std::to_string(frame) + "_c" + std::to_string(c) + ".png", img);
+      }
+    }
     ms_total += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     hist.push_back(r.parameters);
     FrameKinematics tf, rf;
@@ -67,7 +108,10 @@ TEST(TrackingReport, DISABLED_Sequence) {
     r.parameters.ToFrame(ins.Beta(), ins.Up(), &rf);
     std::printf("f%3d it%3d iou", frame, r.iterations);
     for (double o : r.overlap) std::printf(" %.2f", o);
-    std::printf(" |");
+    std::printf(" (truth");
+    for (size_t c = 0; c < sil.size(); ++c)
+      std::printf(" %.2f", fitter.Overlap(fitter.Project(truth, static_cast<int>(c)), sil[c]));
+    std::printf(") |");
     for (int w = 0; w < 2; ++w) {
       const double dphi = RadToDeg(rf.wings[w].phi - tf.wings[w].phi);
       const double dth = RadToDeg(rf.wings[w].theta - tf.wings[w].theta);

@@ -245,6 +245,9 @@ TEST(InsectRenderer, MotionBlurWidensMovingEdges) {
   EXPECT_GT(partial(moving), 1.5 * partial({moving[4]}));
 }
 
+// Legs and antennae add dark pixels; the hair brim lies inside the planform (the seed's model
+// wing is membrane + brim): with hairs the wings cover about the same pixels, but the brim
+// is lighter than membrane.
 TEST(InsectRenderer, LegsAntennaeAndHairsAddDarkPixels) {
   const Preset p = MakePreset("encarsia");
   KinematicsModel k = p.kinematics;
@@ -254,13 +257,23 @@ TEST(InsectRenderer, LegsAntennaeAndHairsAddDarkPixels) {
   InsectAppearance bare = p.appearance;
   bare.draw_appendages = false;
   bare.draw_hairs = false;
-  auto darkness = [&](const InsectAppearance& a) {
+  InsectAppearance legs = bare;
+  legs.draw_appendages = true;
+  InsectAppearance hairs = bare;
+  hairs.draw_hairs = true;
+  auto render = [&](const InsectAppearance& a) {
     const InsectRenderer r(p.morphology, a, Clean());
     cv::Mat tr;
     r.RenderTransmittance(cam, r.ExposureInstants(k, 0.0), &tr);
-    return cv::sum(1.0 - tr)[0];
+    return tr;
   };
-  EXPECT_GT(darkness(p.appearance), 1.05 * darkness(bare));
+  auto darkness = [&](const cv::Mat& tr) { return cv::sum(1.0 - tr)[0]; };
+  auto covered = [&](const cv::Mat& tr) { return cv::countNonZero(tr < 0.97f); };
+  const cv::Mat tr_bare = render(bare), tr_legs = render(legs), tr_hairs = render(hairs);
+  EXPECT_GT(darkness(tr_legs), 1.05 * darkness(tr_bare));
+  EXPECT_GT(covered(tr_legs), covered(tr_bare));
+  EXPECT_LT(darkness(tr_hairs), darkness(tr_bare));
+  EXPECT_NEAR(covered(tr_hairs), covered(tr_bare), 0.15 * covered(tr_bare));
 }
 
 TEST(InsectRenderer, SameSeedSameImage) {
