@@ -198,7 +198,21 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
                         : PredictNext(history.back(),
                                       history.size() > 1 ? &history[history.size() - 2] : nullptr);
     const std::vector<Silhouette> views = Silhouettes(k, &predicted);
-    FrameFitResult best = fitter_.Fit(views, predicted, &predicted);
+    // Several starts, the lowest cost kept: the motion prediction, the last fit held still (a
+    // wing that stops at a stroke reversal overshoots the prediction) and the prediction
+    // unbent (a wrong bending otherwise carries on from frame to frame). One core each.
+    std::vector<ModelParameters> first_starts = {predicted};
+    if (!history.empty()) first_starts.push_back(history.back());
+    ModelParameters unbent = predicted;
+    unbent.wing_bend = {0, 0};
+    first_starts.push_back(unbent);
+    std::vector<FrameFitResult> first_fits(first_starts.size());
+#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
+    for (int i = 0; i < static_cast<int>(first_starts.size()); ++i)
+      first_fits[i] = fitter_.Fit(views, first_starts[i], &predicted);
+    FrameFitResult best = first_fits[0];
+    for (const FrameFitResult& r : first_fits)
+      if (r.cost < best.cost) best = r;
     if (!best.flag.empty() && best.flag.rfind("camera_sees_nothing", 0) != 0) {
       // Alternative starts: the previous pose, and each wing's pitch mirrored (ψ → π − ψ).
       std::vector<ModelParameters> starts;

@@ -19,7 +19,7 @@ endfunction()
 wingbeat_test_binary(core_tests core wingbeat_core)
 wingbeat_test_binary(calib_tests calib wingbeat_calib)
 wingbeat_test_binary(synth_tests synth wingbeat_synth)
-wingbeat_test_binary(cli_tests cli wingbeat_synth)
+wingbeat_test_binary(cli_tests cli wingbeat_synth wingbeat_fitting)
 wingbeat_test_binary(fitting_tests fitting wingbeat_fitting wingbeat_synth)
 # Navier-Stokes suite: own main (PETSc initialised around GoogleTest) and a 2-rank MPI run.
 file(GLOB ns_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ns/*_test.cc)

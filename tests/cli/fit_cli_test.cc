@@ -1,0 +1,84 @@
+// wingbeat fit end to end on sample_frames/ (the synthetic E. formosa recording): the first 40
+// frames (1.4 wingbeats, through both stroke reversals) from the truth's first pose, scored
+// against the renderer's truth; resume continues an interrupted run; bad input is refused.
+//
+// Tolerances are today's measured accuracy at 416 × 320 px with a margin (measured over all
+// 180 frames: φ 3.1°, θ 2.5°, ψ 12°, body 2.7 µm, long axis 0.5°), not issue 4's targets
+// (φ, θ ≤ 1°, ψ ≤ 2°), which the fitter does not reach yet.
+
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "core/kinematic_series.h"
+#include "core/truth_io.h"
+#include "fitting/accuracy.h"
+#include "tests/test_support.h"
+
+namespace wingbeat {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string SampleArgs() {
+  const fs::path s = test::SourceDir() / "sample_frames";
+  return (s / "recording.json").string() + " --calibration " +
+         (s / "truth" / "cameras_true.json").string() + " --guess-from-truth -q";
+}
+
+TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
+  test::ScratchDir dir("fitcli");
+  const fs::path out = dir.path() / "fits.json";
+  const test::CommandResult res =
+      test::RunCli("fit " + SampleArgs() + " --end 40 -o " + out.string());
+  ASSERT_EQ(res.exit_code, 0) << res.output;
+  const KinematicSeries fit = KinematicSeries::Load(out);
+  ASSERT_EQ(fit.frames.size(), 40u);
+  EXPECT_TRUE(fs::exists(dir.path() / "fits.csv"));
+  const KinematicSeries truth =
+      LoadSyntheticTruth(test::SourceDir() / "sample_frames" / "truth" / "truth.json");
+  const fitting::FitAccuracy a = fitting::CompareWithTruth(fit, truth);
+  std::printf("%s\n", a.Table().c_str());
+  EXPECT_GE(a.frames_compared, 36);  // ≤ 10 % flagged
+  EXPECT_LT(a.rms_phi_deg, 5.0);
+  EXPECT_LT(a.rms_theta_deg, 5.0);
+  EXPECT_LT(a.rms_psi_deg, 18.0);
+  EXPECT_LT(a.rms_dm_over_r, 0.07);
+  EXPECT_LT(a.rms_body_position_um, 5.0);
+  EXPECT_LT(a.rms_body_angle_deg, 1.0);
+}
+
+TEST(FitCli, ResumeContinuesAnInterruptedRunAndRefusesToOverwrite) {
+  test::ScratchDir dir("fitresume");
+  const fs::path out = dir.path() / "fits.json";
+  ASSERT_EQ(test::RunCli("fit " + SampleArgs() + " --end 4 -o " + out.string()).exit_code, 0);
+  const KinematicSeries first = KinematicSeries::Load(out);
+  // Without --force or --resume the results file is the user's: refused.
+  const test::CommandResult again = test::RunCli("fit " + SampleArgs() + " --end 6 -o " + out.string());
+  EXPECT_NE(again.exit_code, 0);
+  EXPECT_NE(again.output.find(out.filename().string()), std::string::npos) << again.output;
+  const test::CommandResult resumed =
+      test::RunCli("fit " + SampleArgs() + " --end 6 --resume -o " + out.string());
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  const KinematicSeries both = KinematicSeries::Load(out);
+  ASSERT_EQ(both.frames.size(), 6u);
+  for (size_t i = 0; i < first.frames.size(); ++i) {
+    EXPECT_EQ(both.frames[i].frame, first.frames[i].frame);
+    EXPECT_DOUBLE_EQ(both.frames[i].wings[0].phi, first.frames[i].wings[0].phi);
+  }
+  EXPECT_EQ(both.frames[4].frame, 4);
+}
+
+TEST(FitCli, RejectsAMissingGuessAndAMissingRecording) {
+  test::ScratchDir dir("fitbad");
+  const test::CommandResult no_guess = test::RunCli(
+      "fit " + (test::SourceDir() / "sample_frames" / "recording.json").string() + " --end 2 -q -o " +
+      (dir.path() / "f.json").string());
+  EXPECT_NE(no_guess.exit_code, 0);
+  const test::CommandResult missing = test::RunCli("fit " + (dir.path() / "nope.json").string());
+  EXPECT_NE(missing.exit_code, 0);
+  EXPECT_NE(missing.output.find("nope.json"), std::string::npos) << missing.output;
+}
+
+}  // namespace
+}  // namespace wingbeat
