@@ -8,6 +8,7 @@
 
 #include "app/cli/commands.h"
 #include "app/cli/progress_bar.h"
+#include "calib/rig_alignment.h"
 #include "calib/rig_loader.h"
 #include "core/error.h"
 #include "core/morphology.h"
@@ -80,6 +81,25 @@ void AddFitCommand(CLI::App& app) {
     const int first = o->first.value_or(rec.SyncBegin());
     std::optional<KinematicSeries> truth;
     if (!m.truth.empty() && fs::exists(m.Resolve(m.truth))) truth = LoadSyntheticTruth(m.Resolve(m.truth));
+    // A synthetic recording's truth lives in the renderer's world; a bundle adjustment of its
+    // target images has its own (the board's). Relate them through the true cameras beside
+    // the truth (body points projected by those, triangulated by the calibration).
+    Rigid3d calibration_from_truth;
+    const fs::path true_cameras =
+        truth ? fs::path(m.Resolve(m.truth)).parent_path() / "cameras_true.json" : fs::path();
+    if (truth && fs::exists(true_cameras)) {
+      std::vector<Eigen::Vector3d> points;
+      for (size_t i = 0; i < truth->frames.size(); i += 10)
+        for (const Eigen::Vector3d& x_b : {morphology.body.head_b, morphology.body.abdomen_tip_b,
+                                           morphology.body.right_hinge_b, morphology.body.left_hinge_b})
+          points.push_back(truth->frames[i].world_from_body * x_b);
+      const RigAlignment a = AlignRigWorlds(CameraRig::Load(true_cameras), rig, points);
+      calibration_from_truth = a.to_from_from;
+      const double angle = RadToDeg(Eigen::AngleAxisd(a.to_from_from.rotation).angle());
+      if (angle > 1e-6 || a.to_from_from.translation.norm() > 1e-9)
+        std::printf("truth world -> calibration world: %.2f deg, %.3f mm (rms %.2f um over %d points)\n",
+                    angle, a.to_from_from.translation.norm(), 1000 * a.rms_mm, a.points);
+    }
     if (!o->guess.empty()) {
       double beta_guess = 0;
       initial = fitting::LoadInitialGuess(o->guess, &beta_guess, morphology.wing.WingLength());
@@ -93,8 +113,10 @@ void AddFitCommand(CLI::App& app) {
       for (const auto& f : truth->frames)
         if (f.frame == first) t = &f;
       if (!t) throw MakeError("truth has no frame ", first);
+      FrameKinematics guess = *t;
+      guess.world_from_body = calibration_from_truth * guess.world_from_body;
       const fitting::ModelParameters p =
-          fitting::ModelParameters::FromFrame(*t, truth->beta_ref, -m.gravity_W.normalized());
+          fitting::ModelParameters::FromFrame(guess, truth->beta_ref, -m.gravity_W.normalized());
       p.ToFrame(DegToRad(o->beta), -m.gravity_W.normalized(), &initial);
     } else {
       throw Error(
@@ -113,7 +135,12 @@ void AddFitCommand(CLI::App& app) {
     std::printf("fitted %zu frames in %.1f s (%.1f frames/s), %d flagged\nwrote %s\n",
                 fits.frames.size(), s, fits.frames.size() / std::max(s, 1e-9), flagged,
                 output.c_str());
-    if (truth) std::printf("%s", fitting::CompareWithTruth(fits, *truth).Table().c_str());
+    if (truth) {  // scored in the truth's world
+      KinematicSeries in_truth_world = fits;
+      const Rigid3d truth_from_calibration = calibration_from_truth.Inverse();
+      for (auto& f : in_truth_world.frames) f.world_from_body = truth_from_calibration * f.world_from_body;
+      std::printf("%s", fitting::CompareWithTruth(in_truth_world, *truth).Table().c_str());
+    }
   });
 }
 
