@@ -213,7 +213,8 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
     }
     body_fields.push_back(std::make_unique<ImageField>(s.body_sdf, s.roi));
     wing_fields.push_back(std::make_unique<ImageField>(s.wing_sdf, s.roi));
-    edges.push_back(MembraneEdges(s, options_.edge_step_px));
+    edges.push_back(options_.edge_weight > 0 ? MembraneEdges(s, options_.edge_step_px)
+                                             : std::vector<Eigen::Vector2d>{});
   }
   if (!blind.empty()) {
     result.flag = "camera_sees_nothing:" + blind;

@@ -31,7 +31,10 @@ struct FrameFitterOptions {
   double robust_px = 1.5;           // Huber scale
   double interior_weight = 0.7;
   double interior_margin_px = 0.5;
-  double edge_weight = 0.7;         // membrane-edge pixels explained by a wing outline
+  // Membrane-edge pixels explained by a wing outline. Off by default: with the hair brim in
+  // the planform the outline terms already see the edge, and this term's nearest-segment
+  // assignment pulls a wing onto the other's edge near the body (ψ ≈ 45° read as 90°).
+  double edge_weight = 0;
   int edge_step_px = 3;             // subsampling of the observed edge
   double edge_max_distance_px = 25; // farther edge pixels are clutter (legs), not a wing
   double hidden_margin_px = 3;      // an outline point deeper inside another part is hidden

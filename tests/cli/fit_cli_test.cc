@@ -2,9 +2,9 @@
 // frames (1.4 wingbeats, through both stroke reversals) from the truth's first pose, scored
 // against the renderer's truth; resume continues an interrupted run; bad input is refused.
 //
-// Tolerances are today's measured accuracy at 416 × 320 px with a margin (measured over all
-// 180 frames: φ 3.1°, θ 2.5°, ψ 12°, body 2.7 µm, long axis 0.5°), not issue 4's targets
-// (φ, θ ≤ 1°, ψ ≤ 2°), which the fitter does not reach yet.
+// Tolerances are today's measured accuracy at 416 × 320 px with a margin (these 40 frames:
+// φ 1.35°, θ 1.28°, ψ 4.0°, d_m/R 0.026, body 2.7 µm, long axis 0.5°; all 180 frames: φ 1.24°,
+// θ 0.95°, ψ 3.7°), not issue 4's targets (φ, θ ≤ 1°, ψ ≤ 2°, d_m/R ≤ 0.01), not reached yet.
 
 #include <filesystem>
 
@@ -40,10 +40,11 @@ TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   const fitting::FitAccuracy a = fitting::CompareWithTruth(fit, truth);
   std::printf("%s\n", a.Table().c_str());
   EXPECT_GE(a.frames_compared, 36);  // ≤ 10 % flagged
-  EXPECT_LT(a.rms_phi_deg, 5.0);
-  EXPECT_LT(a.rms_theta_deg, 5.0);
-  EXPECT_LT(a.rms_psi_deg, 18.0);
-  EXPECT_LT(a.rms_dm_over_r, 0.07);
+  EXPECT_LT(a.rms_phi_deg, 2.0);
+  EXPECT_LT(a.rms_theta_deg, 2.0);
+  EXPECT_LT(a.rms_psi_deg, 6.0);
+  EXPECT_LT(a.rms_dm_over_r, 0.04);
+  EXPECT_LE(a.frames_over_10deg, 6);
   EXPECT_LT(a.rms_body_position_um, 5.0);
   EXPECT_LT(a.rms_body_angle_deg, 1.0);
 }

@@ -39,6 +39,9 @@ TEST(TrackingReport, DISABLED_Sequence) {
   std::vector<fitting::BackgroundModel> bgs;
   for (int c = 0; c < 3; ++c) bgs.push_back(fitting::BackgroundModel::Estimate(bg_frames[c], so));
   fitting::FrameFitterOptions fo;
+  if (std::getenv("WB_BENDP")) fo.prior_bend_over_r = std::atof(std::getenv("WB_BENDP"));
+  if (std::getenv("WB_BENDMAX")) fo.max_bend_over_r = std::atof(std::getenv("WB_BENDMAX"));
+  if (std::getenv("WB_ROTP")) fo.prior_wing_rotation_deg = std::atof(std::getenv("WB_ROTP"));
   if (std::getenv("WB_COLL")) fo.collision_weight = std::atof(std::getenv("WB_COLL"));
   if (std::getenv("WB_EDGE")) fo.edge_weight = std::atof(std::getenv("WB_EDGE"));
   if (std::getenv("WB_HID")) fo.hidden_margin_px = std::atof(std::getenv("WB_HID"));
@@ -55,6 +58,23 @@ TEST(TrackingReport, DISABLED_Sequence) {
   for (int frame = 0; frame < frames; ++frame) {
     const auto views = ins.Render(frame);
     const fitting::ModelParameters truth = ins.Truth(frame);
+    if (std::getenv("WB_GEOM")) {  // model surface at the truth vs the renderer's surface
+      const synth::InsectState st = ins.preset.kinematics.Evaluate(ins.Time(frame), ins.preset.morphology);
+      const double rr = ins.preset.morphology.wing.WingLength();
+      for (int w = 0; w < 2; ++w) {
+        const Side side = st.wings[w].side;
+        const Eigen::Vector3d base = truth.WorldFromBody() *
+            (side == Side::kRight ? ins.preset.morphology.body.right_hinge_b : ins.preset.morphology.body.left_hinge_b);
+        double worst = 0;
+        for (double xi : {0.2 * rr, 0.3 * rr, 0.6 * rr})
+          for (double eta : {-0.05, 0.05}) {
+            const Eigen::Vector3d a = fitting::WingPointInWorld(base, truth.wing_rotation[fitting::WingIndex(side)].data(),
+                &truth.wing_bend[fitting::WingIndex(side)], fitting::WingSign(side), xi, eta, rr);
+            worst = std::max(worst, (a - st.wings[w].SurfacePoint(xi, eta, rr)).norm());
+          }
+        std::printf("  geom %s: dm %.4f  max |model - render| %.2e mm\n", SideName(side), st.wings[w].d_max_mm, worst);
+      }
+    }
     const fitting::ModelParameters pred = hist.empty() ? truth
         : fitting::PredictNext(hist.back(), hist.size() > 1 ? &hist[hist.size() - 2] : nullptr);
     const auto t0 = std::chrono::steady_clock::now();
@@ -63,7 +83,28 @@ TEST(TrackingReport, DISABLED_Sequence) {
       if (c == drop) continue;
       sil.push_back(fitting::MakeSilhouette(views[c], bgs[c], so, fitter.RoiFor(pred, fc++)));
     }
-    const fitting::FrameFitResult r = fitter.Fit(sil, pred, &pred);
+    fitting::FrameFitResult r = fitter.Fit(sil, pred, &pred);
+    if (std::getenv("WB_MULTI") && !hist.empty()) {  // also from the last fit held still
+      fitting::FrameFitResult r2 = fitter.Fit(sil, hist.back(), &pred);
+      if (r2.cost < r.cost) r = r2;
+      if (std::getenv("WB_MULTI")[0] == '2') {  // and from the prediction unbent
+        fitting::ModelParameters flat = pred;
+        flat.wing_bend = {0, 0};
+        fitting::FrameFitResult r3 = fitter.Fit(sil, flat, &flat);
+        if (r3.cost < r.cost) r = r3;
+      }
+    }
+    if (std::getenv("WB_FROMTRUTH")) {  // objective or optimiser? the same fit started at the truth
+      const fitting::FrameFitResult rt = fitter.Fit(sil, truth, &pred);
+      FrameKinematics a, b;
+      truth.ToFrame(ins.Beta(), ins.Up(), &a);
+      rt.parameters.ToFrame(ins.Beta(), ins.Up(), &b);
+      std::printf("  cost from prediction %.1f, from truth %.1f (errors there:", r.cost, rt.cost);
+      for (int w = 0; w < 2; ++w)
+        std::printf(" w%d %.1f %.1f %.1f", w, RadToDeg(b.wings[w].phi - a.wings[w].phi), RadToDeg(b.wings[w].theta - a.wings[w].theta),
+                    RadToDeg(UnwrapNear(b.wings[w].psi, a.wings[w].psi) - a.wings[w].psi));
+      std::printf(")\n");
+    }
     if (const char* dump = std::getenv("WB_DUMP")) {  // darkness + wing mask + truth outline
       for (size_t c = 0; c < sil.size(); ++c) {
         cv::Mat img;
