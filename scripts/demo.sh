@@ -18,12 +18,21 @@ echo
 echo "== wingbeat morphology"
 $WB morphology sample_frames/morphology.json
 echo
-echo "== wingbeat analyse: the synthetic ground truth (until per-frame fitting lands, issue 4)"
-$WB analyse sample_frames/truth/truth.json --recording "$REC" -o "$OUT/analysis_truth" --force
+echo "== wingbeat fit: six wingbeats, per frame with Ceres, scored against the synthetic truth"
+# With the calibration just computed; --guess-from-truth starts frame 0 from the renderer's
+# truth, carried into the calibration's world through the true cameras (truth/).
+$WB fit "$REC" --guess-from-truth --wingbeats 6 -o "$OUT/fits.json" --force
+echo
+echo "== wingbeat analyse: the fits (and, for comparison, the synthetic ground truth)"
+$WB analyse "$OUT/fits.json" --recording "$REC" -o "$OUT/analysis" --force
+$WB analyse sample_frames/truth/truth.json --recording "$REC" -o "$OUT/analysis_truth" --force | tail -3
 echo
 echo "== wingbeat export: CFD-ready kinematics at dt = 20 us and DLTdv point files"
-$WB export "$OUT/analysis_truth/kinematics.json" --format cfd --dt 2e-5 -o "$OUT/export" --force
-$WB export "$OUT/analysis_truth/kinematics.json" --format dltdv --calibration sample_frames/truth/cameras_true.json \
+$WB export "$OUT/analysis/kinematics.json" --format cfd --dt 2e-5 -o "$OUT/export" --force
+$WB export "$OUT/analysis/kinematics.json" --format dltdv --calibration sample_frames/calibration.json \
   -o "$OUT/export" --force
+echo
+echo "== wingbeat aero: forces and power, Table 1 (quasi-steady; --backend ns runs the bundled CFD)"
+$WB aero "$OUT/analysis/kinematics.json" --preset quick -o "$OUT/aero" --force
 echo
 echo "outputs in $OUT/"

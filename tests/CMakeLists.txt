@@ -21,6 +21,7 @@ wingbeat_test_binary(calib_tests calib wingbeat_calib)
 wingbeat_test_binary(synth_tests synth wingbeat_synth)
 wingbeat_test_binary(cli_tests cli wingbeat_synth wingbeat_fitting)
 wingbeat_test_binary(fitting_tests fitting wingbeat_fitting wingbeat_synth)
+wingbeat_test_binary(bridge_tests bridge wingbeat_solver_bridge wingbeat_synth)
 # Navier-Stokes suite: own main (PETSc initialised around GoogleTest) and a 2-rank MPI run.
 file(GLOB ns_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ns/*_test.cc)
 add_executable(ns_tests ${ns_test_sources} ${CMAKE_CURRENT_SOURCE_DIR}/test_support.cc)
@@ -33,3 +34,13 @@ add_test(NAME ns_tests_mpi2 COMMAND ${CMAKE_COMMAND} -E env OMPI_ALLOW_RUN_AS_RO
          OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2
          --oversubscribe $<TARGET_FILE:ns_tests> --gtest_filter=NsMpi.*)
 set_tests_properties(ns_tests_mpi2 PROPERTIES TIMEOUT 600)
+# GUI logic (app/gui): QtTest, headless on the offscreen platform.
+if(WINGBEAT_BUILD_GUI)
+  find_package(Qt6 REQUIRED COMPONENTS Test)
+  add_executable(gui_tests ${CMAKE_CURRENT_SOURCE_DIR}/gui/gui_test.cc)
+  set_target_properties(gui_tests PROPERTIES AUTOMOC ON)
+  target_link_libraries(gui_tests PRIVATE wingbeat_gui_core Qt6::Test wingbeat_warnings)
+  target_compile_definitions(gui_tests PRIVATE WINGBEAT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_test(NAME gui_tests COMMAND gui_tests)
+  set_tests_properties(gui_tests PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen" TIMEOUT 120)
+endif()

@@ -1,8 +1,11 @@
 // wingbeat cfd: the bundled Navier-Stokes solver's validation cases and benchmarks.
-//   wingbeat cfd validate [--quick]        sphere drag table vs White (1991) + convergence
+//   wingbeat cfd validate [--quick]        sphere drag table vs White (1991), Taylor-Green and
+//                                          flat-plate grid convergence
 //   wingbeat cfd sphere --re R --grid N    one sphere-drag run (N cells per diameter)
 //   wingbeat cfd taylor-green --n N        Taylor-Green convergence from N cells per 2 pi
 //   wingbeat cfd bench --n N --steps S     ns per cell per step on an N^3 periodic box
+//   wingbeat cfd plate --alpha A [--revolving] --grid N    one flat-plate run (N cells/chord)
+//   wingbeat cfd plate-study --alpha A [--revolving]       three grids: change in mean forces
 // PETSc options (-p_pc_type hypre, -vel_ksp_type gmres, -log_view, ...) pass through; run
 // under mpirun for several ranks.
 
@@ -111,9 +114,12 @@ void AddCfdCommand(CLI::App& app) {
   validate->allow_extras();
   auto quick = std::make_shared<bool>(false);
   auto vh = std::make_shared<double>(0);
-  validate->add_flag("--quick", *quick, "coarse grids, short runs (about a minute)");
+  validate->add_flag("--quick", *quick, "coarse grids, short runs (a few minutes)");
   validate->add_option("--h", *vh, "near-field cell width in diameters (default 1/16, quick 1/8)");
-  validate->callback([validate, quick, vh] {
+  auto rich = std::make_shared<bool>(false);
+  validate->add_flag("--richardson", *rich,
+                     "also run each sphere at h / 1.5 and extrapolate C_D (formal order 2)");
+  validate->callback([validate, quick, vh, rich] {
     PetscSession petsc(validate->remaining());
     PrintConvergence("uniform", ns::TaylorGreenConvergence(PETSC_COMM_WORLD, *quick ? 16 : 32, 10,
                                                            1.0, 0.4, false));
@@ -125,14 +131,57 @@ void AddCfdCommand(CLI::App& app) {
     c.h = *vh > 0 ? *vh : (*quick ? 1.0 / 8 : 1.0 / 16);
     c.far = *quick ? 8 : 20;
     c.ratio = *quick ? 1.2 : 1.12;
-    Out("Sphere drag (D = 1, U = 1), far field %.0f D, stretching <= %.2f\n", c.far, c.ratio);
+    const double far0 = c.far;
+    Out("Sphere drag (D = 1, U = 1), far field >= %.0f D (and >= 20 / Re D: 10 Oseen lengths), "
+        "stretching <= %.2f; pass: |error| < 3%%\n", far0, c.ratio);
     PrintSphereHeader();
+    int pass = 0;
     for (double re : res) {
       c.re = re;
+      c.far = std::max(far0, *quick ? far0 : 20.0 / re);
       c.t_end = *quick ? 8 : std::max(15.0, 30.0 / std::sqrt(re));
       const ns::SphereResult r = ns::SphereDrag(PETSC_COMM_WORLD, c);
       PrintSphere(r, c.h);
-      if (re == res.front()) Out("  (blockage %.4f%%; %s)\n", 100 * r.blockage, r.grid.c_str());
+      double err = r.rel_error;
+      if (*rich) {
+        // Richardson: C_inf = C_f + (C_f - C_c) / (q^2 - 1), q = h_c / h_f = 1.5.
+        ns::SphereCase f = c;
+        f.h = c.h / 1.5;
+        const ns::SphereResult rf = ns::SphereDrag(PETSC_COMM_WORLD, f);
+        PrintSphere(rf, f.h);
+        const double cinf = rf.cd + (rf.cd - r.cd) / (1.5 * 1.5 - 1);
+        err = (cinf - r.cd_white) / r.cd_white;
+        Out("  Richardson (order 2): C_D %.4f, error %+.2f%%\n", cinf, 100 * err);
+      }
+      pass += std::abs(err) < 0.03;
+      Out("  (far %.0f D, blockage %.4f%%; %s)\n", c.far, 100 * r.blockage, r.grid.c_str());
+    }
+    Out("sphere: %d of %zu within 3%% of White (1991)\n", pass, res.size());
+    // Flat plates: three-grid study (dt ~ h) of the mean forces, translating and revolving.
+    for (int rev = 0; rev < 2; ++rev) {
+      ns::PlateCase p;
+      p.re = 20;
+      p.alpha_deg = 45;
+      p.revolving = rev == 1;
+      p.span = rev ? 1 : 2;
+      p.far = 2;
+      p.ratio = 1.3;
+      p.t_end = rev ? 1.2 : 1.5;
+      p.t_mean = rev ? 0.6 : 0.75;
+      const double h0 = *quick ? 1.0 / 6 : 1.0 / 12, r = 4.0 / 3;
+      const ns::PlateStudy st =
+          ns::PlateGridStudy(PETSC_COMM_WORLD, p, {h0, h0 / r, h0 / (r * r)});
+      Out("Flat plate, %s, Re 20, alpha 45, span %.0f c, dt = 0.5 h, means over [%.2f, %.2f]\n",
+          rev ? "revolving" : "translating", p.span, p.t_mean, p.t_end);
+      Out("%8s %8s %8s %8s %9s %9s %6s\n", "h(c)", "C_D", "C_L", "C_L,p", "power", "cells",
+          "s");
+      for (size_t g = 0; g < st.runs.size(); ++g)
+        Out("%8.4f %8.4f %8.4f %8.4f %9.4f %9ld %6.0f\n", st.h[g], st.runs[g].cd, st.runs[g].cl,
+            st.runs[g].cl_pressure, st.runs[g].mean_power, st.runs[g].cells, st.runs[g].seconds);
+      const double worst = std::max(st.cd_change.back(), st.cl_change.back());
+      Out("  change on the last refinement: C_D %.2f%%, C_L %.2f%% (force vector |dF|/|F| "
+          "%.2f%%): %s\n", 100 * st.cd_change.back(), 100 * st.cl_change.back(),
+          100 * st.change.back(), worst < 0.03 ? "C_D, C_L converged (< 3%)" : "not converged");
     }
   });
 
@@ -164,7 +213,111 @@ void AddCfdCommand(CLI::App& app) {
     bar.Finish();
     PrintSphereHeader();
     PrintSphere(r, c.h);
-    Out("blockage %.4f%%; %s; %d steps\n", 100 * r.blockage, r.grid.c_str(), r.steps);
+    Out("blockage %.4f%%; %s; %d steps; C_D,p from the pressure jump %.4f\n", 100 * r.blockage,
+        r.grid.c_str(), r.steps, r.cd_pressure_jump);
+  });
+
+  // Flat plates (plate.h): a single run and the three-grid / time-step study.
+  struct PlateOpts {
+    double re = 20, alpha = 90, span = 2, grid = 8, far = 4, ratio = 1.2, t_end = 2, t_mean = 1,
+           cfl = 0.5, thickness = 0, refine = 1.5;
+    bool revolving = false;
+    std::string csv;
+  };
+  auto po = std::make_shared<PlateOpts>();
+  auto plate_options = [po](CLI::App* c, bool study) {
+    c->allow_extras();
+    c->add_option("--re", po->re, "Reynolds number U c / nu");
+    c->add_option("--alpha", po->alpha, "angle of attack in degrees");
+    c->add_option("--span", po->span, "span in chords (aspect ratio)");
+    c->add_option("--grid", po->grid, study ? "cells per chord on the coarsest grid"
+                                            : "cells per chord in the near field");
+    c->add_option("--far", po->far, "far-field margin in chords");
+    c->add_option("--ratio", po->ratio, "maximum cell stretching ratio");
+    c->add_option("--t-end", po->t_end, "dimensionless end time");
+    c->add_option("--t-mean", po->t_mean, "mean forces from this time to t-end");
+    c->add_option("--cfl", po->cfl, "dt = cfl h (refined with h)");
+    c->add_option("--thickness", po->thickness, "plate thickness in chords");
+    c->add_flag("--revolving", po->revolving, "revolve about z (root 0.25 c from the axis)");
+    if (study) c->add_option("--refine", po->refine, "grid refinement ratio between runs");
+    else c->add_option("--csv", po->csv, "write the force history (CSV)");
+  };
+  auto make_case = [po] {
+    ns::PlateCase c;
+    c.re = po->re;
+    c.alpha_deg = po->alpha;
+    c.span = po->span;
+    c.far = po->far;
+    c.ratio = po->ratio;
+    c.t_end = po->t_end;
+    c.t_mean = po->t_mean;
+    c.cfl = po->cfl;
+    c.thickness = po->thickness;
+    c.revolving = po->revolving;
+    if (!(po->grid >= 2)) throw Error("cfd plate: --grid must be at least 2");
+    c.h = 1.0 / po->grid;
+    return c;
+  };
+  auto print_plate_header = [] {
+    Out("%8s %8s %8s %8s %8s %8s %9s %9s %9s %7s %6s\n", "h(c)", "C_D", "C_L", "C_D,p", "C_L,p",
+        "T_eff", "power", "P_probe", "cells", "steps", "s");
+  };
+  auto print_plate = [](const ns::PlateResult& r, double h) {
+    Out("%8.4f %8.4f %8.4f %8.4f %8.4f %8.4f %9.4f %9.4f %9ld %7d %6.0f\n", h, r.cd, r.cl,
+        r.cd_pressure, r.cl_pressure, r.t_eff, r.mean_power, r.mean_power_surface, r.cells,
+        r.steps, r.seconds);
+  };
+  auto* plate = cfd->add_subcommand("plate", "Impulsively started flat plate (translating or "
+                                             "revolving): mean force coefficients");
+  plate_options(plate, false);
+  plate->callback([plate, po, make_case, print_plate_header, print_plate] {
+    PetscSession petsc(plate->remaining());
+    const ns::PlateCase c = make_case();
+    ProgressBar bar(Root());
+    const ns::PlateResult r = ns::PlateRun(PETSC_COMM_WORLD, c, bar.MakeProgress());
+    bar.Finish();
+    Out("plate: %s, Re %.1f, alpha %.1f deg, span %.2f c; means over t in [%.2f, %.2f]\n",
+        c.revolving ? "revolving" : "translating", c.re, c.alpha_deg, c.span, c.t_mean, c.t_end);
+    print_plate_header();
+    print_plate(r, c.h);
+    Out("%s\ntime (wall s): momentum %.2f, Poisson %.2f, IB classify + assembly %.2f, forces "
+        "%.2f\n", r.grid.c_str(), r.s_momentum, r.s_poisson, r.s_ib, r.s_forces);
+    if (!po->csv.empty() && Root()) {
+      std::FILE* f = std::fopen(po->csv.c_str(), "w");
+      if (!f) throw MakeError(po->csv, ": cannot write the force history");
+      std::fprintf(f, "time,Fx,Fy,Fz,Fpx,Fpy,Fpz,Mx,My,Mz,power,power_probe\n");
+      for (size_t k = 0; k < r.time.size(); ++k) {
+        const ns::BodyForce& b = r.forces[k];
+        std::fprintf(f, "%.6f,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g\n",
+                     r.time[k], b.total[0], b.total[1], b.total[2], b.pressure[0],
+                     b.pressure[1], b.pressure[2], b.moment[0], b.moment[1], b.moment[2],
+                     b.power, b.power_surface);
+      }
+      std::fclose(f);
+    }
+  });
+  auto* pstudy = cfd->add_subcommand(
+      "plate-study", "Grid / time-step study of a flat plate on three grids (dt ~ h): change "
+                     "of the mean forces between grids");
+  plate_options(pstudy, true);
+  pstudy->callback([pstudy, po, make_case, print_plate_header, print_plate] {
+    PetscSession petsc(pstudy->remaining());
+    const ns::PlateCase c = make_case();
+    if (!(po->refine > 1)) throw Error("cfd plate-study: --refine must be > 1");
+    const std::vector<double> hs{c.h, c.h / po->refine, c.h / (po->refine * po->refine)};
+    Out("plate study: %s, Re %.1f, alpha %.1f deg, span %.2f c, dt = %.2f h; means over t in "
+        "[%.2f, %.2f]\n", c.revolving ? "revolving" : "translating", c.re, c.alpha_deg, c.span,
+        c.cfl, c.t_mean, c.t_end);
+    ProgressBar bar(Root());
+    const ns::PlateStudy st = ns::PlateGridStudy(PETSC_COMM_WORLD, c, hs, bar.MakeProgress());
+    bar.Finish();
+    print_plate_header();
+    for (size_t g = 0; g < st.runs.size(); ++g) print_plate(st.runs[g], st.h[g]);
+    for (size_t g = 0; g < st.change.size(); ++g)
+      Out("change grid %zu -> %zu: |dF|/|F| %.2f%%, C_D %.2f%%, C_L %.2f%%\n", g, g + 1,
+          100 * st.change[g], 100 * st.cd_change[g], 100 * st.cl_change[g]);
+    Out("C_D and C_L converged (< 3%% change on the last refinement): %s\n",
+        std::max(st.cd_change.back(), st.cl_change.back()) < 0.03 ? "yes" : "no");
   });
 
   auto* tg = cfd->add_subcommand("taylor-green", "Taylor-Green vortex convergence study");

@@ -14,5 +14,6 @@ void AddCalibrateCommand(CLI::App& app);
 void AddTriangulateCommand(CLI::App& app);
 void AddAnalyseCommand(CLI::App& app);
 void AddExportCommand(CLI::App& app);
+void AddAeroCommand(CLI::App& app);
 
 }  // namespace wingbeat::cli

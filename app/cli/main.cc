@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   wingbeat::cli::AddTriangulateCommand(app);
   wingbeat::cli::AddAnalyseCommand(app);
   wingbeat::cli::AddExportCommand(app);
+  wingbeat::cli::AddAeroCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

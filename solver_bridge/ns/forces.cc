@@ -105,8 +105,50 @@ void SurfaceStress(const Grid& g, const Vec ul[3], Vec pl, const SurfaceMesh& su
   MPI_Allreduce(acc, sum, 10, MPI_DOUBLE, MPI_SUM, g.comm());
   out->pressure = Eigen::Vector3d(sum[0], sum[1], sum[2]);
   out->viscous = Eigen::Vector3d(sum[3], sum[4], sum[5]);
-  out->moment = Eigen::Vector3d(sum[6], sum[7], sum[8]);
-  out->power = sum[9];
+  out->moment_surface = Eigen::Vector3d(sum[6], sum[7], sum[8]);
+  out->power_surface = sum[9];
+}
+
+Eigen::Vector3d PressureJumpForce(const Grid& g, Vec pl, const Body& body) {
+  Eigen::Vector3d blo, bhi;
+  body.Bounds(&blo, &bhi);
+  const auto lo = g.lo(), m = g.m();
+  std::array<PetscInt, 3> a{}, e{};
+  for (int d = 0; d < 3; ++d) {
+    a[d] = std::max<PetscInt>(lo[d], g.axis(d).CellOf(blo[d]) - 1);
+    e[d] = std::min<PetscInt>(lo[d] + m[d], g.axis(d).CellOf(bhi[d]) + 2);
+  }
+  Eigen::Vector3d F = Eigen::Vector3d::Zero();
+  if (a[0] >= e[0] || a[1] >= e[1] || a[2] >= e[2]) return F;
+  // phi at the cell centres of the box plus one ring above (the +c neighbour of a face).
+  const PetscInt cn[3] = {e[0] - a[0] + 1, e[1] - a[1] + 1, e[2] - a[2] + 1};
+  auto cix = [&](PetscInt i, PetscInt j, PetscInt k) {
+    return size_t(((k - a[2]) * cn[1] + (j - a[1])) * cn[0] + (i - a[0]));
+  };
+  std::vector<double> pc(size_t(cn[0] * cn[1] * cn[2]));
+  for (PetscInt k = a[2]; k < e[2] + 1; ++k)
+    for (PetscInt j = a[1]; j < e[1] + 1; ++j)
+      for (PetscInt i = a[0]; i < e[0] + 1; ++i)
+        pc[cix(i, j, k)] = body.Phi(g.Position(3, int(i), int(j), int(k)));
+  VecArray ap(pl, true);
+  const View gv = g.GhostView(ap.data());
+  for (int c = 0; c < 3; ++c)
+    for (PetscInt k = a[2]; k < e[2]; ++k)
+      for (PetscInt j = a[1]; j < e[1]; ++j)
+        for (PetscInt i = a[0]; i < e[0]; ++i) {
+          const PetscInt idx[3] = {i, j, k};
+          if (g.IsBoundaryFace(c, idx[c])) continue;
+          PetscInt r[3] = {i, j, k};
+          r[c] += 1;
+          const double phl = pc[cix(i, j, k)], phr = pc[cix(r[0], r[1], r[2])];
+          if (phl >= 0 && phr >= 0 && body.Phi(g.Position(c, int(i), int(j), int(k))) >= 0)
+            continue;
+          double A = 1;
+          for (int d = 0; d < 3; ++d)
+            if (d != c) A *= g.axis(d).dx(int(idx[d]));
+          F[c] -= A * (gv(r[0], r[1], r[2]) - gv(i, j, k));
+        }
+  return F;
 }
 
 }  // namespace wingbeat::ns

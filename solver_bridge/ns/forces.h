@@ -7,7 +7,11 @@
 //   moment   M = int (x - x_ref) x (sigma . n) dS,  power  P = -int (sigma . n) . u_b dS
 //              (the power the body spends on the fluid).
 // The solver reports viscous = total - pressure (the probe wall shear, viscous_surface, is
-// kept as a diagnostic: at 8-16 cells per diameter the probes sit too far out).
+// kept as a diagnostic: at 8-16 cells per diameter the probes sit too far out). For the same
+// reason moment and power come from the forcing f_r of each IB row r at x_r (f_r: force on
+// the body, F = sum f_r): M = sum (x_r - x_ref) x f_r, P = -sum f_r . u_b(x_r) (the solid's
+// internal angular momentum and kinetic energy changes are neglected: thin plates, steady
+// rotation); the probe integrals are moment_surface / power_surface.
 // Surface values come from probes along the outward normal at 1.8 h and 2.8 h (outside the
 // forcing layer): p is extrapolated linearly to the wall, du/dn from the quadratic through
 // u_rel(0) = 0 and the two probes.
@@ -15,6 +19,7 @@
 #include <vector>
 
 #include "solver_bridge/ns/grid.h"
+#include "solver_bridge/ns/immersed_boundary.h"
 #include "solver_bridge/ns/motion.h"
 
 namespace wingbeat::ns {
@@ -24,8 +29,12 @@ struct BodyForce {
   Eigen::Vector3d pressure = Eigen::Vector3d::Zero();  // surface integral
   Eigen::Vector3d viscous = Eigen::Vector3d::Zero();   // total - pressure
   Eigen::Vector3d viscous_surface = Eigen::Vector3d::Zero();  // probe wall-shear integral
-  Eigen::Vector3d moment = Eigen::Vector3d::Zero();    // of pressure + viscous about x_ref
-  double power = 0;                                    // -int (sigma.n).u dS
+  Eigen::Vector3d pressure_surface = Eigen::Vector3d::Zero(); // probe pressure integral
+  Eigen::Vector3d pressure_jump = Eigen::Vector3d::Zero();    // PressureJumpForce
+  Eigen::Vector3d moment = Eigen::Vector3d::Zero();    // about x_ref, from the IB forcing
+  double power = 0;                                    // -int (sigma.n).u dS, IB forcing
+  Eigen::Vector3d moment_surface = Eigen::Vector3d::Zero();  // probe integral (diagnostic)
+  double power_surface = 0;                                  // probe integral (diagnostic)
   Eigen::Vector3d SurfaceTotal() const { return pressure + viscous; }
 };
 
@@ -37,5 +46,12 @@ bool Interpolate(const Grid& grid, int c, const PetscScalar* ghosted, const Eige
 // Surface-stress part of BodyForce (collective over the grid's communicator).
 void SurfaceStress(const Grid& grid, const Vec ul[3], Vec pl, const SurfaceMesh& surface,
                    double re, const Eigen::Vector3d& x_ref, BodyForce* out);
+
+// Pressure force on a thin body from the pressure jump (this rank's part; sum over ranks):
+//   F_p,c = -int_solid d_c p dV ~ -sum_faces A_c (p_R - p_L)
+// over the c-faces whose point or either adjacent cell centre lies inside the body (phi < 0):
+// along each grid line it telescopes to p(first fluid centre after) - p(last fluid centre
+// before the solid), i.e. the jump across the plate between fluid values. `pl` ghosted.
+Eigen::Vector3d PressureJumpForce(const Grid& grid, Vec pl, const Body& body);
 
 }  // namespace wingbeat::ns

@@ -75,35 +75,63 @@ SurfaceMesh Body::Surface(double spacing) const {
   return m;
 }
 
+void Body::Bounds(Eigen::Vector3d* lo, Eigen::Vector3d* hi) const {
+  const double rad = shape_->BoundingRadius();
+  *lo = state_.pose.translation - Eigen::Vector3d::Constant(rad);
+  *hi = state_.pose.translation + Eigen::Vector3d::Constant(rad);
+}
+
 void ImmersedBoundary::Classify(const Grid& grid,
                                 const std::vector<std::shared_ptr<Body>>& bodies) {
   const auto lo = grid.lo(), m = grid.m();
   for (int c = 0; c < 3; ++c) points_[c].clear();
+  std::vector<double> cache;
   for (size_t b = 0; b < bodies.size(); ++b) {
-    const Body& body = *bodies[b];
-    const Eigen::Vector3d ctr = body.state().pose.translation;
-    const double rad = body.shape().BoundingRadius();
+    Body& body = *bodies[b];
+    Eigen::Vector3d blo, bhi;
+    body.Bounds(&blo, &bhi);
+    // Grid scale over the body's box from the global axes (the same on every rank).
+    double hbox = 0;
+    for (int d = 0; d < 3; ++d) {
+      const Axis& ax = grid.axis(d);
+      for (int i = ax.CellOf(blo[d]); i <= ax.CellOf(bhi[d]); ++i)
+        hbox = std::max(hbox, ax.dx(i));
+    }
+    body.SetGridScale(hbox);
+    body.Bounds(&blo, &bhi);
     // Owned index range overlapping the body's bounding box plus two cells.
     std::array<PetscInt, 3> a{}, e{};
     for (int d = 0; d < 3; ++d) {
       const Axis& ax = grid.axis(d);
-      a[d] = std::max<PetscInt>(lo[d], ax.CellOf(ctr[d] - rad) - 2);
-      e[d] = std::min<PetscInt>(lo[d] + m[d], ax.CellOf(ctr[d] + rad) + 3);
+      a[d] = std::max<PetscInt>(lo[d], ax.CellOf(blo[d]) - 2);
+      e[d] = std::min<PetscInt>(lo[d] + m[d], ax.CellOf(bhi[d]) + 3);
     }
+    if (a[0] >= e[0] || a[1] >= e[1] || a[2] >= e[2]) continue;
+    // phi on the box plus one ring, evaluated once (a plate's distance query is the cost).
+    const PetscInt cn[3] = {e[0] - a[0] + 2, e[1] - a[1] + 2, e[2] - a[2] + 2};
+    auto cix = [&](PetscInt i, PetscInt j, PetscInt k) {
+      return ((k - a[2] + 1) * cn[1] + (j - a[1] + 1)) * cn[0] + (i - a[0] + 1);
+    };
     for (int c = 0; c < 3; ++c) {
+      cache.assign(size_t(cn[0] * cn[1] * cn[2]), 0.0);
+      for (PetscInt k = a[2] - 1; k < e[2] + 1; ++k)
+        for (PetscInt j = a[1] - 1; j < e[1] + 1; ++j)
+          for (PetscInt i = a[0] - 1; i < e[0] + 1; ++i)
+            cache[size_t(cix(i, j, k))] = body.Phi(grid.Position(c, int(i), int(j), int(k)));
       for (PetscInt k = a[2]; k < e[2]; ++k)
         for (PetscInt j = a[1]; j < e[1]; ++j)
           for (PetscInt i = a[0]; i < e[0]; ++i) {
             const PetscInt idx[3] = {i, j, k};
             if (grid.IsBoundaryFace(c, idx[c])) continue;
             const Eigen::Vector3d x = grid.Position(c, i, j, k);
-            const double phi = body.Phi(x);
+            const double phi = cache[size_t(cix(i, j, k))];
             IbPoint q;
             q.i = i, q.j = j, q.k = k;
             q.body = int(b);
+            q.phi = phi;
             if (phi < 0) {
               q.inside = true;
-              q.value = body.Velocity(x)[c];
+              q.value = q.ub = body.Velocity(x)[c];
               points_[c].push_back(q);
               continue;
             }
@@ -117,11 +145,12 @@ void ImmersedBoundary::Classify(const Grid& grid,
               for (int s = 0; s < 2; ++s) {
                 PetscInt id[3] = {i, j, k};
                 id[d] += s ? 1 : -1;
-                nbx[2 * d + s] = grid.Position(c, id[0], id[1], id[2]);
-                nb_phi[2 * d + s] = body.Phi(nbx[2 * d + s]);
+                nbx[2 * d + s] = grid.Position(c, int(id[0]), int(id[1]), int(id[2]));
+                nb_phi[2 * d + s] = cache[size_t(cix(id[0], id[1], id[2]))];
                 any_inside |= nb_phi[2 * d + s] < 0;
               }
             if (!any_inside) continue;
+            q.ub = body.Velocity(x)[c];
             Eigen::Vector3d normal;
             for (int d = 0; d < 3; ++d)
               normal[d] = (nb_phi[2 * d + 1] - nb_phi[2 * d]) /
@@ -138,7 +167,7 @@ void ImmersedBoundary::Classify(const Grid& grid,
               const double w = std::max(std::abs(normal[d]), 1e-3);
               wsum += w;
               if (in0 && in1) {  // a sliver thinner than two cells: no-slip at the point
-                value += w * body.Velocity(x)[c];
+                value += w * q.ub;
                 continue;
               }
               const int si = in0 ? 0 : 1, so = 1 - si;  // inside / outside neighbour
@@ -162,7 +191,8 @@ void ImmersedBoundary::Classify(const Grid& grid,
           }
     }
   }
-  // Several bodies: keep one row per point (an inside mark wins over a forcing mark).
+  // Several bodies: keep one row per point (an inside mark wins over a forcing mark; between
+  // two inside marks, e.g. two plates closer than a cell, the body the point is deeper in).
   if (bodies.size() > 1) {
     for (int c = 0; c < 3; ++c) {
       auto& v = points_[c];
@@ -170,7 +200,8 @@ void ImmersedBoundary::Classify(const Grid& grid,
         if (x.k != y.k) return x.k < y.k;
         if (x.j != y.j) return x.j < y.j;
         if (x.i != y.i) return x.i < y.i;
-        return x.inside > y.inside;
+        if (x.inside != y.inside) return x.inside > y.inside;
+        return x.phi < y.phi;
       });
       v.erase(std::unique(v.begin(), v.end(),
                           [](const IbPoint& x, const IbPoint& y) {

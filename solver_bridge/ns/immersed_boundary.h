@@ -56,22 +56,37 @@ class Ellipsoid : public Shape {
   Eigen::Vector3d abc_;
 };
 
-// A shape moving with a prescribed rigid motion.
+// An immersed body: a closed shape moving with a prescribed rigid motion (this class), or a
+// thin plate given by a per-step surface callback (PlateBody, plate.h). The solver and the
+// immersed boundary use only the virtual interface.
 class Body {
  public:
   Body(std::string name, std::shared_ptr<const Shape> shape, std::shared_ptr<const Motion> motion)
       : name_(std::move(name)), shape_(std::move(shape)), motion_(std::move(motion)) {}
+  virtual ~Body() = default;
   const std::string& name() const { return name_; }
-  const Shape& shape() const { return *shape_; }
-  bool Moving() const { return motion_->Moving(); }
-  void SetTime(double t) { state_ = motion_->At(t); }
+  virtual bool Moving() const { return motion_->Moving(); }
+  virtual void SetTime(double t) { state_ = motion_->At(t); }
+  // Rigid state (closed bodies; identity for plates).
   const RigidState& state() const { return state_; }
-  double Phi(const Eigen::Vector3d& x) const {
+  // Level set at a lab point (negative inside) and the body velocity there.
+  virtual double Phi(const Eigen::Vector3d& x) const {
     return shape_->Phi(state_.pose.rotation.conjugate() * (x - state_.pose.translation));
   }
-  Eigen::Vector3d Velocity(const Eigen::Vector3d& x) const { return state_.VelocityAt(x); }
+  virtual Eigen::Vector3d Velocity(const Eigen::Vector3d& x) const {
+    return state_.VelocityAt(x);
+  }
   // Lab-frame markers at the current pose (body-frame markers cached per spacing).
-  SurfaceMesh Surface(double spacing) const;
+  virtual SurfaceMesh Surface(double spacing) const;
+  // Lab-frame bounding box of the solid.
+  virtual void Bounds(Eigen::Vector3d* lo, Eigen::Vector3d* hi) const;
+  // Momentum of the solid region, int u_b dV (rigid: volume x velocity of the centre).
+  virtual Eigen::Vector3d Momentum() const { return shape_->Volume() * state_.velocity; }
+  // Called before each classification with the largest cell width around the body.
+  virtual void SetGridScale(double) {}
+
+ protected:
+  explicit Body(std::string name) : name_(std::move(name)) {}
 
  private:
   std::string name_;
@@ -90,7 +105,9 @@ struct IbPoint {
   int n = 0;
   signed char dir[6] = {0};  // neighbour code: 2 * axis + (0 = minus, 1 = plus)
   double coef[6] = {0};
-  double value = 0;
+  double value = 0;  // right-hand side u_b (inside) or the interpolated boundary value
+  double ub = 0;     // body velocity component c at the point (for the forcing power)
+  double phi = 0;    // level set of its body at the point
 };
 
 class ImmersedBoundary {

@@ -176,39 +176,49 @@ MomentumSolver::~MomentumSolver() {
 }
 
 void MomentumSolver::Assemble(double dt, double re, const ImmersedBoundary& ib) {
+  // Same dt and Re: only the rows that change (the previous and the new IB rows) are written
+  // (a moving wing re-classifies every step; rebuilding the whole matrix cost O(N) per step).
+  const bool incremental = assembled_ && dt == dt_ && re == re_;
   dt_ = dt, re_ = re;
   const auto lo = grid_.lo(), m = grid_.m();
   for (int c = 0; c < 3; ++c) {
     Mat A = A_[c];
-    NS_CHECK(MatZeroEntries(A));
     MatStencil row, col[7];
     double val[7];
-    for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
-      for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
-        for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i) {
-          const PetscInt idx[3] = {i, j, k};
-          row.i = i, row.j = j, row.k = k, row.c = 0;
-          const FluidRow r = MakeFluidRow(grid_, c, i, j, k, dt, re);
-          if (grid_.IsBoundaryFace(c, idx[c])) {
-            val[0] = r.volume / dt;
-            NS_CHECK(MatSetValuesStencil(A, 1, &row, 1, &row, val, INSERT_VALUES));
-            continue;
-          }
-          int n = 0;
-          col[n] = row, val[n++] = r.diag;
-          for (int q = 0; q < 6; ++q) {
-            if (!r.in_matrix[q]) continue;
-            PetscInt id[3] = {i, j, k};
-            id[q / 2] += (q % 2) ? 1 : -1;
-            col[n].i = id[0], col[n].j = id[1], col[n].k = id[2], col[n].c = 0;
-            val[n++] = -r.nb[q];
-          }
-          NS_CHECK(MatSetValuesStencil(A, 1, &row, n, col, val, INSERT_VALUES));
-        }
+    auto write_fluid_row = [&](PetscInt i, PetscInt j, PetscInt k) {
+      const PetscInt idx[3] = {i, j, k};
+      row.i = i, row.j = j, row.k = k, row.c = 0;
+      const FluidRow r = MakeFluidRow(grid_, c, i, j, k, dt, re);
+      if (grid_.IsBoundaryFace(c, idx[c])) {
+        val[0] = r.volume / dt;
+        NS_CHECK(MatSetValuesStencil(A, 1, &row, 1, &row, val, INSERT_VALUES));
+        return;
+      }
+      int n = 0;
+      col[n] = row, val[n++] = r.diag;
+      for (int q = 0; q < 6; ++q) {
+        if (!r.in_matrix[q]) continue;
+        PetscInt id[3] = {i, j, k};
+        id[q / 2] += (q % 2) ? 1 : -1;
+        col[n].i = id[0], col[n].j = id[1], col[n].k = id[2], col[n].c = 0;
+        val[n++] = -r.nb[q];
+      }
+      NS_CHECK(MatSetValuesStencil(A, 1, &row, n, col, val, INSERT_VALUES));
+    };
+    if (incremental) {
+      for (const auto& p : previous_ib_[c]) write_fluid_row(p[0], p[1], p[2]);
+    } else {
+      NS_CHECK(MatZeroEntries(A));
+      for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
+        for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
+          for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i) write_fluid_row(i, j, k);
+    }
     // Immersed-boundary rows replace the fluid rows (scaled by the fluid diagonal).
     NS_CHECK(MatAssemblyBegin(A, MAT_FLUSH_ASSEMBLY));
     NS_CHECK(MatAssemblyEnd(A, MAT_FLUSH_ASSEMBLY));
+    previous_ib_[c].clear();
     for (const IbPoint& q : ib.points(c)) {
+      previous_ib_[c].push_back({q.i, q.j, q.k});
       const FluidRow r = MakeFluidRow(grid_, c, q.i, q.j, q.k, dt, re);
       row.i = q.i, row.j = q.j, row.k = q.k, row.c = 0;
       // Zero the old row first (all 7 entries), then write the IB row.
@@ -229,8 +239,9 @@ void MomentumSolver::Assemble(double dt, double re, const ImmersedBoundary& ib) 
     NS_CHECK(MatAssemblyBegin(A, MAT_FINAL_ASSEMBLY));
     NS_CHECK(MatAssemblyEnd(A, MAT_FINAL_ASSEMBLY));
     NS_CHECK(KSPSetOperators(ksp_[c], A, A));
-    NS_CHECK(KSPSetFromOptions(ksp_[c]));
+    if (!incremental) NS_CHECK(KSPSetFromOptions(ksp_[c]));
   }
+  assembled_ = true;
 }
 
 void MomentumSolver::BuildRhs(int c, const Vec un[3], Vec nstar, Vec pl, Vec boundary, double dt,

@@ -9,6 +9,7 @@
 // u_g = 2 u_b - u_0, outflow zero gradient; the normal component's boundary face is a row
 // u = value (Dirichlet value or the convective outflow value).
 
+#include <array>
 #include <vector>
 
 #include "solver_bridge/ns/grid.h"
@@ -42,7 +43,8 @@ class MomentumSolver {
   MomentumSolver(const MomentumSolver&) = delete;
   MomentumSolver& operator=(const MomentumSolver&) = delete;
 
-  // (Re)assembles the three matrices for this dt and these IB rows.
+  // (Re)assembles the three matrices for this dt and these IB rows (with dt and Re unchanged
+  // only the previous and the new IB rows are rewritten).
   void Assemble(double dt, double re, const ImmersedBoundary& ib);
   // Volume-scaled right-hand side of component c (fluid rows; boundary rows = value * scale).
   // `un` ghosted u^n, `nstar` global extrapolated N, `pl` ghosted p^{n-1/2}; `boundary` a
@@ -59,6 +61,8 @@ class MomentumSolver {
   Mat A_[3] = {nullptr, nullptr, nullptr};
   KSP ksp_[3] = {nullptr, nullptr, nullptr};
   double dt_ = 0, re_ = 1;
+  bool assembled_ = false;
+  std::vector<std::array<PetscInt, 3>> previous_ib_[3];  // rows of the last IB (per component)
 };
 
 }  // namespace wingbeat::ns

@@ -115,10 +115,23 @@ PoissonSolver::PoissonSolver(const Grid& g) : grid_(g) {
   NS_CHECK(KSPSetNormType(ksp_, KSP_NORM_UNPRECONDITIONED));
   PC pc;
   NS_CHECK(KSPGetPC(ksp_, &pc));
-  // Choose the preconditioner: -p_pc_type overrides; default GAMG.
+  // Choose the preconditioner: -p_pc_type overrides; default geometric MG on the DMDA when the
+  // grid coarsens to >= 3 levels, else GAMG. Both with one Richardson/SOR sweep per level
+  // (measured on 64^3, CPU time: GAMG + Chebyshev 1546 ns/cell/step, MG + Chebyshev 1273,
+  // MG + SOR(1) 611; benchmarks/RESULTS.md) and the previous phi as the initial guess.
   char type[64] = "gamg";
+  if (DmdaMgLevels(g) >= 3) std::strcpy(type, "mg");
   PetscBool set = PETSC_FALSE;
   NS_CHECK(PetscOptionsGetString(nullptr, "p_", "-pc_type", type, sizeof type, &set));
+  auto default_option = [](const char* name, const char* value) {
+    PetscBool has = PETSC_FALSE;
+    NS_CHECK(PetscOptionsHasName(nullptr, nullptr, name, &has));
+    if (!has) NS_CHECK(PetscOptionsSetValue(nullptr, name, value));
+  };
+  default_option("-p_mg_levels_ksp_type", "richardson");
+  default_option("-p_mg_levels_pc_type", "sor");
+  default_option("-p_mg_levels_ksp_max_it", "1");
+  NS_CHECK(KSPSetInitialGuessNonzero(ksp_, PETSC_TRUE));
   if (std::strcmp(type, "mg") == 0) {
     const int levels = DmdaMgLevels(g);
     if (levels < 2)

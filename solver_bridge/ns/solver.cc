@@ -56,6 +56,12 @@ void Solver::AddBody(std::shared_ptr<Body> body) {
   ib_dirty_ = true;
 }
 
+std::shared_ptr<PlateBody> Solver::AddPlate(std::string name, PlateCallback callback) {
+  auto plate = std::make_shared<PlateBody>(std::move(name), std::move(callback));
+  AddBody(plate);
+  return plate;
+}
+
 void Solver::SetInitialVelocity(
     const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& u0) {
   const auto lo = grid_.lo(), m = grid_.m();
@@ -165,10 +171,13 @@ const StepRecord& Solver::Step() {
   }
   const double dt = dt_, t_new = t_ + dt;
   const int nb = int(bodies_.size());
-  std::vector<Eigen::Vector3d> v_old(nb);
+  // Solid momentum int u_b dV at t^n: a plate's effective thickness is set by its first
+  // classification, so classify once at t^n after bodies were added or a restart.
+  if (ib_dirty_ && nb > 0) ib_.Classify(grid_, bodies_);
+  std::vector<Eigen::Vector3d> mom_old(nb);
   bool moved = ib_dirty_;
   for (int b = 0; b < nb; ++b) {
-    v_old[b] = bodies_[b]->state().velocity;
+    mom_old[b] = bodies_[b]->Momentum();
     bodies_[b]->SetTime(t_new);
     moved |= bodies_[b]->Moving();
   }
@@ -213,9 +222,11 @@ const StepRecord& Solver::Step() {
   UpdateGhosts(u_);
   timings_.momentum += MPI_Wtime() - t0;
 
-  // Momentum balance of the direct forcing: force on body b = -sum f V (+ internal momentum).
+  // Momentum balance of the direct forcing: force on body b = -sum f V (+ internal momentum);
+  // per row r the force f_r on the body also gives M += (x_r - x_ref) x f_r, P -= f_r . u_b.
   t0 = MPI_Wtime();
-  std::vector<double> fl(3 * nb, 0.0), fg(3 * nb, 0.0);
+  constexpr int kPer = 7;  // F(3) M(3) P
+  std::vector<double> fl(kPer * nb, 0.0), fg(kPer * nb, 0.0);
   for (int c = 0; c < 3; ++c) {
     VecArray au(ul_[c], true);
     const View gv = grid_.GhostView(au.data());
@@ -229,10 +240,18 @@ const StepRecord& Solver::Step() {
       double res = r.diag * au.data()[g];
       for (int t = 0; t < 6; ++t)
         if (r.in_matrix[t]) res -= r.nb[t] * au.data()[g + st[t / 2] * ((t % 2) ? 1 : -1)];
-      fl[3 * q.body + c] -= (res - rhs_ib[c][s]);
+      const double fr = -(res - rhs_ib[c][s]);
+      double* acc = &fl[size_t(kPer * q.body)];
+      acc[c] += fr;
+      Eigen::Vector3d fv = Eigen::Vector3d::Zero();
+      fv[c] = fr;
+      const Eigen::Vector3d mr =
+          (grid_.Position(c, int(q.i), int(q.j), int(q.k)) - opt_.moment_reference).cross(fv);
+      for (int d = 0; d < 3; ++d) acc[3 + d] += mr[d];
+      acc[6] -= fr * q.ub;
     }
   }
-  MPI_Allreduce(fl.data(), fg.data(), 3 * nb, MPI_DOUBLE, MPI_SUM, grid_.comm());
+  MPI_Allreduce(fl.data(), fg.data(), kPer * nb, MPI_DOUBLE, MPI_SUM, grid_.comm());
   timings_.ib += MPI_Wtime() - t0;
 
   // Projection.
@@ -264,15 +283,32 @@ const StepRecord& Solver::Step() {
   }
   double hmin = 1e300;
   for (int d = 0; d < 3; ++d) hmin = std::min(hmin, grid_.axis(d).MinWidth());
+  // Pressure force from the jump between the fluid cell centres bracketing the solid
+  // (forces.h): a diagnostic only; next to a direct-forcing boundary the discrete pressure is
+  // polluted (sphere, Re 10, 8 cells/D: 5.9 vs the probes' 1.2 and ~1.5 measured), so the
+  // reported pressure part is the probe integral for plates too (probes on both faces).
+  std::vector<double> pj_l(3 * nb, 0.0), pj(3 * nb, 0.0);
+  bool any_body = false;
+  for (int b = 0; b < nb; ++b) {
+      any_body = true;
+      const Eigen::Vector3d F = PressureJumpForce(grid_, pl_, *bodies_[size_t(b)]);
+      for (int d = 0; d < 3; ++d) pj_l[size_t(3 * b + d)] = F[d];
+    }
+  if (any_body)
+    MPI_Allreduce(pj_l.data(), pj.data(), 3 * nb, MPI_DOUBLE, MPI_SUM, grid_.comm());
   for (int b = 0; b < nb; ++b) {
     BodyForce f;
     const Body& body = *bodies_[b];
-    f.total = Eigen::Vector3d(fg[3 * b], fg[3 * b + 1], fg[3 * b + 2]) +
-              body.shape().Volume() * (body.state().velocity - v_old[b]) / dt;
+    const double* g = &fg[size_t(kPer * b)];
+    f.total = Eigen::Vector3d(g[0], g[1], g[2]) + (body.Momentum() - mom_old[b]) / dt;
+    f.moment = Eigen::Vector3d(g[3], g[4], g[5]);
+    f.power = g[6];
     const double spacing = opt_.probe_spacing > 0 ? opt_.probe_spacing : hmin;
     SurfaceStress(grid_, ul_, pl_, body.Surface(spacing), opt_.re, opt_.moment_reference, &f);
     // The probe-based wall shear is too far from the wall on coarse grids; the viscous part
     // is the momentum-balance total minus the (smoother, better resolved) pressure integral.
+    f.pressure_surface = f.pressure;
+    f.pressure_jump = Eigen::Vector3d(pj[size_t(3 * b)], pj[size_t(3 * b + 1)], pj[size_t(3 * b + 2)]);
     f.viscous_surface = f.viscous;
     f.viscous = f.total - f.pressure;
     rec.forces.push_back(f);

@@ -7,6 +7,8 @@
 //   3. projection (poisson.h): P phi = -V div u*/dt, u = u* - dt G phi, p += phi;
 //   4. forces (forces.h), step checks: CFL (adaptive dt or stop), NaN / divergence (stop with
 //      a message), progress and stop flag, periodic checkpoints.
+// Bodies: closed rigid shapes (AddBody, immersed_boundary.h) and thin moving plates given by a
+// per-step mesh callback (AddPlate, plate.h), in any combination; one BodyForce per body.
 
 #include <functional>
 #include <memory>
@@ -18,6 +20,7 @@
 #include "solver_bridge/ns/grid.h"
 #include "solver_bridge/ns/immersed_boundary.h"
 #include "solver_bridge/ns/momentum.h"
+#include "solver_bridge/ns/plate.h"
 #include "solver_bridge/ns/poisson.h"
 
 namespace wingbeat::ns {
@@ -55,6 +58,8 @@ class Solver {
   Solver& operator=(const Solver&) = delete;
 
   void AddBody(std::shared_ptr<Body> body);
+  // A thin moving surface (wing) given by a per-step mesh callback: see plate.h.
+  std::shared_ptr<PlateBody> AddPlate(std::string name, PlateCallback callback);
   // Initial velocity u(x); the first projection makes it divergence-free.
   void SetInitialVelocity(const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& u0);
   // Pressure (for exact-solution tests).
@@ -102,7 +107,6 @@ class Solver {
   PoissonSolver poisson_;
   ImmersedBoundary ib_;
   std::vector<std::shared_ptr<Body>> bodies_;
-  std::vector<double> internal_momentum_;  // per body x3, previous step
 
   Vec u_[3] = {}, ul_[3] = {}, nold_[3] = {}, nnew_[3] = {}, rhs_[3] = {}, bnd_[3] = {};
   Vec p_ = nullptr, pl_ = nullptr, phi_ = nullptr, phil_ = nullptr, div_ = nullptr;

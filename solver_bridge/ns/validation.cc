@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include <Eigen/Geometry>
+
 #include "solver_bridge/ns/solver.h"
 
 namespace wingbeat::ns {
@@ -107,6 +109,7 @@ SphereResult SphereDrag(MPI_Comm comm, const SphereCase& c, const Progress& prog
   const BodyForce& f = hist.back().forces[0];
   r.cd = f.total[0] / q;
   r.cd_pressure = f.pressure[0] / q;
+  r.cd_pressure_jump = f.pressure_jump[0] / q;
   r.cd_viscous = f.viscous[0] / q;
   // Steadiness: change over the last time unit.
   const double t_back = s.time() - 1.0;
@@ -133,6 +136,123 @@ std::vector<double> SphereDragHistory(MPI_Comm comm, double re, double h, int st
     cd.push_back(r.forces[0].total[0] / (0.5 * M_PI / 4));
   }
   return cd;
+}
+
+PlateResult PlateRun(MPI_Comm comm, const PlateCase& c, const Progress& progress) {
+  if (!(c.h > 0) || !(c.span > 0) || !(c.re > 0) || !(c.t_end > 0))
+    throw MakeError("cfd plate: h, span, Re and t_end must be positive");
+  const double r0 = 0.25, R = r0 + c.span, m = 0.75;
+  // Near field: the plate's path plus a margin; far field stretched out by `far`.
+  Eigen::Vector3d nlo, nhi;
+  if (c.revolving) {
+    nlo = Eigen::Vector3d(-m, -m, -m);
+    nhi = Eigen::Vector3d(R + 0.5, R + 0.5, m);
+  } else {
+    nlo = Eigen::Vector3d(-m, -0.5 * c.span - 0.5, -m);
+    nhi = Eigen::Vector3d(c.t_end + m, 0.5 * c.span + 0.5, m);
+  }
+  std::array<Axis, 3> axes;
+  for (int d = 0; d < 3; ++d)
+    axes[d] = Axis::Stretched(nlo[d] - c.far, nhi[d] + c.far, nlo[d], nhi[d], c.h, c.ratio);
+  std::array<std::array<BoundaryCondition, 2>, 3> bc;  // fluid at rest, closed box
+  Grid grid(comm, axes, bc);
+  SolverOptions o;
+  o.re = c.re;
+  o.dt = c.cfl * c.h;
+  o.cfl_max = 3 * c.cfl;
+  Solver s(grid, o);
+  // Leading edge (body X = +c/2) raised by alpha: R_y(-alpha) X = (cos a, 0, sin a).
+  const double a = c.alpha_deg * M_PI / 180;
+  Rigid3d pose0;
+  pose0.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(-a, Eigen::Vector3d::UnitY()));
+  std::shared_ptr<const Motion> motion;
+  if (c.revolving) {
+    pose0.translation = Eigen::Vector3d(0, r0, 0);
+    // omega = -z: the span (+y) moves towards +x; U = 1 at r_ref = r0 + 0.75 span.
+    motion = std::make_shared<RevolvingMotion>(pose0, Eigen::Vector3d::Zero(),
+                                               -Eigen::Vector3d::UnitZ(),
+                                               1.0 / (r0 + 0.75 * c.span));
+  } else {
+    pose0.translation = Eigen::Vector3d(0, -0.5 * c.span, 0);
+    motion = std::make_shared<TranslationMotion>(pose0, Eigen::Vector3d(1, 0, 0));
+  }
+  const int nc = std::max(2, int(std::ceil(1.0 / c.h))), ns = std::max(2, int(std::ceil(c.span / c.h)));
+  auto plate = s.AddPlate("plate", RigidPlateCallback(RectangularPlate(1, c.span, nc, ns,
+                                                                       c.thickness), motion));
+  const double t0 = MPI_Wtime();
+  s.Run(c.t_end, progress);
+  PlateResult r;
+  const double q = 0.5 * c.span;  // 1/2 rho U^2 S
+  int nmean = 0;
+  for (const StepRecord& h : s.history()) {
+    r.time.push_back(h.time);
+    r.forces.push_back(h.forces[0]);
+    if (h.time >= c.t_mean - 1e-9) {
+      r.mean_force += h.forces[0].total;
+      r.mean_pressure += h.forces[0].pressure;
+      r.mean_power += h.forces[0].power;
+      r.mean_power_surface += h.forces[0].power_surface;
+      ++nmean;
+    }
+  }
+  if (nmean == 0) throw MakeError("cfd plate: no steps in the averaging window [", c.t_mean, ", ",
+                                  c.t_end, "]");
+  r.mean_force /= nmean;
+  r.mean_pressure /= nmean;
+  r.mean_power /= nmean;
+  r.mean_power_surface /= nmean;
+  r.cd = -r.mean_force[0] / q;
+  r.cl = r.mean_force[2] / q;
+  r.cd_pressure = -r.mean_pressure[0] / q;
+  r.cl_pressure = r.mean_pressure[2] / q;
+  r.t_eff = plate->EffectiveThickness();
+  r.s_momentum = s.timings().momentum;
+  r.s_poisson = s.timings().poisson;
+  r.s_ib = s.timings().ib;
+  r.s_forces = s.timings().forces;
+  r.cells = grid.CellCount();
+  r.steps = s.step();
+  r.seconds = MPI_Wtime() - t0;
+  r.grid = grid.Describe();
+  return r;
+}
+
+std::vector<double> PlateForceHistory(MPI_Comm comm, int steps) {
+  PlateCase c;
+  c.alpha_deg = 45;
+  c.span = 1.5;
+  c.h = 1.0 / 6;
+  c.far = 1.5;
+  c.ratio = 1.3;
+  c.cfl = 0.5;
+  c.t_end = steps * c.cfl * c.h;
+  c.t_mean = 0;
+  const PlateResult r = PlateRun(comm, c);
+  std::vector<double> out;
+  for (const BodyForce& f : r.forces) {
+    out.push_back(f.total[0]);
+    out.push_back(f.total[2]);
+    out.push_back(f.power);
+  }
+  return out;
+}
+
+PlateStudy PlateGridStudy(MPI_Comm comm, const PlateCase& c, const std::vector<double>& hs,
+                          const Progress& progress) {
+  PlateStudy st;
+  for (double h : hs) {
+    PlateCase k = c;
+    k.h = h;
+    st.h.push_back(h);
+    st.runs.push_back(PlateRun(comm, k, progress));
+  }
+  for (size_t g = 1; g < st.runs.size(); ++g) {
+    const PlateResult &a = st.runs[g - 1], &b = st.runs[g];
+    st.change.push_back((b.mean_force - a.mean_force).norm() / b.mean_force.norm());
+    st.cd_change.push_back(std::abs(b.cd - a.cd) / std::max(std::abs(b.cd), 1e-12));
+    st.cl_change.push_back(std::abs(b.cl - a.cl) / std::max(std::abs(b.cl), 1e-12));
+  }
+  return st;
 }
 
 }  // namespace wingbeat::ns

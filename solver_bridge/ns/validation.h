@@ -4,13 +4,21 @@
 //    e^{-2t/Re}): velocity error at t_end on grids n, 2n, 4n with dt ~ h -> observed order.
 //  * Sphere drag (D = 1, U = 1): C_D = F_x / (1/2 rho U^2 pi D^2/4) against White (1991)
 //    C_D = 24/Re + 6/(1 + sqrt(Re)) + 0.4; far field on a stretched grid, uniform near field.
+//  * Flat plate (chord c = 1, span = aspect ratio, zero thickness, plate.h), impulsively started
+//    in fluid at rest: translating at U = 1 along +x, or revolving about the z axis (root at
+//    r0 = 0.25 from the axis, U = 1 at r_ref = r0 + 0.75 span). Angle of attack alpha: the
+//    leading edge raised by alpha about the span axis. C_D = -F_x / (1/2 U^2 S), C_L = F_z /
+//    (1/2 U^2 S), S = c span; means over [t_mean, t_end]; grid study on three grids.
 
 #include <string>
 #include <vector>
 
 #include <mpi.h>
 
+#include <Eigen/Core>
+
 #include "core/progress.h"
+#include "solver_bridge/ns/forces.h"
 
 namespace wingbeat::ns {
 
@@ -39,6 +47,7 @@ struct SphereCase {
   double cfl = 0.5;
 };
 struct SphereResult {
+  double cd_pressure_jump = 0;  // pressure drag from PressureJumpForce (diagnostic)
   double re = 0, cd = 0, cd_pressure = 0, cd_viscous = 0, cd_white = 0, rel_error = 0;
   double cd_drift = 0;   // |C_D(t_end) - C_D(t_end - 1)| / C_D: steadiness
   double blockage = 0;   // frontal area / cross-section of the domain
@@ -51,5 +60,46 @@ SphereResult SphereDrag(MPI_Comm comm, const SphereCase& c, const Progress& prog
 
 // Short impulsively-started sphere run whose drag history is compared across rank counts.
 std::vector<double> SphereDragHistory(MPI_Comm comm, double re, double h, int steps);
+
+struct PlateCase {
+  double re = 20;          // U c / nu
+  double alpha_deg = 90;   // angle of attack
+  double span = 2;         // chord 1
+  double thickness = 0;
+  bool revolving = false;
+  double h = 1.0 / 8;      // near-field cell width (chords)
+  double far = 4;          // far-field margin beyond the near field (chords)
+  double ratio = 1.2;      // maximum stretching ratio
+  double t_end = 2;
+  double t_mean = 1;       // mean forces over [t_mean, t_end]
+  double cfl = 0.5;        // dt = cfl h (dt ~ h: the study refines space and time together)
+};
+struct PlateResult {
+  std::vector<double> time;
+  std::vector<BodyForce> forces;                  // per step
+  Eigen::Vector3d mean_force = Eigen::Vector3d::Zero(), mean_pressure = Eigen::Vector3d::Zero();
+  double mean_power = 0, mean_power_surface = 0;
+  double cd = 0, cl = 0, cd_pressure = 0, cl_pressure = 0;  // of the means
+  double t_eff = 0;        // effective (clamped) thickness
+  double s_momentum = 0, s_poisson = 0, s_ib = 0, s_forces = 0;  // solver timings (wall s)
+  long cells = 0;
+  int steps = 0;
+  double seconds = 0;
+  std::string grid;
+};
+PlateResult PlateRun(MPI_Comm comm, const PlateCase& c, const Progress& progress = Progress());
+
+// Short plate start-up (alpha 45, translating, coarse) whose force history (Fx, Fz, power per
+// step) is compared across rank counts.
+std::vector<double> PlateForceHistory(MPI_Comm comm, int steps);
+
+struct PlateStudy {
+  std::vector<double> h;
+  std::vector<PlateResult> runs;
+  // |mean F(h_k) - mean F(h_{k-1})| / |mean F(h_k)| for k = 1, 2 (force vector, C_D, C_L).
+  std::vector<double> change, cd_change, cl_change;
+};
+PlateStudy PlateGridStudy(MPI_Comm comm, const PlateCase& c, const std::vector<double>& hs,
+                          const Progress& progress = Progress());
 
 }  // namespace wingbeat::ns

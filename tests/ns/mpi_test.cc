@@ -31,4 +31,29 @@ TEST(NsMpi, OneAndTwoRanksGiveTheSameForceHistory) {
   MPI_Barrier(PETSC_COMM_WORLD);
 }
 
+// A moving plate (plate.h, alpha 45): Fx, Fz and power per step on 1 and 2 ranks.
+TEST(NsMpi, PlateForceHistoryIsTheSameOnOneAndTwoRanks) {
+  PetscOptionsSetValue(nullptr, "-p_ksp_rtol", "1e-11");
+  PetscOptionsSetValue(nullptr, "-vel_ksp_rtol", "1e-12");
+  int rank = 0, size = 1;
+  MPI_Comm_rank(PETSC_COMM_WORLD, &rank);
+  MPI_Comm_size(PETSC_COMM_WORLD, &size);
+  const std::vector<double> par = PlateForceHistory(PETSC_COMM_WORLD, 6);
+  if (rank == 0) {
+    const std::vector<double> ser = PlateForceHistory(PETSC_COMM_SELF, 6);
+    ASSERT_EQ(ser.size(), par.size());
+    double worst = 0, scale = 0;
+    for (double v : ser) scale = std::max(scale, std::abs(v));
+    for (size_t k = 0; k < ser.size(); ++k)
+      worst = std::max(worst, std::abs(ser[k] - par[k]) / scale);
+    std::printf("plate, ranks %d: Fz(step 6) %.8f (1 rank) %.8f, max rel diff %.2e\n", size,
+                ser[ser.size() - 2], par[par.size() - 2], worst);
+    EXPECT_LT(worst, 1e-6);
+    for (double v : ser) EXPECT_TRUE(std::isfinite(v));
+  }
+  PetscOptionsClearValue(nullptr, "-p_ksp_rtol");
+  PetscOptionsClearValue(nullptr, "-vel_ksp_rtol");
+  MPI_Barrier(PETSC_COMM_WORLD);
+}
+
 }  // namespace wingbeat::ns

@@ -1,0 +1,297 @@
+// wingbeat aero: forces and power of the analysed wingbeat (kinematics.json from `analyse`).
+// Builds the aerodynamic case (both bending wings, body ellipsoids, slow ascent), runs the
+// chosen backend, prints the seed's Table-1 row, the phase shares and the counterfactuals
+// (§6 normal hovering, §4.3 steady revolving at chosen instants), and writes aero.json,
+// aero_history.csv and plots.
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "app/cli/commands.h"
+#include "app/cli/progress_bar.h"
+#include "app/plots/aero_plots.h"
+#include "core/analysis.h"
+#include "core/error.h"
+#include "core/geometry.h"
+#include "core/json_io.h"
+#include "solver_bridge/aero.h"
+#include "solver_bridge/ns_backend.h"
+
+namespace wingbeat::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace wingbeat::aero;
+
+struct AeroOpts {
+  std::string input, output, backend = "quasi-steady", preset = "quick";
+  std::string coefficients = "auto";
+  std::string normal_hovering = "35,45,55";
+  std::string steady_instants = "0.09,0.12,0.15,0.18";
+  int cycles = 0;
+  double rho = 1.184;
+  double nu = 0;
+  bool no_plots = false, no_body = false, force = false, quiet = false;
+  // ns: each counterfactual is a full NS run, so they run only when asked for explicitly.
+  bool hovering_given = false, steady_given = false;
+};
+
+std::vector<double> ParseList(const std::string& s, const char* option) {
+  std::vector<double> out;
+  if (s.empty() || s == "none") return out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    try {
+      size_t used = 0;
+      out.push_back(std::stod(item, &used));
+      if (used != item.size()) throw std::invalid_argument(item);
+    } catch (const std::exception&) {
+      throw MakeError("aero: ", option, ": '", item, "' is not a number");
+    }
+  }
+  return out;
+}
+
+// The Re range a preset's grid / a coefficient set is meant for; outside it, a warning.
+void CheckReynolds(const AeroCase& c, const std::string& backend, Preset preset,
+                   const std::string& coefficients, std::vector<std::string>* warnings) {
+  char buf[256];
+  // ns: the backend warns from its actual grid (cells per chord vs Re, ns_backend.h).
+  (void)preset;
+  const ForceCoefficients k = ForceCoefficients::Select(coefficients, c.reynolds);
+  if (backend != "ns" && k.name == ForceCoefficients::LowRe().name &&
+      (c.reynolds < 2 || c.reynolds > 50)) {
+    std::snprintf(buf, sizeof buf,
+                  "Re = %.1f is far from the Re ~ 10 the low-Re coefficients are for", c.reynolds);
+    warnings->push_back(buf);
+  }
+  if (backend != "ns" && k.name == ForceCoefficients::Dickinson1999().name && c.reynolds < 50) {
+    std::snprintf(buf, sizeof buf,
+                  "Re = %.1f: Dickinson et al. (1999) coefficients are for Re ~ 100+", c.reynolds);
+    warnings->push_back(buf);
+  }
+}
+
+void Run(const AeroOpts& o) {
+  const Preset preset = PresetFromName(o.preset);
+  std::unique_ptr<AeroBackend> backend = MakeAeroBackend(o.backend);
+  const bool ns = backend->Name() == "ns";
+  const bool skip_hover = ns && !o.hovering_given, skip_steady = ns && !o.steady_given;
+  const bool skip_cf = skip_hover || skip_steady;
+  const std::vector<double> alphas =
+      skip_hover ? std::vector<double>{} : ParseList(o.normal_hovering, "--normal-hovering");
+  const std::vector<double> instants =
+      skip_steady ? std::vector<double>{} : ParseList(o.steady_instants, "--steady-at");
+  for (double u : instants)
+    if (!(u >= 0 && u < 1)) throw MakeError("aero: --steady-at: t/T ", u, " is outside [0, 1)");
+
+  const AnalysisResult analysis = AnalysisResult::Load(o.input);
+  CaseOptions copt;
+  copt.rho_kg_m3 = o.rho;
+  copt.nu_m2_s = o.nu;
+  copt.include_body_translation = !o.no_body;
+  AeroCase c = CaseFromAnalysis(analysis, copt);
+  c.origin = o.input;
+  CheckReynolds(c, backend->Name(), preset, o.coefficients, &c.warnings);
+
+  const fs::path out = o.output.empty() ? fs::path(o.input).parent_path() / "aero" : fs::path(o.output);
+  const std::vector<fs::path> targets = {out / "aero.json", out / "aero_history.csv"};
+  if (!o.force)
+    for (const auto& t : targets)
+      if (fs::exists(t)) throw MakeError(t.string(), ": exists; pass --force to overwrite");
+
+  AeroOptions aopt;
+  aopt.preset = preset;
+  aopt.cycles = o.cycles;
+  aopt.coefficients = o.coefficients;
+  aopt.include_body = !o.no_body;
+
+  std::printf("case         %s: n = %.1f Hz, Phi = %.1f deg, beta = %.1f deg, J = %.3f\n",
+              o.input.c_str(), c.frequency_hz, RadToDeg(c.amplitude_rad), RadToDeg(c.beta_rad),
+              c.advance_ratio);
+  std::printf("scales       c = %.4f mm, U = 2 Phi n r2 = %.4f m/s, c/U = %.3g s, Re = %.2f, "
+              "rho = %.3f kg/m^3, nu = %.3g m^2/s\n",
+              c.mean_chord_mm, c.reference_velocity_m_s, c.reference_time_s, c.reynolds,
+              c.rho_kg_m3, c.nu_m2_s);
+  std::printf("body         mean velocity (%.2f, %.2f, %.2f) mm/s in L (x back, z up)\n",
+              c.body_velocity_mm_s.x(), c.body_velocity_mm_s.y(), c.body_velocity_mm_s.z());
+  for (const auto& w : c.warnings) std::fprintf(stderr, "wingbeat: warning: %s\n", w.c_str());
+
+  ProgressBar bar(!o.quiet);
+  NsRunInfo ns_info;
+  AeroResult r = ns ? RunNs(c, NsPresetOptions(aopt), bar.MakeProgress(), &ns_info)
+                    : backend->Run(c, aopt, bar.MakeProgress());
+  bar.Finish();
+  for (size_t k = c.warnings.size(); k < r.warnings.size(); ++k)
+    std::fprintf(stderr, "wingbeat: warning: %s\n", r.warnings[k].c_str());
+  std::printf("backend      %s, preset %s, coefficients %s, %d cycles (cycle-to-cycle change "
+              "%.2e), %.2f s\n\n",
+              r.backend.c_str(), PresetName(preset), r.coefficients.c_str(), r.cycles_run,
+              r.cycle_change, r.seconds);
+  if (ns) {
+    std::string cyc;
+    for (double v : ns_info.cycle_vertical_uN) cyc += (cyc.empty() ? "" : ", ") + std::to_string(v);
+    std::printf("ns grid      %s\n             h = c/%.1f, far field %.0f c, dt = %.4g-%.4g c/U "
+                "(%d steps, ~%d per cycle), max CFL %.2f\n             mean vertical force of "
+                "the wings per cycle: %s uN (last-cycle change %.2f%%)%s\n\n",
+                ns_info.grid.c_str(), ns_info.cells_per_chord, ns_info.far, ns_info.dt_min,
+                ns_info.dt_max, ns_info.steps, ns_info.steps_per_cycle, ns_info.max_cfl, cyc.c_str(),
+                100 * ns_info.vertical_change,
+                skip_cf ? "\n             counterfactuals not given are skipped (pass "
+                          "--normal-hovering / --steady-at to run them with NS)" : "");
+  }
+  std::fputs(r.TableText().c_str(), stdout);
+  const double carried = r.table.F_w_uN - r.table.D_b_uN;
+  std::printf("\nweight estimate (seed eq. 4.1) %.3f uN; F_w - D_b = %.3f uN (%.0f%% of it); "
+              "specific power %.2f W/N (seed 2.43)\n",
+              c.weight_estimate_uN, carried,
+              c.weight_estimate_uN > 0 ? 100 * carried / c.weight_estimate_uN : 0.0,
+              r.table.specific_power_W_N);
+  std::printf("per wing     right: vertical %.4f uN, power %.4f uW; left: vertical %.4f uN, "
+              "power %.4f uW; added mass (both) %.4f uN vertical\n",
+              r.wings[0].vertical_uN(), r.wings[0].power_uW, r.wings[1].vertical_uN(),
+              r.wings[1].power_uW, r.wings_sum.added_mass_uN.z());
+  std::printf("parts        pressure %.4f uN, viscous %.4f uN (vertical, both wings)\n\n",
+              r.wings_sum.pressure_uN.z(), r.wings_sum.viscous_uN.z());
+  std::printf("%-12s %7s %7s %10s %10s %11s %9s\n", "phase", "t0/T", "t1/T", "F_v share",
+              "P share", "F_v mean uN", "P mean uW");
+  for (const Phase& p : r.phases)
+    std::printf("%-12s %7.3f %7.3f %9.1f%% %9.1f%% %11.4f %9.4f\n", p.name.c_str(), p.t0_over_T,
+                p.t1_over_T, 100 * p.vertical_share, 100 * p.power_share, p.mean_vertical_uN,
+                p.mean_power_uW);
+
+  nlohmann::json j = r.ToJson();
+  if (ns)
+    j["ns"] = {{"grid", ns_info.grid}, {"cells", ns_info.cells}, {"steps", ns_info.steps},
+               {"steps_per_cycle", ns_info.steps_per_cycle}, {"h_c", ns_info.h},
+               {"dt_min_c_over_U", ns_info.dt_min}, {"dt_max_c_over_U", ns_info.dt_max}, {"far_c", ns_info.far}, {"max_cfl", ns_info.max_cfl},
+               {"cycle_vertical_uN", ns_info.cycle_vertical_uN},
+               {"vertical_change", ns_info.vertical_change}};
+  // §6: normal hovering with the same Φ, n, Re.
+  std::vector<AeroResult> hover;
+  if (!alphas.empty()) {
+    std::printf("\nnormal-hovering counterfactual (seed section 6: horizontal stroke plane, same "
+                "Phi, n, Re):\n%8s %12s %12s %10s\n", "alpha_m", "F_v uN", "P_m uW", "ratio");
+    nlohmann::json jh = nlohmann::json::array();
+    for (double a : alphas) {
+      const AeroCase hc = NormalHoveringCase(c, a);
+      AeroResult hr = backend->Run(hc, aopt, Progress());
+      const double ratio = r.table.vertical_uN != 0 ? hr.table.vertical_uN / r.table.vertical_uN : 0;
+      std::printf("%8.1f %12.4f %12.4f %10.3f\n", a, hr.table.vertical_uN, hr.table.P_m_uW, ratio);
+      jh.push_back({{"alpha_mid_deg", a},
+                    {"vertical_uN", hr.table.vertical_uN},
+                    {"P_m_uW", hr.table.P_m_uW},
+                    {"ratio_to_recorded", ratio}});
+      hover.push_back(std::move(hr));
+    }
+    j["normal_hovering"] = jh;
+  }
+  // §4.3: steady revolving at the instants' speed and angle of attack (right wing).
+  if (!instants.empty()) {
+    std::printf("\nsteady comparison (seed section 4.3: revolving at the instant's speed and "
+                "alpha at r2, right wing):\n%7s %9s %8s %12s %12s %8s\n",
+                "t/T", "V m/s", "alpha", "unsteady uN", "steady uN", "ratio");
+    nlohmann::json js = nlohmann::json::array();
+    const size_t m = r.history.t_over_T.size();
+    for (double u : instants) {
+      const RevolvingSpec spec = InstantAtR2(c, Side::kRight, u * c.Period());
+      const size_t idx = std::min(m - 1, size_t(std::lround(u * m)));
+      const ForceSample& inst = r.history.wings[0][idx];
+      double steady_v = 0;
+      if (spec.speed_r2_m_s > 1e-9) {
+        AeroOptions sopt = aopt;
+        sopt.cycles = 1;
+        sopt.samples_per_cycle = 8;
+        sopt.include_body = false;
+        const AeroResult sr = backend->Run(RevolvingCase(c, spec), sopt, Progress());
+        // Steady lift and drag relative to the velocity, applied to this instant's velocity
+        // direction: drag against v, lift perpendicular with the instant's lift direction.
+        const ForceSample& s = sr.history.wings[0].back();
+        const Eigen::Vector3d v = inst.velocity_r2_mm_s;
+        if (v.norm() > 0) {
+          const Eigen::Vector3d vu = v.normalized();
+          const Eigen::Vector3d f_perp = inst.force_uN - inst.force_uN.dot(vu) * vu;
+          const Eigen::Vector3d lu = f_perp.norm() > 0 ? f_perp.normalized() : Eigen::Vector3d::UnitZ();
+          steady_v = (-s.drag_uN * vu + std::abs(s.lift_uN) * lu).z();
+        }
+      }
+      const double ratio = inst.Vertical() != 0 ? steady_v / inst.Vertical() : 0;
+      std::printf("%7.3f %9.4f %8.1f %12.4f %12.4f %8.3f\n", u, spec.speed_r2_m_s,
+                  RadToDeg(spec.alpha_rad), inst.Vertical(), steady_v, ratio);
+      js.push_back({{"t_over_T", u},
+                    {"speed_r2_m_s", spec.speed_r2_m_s},
+                    {"alpha_deg", RadToDeg(spec.alpha_rad)},
+                    {"vertical_unsteady_uN", inst.Vertical()},
+                    {"vertical_steady_uN", steady_v}});
+    }
+    j["steady_comparison"] = js;
+  }
+
+  fs::create_directories(out);
+  WriteJsonFile(out / "aero.json", j);
+  r.SaveCsv(out / "aero_history.csv");
+  size_t plots_written = 0;
+  if (!o.no_plots) {
+    const AeroResult* cmp = nullptr;
+    for (const AeroResult& h : hover) cmp = &h;  // the last α_m (largest by default)
+    plots_written += plots::PlotAeroForces(r, out / "plots" / "aero_forces", cmp).size();
+    plots_written += plots::PlotAeroPower(r, out / "plots" / "aero_power").size();
+    plots_written += plots::PlotForceVectors(c, r, out / "plots" / "aero_force_vectors").size();
+  }
+  std::printf("\nwrote %s/{aero.json, aero_history.csv} and %zu plots\n", out.string().c_str(),
+              plots_written);
+}
+
+}  // namespace
+
+void AddAeroCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "aero",
+      "Aerodynamic forces and power of the analysed wingbeat (kinematics.json from 'analyse'):\n"
+      "both bending wings and the body in slow ascent, per wing and total, in uN/uW and as\n"
+      "coefficients; the seed's Table-1 row (F_w, F_w,h, eta, D_b, P_m, W/N), the phase shares\n"
+      "(rowing, clap_up, fling, forth_sweep), the normal-hovering counterfactual and the steady\n"
+      "revolving comparison. Writes OUT/aero.json, aero_history.csv and plots/.");
+  auto o = std::make_shared<AeroOpts>();
+  cmd->add_option("kinematics", o->input, "kinematics.json written by 'wingbeat analyse'")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--backend", o->backend, "quasi-steady (qs) or ns")->capture_default_str();
+  cmd->add_option("--preset", o->preset, "quick, standard or fine (resolution)")
+      ->capture_default_str();
+  cmd->add_option("--coefficients", o->coefficients,
+                  "QS force coefficients: auto, dickinson, low-re or a JSON file "
+                  "{\"CL\":[l0,l1,l2,l3_deg],\"CD\":[d0,d1,d2,d3_deg]}")
+      ->capture_default_str();
+  cmd->add_option("--cycles", o->cycles, "wingbeats run (0: the preset's); the last is analysed");
+  auto* nh = cmd->add_option("--normal-hovering", o->normal_hovering,
+                  "mid-stroke angles of attack (deg) of the normal-hovering counterfactual, "
+                  "comma-separated, or none (ns: none unless given)")
+      ->capture_default_str();
+  auto* sa = cmd->add_option("--steady-at", o->steady_instants,
+                  "t/T instants of the steady revolving comparison, comma-separated, or none "
+                  "(ns: none unless given)")
+      ->capture_default_str();
+  cmd->add_option("--rho", o->rho, "air density, kg/m^3")->capture_default_str();
+  cmd->add_option("--nu", o->nu, "kinematic viscosity of air, m^2/s (default: the analysis')");
+  cmd->add_option("-o,--output", o->output, "output folder (default: <input folder>/aero)");
+  cmd->add_flag("--no-body", o->no_body, "leave out the body (and its translation)");
+  cmd->add_flag("--no-plots", o->no_plots, "skip the plots");
+  cmd->add_flag("--quiet", o->quiet, "no progress bar");
+  cmd->add_flag("--force", o->force, "overwrite existing outputs");
+  cmd->callback([o, nh, sa] {
+    o->hovering_given = nh->count() > 0;
+    o->steady_given = sa->count() > 0;
+    Run(*o);
+  });
+}
+
+}  // namespace wingbeat::cli

@@ -1,0 +1,58 @@
+#pragma once
+// Runs the fitting library (fitting::FitBatch, the code `wingbeat fit` runs) off the GUI
+// thread: one frame, forward from a frame for a number of wingbeats, or a frame range. The
+// worker opens its own Recording (Recording is not thread-safe), reports progress through
+// queued signals and stops at the next frame when cancelled (core/progress.h); the frames
+// fitted so far are delivered either way.
+
+#include <atomic>
+#include <filesystem>
+#include <optional>
+
+#include <QMetaType>
+#include <QThread>
+
+#include "calib/camera.h"
+#include "core/kinematic_series.h"
+#include "core/morphology.h"
+
+namespace wingbeat::gui {
+
+struct FitRequest {
+  std::filesystem::path manifest;
+  CameraRig rig;
+  Morphology morphology;
+  FrameKinematics initial;       // pose of the first frame, angles at beta_ref
+  double beta_ref = 0;           // rad: the edited series' stroke plane
+  int first = 0;
+  std::optional<int> end;        // exclusive; none: stop after `wingbeats` wingbeats
+  int wingbeats = 6;
+  int threads = 2;
+};
+
+class FitWorker : public QThread {
+  Q_OBJECT
+
+ public:
+  explicit FitWorker(FitRequest request, QObject* parent = nullptr);
+  ~FitWorker() override;
+  void Cancel() { stop_ = true; }
+  bool Cancelled() const { return stop_; }
+  // Valid after finished(): the fitted frames (possibly fewer when cancelled) or the error.
+  const KinematicSeries& result() const { return result_; }
+  const QString& error() const { return error_; }
+
+ signals:
+  void ProgressChanged(long done, long total, QString stage);
+
+ protected:
+  void run() override;
+
+ private:
+  FitRequest request_;
+  std::atomic<bool> stop_{false};
+  KinematicSeries result_;
+  QString error_;
+};
+
+}  // namespace wingbeat::gui

@@ -1,0 +1,162 @@
+// The aerodynamic case built from the analysis of the sample recording's ground truth: scales,
+// wing meshes with bending, periodic kinematics, phases, the counterfactual cases, bad input.
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "core/analysis.h"
+#include "core/error.h"
+#include "core/geometry.h"
+#include "core/morphology.h"
+#include "core/truth_io.h"
+#include "solver_bridge/aero.h"
+#include "tests/test_support.h"
+
+namespace wingbeat::aero {
+namespace {
+
+const AnalysisResult& SampleAnalysis() {
+  static const AnalysisResult a = [] {
+    const auto dir = test::SourceDir() / "sample_frames";
+    const KinematicSeries s = LoadKinematicsOrTruth(dir / "truth" / "truth.json");
+    const Morphology m = Morphology::Load(dir / "morphology.json");
+    return Analyse(s, m, AnalysisOptions{});
+  }();
+  return a;
+}
+
+const AeroCase& SampleCase() {
+  static const AeroCase c = CaseFromAnalysis(SampleAnalysis());
+  return c;
+}
+
+TEST(AeroCase, ScalesFollowTheAnalysis) {
+  const AnalysisResult& a = SampleAnalysis();
+  const AeroCase& c = SampleCase();
+  // U = 2 Φ n r₂, Re = U c̄ / ν (CONVENTIONS §7), as the analysis computed them.
+  EXPECT_NEAR(c.reference_velocity_m_s, a.numbers.reference_velocity_m_s,
+              1e-3 * a.numbers.reference_velocity_m_s);
+  EXPECT_NEAR(c.reynolds, a.numbers.reynolds, 1e-3 * a.numbers.reynolds);
+  EXPECT_NEAR(c.reference_time_s, c.mean_chord_mm * 1e-3 / c.reference_velocity_m_s, 1e-12);
+  // The seed's eq. 4.1 weight for an E. formosa-sized insect: about 0.2 µN.
+  EXPECT_GT(c.weight_estimate_uN, 0.15);
+  EXPECT_LT(c.weight_estimate_uN, 0.26);
+}
+
+TEST(AeroCase, KinematicsArePeriodicAndMatchTheSmoothSeries) {
+  const AnalysisResult& a = SampleAnalysis();
+  const AeroCase& c = SampleCase();
+  const double T = c.Period();
+  const KinematicState s0 = c.At(0.3 * T), s1 = c.At(1.3 * T);
+  for (int w = 0; w < 2; ++w) {
+    EXPECT_NEAR(s0.wings[w].phi, s1.wings[w].phi, 1e-9);
+    EXPECT_NEAR(s0.wings[w].psi, s1.wings[w].psi, 1e-9);
+  }
+  // t = 0 is the foremost position: φ there is the cycle's maximum.
+  double phi_max = -1e9;
+  for (int i = 0; i < 200; ++i) phi_max = std::max(phi_max, c.At(T * i / 200).wings[0].phi);
+  EXPECT_NEAR(c.At(0).wings[0].phi, phi_max, DegToRad(0.5));
+  EXPECT_NEAR(RadToDeg(phi_max - c.At(T * 0.46).wings[0].phi), a.amplitude_deg.mean, 3.0);
+  // The body translates at the analysed mean velocity (slow ascent: J > 0).
+  EXPECT_NEAR(c.body_velocity_mm_s.norm(), a.body.velocity_mm_s.norm(), 1e-9);
+  EXPECT_GT(c.body_velocity_mm_s.z(), 0);
+}
+
+TEST(AeroCase, WingMeshCarriesTheBendingAndItsVelocity) {
+  const AeroCase& c = SampleCase();
+  const double t = 0.12 * c.Period();
+  const KinematicState s = c.At(t);
+  const SurfaceMeshL m = c.WingSurface(Side::kRight, t, 10, 4);
+  ASSERT_EQ(m.points_mm.size(), 11u * 5u);
+  ASSERT_EQ(m.triangles.size(), 10u * 4u * 2u);
+  const Eigen::Vector3d base = c.WingBaseAt(Side::kRight, s);
+  const WingAxes<double> ax = c.WingAxesAt(Side::kRight, s);
+  const double R = c.wing_length_mm, dm = s.wings[0].dm;
+  EXPECT_GT(std::abs(dm), 0.02 * R);  // the sample bends during the rowing
+  for (size_t i = 0; i < m.points_mm.size(); ++i) {
+    const Eigen::Vector3d rel = m.points_mm[i] - base;
+    const double xi = m.xi_eta_mm[i].x(), eta = m.xi_eta_mm[i].y();
+    // Out-of-plane offset along e_w is the bending d(ξ) of CONVENTIONS §6.
+    EXPECT_NEAR(rel.dot(ax.e_w), BendingDisplacement(xi, R, dm), 1e-9);
+    EXPECT_NEAR(rel.dot(ax.e_c), eta, 1e-9);
+    const Eigen::Vector3d v = c.WingPointVelocity(Side::kRight, t, xi, eta);
+    EXPECT_LT((m.velocities_mm_s[i] - v).norm(), 1e-6 * v.norm() + 1e-9);
+  }
+  // Left wing mirrors the right in L's y (the sample's wings move symmetrically).
+  const SurfaceMeshL l = c.WingSurface(Side::kLeft, t, 10, 4);
+  for (size_t i = 0; i < m.points_mm.size(); i += 7) {
+    EXPECT_NEAR(l.points_mm[i].y(), -m.points_mm[i].y(), 0.02 * R);
+    EXPECT_NEAR(l.points_mm[i].z(), m.points_mm[i].z(), 0.02 * R);
+  }
+}
+
+TEST(AeroCase, PhasesComeFromTheKinematics) {
+  const AeroCase& c = SampleCase();
+  const std::vector<Phase> p = FindPhases(c);
+  ASSERT_EQ(p.size(), 4u);
+  EXPECT_EQ(p[0].name, "rowing");
+  EXPECT_EQ(p[2].name, "fling");
+  EXPECT_EQ(p[0].t0_over_T, 0.0);
+  EXPECT_EQ(p[3].t1_over_T, 1.0);
+  for (size_t k = 0; k + 1 < p.size(); ++k) EXPECT_EQ(p[k].t1_over_T, p[k + 1].t0_over_T);
+  for (const Phase& q : p) EXPECT_GT(q.t1_over_T, q.t0_over_T) << q.name;
+  // The seed's EF1: rowing t/T ≈ 0–0.2, fling ≈ 0.55–0.7; the sample is built like it.
+  EXPECT_GT(p[0].t1_over_T, 0.12);
+  EXPECT_LT(p[0].t1_over_T, 0.35);
+  EXPECT_GT(p[2].t0_over_T, 0.45);
+  EXPECT_LT(p[2].t1_over_T, 0.85);
+}
+
+TEST(AeroCase, CounterfactualCasesHaveTheStatedKinematics) {
+  const AeroCase& c = SampleCase();
+  const AeroCase h = NormalHoveringCase(c, 45);
+  EXPECT_EQ(h.beta_rad, 0);
+  EXPECT_EQ(h.frequency_hz, c.frequency_hz);
+  EXPECT_EQ(h.reynolds, c.reynolds);
+  const double T = h.Period();
+  // Mid back sweep (t = T/4) and mid forth sweep (3T/4): α at r₂ = α_m, the wing horizontal.
+  for (double u : {0.25, 0.75}) {
+    const RevolvingSpec s = InstantAtR2(h, Side::kRight, u * T);
+    EXPECT_NEAR(RadToDeg(s.alpha_rad), 45.0, 1e-3) << u;
+    EXPECT_NEAR(h.At(u * T).wings[0].theta, 0.0, 1e-12);
+  }
+  // Stroke amplitude Φ kept.
+  double lo = 1e9, hi = -1e9;
+  for (int i = 0; i < 400; ++i) {
+    const double phi = h.At(T * i / 400).wings[0].phi;
+    lo = std::min(lo, phi);
+    hi = std::max(hi, phi);
+  }
+  EXPECT_NEAR(hi - lo, c.amplitude_rad, 1e-4);
+  // The steady revolving case reproduces the instant's speed and angle of attack at r₂.
+  const RevolvingSpec inst = InstantAtR2(c, Side::kRight, 0.12 * c.Period());
+  const AeroCase rv = RevolvingCase(c, inst);
+  const RevolvingSpec back = InstantAtR2(rv, Side::kRight, 0.3 * rv.Period());
+  EXPECT_NEAR(back.speed_r2_m_s, inst.speed_r2_m_s, 1e-6 * inst.speed_r2_m_s);
+  EXPECT_NEAR(back.alpha_rad, inst.alpha_rad, 1e-6);
+  EXPECT_THROW(NormalHoveringCase(c, 95), Error);
+}
+
+TEST(AeroCase, BadInputIsNamed) {
+  AnalysisResult a = SampleAnalysis();
+  a.morphology.wing = Planform();
+  try {
+    CaseFromAnalysis(a);
+    FAIL() << "no morphology accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("morphology.wing"), std::string::npos) << e.what();
+  }
+  AnalysisResult b = SampleAnalysis();
+  b.wings[1].wingbeats.clear();
+  EXPECT_THROW(CaseFromAnalysis(b), Error);
+  // Many gaps: the case still builds (the smooth series bridge them) and says so.
+  AnalysisResult g = SampleAnalysis();
+  for (size_t i = 0; i < g.valid.size(); i += 3) g.valid[i] = false;
+  const AeroCase cg = CaseFromAnalysis(g);
+  ASSERT_FALSE(cg.warnings.empty());
+  EXPECT_NE(cg.warnings[0].find("gaps"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace wingbeat::aero

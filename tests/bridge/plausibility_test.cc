@@ -1,0 +1,84 @@
+// The seed's numbers as a plausibility band on the sample (an E. formosa-like synthetic
+// recording, Re ≈ 10), quasi-steady backend with the low-Re coefficients. These are checks on
+// the physics (seed §4.2, §5, §6), not tuned targets: weight ≈ 0.2 µN (eq. 4.1), specific power
+// 2.43 W/N, rowing the larger share of the vertical force, normal hovering clearly weaker.
+// Also the CLI end to end: analyse → aero prints the Table-1 row and writes its files.
+
+#include <cmath>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "core/analysis.h"
+#include "core/morphology.h"
+#include "core/truth_io.h"
+#include "solver_bridge/aero.h"
+#include "tests/test_support.h"
+
+namespace wingbeat::aero {
+namespace {
+
+TEST(AeroPlausibility, SampleAgainstTheSeedsBands) {
+  const auto dir = test::SourceDir() / "sample_frames";
+  const AnalysisResult a = Analyse(LoadKinematicsOrTruth(dir / "truth" / "truth.json"),
+                                   Morphology::Load(dir / "morphology.json"), AnalysisOptions{});
+  const AeroCase c = CaseFromAnalysis(a);
+  auto qs = MakeAeroBackend("quasi-steady");
+  AeroOptions o;
+  o.preset = Preset::kStandard;
+  const AeroResult r = qs->Run(c, o, Progress());
+  // Mean vertical force within ±30% of the weight it must carry.
+  EXPECT_NEAR(r.table.vertical_uN, c.weight_estimate_uN, 0.3 * c.weight_estimate_uN);
+  // Specific power within a factor 1.5 of 2.4 W/N.
+  EXPECT_GT(r.table.specific_power_W_N, 2.4 / 1.5);
+  EXPECT_LT(r.table.specific_power_W_N, 2.4 * 1.5);
+  // Rowing: the larger share of the vertical force.
+  ASSERT_EQ(r.phases[0].name, "rowing");
+  for (size_t k = 1; k < r.phases.size(); ++k)
+    EXPECT_GT(r.phases[0].vertical_share, r.phases[k].vertical_share);
+  EXPECT_GT(r.phases[0].vertical_share, 0.5);
+  // Normal hovering (α_m = 45°, same Φ, n, Re): clearly less vertical force.
+  const AeroResult h = qs->Run(NormalHoveringCase(c, 45), o, Progress());
+  EXPECT_LT(h.table.vertical_uN, 0.85 * r.table.vertical_uN);
+  EXPECT_GT(h.table.vertical_uN, 0);
+  // Periodic kinematics: the QS cycles agree.
+  EXPECT_LT(r.cycle_change, 1e-3);
+}
+
+TEST(AeroCli, AnalyseThenAeroPrintsTheTableRow) {
+  test::ScratchDir tmp("aero_cli");
+  const auto dir = test::SourceDir() / "sample_frames";
+  const std::string an = (tmp / "an").string();
+  auto res = test::RunCli("analyse '" + (dir / "truth" / "truth.json").string() +
+                          "' --recording '" + (dir / "recording.json").string() + "' -o '" + an +
+                          "'");
+  ASSERT_EQ(res.exit_code, 0) << res.output;
+  const std::string out = (tmp / "aero").string();
+  res = test::RunCli("aero '" + an + "/kinematics.json' --preset quick --quiet -o '" + out + "'");
+  ASSERT_EQ(res.exit_code, 0) << res.output;
+  EXPECT_NE(res.output.find("F_w uN"), std::string::npos) << res.output;
+  EXPECT_NE(res.output.find("rowing"), std::string::npos);
+  EXPECT_NE(res.output.find("normal-hovering"), std::string::npos);
+  for (const char* f : {"aero.json", "aero_history.csv", "plots/aero_forces.png",
+                        "plots/aero_power.svg", "plots/aero_force_vectors.png"})
+    EXPECT_TRUE(std::filesystem::exists(tmp / "aero" / f)) << f;
+  // No overwrite without --force; ns backend: bad input is a clear error; Re far off the
+  // coefficients: warning.
+  res = test::RunCli("aero '" + an + "/kinematics.json' --quiet -o '" + out + "'");
+  EXPECT_NE(res.exit_code, 0);
+  EXPECT_NE(res.output.find("--force"), std::string::npos) << res.output;
+  res = test::RunCli("aero '" + an + "/kinematics.json' --backend ns --rho 0 --quiet -o '" +
+                     out + "' --force");
+  EXPECT_NE(res.exit_code, 0);
+  EXPECT_NE(res.output.find("rho_kg_m3 must be positive"), std::string::npos) << res.output;
+  res = test::RunCli("aero '" + an + "/kinematics.json' --quiet --no-plots --nu 1e-3 "
+                     "--normal-hovering none --steady-at none -o '" + out + "' --force");
+  EXPECT_EQ(res.exit_code, 0) << res.output;
+  EXPECT_NE(res.output.find("warning: Re ="), std::string::npos) << res.output;
+  res = test::RunCli("aero '" + an + "/kinematics.json' --preset huge -o '" + out + "' --force");
+  EXPECT_NE(res.exit_code, 0);
+  EXPECT_NE(res.output.find("--preset"), std::string::npos) << res.output;
+}
+
+}  // namespace
+}  // namespace wingbeat::aero

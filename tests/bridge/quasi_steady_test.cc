@@ -1,0 +1,138 @@
+// The quasi-steady backend against closed forms: a wing revolving at constant α and ω
+// (force = ½ ρ C ∫ (ωr)² c dr, power = ½ ρ C_D ω³ ∫ r³ c dr), the physical-unit scales, lift ⟂
+// velocity, and the registry's errors.
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "core/geometry.h"
+#include "solver_bridge/aero.h"
+
+namespace wingbeat::aero {
+namespace {
+
+// A rectangular wing R × c (pitch axis at η = 0, leading edge at η = −0.1 mm) revolving about
+// its base at constant ω, θ = 0, β = 0, angle of attack α, no bending, no body translation.
+AeroCase RevolvingRectangle(double R, double c, double omega, double alpha) {
+  AeroCase k;
+  k.name = "test-revolving";
+  k.morphology.wing = Planform({{0, -0.1}, {R, -0.1}, {R, c - 0.1}, {0, c - 0.1}}, "test");
+  k.rho_kg_m3 = 1.2;
+  k.nu_m2_s = 1.5e-5;
+  k.wing_length_mm = R;
+  k.area_mm2 = R * c;
+  k.mean_chord_mm = c;
+  k.r2_mm = k.morphology.wing.RadiusOfGyration();
+  k.frequency_hz = omega / (2 * kPi);
+  k.reference_velocity_m_s = 1e-3 * omega * k.r2_mm;
+  k.reynolds = 1e-3 * k.reference_velocity_m_s * c / k.nu_m2_s;
+  const double psi = kPi - alpha;  // moving backward (φ decreasing): α = 180° − ψ
+  k.kinematics = [omega, psi](double t) {
+    KinematicState s;
+    s.t = t;
+    for (WingState& w : s.wings) {
+      w.phi = -omega * t;
+      w.phi_d = -omega;
+      w.psi = psi;
+    }
+    return s;
+  };
+  return k;
+}
+
+TEST(QuasiSteady, RevolvingWingMatchesTheBladeElementIntegral) {
+  const double R = 1.0, c = 0.3, omega = 2000, alpha = DegToRad(40);
+  const AeroCase k = RevolvingRectangle(R, c, omega, alpha);
+  AeroOptions o;
+  o.preset = Preset::kFine;  // 80 strips: midpoint rule error 1/(4·80²) on ∫ r² dr
+  o.cycles = 1;
+  o.samples_per_cycle = 16;
+  o.coefficients = "dickinson";
+  o.include_body = false;
+  const AeroResult r = MakeAeroBackend("quasi-steady")->Run(k, o, Progress());
+  const ForceCoefficients cf = ForceCoefficients::Dickinson1999();
+  // ½ ρ ω² c ∫₀^R r² dr in µN (lengths in m), and ½ ρ ω³ c ∫ r³ dr in µW.
+  const double q = 0.5 * 1.2 * omega * omega * (1e-3 * c) * std::pow(1e-3 * R, 3) / 3 * 1e6;
+  const double qp = 0.5 * 1.2 * std::pow(omega, 3) * (1e-3 * c) * std::pow(1e-3 * R, 4) / 4 * 1e6;
+  for (const ForceSample& f : r.history.wings[0]) {
+    EXPECT_NEAR(f.Vertical(), cf.CL(alpha) * q, 2e-4 * cf.CL(alpha) * q);  // lift is up
+    EXPECT_NEAR(f.force_uN.head<2>().norm(), cf.CD(alpha) * q, 2e-4 * cf.CD(alpha) * q);
+    EXPECT_NEAR(f.power_uW, cf.CD(alpha) * qp, 5e-4 * cf.CD(alpha) * qp);
+    // Steady revolution: no rotational or added-mass force.
+    EXPECT_LT(f.added_mass_uN.norm(), 1e-6 * q);
+    EXPECT_NEAR(f.alpha_r2_deg, 40.0, 1e-6);
+  }
+  // Both wings mirror each other: equal vertical force.
+  EXPECT_NEAR(r.wings[0].vertical_uN(), r.wings[1].vertical_uN(), 1e-9);
+  // Phase shares of any case partition the cycle.
+  double vs = 0, ps = 0;
+  for (const Phase& p : r.phases) {
+    vs += p.vertical_share;
+    ps += p.power_share;
+  }
+  EXPECT_NEAR(vs, 1.0, 1e-12);
+  EXPECT_NEAR(ps, 1.0, 1e-12);
+}
+
+TEST(QuasiSteady, LiftIsPerpendicularAndDragAntiparallelToTheVelocityAtR2) {
+  const AeroCase k = RevolvingRectangle(1.0, 0.3, 1500, DegToRad(25));
+  AeroOptions o;
+  o.cycles = 1;
+  o.samples_per_cycle = 8;
+  o.coefficients = "low-re";
+  const AeroResult r = MakeAeroBackend("qs")->Run(k, o, Progress());
+  for (const ForceSample& f : r.history.wings[0]) {
+    const Eigen::Vector3d u = f.velocity_r2_mm_s.normalized();
+    EXPECT_NEAR(-f.force_uN.dot(u), f.drag_uN, 1e-12);
+    EXPECT_GT(f.drag_uN, 0);
+    const Eigen::Vector3d lift = f.force_uN + f.drag_uN * u;
+    EXPECT_NEAR(lift.dot(u), 0, 1e-12);
+    EXPECT_NEAR(std::abs(f.lift_uN), lift.norm(), 1e-12);
+    // Pressure ⟂ plate, viscous ∥ plate: the split adds up.
+    EXPECT_LT((f.pressure_uN + f.viscous_uN - f.force_uN).norm(), 1e-12);
+  }
+}
+
+TEST(QuasiSteady, PhysicalUnitScales) {
+  AeroCase k;
+  k.rho_kg_m3 = 1.2;
+  k.reference_velocity_m_s = 1.0;
+  k.area_mm2 = 1.0;
+  // ½ ρ U² S = ½ · 1.2 · 1 · 1e-6 N = 0.6 µN; times U = 1 m/s: 0.6 µW.
+  EXPECT_DOUBLE_EQ(k.ForceScaleUN(), 0.6);
+  EXPECT_DOUBLE_EQ(k.PowerScaleUW(), 0.6);
+  k.reference_velocity_m_s = 2.0;
+  k.area_mm2 = 0.14;
+  EXPECT_NEAR(k.ForceScaleUN(), 0.5 * 1.2 * 4 * 0.14, 1e-15);
+  EXPECT_NEAR(k.PowerScaleUW(), 0.5 * 1.2 * 8 * 0.14, 1e-15);
+}
+
+TEST(QuasiSteady, CoefficientSets) {
+  const ForceCoefficients d = ForceCoefficients::Dickinson1999();
+  // Dickinson et al. 1999 at α = 45°: C_L = 0.225 + 1.58 sin(2.13·45 − 7.2) ≈ 1.80.
+  EXPECT_NEAR(d.CL(DegToRad(45)), 0.225 + 1.58 * std::sin(DegToRad(2.13 * 45 - 7.20)), 1e-12);
+  EXPECT_NEAR(d.CD(DegToRad(90)), 1.92 - 1.55 * std::cos(DegToRad(2.04 * 90 - 9.82)), 1e-12);
+  const ForceCoefficients l = ForceCoefficients::LowRe();
+  EXPECT_NEAR(l.CD(0), 0.8, 1e-12);
+  EXPECT_NEAR(l.CL(DegToRad(45)), 0.9, 1e-12);
+  EXPECT_EQ(ForceCoefficients::Select("auto", 10).name, l.name);
+  EXPECT_EQ(ForceCoefficients::Select("auto", 150).name, d.name);
+  EXPECT_THROW(ForceCoefficients::Select("no-such-set", 10), Error);
+}
+
+TEST(QuasiSteady, RegistryErrors) {
+  EXPECT_THROW(MakeAeroBackend("lattice"), Error);
+  auto ns = MakeAeroBackend("ns");
+  try {
+    ns->Run(AeroCase{}, AeroOptions{}, Progress());
+    FAIL() << "ns should reject an empty case";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no kinematics"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(PresetFromName("medium"), Error);
+}
+
+}  // namespace
+}  // namespace wingbeat::aero
