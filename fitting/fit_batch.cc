@@ -12,12 +12,8 @@
 namespace wingbeat::fitting {
 namespace {
 
-double MeanOverlap(const FrameFitResult& r) {
-  if (r.overlap.empty()) return 0;
-  double s = 0;
-  for (double v : r.overlap) s += v;
-  return s / r.overlap.size();
-}
+// Relative cost margin an alternative start must win by to replace the prediction's fit.
+constexpr double kBranchMargin = 0.01;
 
 // Orders the calibrated cameras like the recording's and checks their image sizes.
 CameraRig MatchRigToRecording(const CameraRig& rig, const Recording& rec) {
@@ -198,37 +194,35 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
                         : PredictNext(history.back(),
                                       history.size() > 1 ? &history[history.size() - 2] : nullptr);
     const std::vector<Silhouette> views = Silhouettes(k, &predicted);
-    // Several starts, the lowest cost kept: the motion prediction, the last fit held still (a
-    // wing that stops at a stroke reversal overshoots the prediction) and the prediction
-    // unbent (a wrong bending otherwise carries on from frame to frame). One core each.
-    std::vector<ModelParameters> first_starts = {predicted};
-    if (!history.empty()) first_starts.push_back(history.back());
+    // Several starts, the lowest cost kept, one core each:
+    //  * the motion prediction;
+    //  * the last fit held still (a wing that stops at a stroke reversal overshoots it);
+    //  * the prediction unbent (a wrong bending otherwise carries on from frame to frame);
+    //  * each wing's pitch mirrored, ψ → π − ψ: at ψ ≈ 90° (wing edge-on to the stroke, the
+    //    fast pronation and supination) the two branches look alike and the prediction cannot
+    //    tell which way the wing turns, so both are fitted and the images decide.
+    std::vector<ModelParameters> starts = {predicted};
+    if (!history.empty()) starts.push_back(history.back());
     ModelParameters unbent = predicted;
     unbent.wing_bend = {0, 0};
-    first_starts.push_back(unbent);
-    std::vector<FrameFitResult> first_fits(first_starts.size());
-#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
-    for (int i = 0; i < static_cast<int>(first_starts.size()); ++i)
-      first_fits[i] = fitter_.Fit(views, first_starts[i], &predicted);
-    FrameFitResult best = first_fits[0];
-    for (const FrameFitResult& r : first_fits)
-      if (r.cost < best.cost) best = r;
-    if (!best.flag.empty() && best.flag.rfind("camera_sees_nothing", 0) != 0) {
-      // Alternative starts: the previous pose, and each wing's pitch mirrored (ψ → π − ψ).
-      std::vector<ModelParameters> starts;
-      if (!history.empty()) starts.push_back(history.back());
-      FrameKinematics pf;
-      predicted.ToFrame(beta, up, &pf);
-      for (int w = 0; w < 2; ++w) {
-        FrameKinematics flipped = pf;
-        flipped.wings[w].psi = kPi - pf.wings[w].psi;
-        starts.push_back(ModelParameters::FromFrame(flipped, beta, up));
-      }
-      for (const auto& s : starts) {
-        FrameFitResult r = fitter_.Fit(views, s, &s);
-        if (MeanOverlap(r) > MeanOverlap(best)) best = r;
-      }
+    starts.push_back(unbent);
+    FrameKinematics pf;
+    predicted.ToFrame(beta, up, &pf);
+    for (int w = 0; w < 2; ++w) {
+      FrameKinematics flipped = pf;
+      flipped.wings[w].psi = kPi - pf.wings[w].psi;
+      starts.push_back(ModelParameters::FromFrame(flipped, beta, up));
     }
+    std::vector<FrameFitResult> fits(starts.size());
+#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
+    for (int i = 0; i < static_cast<int>(starts.size()); ++i)
+      fits[i] = fitter_.Fit(views, starts[i], &predicted);
+    // Near-ties keep the branch closest to the prediction (the starts are in that order): a
+    // mirrored pitch that explains the images equally well is the ambiguity itself, and
+    // jumping to it on noise would swap branches silently.
+    FrameFitResult best = fits[0];
+    for (size_t i = 1; i < fits.size(); ++i)
+      if (fits[i].cost < best.cost - kBranchMargin * best.cost) best = fits[i];
     FrameKinematics f;
     f.frame = k;
     f.time_s = k / fps;

@@ -221,6 +221,9 @@ void CentreTrajectory(KinematicsModel* model, const Eigen::Vector3d& centre_W, d
 void RigOptions::Check() const {
   if (width < 64 || height < 64 || width > 8192 || height > 8192)
     throw MakeError("rig: image size ", width, "x", height, " out of range [64, 8192]");
+  if (!(std::abs(turn_deg) <= 180 && std::abs(tilt_deg) <= 30))
+    throw MakeError("rig: turn ", turn_deg, " deg must be in [-180, 180] and tilt ", tilt_deg,
+                    " deg in [-30, 30] (the top camera must stay above the insect)");
 }
 
 CameraRig PresetRig(const RigOptions& options) {
@@ -239,7 +242,14 @@ CameraRig PresetRig(const RigOptions& options) {
   };
   CameraRig rig;
   rig.gravity_W = {0, 0, -1};
-  for (const Spec& s : specs) {
+  const Eigen::Matrix3d turn =
+      (Eigen::AngleAxisd(DegToRad(options.tilt_deg), Eigen::Vector3d::UnitX()) *
+       Eigen::AngleAxisd(DegToRad(options.turn_deg), Eigen::Vector3d::UnitZ()))
+          .toRotationMatrix();
+  for (const Spec& spec : specs) {
+    Spec s = spec;
+    s.direction = turn * s.direction;
+    s.up = turn * s.up;
     const Eigen::Vector3d eye = options.look_at_W + s.distance_mm * s.direction.normalized();
     const double f = s.distance_mm / 0.008;  // 8 µm per pixel at the view centre
     Camera c = Camera::Pinhole(s.name, options.width, options.height, f,

@@ -48,6 +48,10 @@ struct RigOptions {
   int width = 896;   // the Photron FASTCAM Mini UX100 frame of the paper
   int height = 488;
   Eigen::Vector3d look_at_W = Eigen::Vector3d::Zero();  // the common view centre
+  // The whole rig turned about the vertical through the view centre, then tilted about the
+  // world X axis: other camera angles for the same insect (fitting robustness tests).
+  double turn_deg = 0;
+  double tilt_deg = 0;
   void Check() const;
 };
 

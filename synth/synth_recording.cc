@@ -44,7 +44,10 @@ void SynthRecordingOptions::Check() const {
   if (!(frame_rate_hz > 0)) throw Error("synth: frame rate must be positive");
   if (imaging.shutter_s > 1.0 / frame_rate_hz)
     throw MakeError("synth: shutter ", imaging.shutter_s, " s is longer than the frame interval");
-  RigOptions{width, height, Eigen::Vector3d::Zero()}.Check();
+  RigOptions ro{width, height, Eigen::Vector3d::Zero()};
+  ro.turn_deg = rig_turn_deg;
+  ro.tilt_deg = rig_tilt_deg;
+  ro.Check();
   if (frame_offsets.size() != 3) throw Error("synth: give one frame offset per camera (three)");
   for (int o : frame_offsets)
     if (std::abs(o) > 100000) throw Error("synth: frame offsets out of range");
@@ -69,7 +72,10 @@ SynthScene MakeSynthScene(const SynthRecordingOptions& options) {
   // away from them, −(1,1,1)/√3); the cameras aim at its centre, and so does the insect.
   s.reference_target_pose = ReferenceTargetPose(-Eigen::Vector3d(1, 1, 1), up);
   s.view_centre_W = s.reference_target_pose * options.target.Centre();
-  s.rig = PresetRig({options.width, options.height, s.view_centre_W});
+  RigOptions ro{options.width, options.height, s.view_centre_W};
+  ro.turn_deg = options.rig_turn_deg;
+  ro.tilt_deg = options.rig_tilt_deg;
+  s.rig = PresetRig(ro);
 
   s.rig.gravity_W = k.gravity_W.normalized();
   s.frames = options.NumFrames(k.frequency_hz);

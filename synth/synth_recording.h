@@ -41,6 +41,8 @@ struct SynthRecordingOptions {
   double frame_rate_hz = 10000;
   int width = 896;
   int height = 488;
+  double rig_turn_deg = 0;   // RigOptions::turn_deg / tilt_deg: other camera angles
+  double rig_tilt_deg = 0;
   ImagingOptions imaging;
   std::vector<int> frame_offsets = {0, 0, 0};  // per camera (manifest frame_offset)
   uint64_t seed = 1;

@@ -49,7 +49,7 @@ void AddSynthCommand(CLI::App& app) {
     std::string kinematics, morphology, grid = "8x6";
     double pitch = 0.25;
     int frames = 0, bits = 8, poses = 15, blur_samples = 6, png = 3;
-    double wingbeats = 6.5, fps = 10000, noise = 1.0, shutter_us = 20, blur = 0.8;
+    double wingbeats = 6.5, fps = 10000, noise = 1.0, shutter_us = 20, blur = 0.8, rig_turn = 0, rig_tilt = 0;
     std::optional<double> start_phase;
     unsigned long long seed = 1;
     std::vector<int> offsets = {0, 0, 0};
@@ -80,6 +80,10 @@ void AddSynthCommand(CLI::App& app) {
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
   cmd->add_option("--blur", o->blur, "optical blur sigma (px)")->capture_default_str();
+  cmd->add_option("--rig-turn", o->rig_turn, "turn the camera rig about the vertical (deg)")
+      ->capture_default_str();
+  cmd->add_option("--rig-tilt", o->rig_tilt, "tilt the camera rig about the world X axis (deg)")
+      ->capture_default_str();
   cmd->add_option("--frame-offsets", o->offsets, "manifest frame_offset of cam1 cam2 cam3")
       ->expected(3)
       ->delimiter(',');
@@ -121,6 +125,8 @@ void AddSynthCommand(CLI::App& app) {
     opt.imaging.shutter_s = o->shutter_us * 1e-6;
     opt.imaging.motion_blur_samples = o->blur_samples;
     opt.imaging.blur_sigma_px = o->blur;
+    opt.rig_turn_deg = o->rig_turn;
+    opt.rig_tilt_deg = o->rig_tilt;
     opt.frame_offsets = o->offsets;
     opt.target.type = synth::TargetTypeFromName(o->target);
     ParseSize(o->grid, &opt.target.cols, &opt.target.rows);

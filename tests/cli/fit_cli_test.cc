@@ -49,6 +49,34 @@ TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   EXPECT_LT(a.rms_body_angle_deg, 1.0);
 }
 
+// A second sequence: normal hovering (horizontal stroke plane), rendered here, 40 frames from
+// 0.2 T before the foremost position. Measured: φ 3.0°, θ 1.1°, ψ 10.8°, d_m/R 0.053 (with
+// --beta 25 instead of 0: φ 0.7°, θ 1.0°, ψ 2.1°, d_m/R 0.015 — the ψ → π − ψ starts taken about
+// the true stroke plane let the mirror-ambiguous pose win at the pronation; issue 4 notes).
+TEST(FitCli, TracksANormalHoveringSequence) {
+  test::ScratchDir dir("fithover");
+  const fs::path rec = dir.path() / "hover";
+  ASSERT_EQ(test::RunCli("synth " + rec.string() +
+                         " --preset hover --frames 40 --start-phase -0.2 --size 416x320 --noise 0.35"
+                         " --no-calibration --png-compression 1 -q")
+                .exit_code,
+            0);
+  const fs::path out = dir.path() / "fits.json";
+  const test::CommandResult res = test::RunCli(
+      "fit " + (rec / "recording.json").string() + " --calibration " +
+      (rec / "truth" / "cameras_true.json").string() + " --guess-from-truth -q -o " + out.string());
+  ASSERT_EQ(res.exit_code, 0) << res.output;
+  const fitting::FitAccuracy a =
+      fitting::CompareWithTruth(KinematicSeries::Load(out), LoadSyntheticTruth(rec / "truth" / "truth.json"));
+  std::printf("%s\n", a.Table().c_str());
+  EXPECT_GE(a.frames_compared, 36);
+  EXPECT_LT(a.rms_phi_deg, 4.5);
+  EXPECT_LT(a.rms_theta_deg, 2.0);
+  EXPECT_LT(a.rms_psi_deg, 14.0);
+  EXPECT_LT(a.rms_body_position_um, 5.0);
+  EXPECT_LT(a.rms_body_angle_deg, 1.0);
+}
+
 TEST(FitCli, ResumeContinuesAnInterruptedRunAndRefusesToOverwrite) {
   test::ScratchDir dir("fitresume");
   const fs::path out = dir.path() / "fits.json";

@@ -87,7 +87,18 @@ TEST(TrackingReport, DISABLED_Sequence) {
     if (std::getenv("WB_MULTI") && !hist.empty()) {  // also from the last fit held still
       fitting::FrameFitResult r2 = fitter.Fit(sil, hist.back(), &pred);
       if (r2.cost < r.cost) r = r2;
-      if (std::getenv("WB_MULTI")[0] == '2') {  // and from the prediction unbent
+      if (std::getenv("WB_MULTI")[0] == '3') {  // and each wing's pitch mirrored, ψ → π − ψ
+        FrameKinematics pf;
+        pred.ToFrame(ins.Beta(), ins.Up(), &pf);
+        for (int w = 0; w < 2; ++w) {
+          FrameKinematics fl = pf;
+          fl.wings[w].psi = kPi - pf.wings[w].psi;
+          const fitting::ModelParameters s0 = fitting::ModelParameters::FromFrame(fl, ins.Beta(), ins.Up());
+          fitting::FrameFitResult r4 = fitter.Fit(sil, s0, &s0);
+          if (r4.cost < r.cost) r = r4;
+        }
+      }
+      if (std::getenv("WB_MULTI")[0] >= '2') {  // and from the prediction unbent
         fitting::ModelParameters flat = pred;
         flat.wing_bend = {0, 0};
         fitting::FrameFitResult r3 = fitter.Fit(sil, flat, &flat);
