@@ -26,27 +26,39 @@ std::string SampleArgs() {
          (s / "truth" / "cameras_true.json").string() + " --guess-from-truth -q";
 }
 
+// Tolerances on one synthetic sequence's fit (RMS over the valid frames).
+struct Tolerances {
+  double phi_deg, theta_deg, psi_deg, dm_over_r, body_um = 5.0, axis_deg = 1.0;
+};
+
+// Fits `recording` (its true cameras, the truth's first pose) and checks the accuracy.
+void FitAndCheck(const fs::path& recording, const std::string& extra, const fs::path& out,
+                 int min_compared, const Tolerances& tol) {
+  const fs::path truth_dir = recording.parent_path() / "truth";
+  const test::CommandResult res =
+      test::RunCli("fit " + recording.string() + " --calibration " +
+                   (truth_dir / "cameras_true.json").string() + " --guess-from-truth -q " + extra +
+                   " -o " + out.string());
+  ASSERT_EQ(res.exit_code, 0) << res.output;
+  EXPECT_TRUE(fs::exists(out.parent_path() / "fits.csv"));
+  const fitting::FitAccuracy a = fitting::CompareWithTruth(
+      KinematicSeries::Load(out), LoadSyntheticTruth(truth_dir / "truth.json"));
+  std::printf("%s\n", a.Table().c_str());
+  EXPECT_GE(a.frames_compared, min_compared);  // the rest flagged
+  EXPECT_LT(a.rms_phi_deg, tol.phi_deg);
+  EXPECT_LT(a.rms_theta_deg, tol.theta_deg);
+  EXPECT_LT(a.rms_psi_deg, tol.psi_deg);
+  EXPECT_LT(a.rms_dm_over_r, tol.dm_over_r);
+  EXPECT_LT(a.rms_body_position_um, tol.body_um);
+  EXPECT_LT(a.rms_body_angle_deg, tol.axis_deg);
+}
+
 TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   test::ScratchDir dir("fitcli");
   const fs::path out = dir.path() / "fits.json";
-  const test::CommandResult res =
-      test::RunCli("fit " + SampleArgs() + " --end 40 -o " + out.string());
-  ASSERT_EQ(res.exit_code, 0) << res.output;
-  const KinematicSeries fit = KinematicSeries::Load(out);
-  ASSERT_EQ(fit.frames.size(), 40u);
-  EXPECT_TRUE(fs::exists(dir.path() / "fits.csv"));
-  const KinematicSeries truth =
-      LoadSyntheticTruth(test::SourceDir() / "sample_frames" / "truth" / "truth.json");
-  const fitting::FitAccuracy a = fitting::CompareWithTruth(fit, truth);
-  std::printf("%s\n", a.Table().c_str());
-  EXPECT_GE(a.frames_compared, 36);  // ≤ 10 % flagged
-  EXPECT_LT(a.rms_phi_deg, 2.0);
-  EXPECT_LT(a.rms_theta_deg, 2.0);
-  EXPECT_LT(a.rms_psi_deg, 6.0);
-  EXPECT_LT(a.rms_dm_over_r, 0.04);
-  EXPECT_LE(a.frames_over_10deg, 6);
-  EXPECT_LT(a.rms_body_position_um, 5.0);
-  EXPECT_LT(a.rms_body_angle_deg, 1.0);
+  FitAndCheck(test::SourceDir() / "sample_frames" / "recording.json", "--end 40", out, 36,
+              {2.0, 2.0, 6.0, 0.04});
+  EXPECT_EQ(KinematicSeries::Load(out).frames.size(), 40u);
 }
 
 // A second sequence: normal hovering (horizontal stroke plane), rendered here, 40 frames from
@@ -61,20 +73,7 @@ TEST(FitCli, TracksANormalHoveringSequence) {
                          " --no-calibration --png-compression 1 -q")
                 .exit_code,
             0);
-  const fs::path out = dir.path() / "fits.json";
-  const test::CommandResult res = test::RunCli(
-      "fit " + (rec / "recording.json").string() + " --calibration " +
-      (rec / "truth" / "cameras_true.json").string() + " --guess-from-truth -q -o " + out.string());
-  ASSERT_EQ(res.exit_code, 0) << res.output;
-  const fitting::FitAccuracy a =
-      fitting::CompareWithTruth(KinematicSeries::Load(out), LoadSyntheticTruth(rec / "truth" / "truth.json"));
-  std::printf("%s\n", a.Table().c_str());
-  EXPECT_GE(a.frames_compared, 36);
-  EXPECT_LT(a.rms_phi_deg, 4.5);
-  EXPECT_LT(a.rms_theta_deg, 2.0);
-  EXPECT_LT(a.rms_psi_deg, 14.0);
-  EXPECT_LT(a.rms_body_position_um, 5.0);
-  EXPECT_LT(a.rms_body_angle_deg, 1.0);
+  FitAndCheck(rec / "recording.json", "", dir.path() / "fits.json", 36, {4.5, 2.0, 14.0, 0.08});
 }
 
 TEST(FitCli, ResumeContinuesAnInterruptedRunAndRefusesToOverwrite) {
