@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 
 #include <nlohmann/json.hpp>
 
@@ -14,6 +15,8 @@ namespace {
 
 // Relative cost margin an alternative start must win by to replace the prediction's fit.
 constexpr double kBranchMargin = 0.01;
+// Extra starts: each wing turned by this about its span axis, both ways.
+constexpr double kPitchStartDeg = 30;
 
 // Orders the calibrated cameras like the recording's and checks their image sizes.
 CameraRig MatchRigToRecording(const CameraRig& rig, const Recording& rec) {
@@ -198,21 +201,26 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
     //  * the motion prediction;
     //  * the last fit held still (a wing that stops at a stroke reversal overshoots it);
     //  * the prediction unbent (a wrong bending otherwise carries on from frame to frame);
-    //  * each wing's pitch mirrored, ψ → π − ψ: at ψ ≈ 90° (wing edge-on to the stroke, the
-    //    fast pronation and supination) the two branches look alike and the prediction cannot
-    //    tell which way the wing turns, so both are fitted and the images decide.
+    //  * each wing pitched ±30° about its own span axis: the fast pronation and supination
+    //    turn a wing by up to ≈ 30° per frame about that axis, and near ψ ≈ 90° the two
+    //    branches ψ and π − ψ look alike, so the prediction alone cannot tell which way it
+    //    turns; both ways are fitted and the images decide. (Turning about the span is
+    //    independent of the stroke plane the angles are stored against; the mirrored
+    //    ψ → π − ψ start it replaced depended on it and helped less: hover ψ 10.8° vs 1.6° RMS.)
     std::vector<ModelParameters> starts = {predicted};
     if (!history.empty()) starts.push_back(history.back());
     ModelParameters unbent = predicted;
     unbent.wing_bend = {0, 0};
     starts.push_back(unbent);
-    FrameKinematics pf;
-    predicted.ToFrame(beta, up, &pf);
-    for (int w = 0; w < 2; ++w) {
-      FrameKinematics flipped = pf;
-      flipped.wings[w].psi = kPi - pf.wings[w].psi;
-      starts.push_back(ModelParameters::FromFrame(flipped, beta, up));
-    }
+    for (int w = 0; w < 2; ++w)
+      for (double sign : {-1.0, 1.0}) {
+        ModelParameters turned = predicted;
+        const Eigen::Matrix3d r = turned.WorldFromWing(w);
+        const Eigen::Quaterniond q(
+            Eigen::AngleAxisd(sign * DegToRad(kPitchStartDeg), r.col(1)) * Eigen::Quaterniond(r));
+        turned.wing_rotation[w] = {q.x(), q.y(), q.z(), q.w()};
+        starts.push_back(turned);
+      }
     std::vector<FrameFitResult> fits(starts.size());
 #pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
     for (int i = 0; i < static_cast<int>(starts.size()); ++i)

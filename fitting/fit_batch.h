@@ -1,8 +1,8 @@
 #pragma once
 // Headless fitting of a frame range (or a number of wingbeats) of a recording, frame after
 // frame: each frame is fitted from several starts (the motion prediction of the previous fits,
-// the last fit, the prediction unbent, ψ → 180° − ψ per wing) and the lowest cost is kept;
-// frames that still fit badly are flagged, never faked. Resumable: the results
+// the last fit, the prediction unbent, each wing turned ±30° about its span) and the lowest
+// cost is kept; frames that still fit badly are flagged, never faked. Resumable: the results
 // file is written every `checkpoint_every` frames, and a rerun with `resume` continues from it.
 
 #include <filesystem>

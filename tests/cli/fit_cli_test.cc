@@ -3,8 +3,8 @@
 // against the renderer's truth; resume continues an interrupted run; bad input is refused.
 //
 // Tolerances are today's measured accuracy at 416 × 320 px with a margin (these 40 frames:
-// φ 1.35°, θ 1.28°, ψ 4.0°, d_m/R 0.026, body 2.7 µm, long axis 0.5°; all 180 frames: φ 1.24°,
-// θ 0.95°, ψ 3.7°), not issue 4's targets (φ, θ ≤ 1°, ψ ≤ 2°, d_m/R ≤ 0.01), not reached yet.
+// φ 0.82°, θ 0.77°, ψ 2.5°, d_m/R 0.019, body 2.7 µm, long axis 0.5°), not issue 4's targets
+// (φ, θ ≤ 1°, ψ ≤ 2°, d_m/R ≤ 0.01), which ψ and d_m/R do not reach yet.
 
 #include <filesystem>
 
@@ -57,14 +57,12 @@ TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   test::ScratchDir dir("fitcli");
   const fs::path out = dir.path() / "fits.json";
   FitAndCheck(test::SourceDir() / "sample_frames" / "recording.json", "--end 40", out, 36,
-              {2.0, 2.0, 6.0, 0.04});
+              {1.2, 1.2, 3.5, 0.03});
   EXPECT_EQ(KinematicSeries::Load(out).frames.size(), 40u);
 }
 
 // A second sequence: normal hovering (horizontal stroke plane), rendered here, 40 frames from
-// 0.2 T before the foremost position. Measured: φ 3.0°, θ 1.1°, ψ 10.8°, d_m/R 0.053 (with
-// --beta 25 instead of 0: φ 0.7°, θ 1.0°, ψ 2.1°, d_m/R 0.015 — the ψ → π − ψ starts taken about
-// the true stroke plane let the mirror-ambiguous pose win at the pronation; issue 4 notes).
+// 0.2 T before the foremost position. Measured: φ 0.63°, θ 1.02°, ψ 1.58°, d_m/R 0.013.
 TEST(FitCli, TracksANormalHoveringSequence) {
   test::ScratchDir dir("fithover");
   const fs::path rec = dir.path() / "hover";
@@ -73,7 +71,7 @@ TEST(FitCli, TracksANormalHoveringSequence) {
                          " --no-calibration --png-compression 1 -q")
                 .exit_code,
             0);
-  FitAndCheck(rec / "recording.json", "", dir.path() / "fits.json", 36, {4.5, 2.0, 14.0, 0.08});
+  FitAndCheck(rec / "recording.json", "", dir.path() / "fits.json", 36, {1.0, 1.5, 2.5, 0.02});
 }
 
 TEST(FitCli, ResumeContinuesAnInterruptedRunAndRefusesToOverwrite) {
