@@ -53,4 +53,17 @@ RigAlignment AlignRigWorlds(const CameraRig& from, const CameraRig& to,
   return a;
 }
 
+std::filesystem::path TrueCamerasBeside(const std::filesystem::path& truth_file) {
+  return truth_file.parent_path() / "cameras_true.json";
+}
+
+RigAlignment CalibrationFromTruth(const KinematicSeries& truth, const BodyMorphology& body,
+                                  const CameraRig& true_cameras, const CameraRig& calibration) {
+  std::vector<Eigen::Vector3d> points;
+  for (size_t i = 0; i < truth.frames.size(); i += 10)
+    for (const Eigen::Vector3d& x_b : {body.head_b, body.abdomen_tip_b, body.right_hinge_b, body.left_hinge_b})
+      points.push_back(truth.frames[i].world_from_body * x_b);
+  return AlignRigWorlds(true_cameras, calibration, points);
+}
+
 }  // namespace wingbeat

@@ -4,12 +4,11 @@
 # and reprojection residuals per camera). Real X windows under Xvfb (xvfb-run -a); Qt's
 # offscreen platform when xvfb-run is missing. Scratch files go to out/gui/.
 #
-# The main screenshot fits frames 0..29 with the GUI's own "Fit range" path, starting from the
-# truth's pose of frame 0 ("Guess from truth"), and shows frame 14. It uses a copy of the
-# manifest that points at the renderer's true rig (truth/cameras_true.json): at the time of
-# writing sample_frames/calibration.json does not reproduce the truth's world frame (the
-# truth pose lands off the insect with it; see the GUI section of README.md). The calibration
-# screenshot uses sample_frames/recording.json and its calibration.json as they are.
+# The main screenshot opens sample_frames/recording.json with its own (bundle-adjusted)
+# calibration.json, sets frame 0 from the truth ("Guess from truth": the truth is carried into
+# the calibration's world through truth/cameras_true.json, as `wingbeat fit --guess-from-truth`
+# does), fits six wingbeats forward with the GUI's "Fit forward" path and shows frame $FRAME with
+# the fitted overlay and the timeline (raw + smooth curves). Results go to out/gui/fits.json.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 GUI=${GUI:-build/app/gui/wingbeat-gui}
@@ -22,13 +21,14 @@ else
   export QT_QPA_PLATFORM=offscreen
   RUN=()
 fi
-sed -e 's#"folder": "#"folder": "../../sample_frames/#' \
-    -e 's#"calibration": "calibration.json"#"calibration": "../../sample_frames/truth/cameras_true.json"#' \
-    -e 's#"morphology": "#"morphology": "../../sample_frames/#' \
-    -e 's#"truth": "#"truth": "../../sample_frames/#' \
-    sample_frames/recording.json > "$OUT/recording.json"
+# The calibration the recording names (`wingbeat calibrate`), if it is missing.
+if [ ! -f sample_frames/calibration.json ]; then
+  "${WINGBEAT:-build/app/wingbeat}" calibrate sample_frames/calibration/calibration_images.json \
+    -o sample_frames/calibration.json --force
+fi
 rm -f "$OUT"/fits.json "$OUT"/fits.csv "$OUT"/fits.autosave.json
-"${RUN[@]}" "$GUI" "$OUT/recording.json" --results "$OUT/fits.json" --guess-from-truth 0 \
-  --fit-end 30 --frame "$FRAME" --size 1600x950 --screenshot docs/gui_main.png
-"${RUN[@]}" "$GUI" sample_frames/recording.json --results "$OUT/fits_calibrated.json" \
+"${RUN[@]}" "$GUI" sample_frames/recording.json --results "$OUT/fits.json" --guess-from-truth 0 \
+  --fit-wingbeats "${WINGBEATS:-6}" --frame "$FRAME" --size 1500x900 --screenshot docs/gui_main.png
+"${RUN[@]}" "$GUI" sample_frames/recording.json --results "$OUT/fits.json" \
   --calibration-screenshot docs/gui_calibration.png
+ls -l docs/gui_main.png docs/gui_calibration.png

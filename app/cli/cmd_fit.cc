@@ -85,15 +85,10 @@ void AddFitCommand(CLI::App& app) {
     // target images has its own (the board's). Relate them through the true cameras beside
     // the truth (body points projected by those, triangulated by the calibration).
     Rigid3d calibration_from_truth;
-    const fs::path true_cameras =
-        truth ? fs::path(m.Resolve(m.truth)).parent_path() / "cameras_true.json" : fs::path();
+    const fs::path true_cameras = truth ? TrueCamerasBeside(m.Resolve(m.truth)) : fs::path();
     if (truth && fs::exists(true_cameras)) {
-      std::vector<Eigen::Vector3d> points;
-      for (size_t i = 0; i < truth->frames.size(); i += 10)
-        for (const Eigen::Vector3d& x_b : {morphology.body.head_b, morphology.body.abdomen_tip_b,
-                                           morphology.body.right_hinge_b, morphology.body.left_hinge_b})
-          points.push_back(truth->frames[i].world_from_body * x_b);
-      const RigAlignment a = AlignRigWorlds(CameraRig::Load(true_cameras), rig, points);
+      const RigAlignment a =
+          CalibrationFromTruth(*truth, morphology.body, CameraRig::Load(true_cameras), rig);
       calibration_from_truth = a.to_from_from;
       const double angle = RadToDeg(Eigen::AngleAxisd(a.to_from_from.rotation).angle());
       if (angle > 1e-6 || a.to_from_from.translation.norm() > 1e-9)

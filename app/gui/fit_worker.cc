@@ -26,22 +26,60 @@ void FitWorker::run() {
     options.wingbeats = request_.end ? 0 : request_.wingbeats;
     options.beta_ref_deg = RadToDeg(request_.beta_ref);
     options.threads = request_.threads;
+    // FitBatch reports progress but not the frames; its checkpoint file has them. Written after
+    // every frame, it holds frames up to the one before the reported one when the callback runs
+    // (FitBatch reports, then checkpoints): the views trail the fit by one frame, and the last
+    // frame comes with the result.
+    options.checkpoint_every = 1;
     fitting::FitBatch batch(&rec, request_.rig, request_.morphology, options);
-    // FitBatch checkpoints to its output file; the run's own scratch file, merged into the
-    // edited series by the session (the user's fits.json changes only on Save).
+    // The run's own scratch file, merged into the edited series by the session (the user's
+    // fits.json changes only on Save).
     QTemporaryDir scratch;
     if (!scratch.isValid()) throw std::runtime_error("cannot create a temporary folder");
     const std::filesystem::path out = scratch.filePath("fits.json").toStdString();
     const Progress progress(
-        [this](long done, long total, const std::string& stage) {
+        [this, &out](long done, long total, const std::string& stage) {
           emit ProgressChanged(done, total, QString::fromStdString(stage));
+          std::error_code ec;
+          if (!std::filesystem::exists(out, ec)) return;
+          try {
+            Deliver(KinematicSeries::Load(out));
+          } catch (const std::exception&) {
+            // A checkpoint that cannot be read: the frames still come with the result.
+          }
         },
         &stop_);
     if (stop_) return;
     result_ = batch.Run(request_.initial, out, progress);
+    Deliver(result_);
   } catch (const std::exception& e) {
     error_ = e.what();
   }
+}
+
+void FitWorker::Deliver(const KinematicSeries& s) {
+  bool any = false;
+  {
+    const std::lock_guard<std::mutex> lock(pending_mutex_);
+    for (const FrameKinematics& f : s.frames) {
+      if (f.frame <= delivered_until_) continue;
+      if (pending_.frames.empty()) {  // the run's metadata (beta_ref, rate, ...)
+        pending_ = s;
+        pending_.frames.clear();
+      }
+      pending_.frames.push_back(f);
+      delivered_until_ = f.frame;
+      any = true;
+    }
+  }
+  if (any) emit FramesFitted();
+}
+
+KinematicSeries FitWorker::TakeFitted() {
+  const std::lock_guard<std::mutex> lock(pending_mutex_);
+  KinematicSeries out = std::move(pending_);
+  pending_ = KinematicSeries();
+  return out;
 }
 
 }  // namespace wingbeat::gui

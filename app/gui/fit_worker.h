@@ -3,10 +3,12 @@
 // thread: one frame, forward from a frame for a number of wingbeats, or a frame range. The
 // worker opens its own Recording (Recording is not thread-safe), reports progress through
 // queued signals and stops at the next frame when cancelled (core/progress.h); the frames
-// fitted so far are delivered either way.
+// fitted so far are delivered either way. While it runs, FramesFitted() says that frames
+// fitted since the last TakeFitted() are waiting (the session merges them, the views follow).
 
 #include <atomic>
 #include <filesystem>
+#include <mutex>
 #include <optional>
 
 #include <QMetaType>
@@ -41,9 +43,13 @@ class FitWorker : public QThread {
   // Valid after finished(): the fitted frames (possibly fewer when cancelled) or the error.
   const KinematicSeries& result() const { return result_; }
   const QString& error() const { return error_; }
+  // The frames fitted since the last call (any thread; empty series when none), with the
+  // run's metadata (beta_ref, frame rate) for Session::MergeFits.
+  KinematicSeries TakeFitted();
 
  signals:
   void ProgressChanged(long done, long total, QString stage);
+  void FramesFitted();  // TakeFitted() has frames
 
  protected:
   void run() override;
@@ -51,8 +57,14 @@ class FitWorker : public QThread {
  private:
   FitRequest request_;
   std::atomic<bool> stop_{false};
+  // Queues the frames of `s` after the last one delivered; emits FramesFitted.
+  void Deliver(const KinematicSeries& s);
+
   KinematicSeries result_;
   QString error_;
+  std::mutex pending_mutex_;
+  KinematicSeries pending_;
+  int delivered_until_ = INT32_MIN;  // last frame queued (worker thread only)
 };
 
 }  // namespace wingbeat::gui

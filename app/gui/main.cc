@@ -12,6 +12,7 @@
 #include <QTimer>
 
 #include "app/gui/main_window.h"
+#include "fitting/accuracy.h"
 
 int main(int argc, char** argv) {
   QApplication app(argc, argv);
@@ -58,8 +59,11 @@ int main(int argc, char** argv) {
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       int flagged = 0;
       for (const auto& f : w.session().series().frames) flagged += f.valid ? 0 : 1;
-      std::printf("fitted: %zu frames in the results, %d flagged, %.1f s\n",
-                  w.session().series().frames.size(), flagged, s);
+      std::printf("fitted: %zu frames in the results, %d flagged, %.1f s; %d frames shown while fitting\n",
+                  w.session().series().frames.size(), flagged, s, w.FramesShownDuringFit());
+      // Scored as `wingbeat fit` scores: the session's truth is in the calibration's world.
+      if (const wingbeat::KinematicSeries* truth = w.session().truth())
+        std::printf("%s", wingbeat::fitting::CompareWithTruth(w.session().series(), *truth).Table().c_str());
       QString error;
       if (!w.session().Save(&error)) {
         std::fprintf(stderr, "%s\n", qPrintable(error));
@@ -90,14 +94,14 @@ int main(int argc, char** argv) {
   };
   settle();
   if (cli.isSet(shot)) {
-    if (!w.grab().save(cli.value(shot))) rc = 1;
+    if (!w.grab().save(cli.value(shot), nullptr, 0)) rc = 1;  // 0: smallest PNG
     std::printf("wrote %s (redraw %.1f ms)\n", qPrintable(cli.value(shot)), w.LastRedrawMs());
   }
   if (cli.isSet(calib_shot)) {
     w.ShowCalibration(true);
     settle();
     QWidget* d = w.CalibrationWindow();
-    if (!d || !d->grab().save(cli.value(calib_shot))) rc = 1;
+    if (!d || !d->grab().save(cli.value(calib_shot), nullptr, 0)) rc = 1;
     else std::printf("wrote %s\n", qPrintable(cli.value(calib_shot)));
   }
   return rc;

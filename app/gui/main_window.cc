@@ -50,7 +50,15 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
     UpdateControls();
     Redraw(mode_->currentIndex() == static_cast<int>(ViewMode::kResidual));
   });
-  connect(&session_, &Session::SeriesChanged, this, [this] { UpdateTimeline(); });
+  // While a fit delivers frames, the timeline (which re-runs the analysis) redraws at most
+  // every 250 ms; otherwise at once.
+  timeline_timer_.setSingleShot(true);
+  timeline_timer_.setInterval(250);
+  connect(&timeline_timer_, &QTimer::timeout, this, [this] { UpdateTimeline(); });
+  connect(&session_, &Session::SeriesChanged, this, [this] {
+    if (!worker_) UpdateTimeline();
+    else if (!timeline_timer_.isActive()) timeline_timer_.start();
+  });
   connect(&session_, &Session::DirtyChanged, this, [this](bool) { UpdateTitle(); });
   connect(&session_, &Session::Autosaved, this,
           [this](const QString& p) { statusBar()->showMessage("autosaved to " + p, 4000); });
@@ -239,6 +247,8 @@ QWidget* MainWindow::BuildControls() {
   progress_ = new QProgressBar(fit);
   fit_status_ = new QLabel(fit);
   fit_status_->setWordWrap(true);
+  follow_fit_ = new QCheckBox("Show each frame as it is fitted", fit);
+  follow_fit_->setChecked(true);
   fg->addWidget(truth_button_, 0, 0, 1, 3);
   fg->addWidget(place, 1, 0, 1, 3);
   fg->addWidget(fit_buttons_[0], 2, 0, 1, 3);
@@ -249,7 +259,8 @@ QWidget* MainWindow::BuildControls() {
   fg->addWidget(range_to_, 4, 2);
   fg->addWidget(progress_, 5, 0, 1, 2);
   fg->addWidget(cancel_, 5, 2);
-  fg->addWidget(fit_status_, 6, 0, 1, 3);
+  fg->addWidget(follow_fit_, 6, 0, 1, 3);
+  fg->addWidget(fit_status_, 7, 0, 1, 3);
   connect(truth_button_, &QPushButton::clicked, this, [this] {
     if (!session_.GuessFromTruth(session_.CurrentFrame()))
       QMessageBox::information(this, "Truth", "This recording has no ground truth for this frame.");
@@ -301,6 +312,13 @@ bool MainWindow::OpenRecording(const QString& path, const QString& results, bool
     range_to_->setValue(session_.FrameEnd() - 1);
   }
   truth_button_->setEnabled(session_.truth() != nullptr);
+  if (const auto& a = session_.TruthAlignment())
+    truth_button_->setToolTip(QString("truth carried into the calibration's world through the true "
+                                      "cameras: %1 deg, %2 mm (rms %3 um)")
+                                  .arg(RadToDeg(Eigen::AngleAxisd(a->to_from_from.rotation).angle()), 0, 'f', 2)
+                                  .arg(a->to_from_from.translation.norm(), 0, 'f', 3)
+                                  .arg(1000 * a->rms_mm, 0, 'f', 2));
+  if (!session_.TruthNote().isEmpty()) Warn("Truth", session_.TruthNote());
   if (!quiet && session_.HasNewerAutosave()) {
     const auto answer = QMessageBox::question(
         this, "Autosave",
@@ -427,24 +445,37 @@ void MainWindow::StartFit(int first, std::optional<int> end, int wingbeats) {
     progress_->setValue(static_cast<int>(done));
     fit_status_->setText(QString("%1 %2 / %3").arg(stage).arg(done).arg(total));
   });
+  // Frames as they are fitted: into the session's series (timeline), the views follow.
+  frames_shown_during_fit_ = 0;
+  connect(worker_.get(), &FitWorker::FramesFitted, this, [this] {
+    if (!worker_) return;
+    const KinematicSeries part = worker_->TakeFitted();
+    if (part.frames.empty()) return;
+    if (worker_->isRunning()) frames_shown_during_fit_ += static_cast<int>(part.frames.size());
+    session_.MergeFits(part);
+    if (follow_fit_->isChecked()) session_.SetCurrentFrame(part.frames.back().frame);
+  });
   connect(worker_.get(), &QThread::finished, this, [this] {
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - fit_started_).count();
     const KinematicSeries result = worker_->result();
     const QString error = worker_->error();
     const bool cancelled = worker_->Cancelled();
+    worker_->TakeFitted();  // the result has them all
     worker_.reset();
     for (auto* b : fit_buttons_) b->setEnabled(true);
     cancel_->setEnabled(false);
     progress_->setRange(0, 1);
     progress_->setValue(1);
     if (!error.isEmpty()) {
-      fit_status_->setText("fit failed");
+      fit_status_->setText("fit failed (the frames fitted before it are kept, unsaved)");
       Warn("Fit", "The fit failed:\n\n" + error);
       return;
     }
     int flagged = 0;
     for (const auto& f : result.frames) flagged += f.valid ? 0 : 1;
     session_.MergeFits(result);
+    if (follow_fit_->isChecked() && !result.frames.empty())
+      session_.SetCurrentFrame(result.frames.back().frame);
     fit_status_->setText(QString("%1fitted %2 frames in %3 s, %4 flagged (unsaved: Save writes %5)")
                              .arg(cancelled ? "cancelled: " : "")
                              .arg(result.frames.size()).arg(s, 0, 'f', 1).arg(flagged)

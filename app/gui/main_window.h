@@ -42,6 +42,8 @@ class MainWindow : public QMainWindow {
   // Fitting entry points (also used by the screenshot script and tests of the wiring).
   void StartFit(int first, std::optional<int> end, int wingbeats);
   bool FitRunning() const { return worker_ != nullptr; }
+  // Frames merged into the session while the last fit ran (before it finished).
+  int FramesShownDuringFit() const { return frames_shown_during_fit_; }
   double LastRedrawMs() const { return last_redraw_ms_; }
   // Scripted runs (screenshots, --fit-wingbeats): problems go to stderr, no modal boxes.
   void SetScripted(bool s) { scripted_ = s; }
@@ -72,6 +74,7 @@ class MainWindow : public QMainWindow {
   QPushButton* play_ = nullptr;
   QDoubleSpinBox* play_fps_ = nullptr;
   QTimer play_timer_;
+  QTimer timeline_timer_;
   QComboBox* mode_ = nullptr;
   QCheckBox* overlay_ = nullptr;
   // Body: x, y, z (mm), yaw, body angle, roll (deg); wings: φ θ ψ (deg), d_m/R.
@@ -86,6 +89,7 @@ class MainWindow : public QMainWindow {
   QPushButton* cancel_ = nullptr;
   QProgressBar* progress_ = nullptr;
   QLabel* fit_status_ = nullptr;
+  QCheckBox* follow_fit_ = nullptr;  // move to each frame as it is fitted
   QLabel* frame_status_ = nullptr;
   std::unique_ptr<FitWorker> worker_;
   std::chrono::steady_clock::time_point fit_started_;
@@ -94,6 +98,7 @@ class MainWindow : public QMainWindow {
   double last_redraw_ms_ = 0;
   QWidget* calibration_window_ = nullptr;
   bool scripted_ = false;
+  int frames_shown_during_fit_ = 0;
 };
 
 }  // namespace wingbeat::gui

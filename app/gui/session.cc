@@ -39,6 +39,8 @@ void Session::Close() {
   recording_.reset();
   fitter_.reset();
   truth_.reset();
+  truth_alignment_.reset();
+  truth_note_.clear();
   series_ = KinematicSeries();
   frames_.clear();
   frames_of_ = INT32_MIN;
@@ -82,6 +84,23 @@ bool Session::Open(const fs::path& manifest_path, QString* error, const fs::path
       throw MakeError(m.manifest_path.string(), ": no frame rate (set frame_rate_hz per camera)");
     std::optional<KinematicSeries> truth;
     if (!m.truth.empty() && fs::exists(m.Resolve(m.truth))) truth = LoadSyntheticTruth(m.Resolve(m.truth));
+    // Carry the truth into the calibration's world, as `wingbeat fit --guess-from-truth` does.
+    std::optional<RigAlignment> alignment;
+    QString truth_note;
+    if (truth) {
+      const fs::path true_cameras = TrueCamerasBeside(m.Resolve(m.truth));
+      if (fs::exists(true_cameras)) {
+        try {
+          alignment = CalibrationFromTruth(*truth, morphology.body, CameraRig::Load(true_cameras), rig);
+          for (auto& f : truth->frames) f.world_from_body = alignment->to_from_from * f.world_from_body;
+        } catch (const std::exception& e) {
+          // A truth in another world would put the model off the insect: leave it out.
+          truth.reset();
+          truth_note = QString("truth not used: %1: %2")
+                           .arg(QString::fromStdString(true_cameras.string()), e.what());
+        }
+      }
+    }
     const fs::path results_path = results.empty() ? m.Resolve("fits.json") : fs::absolute(results);
     KinematicSeries series;
     if (fs::exists(results_path)) {
@@ -101,6 +120,8 @@ bool Session::Open(const fs::path& manifest_path, QString* error, const fs::path
     recording_ = std::move(rec);
     fitter_ = std::move(fitter);
     truth_ = std::move(truth);
+    truth_alignment_ = alignment;
+    truth_note_ = truth_note;
     series_ = std::move(series);
     std::sort(series_.frames.begin(), series_.frames.end(),
               [](const auto& a, const auto& b) { return a.frame < b.frame; });

@@ -21,6 +21,7 @@
 #include <opencv2/core.hpp>
 
 #include "calib/camera.h"
+#include "calib/rig_alignment.h"
 #include "core/analysis.h"
 #include "core/kinematic_series.h"
 #include "core/morphology.h"
@@ -83,7 +84,14 @@ class Session : public QObject {
   const Morphology& morphology() const { return fitter_->morphology(); }
   const fitting::FrameFitter& fitter() const { return *fitter_; }
   const KinematicSeries& series() const { return series_; }
+  // The synthetic truth carried into the calibration's world (CalibrationFromTruth, as
+  // `wingbeat fit --guess-from-truth`): with a bundle-adjusted calibration the truth's world
+  // (the renderer's) and the calibration's (the target's) differ by a rigid motion.
   const KinematicSeries* truth() const { return truth_ ? &*truth_ : nullptr; }
+  // The alignment used (none: no cameras_true.json beside the truth, truth used as it is).
+  const std::optional<RigAlignment>& TruthAlignment() const { return truth_alignment_; }
+  // Why the truth was not used (empty when it was, or when there is none).
+  const QString& TruthNote() const { return truth_note_; }
   int NumViews() const { return recording_ ? recording_->NumCameras() : 0; }
   int FrameBegin() const { return recording_->SyncBegin(); }
   int FrameEnd() const { return recording_->SyncEnd(); }
@@ -165,7 +173,9 @@ class Session : public QObject {
 
   std::unique_ptr<Recording> recording_;
   std::unique_ptr<fitting::FrameFitter> fitter_;
-  std::optional<KinematicSeries> truth_;
+  std::optional<KinematicSeries> truth_;  // in the calibration's world
+  std::optional<RigAlignment> truth_alignment_;
+  QString truth_note_;
   KinematicSeries series_;
   std::filesystem::path results_path_;
   int current_ = 0;

@@ -1,5 +1,5 @@
-// Aerodynamic figures (aero_plots.h). Small self-contained drawing helpers: the analysis plots'
-// helpers are private to plots.cc.
+// Aerodynamic figures (aero_plots.h), drawn with the helpers shared with the analysis plots
+// (plot_support.h).
 
 #include "app/plots/aero_plots.h"
 
@@ -7,116 +7,38 @@
 #include <cmath>
 #include <functional>
 
-#include <QCoreApplication>
-#include <QFont>
-#include <QFontMetricsF>
-#include <QGuiApplication>
-#include <QImage>
+#include <QColor>
 #include <QPainter>
-#include <QPainterPath>
-#include <QSvgGenerator>
+#include <QPen>
+#include <QPolygonF>
+#include <QString>
 
-#include "core/error.h"
+#include "app/plots/plot_support.h"
 
 namespace wingbeat::plots {
 namespace {
 
-void EnsureApp() {
-  if (QCoreApplication::instance()) return;
-  qputenv("QT_QPA_PLATFORM", "offscreen");
-  static int argc = 1;
-  static char name[] = "wingbeat";
-  static char* argv[] = {name, nullptr};
-  static QGuiApplication* app = new QGuiApplication(argc, argv);
-  (void)app;
-}
+// The shared helpers (plot_support.h).
+using namespace detail;
 
-QFont Font(int px, bool bold = false) {
-  QFont f("DejaVu Sans");
-  f.setPixelSize(px);
-  f.setBold(bold);
-  return f;
-}
+// The aerodynamic figures' axes: fewer, %.4g tick labels, smaller type, title flush left and a
+// dashed zero line.
+constexpr AxesStyle kAxes{.x_intervals = 5,
+                          .y_intervals = 5,
+                          .tick_font_px = 12,
+                          .label_font_px = 13,
+                          .title_font_px = 14,
+                          .tick_marks = false,
+                          .general_format = true,
+                          .x_tick_gap = 4,
+                          .y_tick_gap = 5,
+                          .x_label_gap = 4,
+                          .y_label_offset = 52,
+                          .centre_title = false,
+                          .title_gap = 8,
+                          .zero_line = true};
 
-struct Box {
-  QRectF area;
-  double x0 = 0, x1 = 1, y0 = 0, y1 = 1;
-  QPointF Map(double x, double y) const {
-    return {area.left() + (x - x0) / (x1 - x0) * area.width(),
-            area.bottom() - (y - y0) / (y1 - y0) * area.height()};
-  }
-};
-
-double NiceStep(double span, int target) {
-  const double raw = span / target, mag = std::pow(10.0, std::floor(std::log10(raw)));
-  for (double m : {1.0, 2.0, 2.5, 5.0, 10.0})
-    if (m * mag >= raw) return m * mag;
-  return 10 * mag;
-}
-
-void Axes(QPainter& p, const Box& b, const QString& xl, const QString& yl, const QString& title) {
-  p.save();
-  const double xs = NiceStep(b.x1 - b.x0, 5), ys = NiceStep(b.y1 - b.y0, 5);
-  p.setFont(Font(12));
-  const QFontMetricsF fm(p.font());
-  for (double x = std::ceil(b.x0 / xs) * xs; x <= b.x1 + 1e-9 * xs; x += xs) {
-    p.setPen(QPen(QColor(225, 225, 225), 1));
-    p.drawLine(b.Map(x, b.y0), b.Map(x, b.y1));
-    p.setPen(Qt::black);
-    const QString s = QString::number(x, 'g', 4);
-    const QPointF a = b.Map(x, b.y0);
-    p.drawText(QPointF(a.x() - fm.horizontalAdvance(s) / 2, a.y() + fm.ascent() + 4), s);
-  }
-  for (double y = std::ceil(b.y0 / ys) * ys; y <= b.y1 + 1e-9 * ys; y += ys) {
-    p.setPen(QPen(QColor(225, 225, 225), 1));
-    p.drawLine(b.Map(b.x0, y), b.Map(b.x1, y));
-    p.setPen(Qt::black);
-    const QString s = QString::number(std::abs(y) < 1e-9 * ys ? 0.0 : y, 'g', 4);
-    const QPointF a = b.Map(b.x0, y);
-    p.drawText(QPointF(a.x() - fm.horizontalAdvance(s) - 5, a.y() + fm.ascent() / 2 - 1), s);
-  }
-  p.setPen(QPen(Qt::black, 1.2));
-  p.setBrush(Qt::NoBrush);
-  p.drawRect(b.area);
-  if (b.y0 < 0 && b.y1 > 0) {
-    p.setPen(QPen(QColor(120, 120, 120), 1, Qt::DashLine));
-    p.drawLine(b.Map(b.x0, 0), b.Map(b.x1, 0));
-  }
-  p.setPen(Qt::black);
-  p.setFont(Font(13));
-  const QFontMetricsF lm(p.font());
-  p.drawText(QPointF(b.area.center().x() - lm.horizontalAdvance(xl) / 2,
-                     b.area.bottom() + fm.height() + lm.ascent() + 4),
-             xl);
-  p.save();
-  p.translate(b.area.left() - 52, b.area.center().y());
-  p.rotate(-90);
-  p.drawText(QPointF(-lm.horizontalAdvance(yl) / 2, 0), yl);
-  p.restore();
-  p.setFont(Font(14, true));
-  p.drawText(QPointF(b.area.left(), b.area.top() - 8), title);
-  p.restore();
-}
-
-void Curve(QPainter& p, const Box& b, const std::vector<double>& x, const std::vector<double>& y,
-           const QPen& pen) {
-  QPainterPath path;
-  for (size_t i = 0; i < x.size(); ++i) {
-    const QPointF q = b.Map(x[i], y[i]);
-    if (i == 0)
-      path.moveTo(q);
-    else
-      path.lineTo(q);
-  }
-  p.save();
-  p.setClipRect(b.area);
-  p.setPen(pen);
-  p.setBrush(Qt::NoBrush);
-  p.drawPath(path);
-  p.restore();
-}
-
-void ShadePhases(QPainter& p, const Box& b, const std::vector<aero::Phase>& phases) {
+void ShadePhases(QPainter& p, const Frame& b, const std::vector<aero::Phase>& phases) {
   const QColor colors[] = {QColor(255, 225, 200, 120), QColor(235, 235, 235, 120),
                            QColor(200, 225, 255, 120), QColor(245, 245, 245, 60)};
   p.save();
@@ -128,43 +50,6 @@ void ShadePhases(QPainter& p, const Box& b, const std::vector<aero::Phase>& phas
     p.drawText(QPointF(a.x() + 3, a.y() + 13), QString::fromStdString(phases[k].name));
   }
   p.restore();
-}
-
-std::vector<std::filesystem::path> Render(const std::filesystem::path& stem, int w, int h,
-                                          const std::function<void(QPainter&)>& draw) {
-  EnsureApp();
-  if (!stem.parent_path().empty()) std::filesystem::create_directories(stem.parent_path());
-  const std::filesystem::path png = stem.string() + ".png", svg = stem.string() + ".svg";
-  {
-    QImage image(w, h, QImage::Format_ARGB32_Premultiplied);
-    image.fill(Qt::white);
-    QPainter p(&image);
-    p.setRenderHint(QPainter::Antialiasing, true);
-    draw(p);
-    p.end();
-    if (!image.save(QString::fromStdString(png.string()), "PNG"))
-      throw MakeError(png.string(), ": could not write the PNG");
-  }
-  {
-    QSvgGenerator gen;
-    gen.setFileName(QString::fromStdString(svg.string()));
-    gen.setSize(QSize(w, h));
-    gen.setViewBox(QRect(0, 0, w, h));
-    QPainter p;
-    if (!p.begin(&gen)) throw MakeError(svg.string(), ": could not write the SVG");
-    p.fillRect(QRectF(0, 0, w, h), Qt::white);
-    draw(p);
-    p.end();
-  }
-  return {png, svg};
-}
-
-void Range(const std::vector<double>& a, double* lo, double* hi) {
-  for (double v : a)
-    if (std::isfinite(v)) {
-      *lo = std::min(*lo, v);
-      *hi = std::max(*hi, v);
-    }
 }
 
 std::vector<double> Column(const std::vector<aero::ForceSample>& s,
@@ -187,27 +72,27 @@ std::vector<std::filesystem::path> PlotAeroForces(const aero::AeroResult& r,
                     [](const aero::ForceSample& s) { return s.drag_uN; }};
   const char* names[4] = {"(a) vertical force", "(b) horizontal force (forward +)",
                           "(c) lift (to v at r2)", "(d) drag (against v at r2)"};
-  return Render(stem, o.width, o.height, [&](QPainter& p) {
+  return RenderPngAndSvg(stem, o.width, o.height, [&](QPainter& p) {
     const double pw = (o.width - 190) / 2.0, ph = (o.height - 170) / 2.0;
     for (int k = 0; k < 4; ++k) {
-      Box b;
+      Frame b;
       b.area = QRectF(85 + (k % 2) * (pw + 70), 45 + (k / 2) * (ph + 80), pw, ph);
       const std::vector<double> y = Column(r.history.wings[0], fns[k]);
       double lo = 0, hi = 0;
-      Range(y, &lo, &hi);
+      ExtendRange(y, &lo, &hi);
       std::vector<double> yc, xc;
       if (cmp) {
         yc = Column(cmp->history.wings[0], fns[k]);
         xc = cmp->history.t_over_T;
-        Range(yc, &lo, &hi);
+        ExtendRange(yc, &lo, &hi);
       }
       const double pad = 0.08 * std::max(1e-9, hi - lo);
       b.y0 = lo - pad;
       b.y1 = hi + pad;
       ShadePhases(p, b, r.phases);
-      Axes(p, b, "t/T", QString::fromUtf8("µN (right wing)"), names[k]);
-      Curve(p, b, r.history.t_over_T, y, QPen(QColor(200, 30, 30), 2));
-      if (cmp) Curve(p, b, xc, yc, QPen(QColor(30, 60, 200), 1.6, Qt::DashLine));
+      DrawAxes(p, b, "t/T", QString::fromUtf8("µN (right wing)"), names[k], kAxes);
+      DrawCurve(p, b, r.history.t_over_T, y, QPen(QColor(200, 30, 30), 2));
+      if (cmp) DrawCurve(p, b, xc, yc, QPen(QColor(30, 60, 200), 1.6, Qt::DashLine));
     }
     p.setFont(Font(12));
     p.setPen(Qt::black);
@@ -220,21 +105,22 @@ std::vector<std::filesystem::path> PlotAeroForces(const aero::AeroResult& r,
 std::vector<std::filesystem::path> PlotAeroPower(const aero::AeroResult& r,
                                                  const std::filesystem::path& stem,
                                                  const AeroPlotOptions& o) {
-  return Render(stem, o.width, o.height * 2 / 3, [&](QPainter& p) {
-    Box b;
+  return RenderPngAndSvg(stem, o.width, o.height * 2 / 3, [&](QPainter& p) {
+    Frame b;
     b.area = QRectF(90, 45, o.width - 130, o.height * 2 / 3 - 110);
     const std::vector<double> y =
         Column(r.history.wings[0], [](const aero::ForceSample& s) { return s.power_uW; });
     double lo = 0, hi = 0;
-    Range(y, &lo, &hi);
+    ExtendRange(y, &lo, &hi);
     const double pad = 0.08 * std::max(1e-9, hi - lo);
     b.y0 = lo - pad;
     b.y1 = hi + pad;
     ShadePhases(p, b, r.phases);
-    Axes(p, b, "t/T", QString::fromUtf8("power, µW (right wing)"),
-         QString::fromStdString("aerodynamic power (" + r.backend + "), mean of both wings " +
-                                std::to_string(r.table.P_m_uW).substr(0, 6) + " uW"));
-    Curve(p, b, r.history.t_over_T, y, QPen(QColor(200, 30, 30), 2));
+    DrawAxes(p, b, "t/T", QString::fromUtf8("power, µW (right wing)"),
+             QString::fromStdString("aerodynamic power (" + r.backend + "), mean of both wings " +
+                                    std::to_string(r.table.P_m_uW).substr(0, 6) + " uW"),
+             kAxes);
+    DrawCurve(p, b, r.history.t_over_T, y, QPen(QColor(200, 30, 30), 2));
   });
 }
 
@@ -273,8 +159,8 @@ std::vector<std::filesystem::path> PlotForceVectors(const aero::AeroCase& c,
     items.push_back(it);
   }
   const double R = c.wing_length_mm;
-  return Render(stem, o.width, o.height, [&](QPainter& p) {
-    Box b;
+  return RenderPngAndSvg(stem, o.width, o.height, [&](QPainter& p) {
+    Frame b;
     b.area = QRectF(80, 45, o.width - 120, o.height - 110);
     const double cx = 0.5 * (lo_x + hi_x), cz = 0.5 * (lo_z + hi_z);
     const double half = 0.6 * std::max(hi_x - lo_x, hi_z - lo_z) + 0.3 * R;
@@ -283,9 +169,10 @@ std::vector<std::filesystem::path> PlotForceVectors(const aero::AeroCase& c,
     b.x1 = cx + half * aspect;
     b.y0 = cz - half;
     b.y1 = cz + half;
-    Axes(p, b, "X (mm, backward)", "Z (mm, up)",
-         QString::fromStdString("right wing at r2 and its force vector (" + r.backend +
-                                "), " + std::to_string(n) + " instants"));
+    DrawAxes(p, b, "X (mm, backward)", "Z (mm, up)",
+             QString::fromStdString("right wing at r2 and its force vector (" + r.backend +
+                                    "), " + std::to_string(n) + " instants"),
+             kAxes);
     p.setClipRect(b.area);
     const double scale = 0.35 * R / fmax;  // mm per µN
     for (const Item& it : items) {

@@ -5,152 +5,21 @@
 #include <functional>
 
 #include <QColor>
-#include <QFont>
 #include <QFontMetricsF>
-#include <QGuiApplication>
-#include <QImage>
 #include <QPainter>
-#include <QPainterPath>
 #include <QPen>
 #include <QPolygonF>
 #include <QString>
-#include <QSvgGenerator>
 
+#include "app/plots/plot_support.h"
 #include "core/conventions.h"
 #include "core/error.h"
 
 namespace wingbeat::plots {
 namespace {
 
-// Fonts need a QGuiApplication. The CLI has none: create one on the offscreen platform (never a
-// window, no display needed) and keep it for the life of the process.
-void EnsureGuiApplication() {
-  if (QCoreApplication::instance()) return;
-  qputenv("QT_QPA_PLATFORM", "offscreen");
-  static int argc = 1;
-  static char name[] = "wingbeat";
-  static char* argv[] = {name, nullptr};
-  static QGuiApplication* app = new QGuiApplication(argc, argv);
-  (void)app;
-}
-
-QString Q(const std::string& s) { return QString::fromStdString(s); }
-
-// "Nice" tick positions covering [lo, hi] with about `target` intervals.
-std::vector<double> NiceTicks(double lo, double hi, int target, double* step_out) {
-  const double raw = (hi - lo) / std::max(1, target);
-  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
-  double step = mag;
-  for (double m : {1.0, 2.0, 2.5, 5.0, 10.0})
-    if (m * mag >= raw) {
-      step = m * mag;
-      break;
-    }
-  std::vector<double> ticks;
-  for (double t = std::ceil(lo / step - 1e-9) * step; t <= hi + 1e-9 * step; t += step)
-    ticks.push_back(std::abs(t) < 1e-12 * step ? 0.0 : t);
-  if (step_out) *step_out = step;
-  return ticks;
-}
-
-QString TickLabel(double v, double step) {
-  int decimals = 0;
-  while (decimals < 6 && std::abs(step * std::pow(10.0, decimals) -
-                                  std::round(step * std::pow(10.0, decimals))) > 1e-6)
-    ++decimals;
-  QString s = QString::number(v, 'f', decimals);
-  if (s.startsWith('-') && s.toDouble() == 0) s.remove(0, 1);
-  return s.replace('-', QChar(0x2212));  // a real minus sign
-}
-
-// A data rectangle mapped onto a pixel rectangle.
-struct Frame {
-  QRectF area;
-  double x0 = 0, x1 = 1, y0 = 0, y1 = 1;
-  QPointF Map(double x, double y) const {
-    return {area.left() + (x - x0) / (x1 - x0) * area.width(),
-            area.bottom() - (y - y0) / (y1 - y0) * area.height()};
-  }
-};
-
-QFont Font(int pixel_size, bool bold = false, bool italic = false) {
-  QFont f("DejaVu Sans");
-  f.setPixelSize(pixel_size);
-  f.setBold(bold);
-  f.setItalic(italic);
-  return f;
-}
-
-void DrawAxes(QPainter& p, const Frame& f, const QString& x_label, const QString& y_label,
-              const QString& title, int target_x = 10, int target_y = 7) {
-  double xs = 0, ys = 0;
-  const std::vector<double> xt = NiceTicks(f.x0, f.x1, target_x, &xs);
-  const std::vector<double> yt = NiceTicks(f.y0, f.y1, target_y, &ys);
-  p.save();
-  p.setPen(QPen(QColor(225, 225, 225), 1));
-  for (double x : xt) p.drawLine(f.Map(x, f.y0), f.Map(x, f.y1));
-  for (double y : yt) p.drawLine(f.Map(f.x0, y), f.Map(f.x1, y));
-  p.setPen(QPen(Qt::black, 1.2));
-  p.setBrush(Qt::NoBrush);
-  p.drawRect(f.area);
-  p.setFont(Font(13));
-  const QFontMetricsF fm(p.font());
-  for (double x : xt) {
-    const QPointF a = f.Map(x, f.y0);
-    p.drawLine(a, a - QPointF(0, 6));
-    const QString s = TickLabel(x, xs);
-    p.drawText(QPointF(a.x() - fm.horizontalAdvance(s) / 2, a.y() + fm.ascent() + 5), s);
-  }
-  double widest = 0;
-  for (double y : yt) {
-    const QPointF a = f.Map(f.x0, y);
-    p.drawLine(a, a + QPointF(6, 0));
-    const QString s = TickLabel(y, ys);
-    widest = std::max(widest, fm.horizontalAdvance(s));
-    p.drawText(QPointF(a.x() - fm.horizontalAdvance(s) - 6, a.y() + fm.ascent() / 2 - 1), s);
-  }
-  p.setFont(Font(15));
-  const QFontMetricsF lm(p.font());
-  p.drawText(QPointF(f.area.center().x() - lm.horizontalAdvance(x_label) / 2,
-                     f.area.bottom() + fm.height() + lm.ascent() + 10),
-             x_label);
-  p.save();
-  p.translate(f.area.left() - widest - 16 - lm.descent(), f.area.center().y());
-  p.rotate(-90);
-  p.drawText(QPointF(-lm.horizontalAdvance(y_label) / 2, 0), y_label);
-  p.restore();
-  p.setFont(Font(16, true));
-  const QFontMetricsF tm(p.font());
-  p.drawText(QPointF(f.area.center().x() - tm.horizontalAdvance(title) / 2, f.area.top() - 14),
-             title);
-  p.restore();
-}
-
-// Polyline through the finite points (NaN breaks it).
-void DrawCurve(QPainter& p, const Frame& f, const std::vector<double>& x,
-               const std::vector<double>& y, const QPen& pen) {
-  QPainterPath path;
-  bool open = false;
-  for (size_t i = 0; i < x.size(); ++i) {
-    if (!std::isfinite(x[i]) || !std::isfinite(y[i])) {
-      open = false;
-      continue;
-    }
-    const QPointF q = f.Map(x[i], y[i]);
-    if (open) {
-      path.lineTo(q);
-    } else {
-      path.moveTo(q);
-      open = true;
-    }
-  }
-  p.save();
-  p.setClipRect(f.area);
-  p.setPen(pen);
-  p.setBrush(Qt::NoBrush);
-  p.drawPath(path);
-  p.restore();
-}
+// The shared helpers (plot_support.h).
+using namespace detail;
 
 // Filled band lo..hi over x (one polygon per run of finite samples).
 void DrawBand(QPainter& p, const Frame& f, const std::vector<double>& x,
@@ -246,41 +115,11 @@ void DrawLegend(QPainter& p, const QPointF& top_right, const std::vector<LegendE
   p.restore();
 }
 
-// Draws the figure twice, onto a QImage (PNG) and a QSvgGenerator (SVG).
+// Both files of an analysis figure (the title also names the SVG).
 std::vector<std::filesystem::path> Render(const std::filesystem::path& stem,
                                           const PlotOptions& o, const QString& title,
                                           const std::function<void(QPainter&)>& draw) {
-  EnsureGuiApplication();
-  if (!stem.parent_path().empty()) std::filesystem::create_directories(stem.parent_path());
-  const std::filesystem::path png = stem.string() + ".png", svg = stem.string() + ".svg";
-  {
-    QImage image(o.width, o.height, QImage::Format_ARGB32_Premultiplied);
-    image.fill(Qt::white);
-    QPainter p(&image);
-    p.setRenderHint(QPainter::Antialiasing, true);
-    p.setRenderHint(QPainter::TextAntialiasing, true);
-    draw(p);
-    p.end();
-    if (!image.save(Q(png.string()), "PNG")) throw MakeError(png.string(), ": could not write the PNG");
-  }
-  {
-    QSvgGenerator gen;
-    gen.setFileName(Q(svg.string()));
-    gen.setSize(QSize(o.width, o.height));
-    gen.setViewBox(QRect(0, 0, o.width, o.height));
-    gen.setTitle(title);
-    gen.setDescription("wingbeat analysis plot");
-    QPainter p;
-    if (!p.begin(&gen)) throw MakeError(svg.string(), ": could not write the SVG");
-    p.setRenderHint(QPainter::Antialiasing, true);
-    p.fillRect(QRectF(0, 0, o.width, o.height), Qt::white);
-    draw(p);
-    p.end();
-    std::error_code ec;
-    if (!std::filesystem::exists(svg, ec) || std::filesystem::file_size(svg, ec) == 0)
-      throw MakeError(svg.string(), ": could not write the SVG");
-  }
-  return {png, svg};
+  return RenderPngAndSvg(stem, o.width, o.height, draw, title, "wingbeat analysis plot");
 }
 
 std::vector<double> CurveX(int n) {
@@ -326,8 +165,8 @@ void RangeOf(const AngleSeries& a, double* lo, double* hi) {
   for (size_t k = 0; k < a.curve_mean.size(); ++k) {
     const double m = a.curve_mean[k], s = std::isfinite(a.curve_std[k]) ? a.curve_std[k] : 0;
     if (!std::isfinite(m)) continue;
-    *lo = std::min(*lo, m - s);
-    *hi = std::max(*hi, m + s);
+    ExtendRange(m - s, lo, hi);
+    ExtendRange(m + s, lo, hi);
   }
 }
 
@@ -350,8 +189,7 @@ std::vector<std::filesystem::path> PlotAngles(const AnalysisResult& r, Side side
   double lo = 1e300, hi = -1e300;
   for (const AngleSeries* a : {&w.phi, &w.psi, &w.theta}) RangeOf(*a, &lo, &hi);
   if (!(hi > lo)) throw MakeError("plots: the ", SideName(side), " wing's curves are empty");
-  double step = 0;
-  NiceTicks(lo, hi, 7, &step);
+  const double step = NiceStep(hi - lo, 7);
   lo = std::floor(lo / step) * step - 0.5 * step;
   hi = std::ceil(hi / step) * step + 1.2 * step;  // room for the sweep labels
   const QString title = QString("Euler angles, %1 (mean ± s.d., n = %2 wingbeats, β = %3°)")
@@ -402,8 +240,7 @@ std::vector<std::filesystem::path> PlotBending(const AnalysisResult& r, Side sid
   lo = std::min(lo, 0.0);
   hi = std::max(hi, 0.0);
   if (hi - lo < 1e-3) hi = lo + 1e-3;
-  double step = 0;
-  NiceTicks(lo, hi, 6, &step);
+  const double step = NiceStep(hi - lo, 6);
   lo = std::floor(lo / step) * step - 0.25 * step;
   hi = std::ceil(hi / step) * step + 1.0 * step;
   const QString title = QString("Spanwise bending, %1 (mean ± s.d., n = %2 wingbeats)")
@@ -549,7 +386,8 @@ std::vector<std::filesystem::path> PlotStrokeDiagram(const AnalysisResult& r, Si
     f.x1 = x1;
     f.y0 = z0;
     f.y1 = z1;
-    DrawAxes(p, f, "X / R   (X backward: anterior to the left)", "Z / R   (up)", title, 8, 6);
+    DrawAxes(p, f, "X / R   (X backward: anterior to the left)", "Z / R   (up)", title,
+             AxesStyle{.x_intervals = 8, .y_intervals = 6});
     p.save();
     p.setClipRect(f.area);
     // Body silhouette.

@@ -1,12 +1,14 @@
 // QtTest suite of the GUI's logic (app/gui: Session, FitWorker, overlay, calibration view),
-// headless on the offscreen platform. The recording is sample_frames/ through a manifest in a
-// scratch folder that uses the renderer's true cameras (truth/cameras_true.json), so the
-// overlay can be checked against the ground truth and nothing is written into sample_frames/.
+// headless on the offscreen platform. The recording is sample_frames/ through manifests in a
+// scratch folder (nothing is written into sample_frames/): one with the renderer's true
+// cameras (truth/cameras_true.json), one with sample_frames' own bundle-adjusted
+// calibration.json, whose world is the target's, not the truth's.
 
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 
 #include <QPainter>
 #include <QSignalSpy>
@@ -18,6 +20,7 @@
 #include "app/gui/fit_worker.h"
 #include "app/gui/overlay.h"
 #include "app/gui/session.h"
+#include "calib/rig_alignment.h"
 #include "core/json_io.h"
 #include "core/truth_io.h"
 
@@ -47,6 +50,16 @@ fs::path WriteTrueCameraManifest(const fs::path& dir) {
   return p;
 }
 
+// sample_frames/recording.json with absolute paths, as it is (its own calibration.json).
+fs::path WriteCalibratedManifest(const fs::path& dir) {
+  const fs::path p = WriteTrueCameraManifest(dir);
+  nlohmann::json m = ReadJsonFile(p);
+  m["calibration"] = (kSample / "calibration.json").string();
+  const fs::path q = dir / "recording_calibrated.json";
+  std::ofstream(q) << m.dump(1);
+  return q;
+}
+
 double Dist(const cv::Point2f& a, const Eigen::Vector2d& b) { return std::hypot(a.x - b.x(), a.y - b.y()); }
 
 }  // namespace
@@ -56,12 +69,157 @@ class GuiTest : public QObject {
 
  private:
   QTemporaryDir dir_;
-  fs::path manifest_;
+  fs::path manifest_, calibrated_;
+
+  // Fits [first, end) from the truth's pose of `first` in a worker, merging the frames into
+  // the session as they come (what MainWindow does); `on_frames` runs in this thread.
+  struct Delivery {
+    bool worker_running;
+    size_t series_frames;
+  };
+  std::vector<Delivery> FitWhileMerging(Session& s, FitWorker& w, const std::function<void()>& on_frames = {}) {
+    std::vector<Delivery> deliveries;
+    QEventLoop loop;
+    connect(&w, &FitWorker::FramesFitted, &loop, [&] {
+      const KinematicSeries part = w.TakeFitted();
+      if (part.frames.empty()) return;
+      const bool running = w.isRunning();
+      s.MergeFits(part);
+      deliveries.push_back({running, s.series().frames.size()});
+      if (on_frames) on_frames();
+    });
+    connect(&w, &QThread::finished, &loop, &QEventLoop::quit, Qt::QueuedConnection);
+    w.start();
+    QTimer::singleShot(120000, &loop, &QEventLoop::quit);
+    loop.exec();
+    w.wait();
+    QCoreApplication::processEvents();  // deliveries queued before finished
+    return deliveries;
+  }
+
+  FitRequest RequestFrom(const Session& s, const fs::path& manifest, int first, int end) {
+    FitRequest r;
+    r.manifest = manifest;
+    r.rig = s.rig();
+    r.morphology = s.morphology();
+    r.initial = s.KinematicsAt(first);
+    r.beta_ref = s.series().beta_ref;
+    r.first = first;
+    r.end = end;
+    return r;
+  }
 
  private slots:
   void initTestCase() {
     QVERIFY(dir_.isValid());
     manifest_ = WriteTrueCameraManifest(dir_.path().toStdString());
+    calibrated_ = WriteCalibratedManifest(dir_.path().toStdString());
+  }
+
+  // With the bundle-adjusted calibration, "Guess from truth" carries the truth through the
+  // true cameras into the calibration's world (CalibrationFromTruth, as `wingbeat fit
+  // --guess-from-truth`): the truth's body points then project, through the calibration, onto
+  // the pixels the renderer put them at (true cameras), and the model covers the silhouette.
+  void GuessFromTruthWithBundleAdjustedCalibration() {
+    Session s;
+    QString error;
+    QVERIFY2(s.Open(calibrated_, &error), qPrintable(error));
+    QVERIFY2(s.truth() != nullptr, qPrintable(s.TruthNote()));
+    QVERIFY(s.TruthAlignment().has_value());
+    const RigAlignment& a = *s.TruthAlignment();
+    const double angle_deg = RadToDeg(Eigen::AngleAxisd(a.to_from_from.rotation).angle());
+    qInfo("truth -> calibration world: %.2f deg, %.3f mm, rms %.3f um over %d points", angle_deg,
+          a.to_from_from.translation.norm(), 1000 * a.rms_mm, a.points);
+    QVERIFY2(a.rms_mm < 0.002, qPrintable(QString("rms %1 mm").arg(a.rms_mm)));  // < 2 µm
+    // The same transform the CLI computes.
+    const KinematicSeries raw = LoadSyntheticTruth(kSample / "truth" / "truth.json");
+    const CameraRig true_rig = CameraRig::Load(kSample / "truth" / "cameras_true.json");
+    const RigAlignment cli = CalibrationFromTruth(raw, s.morphology().body, true_rig, s.rig());
+    QVERIFY((cli.to_from_from.translation - a.to_from_from.translation).norm() < 1e-12);
+    const int k = 20;
+    s.SetCurrentFrame(k);
+    QVERIFY(s.GuessFromTruth(k));
+    const FrameKinematics* t = nullptr;
+    for (const auto& f : raw.frames)
+      if (f.frame == k) t = &f;
+    QVERIFY(t);
+    const BodyMorphology& body = s.morphology().body;
+    double worst_px = 0;
+    for (const Eigen::Vector3d& x_b : {body.head_b, body.abdomen_tip_b, body.right_hinge_b, body.left_hinge_b})
+      for (int c = 0; c < 3; ++c) {
+        const Eigen::Vector2d rendered = true_rig.cameras[c].Project(t->world_from_body * x_b);
+        const Eigen::Vector2d shown = s.rig().cameras[c].Project(s.KinematicsAt(k).world_from_body * x_b);
+        worst_px = std::max(worst_px, (rendered - shown).norm());
+      }
+    qInfo("truth body points: calibration vs true-camera projection, worst %.3f px", worst_px);
+    QVERIFY2(worst_px < 0.5, qPrintable(QString("%1 px").arg(worst_px)));
+    const std::vector<double> iou = s.Overlaps();
+    for (double v : iou) QVERIFY2(v > 0.6, qPrintable(QString("IoU %1").arg(v)));
+    // The truth's pose taken as it is (no alignment) lands off the insect in these views.
+    FrameKinematics unaligned = s.KinematicsAt(k);
+    unaligned.world_from_body = t->world_from_body;
+    s.SetKinematics(unaligned);
+    double best_unaligned = 0;
+    for (double v : s.Overlaps()) best_unaligned = std::max(best_unaligned, v);
+    qInfo("IoU aligned %.2f %.2f %.2f, unaligned at most %.2f", iou[0], iou[1], iou[2], best_unaligned);
+    QVERIFY2(best_unaligned < 0.3, qPrintable(QString("unaligned IoU %1").arg(best_unaligned)));
+  }
+
+  // The true cameras' manifest: the truth's world is the calibration's (identity alignment).
+  void TruthAlignmentIdentityWithTrueCameras() {
+    Session s;
+    QString error;
+    QVERIFY(s.Open(manifest_, &error));
+    QVERIFY(s.TruthAlignment().has_value());
+    const Rigid3d& t = s.TruthAlignment()->to_from_from;
+    QVERIFY2(t.translation.norm() < 1e-6 && Eigen::AngleAxisd(t.rotation).angle() < 1e-6,
+             qPrintable(QString("%1 mm").arg(t.translation.norm())));
+  }
+
+  // A forward fit's frames reach the session's series while the worker still runs (the views
+  // and timeline redraw on SeriesChanged), in order, and equal the final result.
+  void FramesArriveDuringTheFit() {
+    Session s;
+    QString error;
+    QVERIFY(s.Open(calibrated_, &error));
+    QVERIFY(s.GuessFromTruth(50));
+    const size_t before = s.series().frames.size();  // frame 50's guess
+    FitWorker w(RequestFrom(s, calibrated_, 50, 54));
+    QSignalSpy series_changed(&s, &Session::SeriesChanged);
+    const auto deliveries = FitWhileMerging(s, w);
+    QVERIFY2(w.error().isEmpty(), qPrintable(w.error()));
+    QCOMPARE(w.result().frames.size(), size_t(4));
+    int during = 0;
+    for (size_t i = 0; i < deliveries.size(); ++i) {
+      during += deliveries[i].worker_running ? 1 : 0;
+      if (i > 0) QVERIFY(deliveries[i].series_frames > deliveries[i - 1].series_frames);
+    }
+    qInfo("%zu deliveries, %d while the worker ran", deliveries.size(), during);
+    // The checkpoint trails the fit by one frame: frames 50..52 arrive while it runs.
+    QVERIFY2(during >= 2, qPrintable(QString("%1 deliveries during the fit").arg(during)));
+    QVERIFY(series_changed.count() >= during);
+    QCOMPARE(s.series().frames.size(), before + 3);  // 51, 52, 53 new; 50 replaced
+    for (const FrameKinematics& f : w.result().frames) {
+      QVERIFY(s.HasFit(f.frame));
+      QVERIFY(std::abs(s.KinematicsAt(f.frame).wings[0].phi - f.wings[0].phi) < 1e-9);
+    }
+  }
+
+  // Cancel from the GUI thread at the first frames shown: the fit stops at the next frame and
+  // the frames fitted so far stay in the session.
+  void CancelAfterFramesShown() {
+    Session s;
+    QString error;
+    QVERIFY(s.Open(calibrated_, &error));
+    QVERIFY(s.GuessFromTruth(60));
+    FitWorker w(RequestFrom(s, calibrated_, 60, 160));
+    FitWhileMerging(s, w, [&w] { w.Cancel(); });
+    QVERIFY(w.Cancelled());
+    QVERIFY2(w.error().isEmpty(), qPrintable(w.error()));
+    const size_t n = w.result().frames.size();
+    QVERIFY2(n >= 2 && n <= 4, qPrintable(QString("%1 frames after cancel").arg(n)));
+    for (const FrameKinematics& f : w.result().frames) QVERIFY(s.HasFit(f.frame));
+    QVERIFY(!s.HasFit(60 + static_cast<int>(n)));
   }
 
   void OpensSampleAndStepsFrames() {
