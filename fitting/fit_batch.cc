@@ -235,6 +235,7 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
     f.frame = k;
     f.time_s = k / fps;
     best.parameters.ToFrame(beta, up, &f, psi_ref);
+    SetStandardDeviations(best, beta, up, &f);
     f.flag = best.flag;
     f.valid = best.flag.empty();
     for (auto& w : f.wings) w.valid = f.valid;

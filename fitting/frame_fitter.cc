@@ -187,6 +187,33 @@ double DistanceToSegment(const cv::Point2f& a, const cv::Point2f& b, const Eigen
   return (pa + t * d - x).norm();
 }
 
+// The wing blocks' covariance (see FrameFitResult). EigenQuaternionManifold's tangent δ turns
+// q by exp(δ) on the left, a world-frame rotation by 2|δ|: Σ_ω = 4 Σ_δ.
+void WingCovariance(ceres::Problem* problem, const ceres::Solver::Summary& summary,
+                    int residuals, FrameFitResult* result) {
+  ModelParameters& p = result->parameters;
+  if (residuals <= 8) return;
+  ceres::Covariance::Options options;
+  options.algorithm_type = ceres::DENSE_SVD;
+  ceres::Covariance covariance(options);
+  std::vector<std::pair<const double*, const double*>> blocks;
+  for (int w = 0; w < 2; ++w) {
+    blocks.emplace_back(p.wing_rotation[w].data(), p.wing_rotation[w].data());
+    blocks.emplace_back(&p.wing_bend[w], &p.wing_bend[w]);
+  }
+  if (!covariance.Compute(blocks, problem)) return;
+  const double s2 = 2 * summary.final_cost / (residuals - 8);
+  for (int w = 0; w < 2; ++w) {
+    double c[9], b = NAN;
+    if (!covariance.GetCovarianceBlockInTangentSpace(p.wing_rotation[w].data(),
+                                                     p.wing_rotation[w].data(), c) ||
+        !covariance.GetCovarianceBlock(&p.wing_bend[w], &p.wing_bend[w], &b))
+      continue;
+    result->wing_rotation_covariance[w] = 4 * s2 * Eigen::Map<Eigen::Matrix3d>(c);
+    result->bend_variance[w] = s2 * b;
+  }
+}
+
 }  // namespace
 
 FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
@@ -381,6 +408,7 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
     result.converged = summary.termination_type == ceres::CONVERGENCE;
     result.residuals += residuals;
     if (summary.termination_type == ceres::FAILURE) break;
+    if (pass == options_.outer_passes - 1) WingCovariance(&problem, summary, residuals, &result);
   }
 
   double mean_overlap = 0;
@@ -390,6 +418,36 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
   }
   if (mean_overlap < options_.min_overlap) result.flag = "low_overlap";
   return result;
+}
+
+void SetStandardDeviations(const FrameFitResult& fit, double beta, const Eigen::Vector3d& up,
+                           FrameKinematics* frame) {
+  const double h = 1e-6;  // rad
+  FrameKinematics base;
+  fit.parameters.ToFrame(beta, up, &base);
+  for (int w = 0; w < 2; ++w) {
+    WingFrame& out = frame->wings[w];
+    const double var_d = fit.bend_variance[w];
+    out.sd_d_max_mm = std::isfinite(var_d) && var_d >= 0 ? std::sqrt(var_d) : NAN;
+    const Eigen::Matrix3d& cov = fit.wing_rotation_covariance[w];
+    if (!cov.allFinite()) continue;
+    Eigen::Matrix3d jac;  // ∂(φ, θ, ψ) / ∂ω
+    for (int i = 0; i < 3; ++i) {
+      ModelParameters q = fit.parameters;
+      const Eigen::Quaterniond turned =
+          Eigen::AngleAxisd(h, Eigen::Vector3d::Unit(i)) * Eigen::Quaterniond(q.WorldFromWing(w));
+      q.wing_rotation[w] = {turned.x(), turned.y(), turned.z(), turned.w()};
+      FrameKinematics f;
+      q.ToFrame(beta, up, &f);
+      jac(0, i) = (f.wings[w].phi - base.wings[w].phi) / h;
+      jac(1, i) = (f.wings[w].theta - base.wings[w].theta) / h;
+      jac(2, i) = (UnwrapNear(f.wings[w].psi, base.wings[w].psi) - base.wings[w].psi) / h;
+    }
+    const Eigen::Matrix3d angles = jac * cov * jac.transpose();
+    out.sd_phi = std::sqrt(std::max(angles(0, 0), 0.0));
+    out.sd_theta = std::sqrt(std::max(angles(1, 1), 0.0));
+    out.sd_psi = std::sqrt(std::max(angles(2, 2), 0.0));
+  }
 }
 
 }  // namespace wingbeat::fitting

@@ -74,7 +74,19 @@ struct FrameFitResult {
   bool converged = false;
   std::vector<double> overlap;  // IoU model vs wing mask, per view
   std::string flag;             // empty when the frame is good
+  // Ceres covariance of the wing parameters at the solution, scaled by the residual variance
+  // s² = 2 cost / (residuals − 8): each wing's rotation as a world-frame rotation vector (rad²)
+  // and its bending d_m (mm²). NaN when the Jacobian is rank-deficient (a wing nobody sees).
+  std::array<Eigen::Matrix3d, 2> wing_rotation_covariance{
+      Eigen::Matrix3d::Constant(NAN), Eigen::Matrix3d::Constant(NAN)};
+  std::array<double, 2> bend_variance{NAN, NAN};
 };
+
+// One-σ uncertainties of the stored angles (φ, θ, ψ relative to `beta`) and d_m from a fit's
+// covariance, by first-order propagation through the angle conversion (numeric Jacobian):
+// Σ_angles = J Σ_ω Jᵀ. Leaves NaN where the covariance is unknown.
+void SetStandardDeviations(const FrameFitResult& fit, double beta, const Eigen::Vector3d& up,
+                           FrameKinematics* frame);
 
 class FrameFitter {
  public:

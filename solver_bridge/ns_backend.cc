@@ -207,9 +207,9 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
   hi.array() += o.margin;
   // y symmetric about the midplane (a mirror-symmetric grid for mirror-symmetric kinematics);
   // every near-field width a multiple of h. An odd number of cells across y puts cell centres
-  // (u, w, p) on y = 0 and no v-face there: where the wings overlap at the clap, the immersed
-  // boundary gives a tied point to one plate, and a v-row on the midplane would impose that
-  // plate's sideways velocity (breaking the flow's symmetry); u, w rows impose equal values.
+  // (u, w, p) on y = 0 and no v-face there (the immersed boundary splits a point tied between
+  // the overlapping wings at the clap half and half, so a midplane v-row would be symmetric
+  // too; the odd count keeps the midplane points out of the v-rows altogether).
   const double ymax = std::max(-lo.y(), hi.y());
   lo.y() = -ymax;
   hi.y() = ymax;
@@ -273,6 +273,7 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
 
   // March to t_end; check every step's forces.
   double max_cfl = 0, min_dt = 1e300, max_dt = 0;
+  std::vector<double> cycle_ke, cycle_p;
   const std::string n_cyc = std::to_string(std::max(1, full_cycles));
   while (solver.time() < t_end - 1e-9 * Tstar) {
     const int k = solver.step() + 1;
@@ -293,6 +294,10 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
                       solver.dt(), " c/U, h = ", o.h, " c): ", e.what());
     }
     const double u = solver.time() / Tstar;
+    if (int(std::floor(u + 1e-9)) > int(cycle_ke.size()) && int(cycle_ke.size()) < full_cycles) {
+      cycle_ke.push_back(solver.KineticEnergy());
+      cycle_p.push_back(solver.PressureSpread());
+    }
     const int cyc = std::clamp(int(std::floor(u)) + 1, 1, std::max(1, full_cycles));
     progress.Report(std::min(1000L, long(1000 * solver.time() / t_end)), 1000,
                     "ns cycle " + std::to_string(cyc) + "/" + n_cyc);
@@ -390,6 +395,11 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
     }
     cycle_mean.push_back(m);
     info.cycle_vertical_uN.push_back(m.z());
+    double body_z = 0;
+    for (size_t b = 2; b < nbodies; ++b)
+      for (int i = 0; i < samples; ++i)
+        body_z += Fu * (S * at(b, Tstar * (k + double(i) / samples)).total).z() / samples;
+    info.cycle_body_vertical_uN.push_back(body_z);
   }
   if (full_cycles >= 2) {
     const Eigen::Vector3d &a = cycle_mean[size_t(full_cycles - 1)],
@@ -412,6 +422,8 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
   Summarise(c, &r);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
+  info.cycle_end_kinetic_energy = cycle_ke;
+  info.cycle_end_pressure_spread = cycle_p;
   info.grid = grid.Describe();
   info.cells = grid.CellCount();
   info.steps = solver.step();

@@ -57,6 +57,9 @@ struct NsRunInfo {
   double force_unit_uN = 0, power_unit_uW = 0;  // ρU²c̄², ρU³c̄² in µN, µW
   std::vector<double> cycle_vertical_uN;        // mean vertical force of the wings per cycle
   double vertical_change = 0;  // |last − previous| / |last| of those (0 with one cycle)
+  // Periodicity diagnostics at the end of each full cycle: the domain's kinetic energy
+  // (ρU²c̄³ units) and half the pressure range (ρU²); the body's mean vertical force per cycle.
+  std::vector<double> cycle_end_kinetic_energy, cycle_end_pressure_spread, cycle_body_vertical_uN;
   double max_cfl = 0;
 };
 

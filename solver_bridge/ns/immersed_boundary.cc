@@ -191,23 +191,64 @@ void ImmersedBoundary::Classify(const Grid& grid,
           }
     }
   }
-  // Several bodies: keep one row per point (an inside mark wins over a forcing mark; between
-  // two inside marks, e.g. two plates closer than a cell, the body the point is deeper in).
+  // Several bodies: one row per point. An inside mark wins over forcing marks, and a closed
+  // body's inside mark over a plate's (a wing root reaching into the thorax moves with the
+  // thorax: no fluid there, and the union's imposed velocity stays closer to divergence-free).
+  // A point inside two plates (closer than a cell, the clap) or two closed bodies is shared
+  // by the two deepest, with
+  // depth weights (phi_a, phi_b < 0)
+  //   w_a = phi_a / (phi_a + phi_b),  w_b = 1 - w_a,   u = w_a u_b,a + w_b u_b,b,
+  // so a point deep in one body and at the surface of the other belongs to the first, and a
+  // tie (a point on the midplane of mirror-symmetric wings) is split half and half: its
+  // imposed velocity and its forcing are mirror-symmetric. (Keeping the deeper body's row
+  // and giving ties to the first body biased the per-wing split at the clap to one wing.)
+  // Forcing marks of two bodies: the nearer body's row; a tie is split half and half with the
+  // averaged row.
   if (bodies.size() > 1) {
     for (int c = 0; c < 3; ++c) {
       auto& v = points_[c];
-      std::stable_sort(v.begin(), v.end(), [](const IbPoint& x, const IbPoint& y) {
+      auto plate = [&bodies](const IbPoint& x) { return bodies[size_t(x.body)]->IsPlate(); };
+      std::stable_sort(v.begin(), v.end(), [&plate](const IbPoint& x, const IbPoint& y) {
         if (x.k != y.k) return x.k < y.k;
         if (x.j != y.j) return x.j < y.j;
         if (x.i != y.i) return x.i < y.i;
         if (x.inside != y.inside) return x.inside > y.inside;
+        if (x.inside && plate(x) != plate(y)) return plate(y);  // closed bodies first
         return x.phi < y.phi;
       });
-      v.erase(std::unique(v.begin(), v.end(),
-                          [](const IbPoint& x, const IbPoint& y) {
-                            return x.i == y.i && x.j == y.j && x.k == y.k;
-                          }),
-              v.end());
+      size_t out = 0;
+      for (size_t s0 = 0; s0 < v.size();) {
+        size_t s1 = s0 + 1;
+        while (s1 < v.size() && v[s1].i == v[s0].i && v[s1].j == v[s0].j && v[s1].k == v[s0].k)
+          ++s1;
+        IbPoint q = v[s0];  // inside before forcing, deepest / nearest first
+        if (s1 - s0 > 1 && v[s0 + 1].inside == q.inside &&
+            v[s0 + 1].body != q.body && plate(v[s0 + 1]) == plate(q)) {
+          const IbPoint& r = v[s0 + 1];
+          const double scale = std::max({std::abs(q.phi), std::abs(r.phi), 1e-300});
+          if (q.inside) {
+            const double wq = q.phi / (q.phi + r.phi);  // both < 0
+            q.value = wq * q.value + (1 - wq) * r.value;
+            q.body2 = r.body, q.w2 = 1 - wq, q.ub2 = r.ub;
+          } else if (std::abs(q.phi - r.phi) <= 1e-9 * scale) {
+            // Average the two interpolation rows: u - sum_m c_m u_m = value.
+            double coef[6] = {0};
+            for (int t = 0; t < q.n; ++t) coef[q.dir[t]] += 0.5 * q.coef[t];
+            for (int t = 0; t < r.n; ++t) coef[r.dir[t]] += 0.5 * r.coef[t];
+            q.n = 0;
+            for (int m = 0; m < 6; ++m)
+              if (coef[m] != 0) {
+                q.dir[q.n] = static_cast<signed char>(m);
+                q.coef[q.n++] = coef[m];
+              }
+            q.value = 0.5 * (q.value + r.value);
+            q.body2 = r.body, q.w2 = 0.5, q.ub2 = r.ub;
+          }
+        }
+        v[out++] = q;
+        s0 = s1;
+      }
+      v.resize(out);
     }
   }
 }

@@ -84,6 +84,9 @@ class Body {
   virtual Eigen::Vector3d Momentum() const { return shape_->Volume() * state_.velocity; }
   // Called before each classification with the largest cell width around the body.
   virtual void SetGridScale(double) {}
+  // Thin plate (PlateBody): solid only by its clamped immersed thickness, so where it reaches
+  // into a closed body the closed body's velocity is imposed (ImmersedBoundary::Classify).
+  virtual bool IsPlate() const { return false; }
 
  protected:
   explicit Body(std::string name) : name_(std::move(name)) {}
@@ -108,6 +111,12 @@ struct IbPoint {
   double value = 0;  // right-hand side u_b (inside) or the interpolated boundary value
   double ub = 0;     // body velocity component c at the point (for the forcing power)
   double phi = 0;    // level set of its body at the point
+  // A point shared by two bodies (inside both, e.g. two wings overlapping at the clap, or a
+  // forcing point at equal distance from both): the fraction w2 of its forcing belongs to
+  // body2 (velocity ub2 there), 1 - w2 to `body`; body2 = -1 when not shared.
+  int body2 = -1;
+  double w2 = 0;
+  double ub2 = 0;
 };
 
 class ImmersedBoundary {

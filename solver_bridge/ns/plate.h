@@ -25,8 +25,10 @@
 // nearest to x. Distance queries use a uniform bin grid of width r_c = T_eff/2 + 3 h (at least
 // 1/64 of the mesh extent) over the
 // mesh, so a query costs O(triangles near x). Two plates closer than a cell (clap) overlap
-// in the level-set union: a point inside either is solid (and belongs to the plate it is
-// deeper in); the solver does not fail. The bins are rebuilt whenever the mesh moves.
+// in the level-set union: a point inside either is solid and is shared by the two plates with
+// depth weights (a tie, on the midplane of mirror-symmetric wings, half each: the per-plate
+// forces of mirror-image plates mirror each other); the solver does not fail. Where a plate
+// reaches into a closed body (wing root in the thorax) the closed body's velocity is imposed. The bins are rebuilt whenever the mesh moves.
 // Forces: total from the momentum balance of the direct forcing (as for closed bodies);
 // pressure from probes on both sides of the mid-surface (markers on the two faces at
 // +-T_eff/2, normals +-n), i.e. the pressure jump integrated over the plate; viscous = total -
@@ -78,6 +80,7 @@ class PlateBody : public Body {
   void Bounds(Eigen::Vector3d* lo, Eigen::Vector3d* hi) const override;
   Eigen::Vector3d Momentum() const override;
   void SetGridScale(double h) override;
+  bool IsPlate() const override { return true; }
 
   const PlateMesh& mesh() const { return mesh_; }
   double EffectiveThickness() const { return t_eff_; }

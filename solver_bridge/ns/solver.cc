@@ -2,6 +2,7 @@
 #include "solver_bridge/ns/solver.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -23,6 +24,7 @@ Solver::Solver(const Grid& grid, SolverOptions options)
     }
     NS_CHECK(DMCreateLocalVector(da, &ul_[c]));
     NS_CHECK(VecSet(ul_[c], 0));
+    NS_CHECK(DMCreateLocalVector(da, &maskl_[c]));
   }
   for (Vec* v : {&p_, &phi_, &div_}) {
     NS_CHECK(DMCreateGlobalVector(da, v));
@@ -46,7 +48,8 @@ Solver::Solver(const Grid& grid, SolverOptions options)
 
 Solver::~Solver() {
   for (int c = 0; c < 3; ++c)
-    for (Vec* v : {&u_[c], &ul_[c], &nold_[c], &nnew_[c], &rhs_[c], &bnd_[c]}) VecDestroy(v);
+    for (Vec* v : {&u_[c], &ul_[c], &nold_[c], &nnew_[c], &rhs_[c], &bnd_[c], &maskl_[c]})
+      VecDestroy(v);
   for (Vec* v : {&p_, &pl_, &phi_, &phil_, &div_}) VecDestroy(v);
 }
 
@@ -149,6 +152,78 @@ void Solver::SetBoundaryFaces(double dt) {
   }
 }
 
+// Pressure in the "dead" cells of the solids: cells all six of whose faces are
+// immersed-boundary rows. No fluid row and no projection uses their p, but the incremental
+// update p += phi kept accumulating there (the predictor's IB rows never feed G p back, and
+// a moving or deforming solid's imposed velocity is not exactly discrete-divergence-free, nor
+// is the solid union's volume constant where a wing reaches into the body), so p inside
+// solids drifted linearly in time (flapping plate: half-range 1.1, 1.8, 2.7, 3.7 after cycles
+// 1-4). The IB rows' forcing f = -(fluid residual) contains -V G p; along a grid line through
+// one body it telescopes to the fluid values, but where a line is shared by two bodies (the
+// wing root inside the thorax) the split depended on the drifting interior p, so the
+// per-body forces drifted (the wings' cycle-mean lift grew by ~15 % per cycle, the body's
+// fell by as much; their sum was periodic). Here the dead cells get, every step, a bounded
+// extension of the fluid pressure: p = 0 there, then 4 Jacobi sweeps p_i = mean of its six
+// neighbours (an approximate harmonic extension from the live cells: bounded by their
+// values, good in the first layers that shared lines cross, and with no memory of earlier
+// steps; cells deeper than 4 layers relax toward it from 0). The flow
+// changes only where a moving solid uncovers a cell: its first fluid row now sees the
+// extended pressure instead of the drifted one.
+void Solver::ExtendPressureIntoSolids() {
+  if (bodies_.empty()) return;
+  const auto lo = grid_.lo(), m = grid_.m();
+  for (int c = 0; c < 3; ++c) {
+    NS_CHECK(VecSet(rhs_[c], 0));  // scratch until the next predictor
+    {
+      VecArray a(rhs_[c]);
+      const View v = grid_.OwnedView(a.data());
+      for (const IbPoint& q : ib_.points(c)) v(q.i, q.j, q.k) = 1;
+    }
+    NS_CHECK(VecSet(maskl_[c], 0));
+    NS_CHECK(DMGlobalToLocalBegin(grid_.da(), rhs_[c], INSERT_VALUES, maskl_[c]));
+    NS_CHECK(DMGlobalToLocalEnd(grid_.da(), rhs_[c], INSERT_VALUES, maskl_[c]));
+  }
+  std::vector<std::array<PetscInt, 3>> dead;
+  {
+    VecArray m0(maskl_[0], true), m1(maskl_[1], true), m2(maskl_[2], true);
+    const View g0 = grid_.GhostView(m0.data()), g1 = grid_.GhostView(m1.data()),
+               g2 = grid_.GhostView(m2.data());
+    for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
+      for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
+        for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i)
+          if (g0(i, j, k) > 0.5 && g0(i - 1, j, k) > 0.5 && g1(i, j, k) > 0.5 &&
+              g1(i, j - 1, k) > 0.5 && g2(i, j, k) > 0.5 && g2(i, j, k - 1) > 0.5)
+            dead.push_back({i, j, k});
+  }
+  long n_local = long(dead.size()), n = 0;
+  MPI_Allreduce(&n_local, &n, 1, MPI_LONG, MPI_SUM, grid_.comm());
+  if (n == 0) return;
+  {
+    VecArray a(p_);
+    const View v = grid_.OwnedView(a.data());
+    for (const auto& d : dead) v(d[0], d[1], d[2]) = 0;
+  }
+  constexpr int kSweeps = 4;
+  std::vector<double> next(dead.size());
+  for (int sweep = 0; sweep < kSweeps; ++sweep) {
+    NS_CHECK(DMGlobalToLocalBegin(grid_.da(), p_, INSERT_VALUES, pl_));
+    NS_CHECK(DMGlobalToLocalEnd(grid_.da(), p_, INSERT_VALUES, pl_));
+    FillPressureGhosts(grid_, pl_);
+    {
+      VecArray a(pl_, true);
+      const View g = grid_.GhostView(a.data());
+      for (size_t s = 0; s < dead.size(); ++s) {
+        const PetscInt i = dead[s][0], j = dead[s][1], k = dead[s][2];
+        next[s] = (g(i - 1, j, k) + g(i + 1, j, k) + g(i, j - 1, k) + g(i, j + 1, k) +
+                   g(i, j, k - 1) + g(i, j, k + 1)) / 6;
+      }
+    }
+    VecArray a(p_);
+    const View v = grid_.OwnedView(a.data());
+    for (size_t s = 0; s < dead.size(); ++s) v(dead[s][0], dead[s][1], dead[s][2]) = next[s];
+  }
+}
+
 void Solver::Reassemble() {
   const double t0 = MPI_Wtime();
   momentum_.Assemble(dt_, opt_.re, ib_);
@@ -240,15 +315,19 @@ const StepRecord& Solver::Step() {
       double res = r.diag * au.data()[g];
       for (int t = 0; t < 6; ++t)
         if (r.in_matrix[t]) res -= r.nb[t] * au.data()[g + st[t / 2] * ((t % 2) ? 1 : -1)];
-      const double fr = -(res - rhs_ib[c][s]);
-      double* acc = &fl[size_t(kPer * q.body)];
-      acc[c] += fr;
-      Eigen::Vector3d fv = Eigen::Vector3d::Zero();
-      fv[c] = fr;
-      const Eigen::Vector3d mr =
-          (grid_.Position(c, int(q.i), int(q.j), int(q.k)) - opt_.moment_reference).cross(fv);
-      for (int d = 0; d < 3; ++d) acc[3 + d] += mr[d];
-      acc[6] -= fr * q.ub;
+      const double f_row = -(res - rhs_ib[c][s]);
+      // A point shared by two bodies: the fraction w2 of its forcing goes to body2.
+      for (int part = 0; part < (q.body2 >= 0 ? 2 : 1); ++part) {
+        const double fr = f_row * (part == 0 ? 1 - q.w2 : q.w2);
+        double* acc = &fl[size_t(kPer * (part == 0 ? q.body : q.body2))];
+        acc[c] += fr;
+        Eigen::Vector3d fv = Eigen::Vector3d::Zero();
+        fv[c] = fr;
+        const Eigen::Vector3d mr =
+            (grid_.Position(c, int(q.i), int(q.j), int(q.k)) - opt_.moment_reference).cross(fv);
+        for (int d = 0; d < 3; ++d) acc[3 + d] += mr[d];
+        acc[6] -= fr * (part == 0 ? q.ub : q.ub2);
+      }
     }
   }
   MPI_Allreduce(fl.data(), fg.data(), kPer * nb, MPI_DOUBLE, MPI_SUM, grid_.comm());
@@ -264,6 +343,7 @@ const StepRecord& Solver::Step() {
   FillPressureGhosts(grid_, phil_);
   Project(grid_, phil_, dt, u_);
   NS_CHECK(VecAXPY(p_, 1.0, phi_));
+  ExtendPressureIntoSolids();
   timings_.poisson += MPI_Wtime() - t0;
 
   t_ = t_new;
@@ -364,6 +444,34 @@ double Solver::MaxVelocity() const {
     m = std::max(m, v);
   }
   return m;
+}
+
+double Solver::KineticEnergy() const {
+  const auto lo = grid_.lo(), m = grid_.m();
+  double e = 0;
+  for (int c = 0; c < 3; ++c) {
+    VecArray a(u_[c], true);
+    const View v = grid_.OwnedView(a.data());
+    for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
+      for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
+        for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i) {
+          const PetscInt idx[3] = {i, j, k};
+          if (grid_.IsBoundaryFace(c, idx[c])) continue;
+          double V = 1;
+          for (int d = 0; d < 3; ++d) V *= grid_.CvWidth(c, d, int(idx[d]));
+          e += 0.5 * v(i, j, k) * v(i, j, k) * V;
+        }
+  }
+  double g;
+  MPI_Allreduce(&e, &g, 1, MPI_DOUBLE, MPI_SUM, grid_.comm());
+  return g;
+}
+
+double Solver::PressureSpread() const {
+  PetscReal pmax, pmin;
+  NS_CHECK(VecMax(p_, nullptr, &pmax));
+  NS_CHECK(VecMin(p_, nullptr, &pmin));
+  return 0.5 * (pmax - pmin);
 }
 
 double Solver::Cfl() const {

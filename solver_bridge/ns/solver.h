@@ -4,7 +4,9 @@
 // Fractional step per time step (second order in time for the velocity):
 //   1. outflow faces: du/dt + U_c du/dn = 0, rescaled so the net boundary flux is zero;
 //   2. predictor (momentum.h): AB2 convection + Crank-Nicolson viscous, IB rows implicit;
-//   3. projection (poisson.h): P phi = -V div u*/dt, u = u* - dt G phi, p += phi;
+//   3. projection (poisson.h): P phi = -V div u*/dt, u = u* - dt G phi, p += phi; in solid
+//      cells no fluid row uses, p is re-extended from the fluid each step (else it drifts and
+//      biases the per-body force split where two bodies share a grid line; solver.cc);
 //   4. forces (forces.h), step checks: CFL (adaptive dt or stop), NaN / divergence (stop with
 //      a message), progress and stop flag, periodic checkpoints.
 // Bodies: closed rigid shapes (AddBody, immersed_boundary.h) and thin moving plates given by a
@@ -85,6 +87,11 @@ class Solver {
   std::pair<double, double> VelocityError(
       const std::function<Eigen::Vector3d(const Eigen::Vector3d&, double)>& exact) const;
   double MaxVelocity() const;
+  // Kinetic energy of the whole domain, sum 1/2 u_c^2 V_c over the MAC control volumes
+  // (immersed solids included; a diagnostic of periodicity).
+  double KineticEnergy() const;
+  // max |p - mean p| over the domain (p is defined up to a constant).
+  double PressureSpread() const;
   double Cfl() const;
 
   // Force history: CSV (one row per step and body) and JSON.
@@ -100,6 +107,7 @@ class Solver {
   void UpdateGhosts(Vec u[3]);
   void SetBoundaryFaces(double dt);
   void Reassemble();
+  void ExtendPressureIntoSolids();
 
   const Grid& grid_;
   SolverOptions opt_;
@@ -110,6 +118,7 @@ class Solver {
 
   Vec u_[3] = {}, ul_[3] = {}, nold_[3] = {}, nnew_[3] = {}, rhs_[3] = {}, bnd_[3] = {};
   Vec p_ = nullptr, pl_ = nullptr, phi_ = nullptr, phil_ = nullptr, div_ = nullptr;
+  Vec maskl_[3] = {};  // ghosted immersed-boundary masks (ExtendPressureIntoSolids)
   double t_ = 0, dt_ = 0, dt_old_ = 0, assembled_dt_ = -1;
   int step_ = 0;
   bool have_nold_ = false, started_ = false, ib_dirty_ = true;

@@ -6,6 +6,7 @@
 // φ 0.82°, θ 0.77°, ψ 2.5°, d_m/R 0.019, body 2.7 µm, long axis 0.5°), not issue 4's targets
 // (φ, θ ≤ 1°, ψ ≤ 2°, d_m/R ≤ 0.01), which ψ and d_m/R do not reach yet.
 
+#include <cmath>
 #include <filesystem>
 
 #include <gtest/gtest.h>
@@ -41,8 +42,25 @@ void FitAndCheck(const fs::path& recording, const std::string& extra, const fs::
                    " -o " + out.string());
   ASSERT_EQ(res.exit_code, 0) << res.output;
   EXPECT_TRUE(fs::exists(out.parent_path() / "fits.csv"));
-  const fitting::FitAccuracy a = fitting::CompareWithTruth(
-      KinematicSeries::Load(out), LoadSyntheticTruth(truth_dir / "truth.json"));
+  const KinematicSeries fit = KinematicSeries::Load(out);
+  // Each valid frame carries one-σ uncertainties from the Ceres covariance: finite, positive,
+  // and small for a wing seen in three views. (They are the noise part only: the errors
+  // against the truth are a few σ, the model's own bias.)
+  int with_sd = 0, valid = 0;
+  for (const auto& f : fit.frames) {
+    if (!f.valid) continue;
+    ++valid;
+    const WingFrame& w = f.wings[0];
+    if (std::isfinite(w.sd_phi) && std::isfinite(w.sd_theta) && std::isfinite(w.sd_psi) &&
+        std::isfinite(w.sd_d_max_mm)) {
+      ++with_sd;
+      EXPECT_GT(w.sd_phi, 0);
+      EXPECT_LT(RadToDeg(w.sd_psi), 5.0) << "frame " << f.frame;
+    }
+  }
+  EXPECT_GE(with_sd, 0.9 * valid);
+  const fitting::FitAccuracy a =
+      fitting::CompareWithTruth(fit, LoadSyntheticTruth(truth_dir / "truth.json"));
   std::printf("%s\n", a.Table().c_str());
   EXPECT_GE(a.frames_compared, min_compared);  // the rest flagged
   EXPECT_LT(a.rms_phi_deg, tol.phi_deg);
