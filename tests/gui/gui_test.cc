@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 
@@ -50,11 +51,13 @@ fs::path WriteTrueCameraManifest(const fs::path& dir) {
   return p;
 }
 
-// sample_frames/recording.json with absolute paths, as it is (its own calibration.json).
-fs::path WriteCalibratedManifest(const fs::path& dir) {
+// sample_frames/recording.json with absolute paths and a bundle-adjusted calibration of its
+// target images (`wingbeat calibrate`, written here: the checkout's own calibration.json is
+// the demo's output and not tracked).
+fs::path WriteCalibratedManifest(const fs::path& dir, const fs::path& calibration) {
   const fs::path p = WriteTrueCameraManifest(dir);
   nlohmann::json m = ReadJsonFile(p);
-  m["calibration"] = (kSample / "calibration.json").string();
+  m["calibration"] = calibration.string();
   const fs::path q = dir / "recording_calibrated.json";
   std::ofstream(q) << m.dump(1);
   return q;
@@ -69,7 +72,7 @@ class GuiTest : public QObject {
 
  private:
   QTemporaryDir dir_;
-  fs::path manifest_, calibrated_;
+  fs::path manifest_, calibrated_, calibration_;
 
   // Fits [first, end) from the truth's pose of `first` in a worker, merging the frames into
   // the session as they come (what MainWindow does); `on_frames` runs in this thread.
@@ -113,7 +116,12 @@ class GuiTest : public QObject {
   void initTestCase() {
     QVERIFY(dir_.isValid());
     manifest_ = WriteTrueCameraManifest(dir_.path().toStdString());
-    calibrated_ = WriteCalibratedManifest(dir_.path().toStdString());
+    calibration_ = fs::path(dir_.path().toStdString()) / "calibration.json";
+    const std::string cmd = std::string(WINGBEAT_CLI) + " calibrate " +
+                            (kSample / "calibration" / "calibration_images.json").string() +
+                            " -o " + calibration_.string() + " > /dev/null 2>&1";
+    QCOMPARE(std::system(cmd.c_str()), 0);
+    calibrated_ = WriteCalibratedManifest(dir_.path().toStdString(), calibration_);
   }
 
   // With the bundle-adjusted calibration, "Guess from truth" carries the truth through the
@@ -464,7 +472,7 @@ class GuiTest : public QObject {
     QString error;
     const fs::path images = FindCalibrationImages(kSample / "recording.json");
     QVERIFY(!images.empty());
-    QVERIFY2(LoadCalibrationView(images, kSample / "calibration.json", 0, &d, &error), qPrintable(error));
+    QVERIFY2(LoadCalibrationView(images, calibration_, 0, &d, &error), qPrintable(error));
     QCOMPARE(d.cameras.size(), size_t(3));
     for (const auto& c : d.cameras) {
       QCOMPARE(c.status, QString("detected"));
@@ -472,7 +480,7 @@ class GuiTest : public QObject {
       // Synthetic target, calibrated to ≈ 0.02 px: the projected corners must agree.
       QVERIFY2(c.rms_px < 0.2, qPrintable(QString("%1 rms %2 px").arg(c.name).arg(c.rms_px)));
     }
-    QVERIFY(!LoadCalibrationView(images, kSample / "calibration.json", 999, &d, &error));
+    QVERIFY(!LoadCalibrationView(images, calibration_, 999, &d, &error));
     QVERIFY(error.contains("out of range"));
   }
 
