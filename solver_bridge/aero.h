@@ -166,6 +166,10 @@ struct ForceSample {
   double Horizontal() const { return -force_uN.x(); }  // forward positive
 };
 
+// Sets f's lift and drag relative to the velocity v of the r₂ point: drag = −F·v̂ (along the
+// motion, positive against it), lift = |F − (F·v̂) v̂| with the sign of its vertical component.
+void LiftDrag(const Eigen::Vector3d& v, ForceSample* f);
+
 struct TimeHistory {
   std::vector<double> t_s;       // case time of the analysed cycle
   std::vector<double> t_over_T;  // 0 … 1

@@ -337,4 +337,17 @@ ForceCoefficients ForceCoefficients::Select(const std::string& spec, double reyn
                   "' is neither auto, dickinson, low-re nor an existing JSON file");
 }
 
+void LiftDrag(const Eigen::Vector3d& v, ForceSample* f) {
+  const double vn = v.norm();
+  if (vn <= 0) {
+    f->drag_uN = 0;
+    f->lift_uN = f->force_uN.norm();
+    return;
+  }
+  const Eigen::Vector3d u = v / vn;
+  f->drag_uN = -f->force_uN.dot(u);
+  const Eigen::Vector3d perp = f->force_uN + f->drag_uN * u;
+  f->lift_uN = perp.z() < 0 ? -perp.norm() : perp.norm();
+}
+
 }  // namespace wingbeat::aero

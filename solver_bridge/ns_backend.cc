@@ -41,21 +41,6 @@ void EnsurePetsc() {
   static PetscOwner owner;
 }
 
-// Lift/drag relative to the velocity v of the r₂ point, as the QS backend: drag = −F·v̂, lift =
-// |F⊥| with the sign of its vertical component.
-void LiftDrag(const Eigen::Vector3d& v, ForceSample* f) {
-  const double vn = v.norm();
-  if (vn <= 0) {
-    f->drag_uN = 0;
-    f->lift_uN = f->force_uN.norm();
-    return;
-  }
-  const Eigen::Vector3d u = v / vn;
-  f->drag_uN = -f->force_uN.dot(u);
-  const Eigen::Vector3d perp = f->force_uN + f->drag_uN * u;
-  f->lift_uN = perp.z() < 0 ? -perp.norm() : perp.norm();
-}
-
 Side SideOf(int w) { return w == 0 ? Side::kRight : Side::kLeft; }
 const char* WingName(int w) { return w == 0 ? "right wing" : "left wing"; }
 

@@ -45,21 +45,6 @@ Eigen::Vector3d Point(const AeroCase& c, const Frame& f, double xi, double eta) 
   return WingSurfacePoint<double>(f.base, f.ax, xi, eta, c.wing_length_mm, f.dm);
 }
 
-// Lift/drag relative to the velocity v of the r₂ point: drag = −F·v̂, lift = |F⊥| with the sign
-// of its vertical component.
-void LiftDrag(const Eigen::Vector3d& v, ForceSample* f) {
-  const double vn = v.norm();
-  if (vn <= 0) {
-    f->drag_uN = 0;
-    f->lift_uN = f->force_uN.norm();
-    return;
-  }
-  const Eigen::Vector3d u = v / vn;
-  f->drag_uN = -f->force_uN.dot(u);
-  const Eigen::Vector3d perp = f->force_uN + f->drag_uN * u;
-  f->lift_uN = perp.z() < 0 ? -perp.norm() : perp.norm();
-}
-
 class QuasiSteadyBackend : public AeroBackend {
  public:
   std::string Name() const override { return "quasi-steady"; }
