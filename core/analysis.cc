@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include <Eigen/Dense>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
@@ -175,6 +176,33 @@ bool SmoothExtremum(const AnalysisResult& r, const AngleSeries& phi, double t0, 
 // Foremost and rearmost instants of every analysed wingbeat from the smooth φ. All refined from
 // the current phase map first, then assigned (the map depends on the right wing's wingbeats).
 // Returns the largest change of a wingbeat start (s).
+// A φ extremum of one wingbeat from that wingbeat's own samples: the vertex of the parabola
+// fitted to the raw values within ±3 frames of t0 (the smooth series is one template for all
+// wingbeats, so its extrema give every wingbeat the same Φ and hide the beat-to-beat spread).
+// Falls back to the template's value when the samples do not bracket an extremum.
+double RawExtremumDeg(const AnalysisResult& r, const AngleSeries& phi, double t0, bool maximum,
+                      double template_deg) {
+  const double dt = r.time_s.size() > 1 ? (r.time_s.back() - r.time_s.front()) / (r.time_s.size() - 1) : 0;
+  if (!(dt > 0)) return template_deg;
+  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d aty = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (size_t i = 0; i < r.time_s.size(); ++i) {
+    const double x = (r.time_s[i] - t0) / dt;
+    if (std::abs(x) > 3.5 || !std::isfinite(phi.raw[i])) continue;
+    const Eigen::Vector3d row(1, x, x * x);
+    ata += row * row.transpose();
+    aty += row * phi.raw[i];
+    ++n;
+  }
+  if (n < 5) return template_deg;
+  const Eigen::Vector3d c = ata.ldlt().solve(aty);
+  if (maximum ? c(2) >= 0 : c(2) <= 0) return template_deg;
+  const double x_vertex = -c(1) / (2 * c(2));
+  if (std::abs(x_vertex) > 3) return template_deg;
+  return c(0) + c(1) * x_vertex + c(2) * x_vertex * x_vertex;
+}
+
 double RefineWingbeats(AnalysisResult* r) {
   std::vector<Wingbeat> refined[2];
   for (int w = 0; w < 2; ++w) {
@@ -334,11 +362,16 @@ AnalysisResult Analyse(const KinematicSeries& series, const Morphology& morpholo
   }
   FitSmooth(options, /*both=*/true, &r);
 
+  // Φ of each wingbeat from its own samples (foremost at its start, rearmost inside it).
+  auto beat_amplitude_deg = [&r](const WingAnalysis& wa, const Wingbeat& b) {
+    return RawExtremumDeg(r, wa.phi, b.t_start, true, RadToDeg(b.phi_max)) -
+           RawExtremumDeg(r, wa.phi, b.t_phi_min, false, RadToDeg(b.phi_min));
+  };
   for (auto& wa : r.wings) {
     std::vector<double> freq, amp;
     for (const auto& b : wa.wingbeats) {
       freq.push_back(b.Frequency());
-      amp.push_back(RadToDeg(b.Amplitude()));
+      amp.push_back(beat_amplitude_deg(wa, b));
     }
     wa.frequency_hz = ComputeMeanStd(freq);
     wa.amplitude_deg = ComputeMeanStd(amp);
@@ -413,7 +446,7 @@ AnalysisResult Analyse(const KinematicSeries& series, const Morphology& morpholo
   for (const auto& wa : r.wings)
     for (const auto& b : wa.wingbeats) {
       all_freq.push_back(b.Frequency());
-      all_amp.push_back(RadToDeg(b.Amplitude()));
+      all_amp.push_back(beat_amplitude_deg(wa, b));
     }
   r.frequency_hz = ComputeMeanStd(all_freq);
   r.amplitude_deg = ComputeMeanStd(all_amp);

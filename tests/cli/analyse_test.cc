@@ -169,6 +169,12 @@ TEST(AnalysePresetNoise, SmoothingRemovesOneDegreeNoiseAndKeepsTheDerivatives) {
   opt.wingbeats = 12;
   const AnalysisResult r = Analyse(s, preset.morphology, opt);
   ASSERT_GE(r.wings[0].wingbeats.size(), 12u);
+  // Φ per wingbeat comes from each wingbeat's own samples: with 1° noise on every sample the
+  // beats spread (σ of a parabola vertex through 7 noisy samples, ≈ 0.5–1°) around the preset's
+  // constant Φ, instead of all sharing the smooth template's value.
+  EXPECT_NEAR(r.wings[0].amplitude_deg.mean, synth::StrokeAmplitudeDeg(m, Side::kRight), 0.5);
+  EXPECT_GT(r.wings[0].amplitude_deg.std, 0.2);
+  EXPECT_LT(r.wings[0].amplitude_deg.std, 2.0);
   // β from noisy tips at the extremes (θ changes fast there): the noise moves it by ≈ 0.7°.
   EXPECT_NEAR(RadToDeg(r.beta), m.stroke_plane_deg, 1.0);
   std::printf("beta %.4f deg (model %.1f); harmonics phi %d theta %d psi %d\n", RadToDeg(r.beta),
