@@ -235,6 +235,10 @@ struct AeroResult {
   std::string TableText() const;  // the Table-1 row with a header
 };
 
+// A result carrying the case's identity, scales and warnings (both backends start from it).
+AeroResult ResultFor(const AeroCase& c, std::string backend, std::string coefficients);
+
+
 // Fills cycle means, Table-1 row and phase shares from `history` (shared by all backends).
 void Summarise(const AeroCase& c, AeroResult* r);
 

@@ -350,4 +350,20 @@ void LiftDrag(const Eigen::Vector3d& v, ForceSample* f) {
   f->lift_uN = perp.z() < 0 ? -perp.norm() : perp.norm();
 }
 
+AeroResult ResultFor(const AeroCase& c, std::string backend, std::string coefficients) {
+  AeroResult r;
+  r.backend = std::move(backend);
+  r.case_name = c.name;
+  r.coefficients = std::move(coefficients);
+  r.frequency_hz = c.frequency_hz;
+  r.reynolds = c.reynolds;
+  r.reference_velocity_m_s = c.reference_velocity_m_s;
+  r.mean_chord_mm = c.mean_chord_mm;
+  r.force_scale_uN = c.ForceScaleUN();
+  r.power_scale_uW = c.PowerScaleUW();
+  r.weight_estimate_uN = c.weight_estimate_uN;
+  r.warnings = c.warnings;
+  return r;
+}
+
 }  // namespace wingbeat::aero

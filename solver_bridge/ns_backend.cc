@@ -113,18 +113,7 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
       Eigen::Vector3d(1, 1, o.outflow_below ? -1 : 1).asDiagonal().toDenseMatrix();
   const Eigen::Vector3d Vstar = S * V / Umm;
 
-  AeroResult r;
-  r.backend = "ns";
-  r.case_name = c.name;
-  r.coefficients = "none (Navier-Stokes)";
-  r.frequency_hz = c.frequency_hz;
-  r.reynolds = c.reynolds;
-  r.reference_velocity_m_s = c.reference_velocity_m_s;
-  r.mean_chord_mm = c.mean_chord_mm;
-  r.force_scale_uN = c.ForceScaleUN();
-  r.power_scale_uW = c.PowerScaleUW();
-  r.weight_estimate_uN = c.weight_estimate_uN;
-  r.warnings = c.warnings;
+  AeroResult r = ResultFor(c, "ns", "none (Navier-Stokes)");
   const bool with_body = o.include_body && !c.morphology.body.ellipsoids.empty();
   if (o.include_body && c.morphology.body.ellipsoids.empty())
     r.warnings.push_back("morphology.body.ellipsoids: none; body drag D_b = 0");

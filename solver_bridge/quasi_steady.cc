@@ -69,18 +69,7 @@ class QuasiSteadyBackend : public AeroBackend {
     }
     if (strips.empty()) throw MakeError("aero: ", c.origin, ": morphology.wing: no chord found");
 
-    AeroResult r;
-    r.backend = Name();
-    r.case_name = c.name;
-    r.coefficients = coef.name;
-    r.frequency_hz = c.frequency_hz;
-    r.reynolds = c.reynolds;
-    r.reference_velocity_m_s = c.reference_velocity_m_s;
-    r.mean_chord_mm = c.mean_chord_mm;
-    r.force_scale_uN = c.ForceScaleUN();
-    r.power_scale_uW = c.PowerScaleUW();
-    r.weight_estimate_uN = c.weight_estimate_uN;
-    r.warnings = c.warnings;
+    AeroResult r = ResultFor(c, Name(), coef.name);
     r.cycles_run = cycles;
     if (o.include_body && c.morphology.body.ellipsoids.empty())
       r.warnings.push_back("morphology.body.ellipsoids: none; body drag D_b = 0");

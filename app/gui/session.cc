@@ -219,7 +219,7 @@ fitting::ModelParameters Session::ParametersAt(int k) const {
   return fitting::ModelParameters::FromFrame(KinematicsAt(k), series_.beta_ref, Up());
 }
 
-void Session::SetKinematics(const FrameKinematics& f) {
+void Session::Store(const FrameKinematics& f) {
   const int i = IndexOf(f.frame);
   if (i >= 0) {
     series_.frames[i] = f;
@@ -228,6 +228,10 @@ void Session::SetKinematics(const FrameKinematics& f) {
                                      [](const FrameKinematics& g, int v) { return g.frame < v; });
     series_.frames.insert(it, f);
   }
+}
+
+void Session::SetKinematics(const FrameKinematics& f) {
+  Store(f);
   InvalidateAnalysis();
   SetDirty(true);
   emit ModelChanged(f.frame);
@@ -252,14 +256,7 @@ void Session::MergeFits(const KinematicSeries& fits) {
       const auto p = fitting::ModelParameters::FromFrame(f, fits.beta_ref, up);
       p.ToFrame(series_.beta_ref, up, &f);
     }
-    const int i = IndexOf(f.frame);
-    if (i >= 0) {
-      series_.frames[i] = f;
-    } else {
-      const auto it = std::lower_bound(series_.frames.begin(), series_.frames.end(), f.frame,
-                                       [](const FrameKinematics& g, int v) { return g.frame < v; });
-      series_.frames.insert(it, f);
-    }
+    Store(f);
   }
   InvalidateAnalysis();
   SetDirty(true);

@@ -166,6 +166,8 @@ class Session : public QObject {
 
  private:
   int IndexOf(int k) const;
+  // Replaces frame f.frame's entry or inserts it in frame order.
+  void Store(const FrameKinematics& f);
   void SetDirty(bool d);
   void InvalidateAnalysis() { analysis_.reset(); analysis_error_.clear(); }
   FrameKinematics DefaultPose(int k) const;
