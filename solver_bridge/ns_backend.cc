@@ -32,6 +32,11 @@ class PetscOwner {
   ~PetscOwner() { PetscFinalize(); }
 };
 
+Side SideOf(int w) { return w == 0 ? Side::kRight : Side::kLeft; }
+const char* WingName(int w) { return w == 0 ? "right wing" : "left wing"; }
+
+}  // namespace
+
 void EnsurePetsc() {
   PetscBool init = PETSC_FALSE, fin = PETSC_FALSE;
   PetscInitialized(&init);
@@ -41,10 +46,6 @@ void EnsurePetsc() {
   static PetscOwner owner;
 }
 
-Side SideOf(int w) { return w == 0 ? Side::kRight : Side::kLeft; }
-const char* WingName(int w) { return w == 0 ? "right wing" : "left wing"; }
-
-}  // namespace
 
 NsOptions NsPresetOptions(const AeroOptions& o) {
   NsOptions n;
@@ -196,7 +197,8 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
   }
   std::array<ns::Axis, 3> axes;
   for (int d = 0; d < 3; ++d)
-    axes[d] = ns::Axis::Stretched(lo[d] - o.far, hi[d] + o.far, lo[d], hi[d], o.h, o.ratio);
+    axes[d] = ns::Axis::Stretched(lo[d] - o.far, hi[d] + o.far, lo[d], hi[d], o.h, o.ratio,
+                                  ns::kMgCellMultiple);
   // The air at −V on the far-field faces; an outflow face below the insect (solver z high).
   std::array<std::array<ns::BoundaryCondition, 2>, 3> bc;
   for (auto& axis_bc : bc)

@@ -63,6 +63,10 @@ struct NsRunInfo {
   double max_cfl = 0;
 };
 
+// Initialises PETSc for this process unless something already has (finalised at exit); throws
+// when PETSc was finalised already (it cannot start twice).
+void EnsurePetsc();
+
 // Runs the case. Throws wingbeat::Error (naming the case) for bad input, divergence, NaN
 // forces or a stop request. Initialises PETSc (once per process) when nobody has.
 AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress,

@@ -6,6 +6,8 @@
 //   wingbeat cfd bench --n N --steps S     ns per cell per step on an N^3 periodic box
 //   wingbeat cfd plate --alpha A [--revolving] --grid N    one flat-plate run (N cells/chord)
 //   wingbeat cfd plate-study --alpha A [--revolving]       three grids: change in mean forces
+//   wingbeat cfd qs-coefficients --re R --aspect A -o F    revolving plates at 0..90 deg → the
+//                                          quasi-steady C_L(α), C_D(α) fit (aero --coefficients F)
 // PETSc options (-p_pc_type hypre, -vel_ksp_type gmres, -log_view, ...) pass through; run
 // under mpirun for several ranks.
 
@@ -15,6 +17,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <memory>
 #include <string>
 #include <vector>
@@ -23,8 +27,11 @@
 
 #include "app/cli/commands.h"
 #include "app/cli/progress_bar.h"
+#include "core/analysis.h"
 #include "core/error.h"
+#include "solver_bridge/aero.h"
 #include "solver_bridge/ns/solver.h"
+#include "solver_bridge/qs_coefficients.h"
 #include "solver_bridge/ns/validation.h"
 
 namespace wingbeat::cli {
@@ -318,6 +325,78 @@ void AddCfdCommand(CLI::App& app) {
           100 * st.change[g], 100 * st.cd_change[g], 100 * st.cl_change[g]);
     Out("C_D and C_L converged (< 3%% change on the last refinement): %s\n",
         std::max(st.cd_change.back(), st.cl_change.back()) < 0.03 ? "yes" : "no");
+  });
+
+  // Quasi-steady coefficients from revolving plates (solver_bridge/qs_coefficients.h).
+  struct QsOpts {
+    aero::RevolvingPlateOptions plate;
+    std::string kinematics, output;
+    bool force = false;
+  };
+  auto qo = std::make_shared<QsOpts>();
+  auto* qs = cfd->add_subcommand(
+      "qs-coefficients", "Revolving flat plates at a range of angles of attack: the quasi-steady "
+                         "C_L(alpha), C_D(alpha) fit that 'aero --coefficients FILE' reads");
+  qs->allow_extras();
+  qs->add_option("--kinematics", qo->kinematics,
+                 "kinematics.json from 'analyse': Re and aspect ratio R/c from the recording")
+      ->check(CLI::ExistingFile);
+  qs->add_option("--re", qo->plate.reynolds, "Reynolds number U c / nu (U at 0.75 span)");
+  qs->add_option("--aspect", qo->plate.aspect, "span / chord of the plate");
+  qs->add_option("--root", qo->plate.root, "axis to plate root, chords");
+  qs->add_option("--grid", qo->plate.cells_per_chord, "cells per chord in the near field");
+  qs->add_option("--far", qo->plate.far, "far-field margin in chords");
+  qs->add_option("--ratio", qo->plate.ratio, "maximum cell stretching ratio");
+  qs->add_option("--travel", qo->plate.travel, "chords travelled at 0.75 span (run length)");
+  qs->add_option("--mean-from", qo->plate.mean_from, "average the forces from this travel on");
+  qs->add_option("--alphas", qo->plate.alphas_deg, "angles of attack, deg (comma-separated)")
+      ->delimiter(',');
+  qs->add_option("-o,--output", qo->output, "coefficients JSON to write")->required();
+  qs->add_flag("--force", qo->force, "overwrite the output");
+  qs->callback([qs, qo] {
+    aero::RevolvingPlateOptions o = qo->plate;
+    if (!qo->kinematics.empty()) {
+      const aero::AeroCase c = aero::CaseFromAnalysis(AnalysisResult::Load(qo->kinematics));
+      if (qs->count("--re") == 0) o.reynolds = c.reynolds;
+      if (qs->count("--aspect") == 0) o.aspect = c.wing_length_mm / c.mean_chord_mm;
+    }
+    o.Check();
+    if (!qo->force && std::filesystem::exists(qo->output))
+      throw MakeError(qo->output, ": exists; pass --force to overwrite");
+    PetscSession petsc(qs->remaining());
+    Out("qs-coefficients: revolving plate, Re %.2f, aspect ratio %.2f, root %.2f c, %g cells/c, "
+        "travel %.1f c (mean from %.1f)\n", o.reynolds, o.aspect, o.root, o.cells_per_chord,
+        o.travel, o.mean_from);
+    ProgressBar bar(Root());
+    const auto samples = aero::RevolvingPlateSamples(PETSC_COMM_WORLD, o, bar.MakeProgress());
+    bar.Finish();
+    char name[64];
+    std::snprintf(name, sizeof name, "cfd-revolving-re%.3g-ar%.3g", o.reynolds, o.aspect);
+    const aero::CoefficientFit fit = aero::FitForceCoefficients(samples, name);
+    const aero::ForceCoefficients& k = fit.coefficients;
+    Out("%8s %8s %8s %8s %8s %9s %6s\n", "alpha", "C_L", "fit", "C_D", "fit", "cells", "s");
+    for (const auto& x : samples) {
+      const double a = x.alpha_deg * M_PI / 180;
+      Out("%8.1f %8.4f %8.4f %8.4f %8.4f %9ld %6.0f\n", x.alpha_deg, x.cl, k.CL(a), x.cd, k.CD(a),
+          x.cells, x.seconds);
+    }
+    Out("C_L = %.4f + %.4f sin(%.4f a %+.2f deg), C_D = %.4f - %.4f cos(%.4f a %+.2f deg); rms "
+        "%.4f / %.4f\n", k.l0, k.l1, k.l2, k.l3 * 180 / M_PI, k.d0, k.d1, k.d2, k.d3 * 180 / M_PI,
+        fit.rms_cl, fit.rms_cd);
+    if (Root()) {
+      nlohmann::json j = aero::CoefficientsJson(k);
+      j["case"] = {{"reynolds", o.reynolds}, {"aspect", o.aspect}, {"root", o.root},
+                   {"cells_per_chord", o.cells_per_chord}, {"far", o.far}, {"ratio", o.ratio},
+                   {"travel", o.travel}, {"mean_from", o.mean_from},
+                   {"normalisation", "F = 1/2 rho Omega^2 c C I2, I2 = int r^2 dr"}};
+      j["rms"] = {{"CL", fit.rms_cl}, {"CD", fit.rms_cd}};
+      for (const auto& x : samples)
+        j["samples"].push_back({{"alpha_deg", x.alpha_deg}, {"CL", x.cl}, {"CD", x.cd}});
+      std::ofstream f(qo->output);
+      f << j.dump(2) << "\n";
+      if (!f) throw MakeError(qo->output, ": cannot write");
+      Out("wrote %s\n", qo->output.c_str());
+    }
   });
 
   auto* tg = cfd->add_subcommand("taylor-green", "Taylor-Green vortex convergence study");

@@ -90,10 +90,25 @@ std::vector<double> GrowingWidths(double h, double dist, double max_ratio) {
 }
 }  // namespace
 
-Axis Axis::Stretched(double lo, double hi, double ulo, double uhi, double h, double max_ratio) {
+Axis Axis::Stretched(double lo, double hi, double ulo, double uhi, double h, double max_ratio,
+                     int multiple) {
   if (!(lo <= ulo && ulo < uhi && uhi <= hi) || h <= 0)
     throw MakeError("cfd grid: stretched axis needs lo <= ulo < uhi <= hi and h > 0 (got ", lo,
                     " ", ulo, " ", uhi, " ", hi, ", h ", h, ")");
+  if (multiple > 1) {
+    // Grow the uniform part a cell at a time, alternating ends, until (n - 1) % multiple == 0,
+    // so that the DMDA coarsens for geometric multigrid (poisson.h).
+    for (int k = 0; k < 4 * multiple; ++k) {
+      const Axis a = Stretched(lo, hi, ulo, uhi, h, max_ratio, 1);
+      if ((a.n() - 1) % multiple == 0) return a;
+      const double step = (uhi - ulo) / std::max(1, int(std::lround((uhi - ulo) / h)));
+      if (k % 2 == 0 && uhi + step < hi) uhi += step;
+      else if (ulo - step > lo) ulo -= step;
+      else if (uhi + step < hi) uhi += step;
+      else break;
+    }
+    return Stretched(lo, hi, ulo, uhi, h, max_ratio, 1);
+  }
   const int nu = std::max(1, int(std::lround((uhi - ulo) / h)));
   const double hu = (uhi - ulo) / nu;
   const std::vector<double> wl = GrowingWidths(hu, ulo - lo, max_ratio);

@@ -28,13 +28,20 @@ void ThrowOnPetscError(PetscErrorCode code, const char* what);
 
 // One axis: face coordinates, with two ghost cells each side (mirrored widths on a
 // non-periodic axis, wrapped on a periodic one).
+// Cell-count multiple the case builders ask Axis::Stretched for: (n - 1) % 8 == 0 gives the
+// geometric multigrid >= 4 levels (measured on the aero and plate grids, benchmarks/RESULTS.md).
+constexpr int kMgCellMultiple = 8;
+
 class Axis {
  public:
   Axis() = default;
   Axis(std::vector<double> faces, bool periodic);
   static Axis Uniform(double lo, double hi, int n, bool periodic);
   // Uniform spacing ~h on [ulo, uhi], geometric growth (ratio <= max_ratio) out to [lo, hi].
-  static Axis Stretched(double lo, double hi, double ulo, double uhi, double h, double max_ratio);
+  // multiple > 1: the uniform part grows (by whole cells, at most 4 multiple) until
+  // (n - 1) % multiple == 0, so that the pressure grid coarsens for geometric multigrid.
+  static Axis Stretched(double lo, double hi, double ulo, double uhi, double h, double max_ratio,
+                        int multiple = 1);
   // Smooth periodic non-uniform grid: x = s + a L/(2 pi) sin(2 pi s / L), |a| < 1.
   static Axis SmoothPeriodic(double lo, double hi, int n, double a);
 

@@ -75,9 +75,9 @@ struct SphereSetup {
 };
 SphereSetup MakeSphere(MPI_Comm comm, double re, double h, double far, double ratio,
                        double cfl) {
-  std::array<Axis, 3> axes{Axis::Stretched(-far, 1.5 * far, -0.75, 1.75, h, ratio),
-                           Axis::Stretched(-far, far, -0.75, 0.75, h, ratio),
-                           Axis::Stretched(-far, far, -0.75, 0.75, h, ratio)};
+  std::array<Axis, 3> axes{Axis::Stretched(-far, 1.5 * far, -0.75, 1.75, h, ratio, kMgCellMultiple),
+                           Axis::Stretched(-far, far, -0.75, 0.75, h, ratio, kMgCellMultiple),
+                           Axis::Stretched(-far, far, -0.75, 0.75, h, ratio, kMgCellMultiple)};
   std::array<std::array<BoundaryCondition, 2>, 3> bc;
   for (auto& a : bc)
     for (auto& s : a) s.velocity = Eigen::Vector3d(1, 0, 0);
@@ -141,19 +141,29 @@ std::vector<double> SphereDragHistory(MPI_Comm comm, double re, double h, int st
 PlateResult PlateRun(MPI_Comm comm, const PlateCase& c, const Progress& progress) {
   if (!(c.h > 0) || !(c.span > 0) || !(c.re > 0) || !(c.t_end > 0))
     throw MakeError("cfd plate: h, span, Re and t_end must be positive");
-  const double r0 = 0.25, R = r0 + c.span, m = 0.75;
+  const double r0 = c.root, R = r0 + c.span, m = 0.75;
+  if (c.revolving && !(r0 >= 0)) throw MakeError("cfd plate: the root offset must be >= 0");
   // Near field: the plate's path plus a margin; far field stretched out by `far`.
   Eigen::Vector3d nlo, nhi;
   if (c.revolving) {
+    // The swept sector: span direction (sin θ, cos θ, 0), θ = Ω t ∈ [0, Ω t_end].
     nlo = Eigen::Vector3d(-m, -m, -m);
-    nhi = Eigen::Vector3d(R + 0.5, R + 0.5, m);
+    nhi = Eigen::Vector3d(m, m, m);
+    const double sweep = c.Omega() * c.t_end;
+    for (int k = 0; k <= 64; ++k) {
+      const double th = sweep * k / 64;
+      const Eigen::Vector3d tip(R * std::sin(th), R * std::cos(th), 0);
+      nlo = nlo.cwiseMin(tip - Eigen::Vector3d(m, m, m));
+      nhi = nhi.cwiseMax(tip + Eigen::Vector3d(m, m, m));
+    }
   } else {
     nlo = Eigen::Vector3d(-m, -0.5 * c.span - 0.5, -m);
     nhi = Eigen::Vector3d(c.t_end + m, 0.5 * c.span + 0.5, m);
   }
   std::array<Axis, 3> axes;
   for (int d = 0; d < 3; ++d)
-    axes[d] = Axis::Stretched(nlo[d] - c.far, nhi[d] + c.far, nlo[d], nhi[d], c.h, c.ratio);
+    axes[d] = Axis::Stretched(nlo[d] - c.far, nhi[d] + c.far, nlo[d], nhi[d], c.h, c.ratio,
+                              kMgCellMultiple);
   std::array<std::array<BoundaryCondition, 2>, 3> bc;  // fluid at rest, closed box
   Grid grid(comm, axes, bc);
   SolverOptions o;
@@ -170,8 +180,7 @@ PlateResult PlateRun(MPI_Comm comm, const PlateCase& c, const Progress& progress
     pose0.translation = Eigen::Vector3d(0, r0, 0);
     // omega = -z: the span (+y) moves towards +x; U = 1 at r_ref = r0 + 0.75 span.
     motion = std::make_shared<RevolvingMotion>(pose0, Eigen::Vector3d::Zero(),
-                                               -Eigen::Vector3d::UnitZ(),
-                                               1.0 / (r0 + 0.75 * c.span));
+                                               -Eigen::Vector3d::UnitZ(), c.Omega());
   } else {
     pose0.translation = Eigen::Vector3d(0, -0.5 * c.span, 0);
     motion = std::make_shared<TranslationMotion>(pose0, Eigen::Vector3d(1, 0, 0));
@@ -189,6 +198,9 @@ PlateResult PlateRun(MPI_Comm comm, const PlateCase& c, const Progress& progress
     r.forces.push_back(h.forces[0]);
     if (h.time >= c.t_mean - 1e-9) {
       r.mean_force += h.forces[0].total;
+      // Undo the motion's turn since t = 0 (identity when translating).
+      const Eigen::Quaterniond turn = motion->At(h.time).pose.rotation * pose0.rotation.conjugate();
+      r.mean_force_moving += turn.conjugate() * h.forces[0].total;
       r.mean_pressure += h.forces[0].pressure;
       r.mean_power += h.forces[0].power;
       r.mean_power_surface += h.forces[0].power_surface;
@@ -198,6 +210,7 @@ PlateResult PlateRun(MPI_Comm comm, const PlateCase& c, const Progress& progress
   if (nmean == 0) throw MakeError("cfd plate: no steps in the averaging window [", c.t_mean, ", ",
                                   c.t_end, "]");
   r.mean_force /= nmean;
+  r.mean_force_moving /= nmean;
   r.mean_pressure /= nmean;
   r.mean_power /= nmean;
   r.mean_power_surface /= nmean;

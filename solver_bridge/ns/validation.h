@@ -67,17 +67,23 @@ struct PlateCase {
   double span = 2;         // chord 1
   double thickness = 0;
   bool revolving = false;
+  double root = 0.25;      // revolving: axis to plate root (chords)
   double h = 1.0 / 8;      // near-field cell width (chords)
   double far = 4;          // far-field margin beyond the near field (chords)
   double ratio = 1.2;      // maximum stretching ratio
   double t_end = 2;
   double t_mean = 1;       // mean forces over [t_mean, t_end]
   double cfl = 0.5;        // dt = cfl h (dt ~ h: the study refines space and time together)
+  // Revolving: angular speed about -z that gives U = 1 at r_ref = root + 0.75 span.
+  double Omega() const { return 1.0 / (root + 0.75 * span); }
 };
 struct PlateResult {
   std::vector<double> time;
   std::vector<BodyForce> forces;                  // per step
   Eigen::Vector3d mean_force = Eigen::Vector3d::Zero(), mean_pressure = Eigen::Vector3d::Zero();
+  // Mean force in the frame moving with the plate: x along its motion (for a revolving plate
+  // the instantaneous tangent), y spanwise-out, z up. Equal to mean_force when translating.
+  Eigen::Vector3d mean_force_moving = Eigen::Vector3d::Zero();
   double mean_power = 0, mean_power_surface = 0;
   double cd = 0, cl = 0, cd_pressure = 0, cl_pressure = 0;  // of the means
   double t_eff = 0;        // effective (clamped) thickness
