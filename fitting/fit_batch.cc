@@ -1,8 +1,8 @@
 #include "fitting/fit_batch.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
-#include <cstdlib>
 
 #include <nlohmann/json.hpp>
 
@@ -190,6 +190,7 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
     for (int w = 0; w < 2; ++w) psi_ref[w] = series.frames.back().wings[w].psi;
 
   const long total = end - start;
+  double period_frames = 0;  // from the wingbeats fitted so far (0: not known yet)
   for (int k = start; k < end; ++k) {
     if (progress.StopRequested()) break;
     const ModelParameters predicted =
@@ -221,6 +222,22 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
         turned.wing_rotation[w] = {q.x(), q.y(), q.z(), q.w()};
         starts.push_back(turned);
       }
+    // The wings one wingbeat ago, with this frame's body: recovers a wing lost in the last
+    // wingbeat where this one's prediction failed (and vice versa) as the motion repeats.
+    if (period_frames > 0 && options_.periodic_start) {
+      const int ago = k - static_cast<int>(std::lround(period_frames));
+      for (auto it = series.frames.rbegin(); it != series.frames.rend(); ++it)
+        if (it->frame <= ago) {
+          if (it->frame == ago && it->valid) {
+            const ModelParameters then = ModelParameters::FromFrame(*it, beta, up);
+            ModelParameters periodic = predicted;
+            periodic.wing_rotation = then.wing_rotation;
+            periodic.wing_bend = then.wing_bend;
+            starts.push_back(periodic);
+          }
+          break;
+        }
+    }
     std::vector<FrameFitResult> fits(starts.size());
 #pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
     for (int i = 0; i < static_cast<int>(starts.size()); ++i)
@@ -231,6 +248,21 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
     FrameFitResult best = fits[0];
     for (size_t i = 1; i < fits.size(); ++i)
       if (fits[i].cost < best.cost - kBranchMargin * best.cost) best = fits[i];
+    // Per-wing choice: the starts mostly perturb one wing, and the other wing's noise would
+    // hide a better branch of the first in the total. Each wing from the fit that explains
+    // it best (near-ties keep the earlier start), refitted together once.
+    std::array<size_t, 2> source{0, 0};
+    for (int w = 0; w < 2; ++w)
+      for (size_t i = 1; i < fits.size(); ++i)
+        if (fits[i].wing_cost[w] < fits[source[w]].wing_cost[w] * (1 - kBranchMargin))
+          source[w] = i;
+    if (source[0] != source[1] && options_.per_wing_choice) {
+      ModelParameters combined = fits[source[0]].parameters;
+      combined.wing_rotation[1] = fits[source[1]].parameters.wing_rotation[1];
+      combined.wing_bend[1] = fits[source[1]].parameters.wing_bend[1];
+      const FrameFitResult refit = fitter_.Fit(views, combined, &predicted);
+      if (refit.cost < best.cost - kBranchMargin * best.cost) best = refit;
+    }
     FrameKinematics f;
     f.frame = k;
     f.time_s = k / fps;
@@ -250,8 +282,9 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
     progress.Report(k - start + 1, total, "fitting");
     if ((k - start + 1) % options_.checkpoint_every == 0) series.Save(output);
 
-    // Enough wingbeats? Count complete ones in the right wing's φ so far.
-    if (options_.wingbeats > 0 && !options_.end_frame && (k - first) % 10 == 9) {
+    // Enough wingbeats? Count complete ones in the right wing's φ so far (and keep the
+    // period for the periodic start).
+    if ((k - first) % 10 == 9) {
       std::vector<double> t, phi;
       for (const auto& fr : series.frames) {
         t.push_back(fr.time_s);
@@ -259,7 +292,13 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
       }
       try {
         const auto beats = SegmentWingbeats(t, phi);
-        if (static_cast<int>(beats.size()) >= options_.wingbeats &&
+        if (!beats.empty()) {
+          double sum = 0;
+          for (const auto& b : beats) sum += b.Period();
+          period_frames = sum / beats.size() * fps;
+        }
+        if (options_.wingbeats > 0 && !options_.end_frame &&
+            static_cast<int>(beats.size()) >= options_.wingbeats &&
             f.time_s > beats[options_.wingbeats - 1].t_end + 3.0 / fps)
           break;
       } catch (const Error&) {

@@ -30,6 +30,15 @@ struct FitBatchOptions {
   int checkpoint_every = 20;
   int threads = 2;
   bool resume = false;
+  // Also start from the wings of one wingbeat ago (period from the wingbeats fitted so far).
+  // Sample (180 frames, 416 × 320): φ/ψ RMS 1.10°/3.19° without, 0.95°/2.78° with.
+  bool periodic_start = true;
+  // Also refit once from each wing's best start (by that wing's own cost) when they differ.
+  // Off: it helps the sample (0.92°/2.71° with the periodic start) and keeps the right wing
+  // of a 40°-turned rig through the stroke reversals, but in hovering it picks wings laid
+  // over each other (ψ 16.6° vs 1.6° RMS): outline points hidden by the other wing leave
+  // the cost, so overlapping wings cost less. Needs a visibility-neutral cost first.
+  bool per_wing_choice = false;
   void Check() const;
 };
 

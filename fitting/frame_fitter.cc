@@ -321,6 +321,7 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
     }
     ceres::LossFunction* loss = new ceres::HuberLoss(options_.robust_px);
     int residuals = 0;
+    std::array<std::vector<ceres::ResidualBlockId>, 2> wing_blocks;  // per-wing cost
     for (size_t c = 0; c < views.size(); ++c) {
       const Camera& cam = rig_.cameras[c];
       const cv::Rect2f inner = inner_roi(c);
@@ -337,18 +338,18 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
             hidden = hidden || Hidden(part, px, options_.hidden_margin_px);
           if (hidden) continue;
           const Eigen::Vector2d s = samples_.outline[k];
-          problem.AddResidualBlock(
+          wing_blocks[w].push_back(problem.AddResidualBlock(
               new ceres::AutoDiffCostFunction<WingOutlineCost, 1, 4, 1>(new WingOutlineCost(
                   cam, *wing_fields[c], bases[w], WingSign(side), s.x(), s.y(), r)),
-              loss, q, bend);
+              loss, q, bend));
           ++residuals;
         }
         for (const auto& s : samples_.interior) {
-          problem.AddResidualBlock(
+          wing_blocks[w].push_back(problem.AddResidualBlock(
               new ceres::AutoDiffCostFunction<WingInteriorCost, 1, 4, 1>(new WingInteriorCost(
                   cam, *wing_fields[c], bases[w], WingSign(side), s.x(), s.y(), r,
                   options_.interior_weight, options_.interior_margin_px)),
-              loss, q, bend);
+              loss, q, bend));
           ++residuals;
         }
       }
@@ -369,11 +370,11 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
           }
         if (best_w < 0) continue;
         const Side side = best_w == 0 ? Side::kRight : Side::kLeft;
-        problem.AddResidualBlock(
+        wing_blocks[best_w].push_back(problem.AddResidualBlock(
             new ceres::AutoDiffCostFunction<SilhouetteEdgeCost, 1, 4, 1>(new SilhouetteEdgeCost(
                 cam, x, bases[best_w], WingSign(side), samples_.outline[best_k],
                 samples_.outline[(best_k + 1) % n], r, options_.edge_weight)),
-            loss, p.wing_rotation[best_w].data(), &p.wing_bend[best_w]);
+            loss, p.wing_rotation[best_w].data(), &p.wing_bend[best_w]));
         ++residuals;
       }
     }
@@ -383,23 +384,23 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
       for (const auto& s : samples_.interior) {
         if (s.x() < options_.collision_min_span * r) continue;  // the stalk starts on the body
         for (const Ellipsoid& el : morphology_.body.ellipsoids)
-          problem.AddResidualBlock(
+          wing_blocks[w].push_back(problem.AddResidualBlock(
               new ceres::AutoDiffCostFunction<BodyCollisionCost, 1, 4, 1>(new BodyCollisionCost(
                   body, el, bases[w], WingSign(side), s.x(), s.y(), r,
                   options_.collision_weight)),
-              nullptr, p.wing_rotation[w].data(), &p.wing_bend[w]);
+              nullptr, p.wing_rotation[w].data(), &p.wing_bend[w]));
       }
     }
     if (prior) {
       for (int w = 0; w < 2; ++w) {
-        problem.AddResidualBlock(
+        wing_blocks[w].push_back(problem.AddResidualBlock(
             new ceres::AutoDiffCostFunction<QuaternionPriorCost, 3, 4>(new QuaternionPriorCost(
                 prior->wing_rotation[w], DegToRad(options_.prior_wing_rotation_deg))),
-            nullptr, p.wing_rotation[w].data());
-        problem.AddResidualBlock(
+            nullptr, p.wing_rotation[w].data()));
+        wing_blocks[w].push_back(problem.AddResidualBlock(
             new ceres::AutoDiffCostFunction<VectorPriorCost<1>, 1, 1>(
                 new VectorPriorCost<1>(&prior->wing_bend[w], options_.prior_bend_over_r * r)),
-            nullptr, &p.wing_bend[w]);
+            nullptr, &p.wing_bend[w]));
       }
     }
     const ceres::Solver::Summary summary = SolveProblem(&problem, options_);
@@ -408,7 +409,16 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
     result.converged = summary.termination_type == ceres::CONVERGENCE;
     result.residuals += residuals;
     if (summary.termination_type == ceres::FAILURE) break;
-    if (pass == options_.outer_passes - 1) WingCovariance(&problem, summary, residuals, &result);
+    if (pass == options_.outer_passes - 1) {
+      WingCovariance(&problem, summary, residuals, &result);
+      for (int w = 0; w < 2; ++w) {
+        ceres::Problem::EvaluateOptions eval;
+        eval.residual_blocks = wing_blocks[w];
+        eval.apply_loss_function = true;
+        double cost = 0;
+        if (problem.Evaluate(eval, &cost, nullptr, nullptr, nullptr)) result.wing_cost[w] = cost;
+      }
+    }
   }
 
   double mean_overlap = 0;

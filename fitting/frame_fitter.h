@@ -11,6 +11,7 @@
 // outer passes. ρ is a Huber loss in pixels.
 
 #include <array>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -69,6 +70,10 @@ struct FrameFitResult {
   ModelParameters parameters;
   double cost = 0;              // final Ceres cost of the wings (½ Σ ρ)
   double body_cost = 0;         // ... of the body
+  // Each wing's share of `cost` (its own terms and priors; the edge term goes to the wing its
+  // pixel was assigned to). The wings interact only through the visibility decided between
+  // passes, so a start that helps one wing can be judged on that wing alone.
+  std::array<double, 2> wing_cost{NAN, NAN};
   int residuals = 0;
   int iterations = 0;
   bool converged = false;

@@ -3,6 +3,8 @@
 
 #include "fitting/frame_fitter.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "core/error.h"
@@ -52,6 +54,37 @@ TEST(FrameFitter, RecoversBodyPoseFromPerturbedStart) {
     EXPECT_LT(RadToDeg(std::acos(std::min(1.0, axis_got.dot(axis_want)))), 1.0) << "frame " << frame;
     EXPECT_EQ(r.overlap.size(), 3u);
   }
+}
+
+// The per-wing costs the batch's per-wing choice compares: every wing term belongs to one wing,
+// so they add up to the total; a wing turned away from its silhouette raises its own cost far
+// more than the other's.
+TEST(FrameFitter, SplitsTheWingCostPerWing) {
+  static Scene scene;
+  const auto& ins = scene.ins;
+  fitting::FrameFitterOptions o;
+  o.max_iterations = 1;  // (nearly) the costs of these exact poses
+  o.outer_passes = 1;
+  fitting::FrameFitter fitter(ins.rig, ins.preset.morphology, o);
+  const int frame = 30;
+  const fitting::ModelParameters truth = ins.Truth(frame);
+  const auto views = ins.Render(frame);
+  std::vector<fitting::Silhouette> sil;
+  for (int c = 0; c < 3; ++c)
+    sil.push_back(fitting::MakeSilhouette(views[c], scene.backgrounds[c], scene.so, fitter.RoiFor(truth, c)));
+  const fitting::FrameFitResult at_truth = fitter.Fit(sil, truth, &truth);
+  ASSERT_TRUE(std::isfinite(at_truth.wing_cost[0]) && std::isfinite(at_truth.wing_cost[1]));
+  EXPECT_GT(at_truth.wing_cost[0], 0);
+  EXPECT_GT(at_truth.wing_cost[1], 0);
+  EXPECT_NEAR(at_truth.wing_cost[0] + at_truth.wing_cost[1], at_truth.cost, 1e-9 * at_truth.cost);
+  fitting::ModelParameters turned = truth;  // the right wing turned 40° about the vertical
+  const Eigen::Quaterniond q0(turned.wing_rotation[0][3], turned.wing_rotation[0][0],
+                              turned.wing_rotation[0][1], turned.wing_rotation[0][2]);
+  const Eigen::Quaterniond q = Eigen::AngleAxisd(DegToRad(40), ins.Up()) * q0;
+  turned.wing_rotation[0] = {q.x(), q.y(), q.z(), q.w()};
+  const fitting::FrameFitResult off = fitter.Fit(sil, turned, &truth);
+  EXPECT_GT(off.wing_cost[0], 3 * at_truth.wing_cost[0]);
+  EXPECT_LT(std::abs(off.wing_cost[1] - at_truth.wing_cost[1]), 0.5 * at_truth.wing_cost[1]);
 }
 
 TEST(FrameFitter, FlagsABlindCameraAndRejectsWrongSizes) {
