@@ -274,8 +274,8 @@ std::vector<std::string> AeroBackendNames();
 //   C_L = l0 + l1 sin(l2 α + l3),   C_D = d0 − d1 cos(d2 α + d3)
 // Dickinson et al. (1999), Re ~ 100+: l = (0.225, 1.58, 2.13, −7.20°),
 //   d = (1.92, 1.55, 2.04, −9.82°).
-// Low Re (Wang, Birch & Dickinson 2004 form C_L = A sin 2α, C_D = B − C cos 2α) with constants
-// for Re ≈ 10 stated in quasi_steady.cc.
+// Low Re: the same form fitted to the bundled CFD of a revolving plate at Re 10.5 (the sample's
+// Re and aspect ratio; `wingbeat cfd qs-coefficients`, constants in aero_result.cc).
 struct ForceCoefficients {
   std::string name;
   double l0 = 0, l1 = 0, l2 = 2, l3 = 0;

@@ -288,22 +288,24 @@ ForceCoefficients ForceCoefficients::Dickinson1999() {
 }
 
 ForceCoefficients ForceCoefficients::LowRe() {
-  // Re ≈ 10, in Wang, Birch & Dickinson's (2004) form C_L = A sin 2α, C_D = B − C cos 2α.
-  // Constants: C_D(0) = B − C = 0.8 ≈ laminar skin friction of both sides at Re 10
-  // (Blasius 2·1.328/√Re = 0.84); C_D(90°) = B + C = 3.4 and C_L,max = A = 0.9, the values a
-  // translating/revolving plate reaches at Re ~ 8–10 in the CFD of Miller & Peskin (2004) and
-  // Wu & Sun (2004), read from their curves (approximate; load CFD-fitted values with
-  // --coefficients FILE).
+  // Fitted from the bundled CFD: a rectangular plate of aspect ratio 2.66 (the sample's R/c̄)
+  // revolving at Re 10.46 (the sample's), 16 cells per chord, seven angles 0–90°, forces
+  // averaged over 2–3.5 chords of travel, blade-element normalisation (qs_coefficients.h):
+  //   wingbeat cfd qs-coefficients --kinematics out/sample/analysis/kinematics.json --grid 16
+  //     --travel 3.5 --mean-from 2 -o benchmarks/qs_coefficients_re10.5_ar2.66.json
+  // Samples: C_L 0.00/0.61/1.01/1.15/0.98/0.57/0.00 and C_D 2.28/2.42/2.79/3.30/3.76/4.17/4.33
+  // at 0/15/…/90°; fit rms 0.011 (C_L), 0.012 (C_D). Other Re or planforms: run the command
+  // and pass the file with --coefficients FILE.
   ForceCoefficients c;
-  c.name = "low-re-10";
-  c.l0 = 0;
-  c.l1 = 0.9;
-  c.l2 = 2;
-  c.l3 = 0;
-  c.d0 = 2.1;
-  c.d1 = 1.3;
-  c.d2 = 2;
-  c.d3 = 0;
+  c.name = "cfd-revolving-re10.5-ar2.66";
+  c.l0 = -0.2138;
+  c.l1 = 1.3617;
+  c.l2 = 1.7986;
+  c.l3 = DegToRad(9.63);
+  c.d0 = 3.3041;
+  c.d1 = 1.0280;
+  c.d2 = 1.9182;
+  c.d3 = DegToRad(2.41);
   return c;
 }
 

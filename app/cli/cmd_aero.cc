@@ -70,7 +70,7 @@ void CheckReynolds(const AeroCase& c, const std::string& backend, Preset preset,
   if (backend != "ns" && k.name == ForceCoefficients::LowRe().name &&
       (c.reynolds < 2 || c.reynolds > 50)) {
     std::snprintf(buf, sizeof buf,
-                  "Re = %.1f is far from the Re ~ 10 the low-Re coefficients are for", c.reynolds);
+                  "Re = %.1f is far from the Re 10.5 the low-Re coefficients were fitted at (wingbeat cfd qs-coefficients fits a set for this Re)", c.reynolds);
     warnings->push_back(buf);
   }
   if (backend != "ns" && k.name == ForceCoefficients::Dickinson1999().name && c.reynolds < 50) {

@@ -7,8 +7,10 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "core/json_io.h"
 #include "core/geometry.h"
 #include "solver_bridge/aero.h"
+#include "tests/test_support.h"
 
 namespace wingbeat::aero {
 namespace {
@@ -114,9 +116,17 @@ TEST(QuasiSteady, CoefficientSets) {
   // Dickinson et al. 1999 at α = 45°: C_L = 0.225 + 1.58 sin(2.13·45 − 7.2) ≈ 1.80.
   EXPECT_NEAR(d.CL(DegToRad(45)), 0.225 + 1.58 * std::sin(DegToRad(2.13 * 45 - 7.20)), 1e-12);
   EXPECT_NEAR(d.CD(DegToRad(90)), 1.92 - 1.55 * std::cos(DegToRad(2.04 * 90 - 9.82)), 1e-12);
+  // The low-Re set is the fit to our revolving-plate CFD at the sample's Re (the samples are
+  // in benchmarks/): it must reproduce every sample to within 0.03.
   const ForceCoefficients l = ForceCoefficients::LowRe();
-  EXPECT_NEAR(l.CD(0), 0.8, 1e-12);
-  EXPECT_NEAR(l.CL(DegToRad(45)), 0.9, 1e-12);
+  const nlohmann::json cfd = ReadJsonFile(test::SourceDir() / "benchmarks" /
+                                          "qs_coefficients_re10.5_ar2.66.json");
+  ASSERT_EQ(cfd["samples"].size(), 7u);
+  for (const auto& x : cfd["samples"]) {
+    const double a = DegToRad(x["alpha_deg"].get<double>());
+    EXPECT_NEAR(l.CL(a), x["CL"].get<double>(), 0.03) << x.dump();
+    EXPECT_NEAR(l.CD(a), x["CD"].get<double>(), 0.03) << x.dump();
+  }
   EXPECT_EQ(ForceCoefficients::Select("auto", 10).name, l.name);
   EXPECT_EQ(ForceCoefficients::Select("auto", 150).name, d.name);
   EXPECT_THROW(ForceCoefficients::Select("no-such-set", 10), Error);
