@@ -50,6 +50,8 @@ void FitBatchOptions::Check() const {
     throw MakeError("fit: the frame range is empty (end ≤ first)");
   if (checkpoint_every < 1) throw MakeError("fit: checkpoint_every must be ≥ 1");
   if (threads < 1) throw MakeError("fit: threads must be ≥ 1");
+  if (!(confident_cost_ratio >= 0))
+    throw MakeError("fit: confident_cost_ratio must be ≥ 0 (0: off), got ", confident_cost_ratio);
 }
 
 ModelParameters PredictNext(const ModelParameters& last, const ModelParameters* before_last,
@@ -154,6 +156,14 @@ std::vector<Silhouette> FitBatch::Silhouettes(int k, const ModelParameters* pred
   return views;
 }
 
+namespace {
+double MeanOverlap(const FrameFitResult& r) {
+  double m = 0;
+  for (double o : r.overlap) m += o;
+  return r.overlap.empty() ? 0 : m / r.overlap.size();
+}
+}  // namespace
+
 KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesystem::path& output,
                               const Progress& progress) {
   const RecordingManifest& manifest = recording_->Manifest();
@@ -191,6 +201,7 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
 
   const long total = end - start;
   double period_frames = 0;  // from the wingbeats fitted so far (0: not known yet)
+  double last_cost = 0, last_iou = 0;  // of the last valid frame's fit
   for (int k = start; k < end; ++k) {
     if (progress.StopRequested()) break;
     const ModelParameters predicted =
@@ -239,9 +250,28 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
         }
     }
     std::vector<FrameFitResult> fits(starts.size());
+    // Fast mode: the prediction and the last fit first; the other starts only when neither
+    // looks like the last frame (cost within `confident_cost_ratio`, overlap within 0.02).
+    const double lazy = options_.confident_cost_ratio;
+    const int first_round =
+        lazy > 0 && last_cost > 0 ? std::min<int>(2, starts.size()) : static_cast<int>(starts.size());
 #pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
-    for (int i = 0; i < static_cast<int>(starts.size()); ++i)
+    for (int i = 0; i < first_round; ++i)
       fits[i] = fitter_.Fit(views, starts[i], &predicted);
+    if (first_round < static_cast<int>(starts.size())) {
+      double c = fits[0].cost, iou = MeanOverlap(fits[0]);
+      for (int i = 1; i < first_round; ++i)
+        if (fits[i].cost < c) c = fits[i].cost, iou = MeanOverlap(fits[i]);
+      const bool confident = c <= lazy * last_cost && iou >= last_iou - 0.02 && fits[0].flag.empty();
+      if (confident) {
+        starts.resize(first_round);
+        fits.resize(first_round);
+      } else {
+#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
+        for (int i = first_round; i < static_cast<int>(starts.size()); ++i)
+          fits[i] = fitter_.Fit(views, starts[i], &predicted);
+      }
+    }
     // Near-ties keep the branch closest to the prediction (the starts are in that order): a
     // mirrored pitch that explains the images equally well is the ambiguity itself, and
     // jumping to it on noise would swap branches silently.
@@ -275,6 +305,8 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
     f.overlap_per_view = best.overlap;
     series.frames.push_back(f);
     if (f.valid) {
+      last_cost = best.cost;
+      last_iou = MeanOverlap(best);
       history.push_back(best.parameters);
       if (history.size() > 3) history.erase(history.begin());
       for (int w = 0; w < 2; ++w) psi_ref[w] = f.wings[w].psi;

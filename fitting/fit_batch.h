@@ -39,6 +39,11 @@ struct FitBatchOptions {
   // over each other (ψ 16.6° vs 1.6° RMS): outline points hidden by the other wing leave
   // the cost, so overlapping wings cost less. Needs a visibility-neutral cost first.
   bool per_wing_choice = false;
+  // > 0 (fast mode): fit the prediction and the last fit first and skip the other starts when
+  // the better of the two costs ≤ this × the last frame's and its overlap is within 0.02 of
+  // the last frame's. 1.3 (`wingbeat fit --fast`): sample 2× faster, φ/ψ 1.14°/3.44° RMS
+  // instead of 0.95°/2.78°. 0: every start on every frame.
+  double confident_cost_ratio = 0;
   void Check() const;
 };
 

@@ -30,6 +30,7 @@ void AddFitCommand(CLI::App& app) {
     std::string recording, output, guess, calibration;
     bool guess_from_truth = false, resume = false, force = false, quiet = false;
     int wingbeats = 6, threads = 2;
+    bool fast = false;
     std::optional<int> first, end;
     double beta = 0;
   };
@@ -47,6 +48,9 @@ void AddFitCommand(CLI::App& app) {
   cmd->add_option("--beta", o->beta, "stroke plane (deg) the stored angles refer to")
       ->capture_default_str();
   cmd->add_option("--threads", o->threads, "threads")->capture_default_str();
+  cmd->add_flag("--fast", o->fast,
+                "fast mode: the other starts only where the prediction and the last fit fail "
+                "(about 2x faster, somewhat less accurate; benchmarks/RESULTS.md)");
   cmd->add_flag("--resume", o->resume, "continue an interrupted run from its results file");
   cmd->add_flag("--force", o->force, "overwrite an existing results file");
   cmd->add_flag("-q,--quiet", o->quiet, "no progress bar");
@@ -75,6 +79,7 @@ void AddFitCommand(CLI::App& app) {
     options.end_frame = o->end;
     options.beta_ref_deg = o->beta;
     options.threads = o->threads;
+    if (o->fast) options.confident_cost_ratio = 1.3;
     options.resume = o->resume;
 
     FrameKinematics initial;

@@ -96,8 +96,15 @@ Axis Axis::Stretched(double lo, double hi, double ulo, double uhi, double h, dou
     throw MakeError("cfd grid: stretched axis needs lo <= ulo < uhi <= hi and h > 0 (got ", lo,
                     " ", ulo, " ", uhi, " ", hi, ", h ", h, ")");
   if (multiple > 1) {
-    // Grow the uniform part a cell at a time, alternating ends, until (n - 1) % multiple == 0,
-    // so that the DMDA coarsens for geometric multigrid (poisson.h).
+    // Grow the uniform part until (n - 1) % multiple == 0, so that the DMDA coarsens for
+    // geometric multigrid (poisson.h): by a cell at both ends first (a grid symmetric about
+    // the near field stays symmetric: mirror-image wings get mirror-image forces), else a
+    // cell at a time, alternating ends.
+    const double hu0 = (uhi - ulo) / std::max(1, int(std::lround((uhi - ulo) / h)));
+    for (int k = 0; k <= 2 * multiple && ulo - k * hu0 > lo && uhi + k * hu0 < hi; ++k) {
+      const Axis a = Stretched(lo, hi, ulo - k * hu0, uhi + k * hu0, h, max_ratio, 1);
+      if ((a.n() - 1) % multiple == 0) return a;
+    }
     for (int k = 0; k < 4 * multiple; ++k) {
       const Axis a = Stretched(lo, hi, ulo, uhi, h, max_ratio, 1);
       if ((a.n() - 1) % multiple == 0) return a;

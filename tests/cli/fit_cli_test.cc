@@ -79,6 +79,15 @@ TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   EXPECT_EQ(KinematicSeries::Load(out).frames.size(), 40u);
 }
 
+// Fast mode (--fast: the other starts only where the prediction and the last fit fail) on the
+// same 40 frames. Measured: φ 0.91°, θ 0.86°, ψ 2.9°, d_m/R 0.025 (all starts: 0.82°, 0.77°,
+// 2.5°, 0.019).
+TEST(FitCli, FastModeTracksTheSampleRecording) {
+  test::ScratchDir dir("fitfast");
+  FitAndCheck(test::SourceDir() / "sample_frames" / "recording.json", "--end 40 --fast",
+              dir.path() / "fits.json", 36, {1.5, 1.2, 4.0, 0.03});
+}
+
 // A second sequence: normal hovering (horizontal stroke plane), rendered here, 40 frames from
 // 0.2 T before the foremost position. Measured: φ 0.63°, θ 1.02°, ψ 1.58°, d_m/R 0.013.
 TEST(FitCli, TracksANormalHoveringSequence) {
