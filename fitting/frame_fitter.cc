@@ -12,8 +12,7 @@
 #include "fitting/cost_functions/image_field.h"
 #include "fitting/cost_functions/motion_prior_cost.h"
 #include "fitting/cost_functions/silhouette_edge_cost.h"
-#include "fitting/cost_functions/wing_interior_cost.h"
-#include "fitting/cost_functions/wing_outline_cost.h"
+#include "fitting/cost_functions/wing_view_cost.h"
 
 namespace wingbeat::fitting {
 namespace {
@@ -312,6 +311,7 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
   for (int pass = 0; pass < options_.outer_passes; ++pass) {
     ceres::Problem::Options problem_options;
     problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
+    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     ceres::Problem problem(problem_options);
     for (int w = 0; w < 2; ++w) {
       problem.AddParameterBlock(p.wing_rotation[w].data(), 4, new ceres::EigenQuaternionManifold);
@@ -319,7 +319,8 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
       problem.SetParameterLowerBound(&p.wing_bend[w], 0, -options_.max_bend_over_r * r);
       problem.SetParameterUpperBound(&p.wing_bend[w], 0, options_.max_bend_over_r * r);
     }
-    ceres::LossFunction* loss = new ceres::HuberLoss(options_.robust_px);
+    // The edge terms' loss, owned here (the problem below does not own loss functions).
+    std::unique_ptr<ceres::LossFunction> edge_loss(new ceres::HuberLoss(options_.robust_px));
     int residuals = 0;
     std::array<std::vector<ceres::ResidualBlockId>, 2> wing_blocks;  // per-wing cost
     for (size_t c = 0; c < views.size(); ++c) {
@@ -330,6 +331,8 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
         const int w = WingIndex(side);
         double* q = p.wing_rotation[w].data();
         double* bend = &p.wing_bend[w];
+        // The exposed outline samples and all interior samples: one block (wing_view_cost.h).
+        std::vector<WingViewCost::Sample> samples;
         for (size_t k = 0; k < samples_.outline.size(); ++k) {
           const cv::Point2f px = pm.wings[w][k];
           if (!inner.contains(px)) continue;
@@ -337,21 +340,17 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
           for (const auto& part : pm.body_parts)
             hidden = hidden || Hidden(part, px, options_.hidden_margin_px);
           if (hidden) continue;
-          const Eigen::Vector2d s = samples_.outline[k];
-          wing_blocks[w].push_back(problem.AddResidualBlock(
-              new ceres::AutoDiffCostFunction<WingOutlineCost, 1, 4, 1>(new WingOutlineCost(
-                  cam, *wing_fields[c], bases[w], WingSign(side), s.x(), s.y(), r)),
-              loss, q, bend));
-          ++residuals;
+          samples.push_back({samples_.outline[k].x(), samples_.outline[k].y(), false});
         }
-        for (const auto& s : samples_.interior) {
-          wing_blocks[w].push_back(problem.AddResidualBlock(
-              new ceres::AutoDiffCostFunction<WingInteriorCost, 1, 4, 1>(new WingInteriorCost(
-                  cam, *wing_fields[c], bases[w], WingSign(side), s.x(), s.y(), r,
-                  options_.interior_weight, options_.interior_margin_px)),
-              loss, q, bend));
-          ++residuals;
-        }
+        for (const auto& s : samples_.interior) samples.push_back({s.x(), s.y(), true});
+        auto* cost = new WingViewCost(cam, *wing_fields[c], bases[w], WingSign(side), r,
+                                      std::move(samples), options_.interior_weight,
+                                      options_.interior_margin_px, options_.robust_px);
+        const int n = cost->NumResiduals();
+        wing_blocks[w].push_back(problem.AddResidualBlock(
+            new ceres::AutoDiffCostFunction<WingViewCost, ceres::DYNAMIC, 4, 1>(cost, n),
+            nullptr, q, bend));
+        residuals += n;
       }
       // Each membrane edge pixel → the nearest outline segment of either wing.
       const size_t n = samples_.outline.size();
@@ -374,7 +373,7 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
             new ceres::AutoDiffCostFunction<SilhouetteEdgeCost, 1, 4, 1>(new SilhouetteEdgeCost(
                 cam, x, bases[best_w], WingSign(side), samples_.outline[best_k],
                 samples_.outline[(best_k + 1) % n], r, options_.edge_weight)),
-            loss, p.wing_rotation[best_w].data(), &p.wing_bend[best_w]));
+            edge_loss.get(), p.wing_rotation[best_w].data(), &p.wing_bend[best_w]));
         ++residuals;
       }
     }

@@ -1,0 +1,93 @@
+#pragma once
+// All samples of one wing in one view as one residual block. An exposed point of the wing's
+// outline must lie on the boundary of the dark (membrane) region; the wing's area must lie on
+// dark pixels (an interior sample outside costs its distance to that region, which keeps the
+// wing from sliding along its own outline and pins edge-on views without needing a perfect
+// binary mask). Points hidden behind the body or the other wing in this view are left out by
+// the caller (visibility decided at the linearisation point). With the Huber loss folded into
+// each residual:
+//
+//   r_k = h(e_k),   h(e) = e  (|e| ≤ δ),   h(e) = sign(e) √(2δ|e| − δ²)  (|e| > δ)
+//   e_k = SDF_wing,c( π_c(p(ξ_k, η_k)) )                 outline sample (exposed in view c)
+//         (SDF_wing,c: signed distance to the wing-mask boundary of camera c, negative inside)
+//   e_k = w · max(0, SDF_wing,c( π_c(p(ξ_k, η_k)) ) + m)  interior sample (m: a small margin)
+//   p(ξ, η) = base + ξ e_r + η e_c + d(ξ) e_w             (insect_model.h)
+//
+// so ½ Σ r_k² equals Σ ½ ρ(e_k²) with ρ = ceres::HuberLoss(δ): the same cost as one block
+// per sample with that loss. One block per wing and view computes the wing's axes, the
+// camera's rotation and its intrinsics once per evaluation instead of once per sample; with
+// a block per sample that repeated set-up was most of a fit's time (benchmarks/RESULTS.md).
+
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "calib/camera.h"
+#include "fitting/cost_functions/image_field.h"
+#include "fitting/insect_model.h"
+
+namespace wingbeat::fitting {
+
+struct WingViewCost {
+  struct Sample {
+    double xi = 0, eta = 0;
+    bool interior = false;
+  };
+
+  WingViewCost(const Camera& camera, const ImageField& sdf, const Eigen::Vector3d& base_W,
+               double sign, double wing_length, std::vector<Sample> samples,
+               double interior_weight, double interior_margin_px, double huber_px)
+      : camera(camera), sdf(sdf), base_W(base_W), sign(sign), wing_length(wing_length),
+        samples(std::move(samples)), interior_weight(interior_weight),
+        interior_margin_px(interior_margin_px), huber_px(huber_px),
+        cam_from_world_r(camera.cam_from_world.RotationMatrix()),
+        cam_from_world_t(camera.cam_from_world.translation) {}
+
+  int NumResiduals() const { return static_cast<int>(samples.size()); }
+
+  template <typename T>
+  T Huber(const T& e) const {
+    using std::sqrt;
+    const T a = e < T(0) ? -e : e;
+    if (a <= T(huber_px)) return e;
+    const T r = sqrt(T(2 * huber_px) * a - T(huber_px * huber_px));
+    return e < T(0) ? -r : r;
+  }
+
+  template <typename T>
+  bool operator()(const T* wing_q, const T* bend, T* residual) const {
+    const Mat3<T> r_wing = QuaternionToMatrix(wing_q);
+    // The world → camera map applied to the wing's frame once: p_cam = b + ξ a_r + η a_c + d a_w.
+    const Mat3<T> axes_cam = cam_from_world_r.cast<T>() * r_wing;
+    const Vec3<T> base_cam = (cam_from_world_r * base_W + cam_from_world_t).cast<T>();
+    T intrinsics[kNumIntrinsics];
+    for (int k = 0; k < kNumIntrinsics; ++k) intrinsics[k] = T(camera.intrinsics[k]);
+    const T length(wing_length);
+    for (size_t k = 0; k < samples.size(); ++k) {
+      const Sample& s = samples[k];
+      const T d = BendingDisplacement(T(s.xi), length, bend[0]);
+      const Vec3<T> p_cam = base_cam + T(s.xi) * axes_cam.col(1) + T(s.eta) * axes_cam.col(0) +
+                            T(sign) * d * axes_cam.col(2);
+      const Vec2<T> px = ProjectCameraPoint(intrinsics, p_cam);
+      T e = sdf.At(px.x(), px.y());
+      if (s.interior) {
+        e += T(interior_margin_px);
+        e = e > T(0) ? T(interior_weight) * e : T(0);
+      }
+      residual[k] = Huber(e);
+    }
+    return true;
+  }
+
+  const Camera& camera;
+  const ImageField& sdf;
+  Eigen::Vector3d base_W;
+  double sign, wing_length;
+  std::vector<Sample> samples;
+  double interior_weight, interior_margin_px, huber_px;
+  Eigen::Matrix3d cam_from_world_r;
+  Eigen::Vector3d cam_from_world_t;
+};
+
+}  // namespace wingbeat::fitting
