@@ -260,7 +260,6 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
     ceres::Problem problem(problem_options);
     problem.AddParameterBlock(body_q, 4, new ceres::EigenQuaternionManifold);
     problem.AddParameterBlock(body_t, 3);
-    ceres::LossFunction* loss = new ceres::HuberLoss(options_.robust_px);
     int residuals = 0;
     for (size_t c = 0; c < views.size(); ++c) {
       const Camera& cam = rig_.cameras[c];
@@ -269,21 +268,25 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
       for (size_t e = 0; e < morphology_.body.ellipsoids.size(); ++e) {
         const Ellipsoid& el = morphology_.body.ellipsoids[e];
         const Eigen::Vector3d helper = HelperAxis(p, el, cam);
+        const EllipsoidContour<double> contour(body_q, body_t, el, cam.CenterInWorld(), helper);
+        std::vector<double> angles;  // the exposed contour points: one block (body_contour_cost.h)
         for (int k = 0; k < options_.body_contour_points; ++k) {
           const double angle = 2 * kPi * (k + 0.5) / options_.body_contour_points;
-          const cv::Point2f px = ToPoint(cam.Project(
-              EllipsoidContourPoint(body_q, body_t, el, cam.CenterInWorld(), angle, helper)));
+          const cv::Point2f px = ToPoint(cam.Project(contour.Point(angle)));
           if (!inner.contains(px)) continue;
           bool hidden = false;
           for (size_t o = 0; o < pm.body_parts.size() && !hidden; ++o)
             hidden = o != e && Hidden(pm.body_parts[o], px, options_.hidden_margin_px);
-          if (hidden) continue;
-          problem.AddResidualBlock(
-              new ceres::AutoDiffCostFunction<BodyContourCost, 1, 4, 3>(
-                  new BodyContourCost(cam, *body_fields[c], el, angle, helper)),
-              loss, body_q, body_t);
-          ++residuals;
+          if (!hidden) angles.push_back(angle);
         }
+        if (angles.empty()) continue;
+        auto* cost = new BodyContourCost(cam, *body_fields[c], el, std::move(angles), helper,
+                                         options_.robust_px);
+        const int n = cost->NumResiduals();
+        problem.AddResidualBlock(
+            new ceres::AutoDiffCostFunction<BodyContourCost, ceres::DYNAMIC, 4, 3>(cost, n),
+            nullptr, body_q, body_t);
+        residuals += n;
       }
     }
     if (prior) {

@@ -62,29 +62,45 @@ Vec3<T> WingPointInWorld(const Eigen::Vector3d& base_W, const T* wing_q, const T
          T(sign) * d * r_wing.col(2);
 }
 
-// A point on the occluding contour of a body ellipsoid seen from a camera centre (world).
-// In the ellipsoid's unit-sphere coordinates the camera is at o; the contour is the circle of
-// tangency { p : p·o = 1, |p| = 1 }: centre o/|o|², radius √(1 − 1/|o|²). `angle` picks the
-// point; `helper_axis` (a unit axis of the sphere frame far from o) fixes the circle's basis.
+// The occluding contour of a body ellipsoid seen from a camera centre (world). In the
+// ellipsoid's unit-sphere coordinates the camera is at o; the contour is the circle of
+// tangency { p : p·o = 1, |p| = 1 }: centre o/|o|², radius √(1 − 1/|o|²). `helper_axis` (a
+// unit axis of the sphere frame far from o) fixes the circle's basis; Point(angle) picks a
+// point. Set up once per ellipsoid and view, so a batch of contour points shares it.
+template <typename T>
+struct EllipsoidContour {
+  EllipsoidContour(const T* body_q, const T* body_t, const Ellipsoid& e,
+                   const Eigen::Vector3d& camera_center_W, const Eigen::Vector3d& helper_axis)
+      : semi_axes(e.semi_axes) {
+    const Mat3<T> r_body = QuaternionToMatrix(body_q);
+    axes = r_body * e.body_from_ellipsoid.toRotationMatrix().cast<T>();
+    center = r_body * e.center_b.cast<T>() + Vec3<T>(body_t[0], body_t[1], body_t[2]);
+    Vec3<T> o = axes.transpose() * (camera_center_W.cast<T>() - center);
+    for (int k = 0; k < 3; ++k) o(k) /= T(e.semi_axes(k));
+    const T o2 = o.squaredNorm();
+    c0 = o / o2;
+    using std::sqrt;
+    radius = sqrt(T(1) - T(1) / o2);
+    u = Unit<T>(o.cross(helper_axis.cast<T>()));
+    v = Unit<T>(o.cross(u));
+  }
+  Vec3<T> Point(double angle) const {
+    const Vec3<T> p = c0 + radius * (T(std::cos(angle)) * u + T(std::sin(angle)) * v);
+    Vec3<T> scaled;
+    for (int k = 0; k < 3; ++k) scaled(k) = p(k) * T(semi_axes(k));
+    return center + axes * scaled;
+  }
+  Eigen::Vector3d semi_axes;
+  Mat3<T> axes;
+  Vec3<T> center, c0, u, v;
+  T radius;
+};
+
 template <typename T>
 Vec3<T> EllipsoidContourPoint(const T* body_q, const T* body_t, const Ellipsoid& e,
                               const Eigen::Vector3d& camera_center_W, double angle,
                               const Eigen::Vector3d& helper_axis) {
-  const Mat3<T> r_body = QuaternionToMatrix(body_q);
-  const Mat3<T> axes = r_body * e.body_from_ellipsoid.toRotationMatrix().cast<T>();
-  const Vec3<T> center = r_body * e.center_b.cast<T>() + Vec3<T>(body_t[0], body_t[1], body_t[2]);
-  Vec3<T> o = axes.transpose() * (camera_center_W.cast<T>() - center);
-  for (int k = 0; k < 3; ++k) o(k) /= T(e.semi_axes(k));
-  const T o2 = o.squaredNorm();
-  const Vec3<T> c0 = o / o2;
-  using std::sqrt;
-  const T radius = sqrt(T(1) - T(1) / o2);
-  const Vec3<T> u = Unit<T>(o.cross(helper_axis.cast<T>()));
-  const Vec3<T> v = Unit<T>(o.cross(u));
-  const Vec3<T> p = c0 + radius * (T(std::cos(angle)) * u + T(std::sin(angle)) * v);
-  Vec3<T> scaled;
-  for (int k = 0; k < 3; ++k) scaled(k) = p(k) * T(e.semi_axes(k));
-  return center + axes * scaled;
+  return EllipsoidContour<T>(body_q, body_t, e, camera_center_W, helper_axis).Point(angle);
 }
 
 // Samples of the planform: the outline at even arc length, and interior points on a grid.

@@ -1,34 +1,47 @@
 #pragma once
-// An exposed point of a body ellipsoid's occluding contour must lie on the boundary of the
-// opaque (body) region:
+// Exposed points of a body ellipsoid's occluding contour must lie on the boundary of the
+// opaque (body) region; one block per ellipsoid and view, the Huber loss folded into each
+// residual (as in wing_view_cost.h):
 //
-//   r = SDF_body,c( π_c( X_k(world_from_body) ) )          [px]
+//   r_k = h( SDF_body,c( π_c( X_k(world_from_body) ) ) )      [px]
 //
-// X_k the k-th point of the ellipsoid's contour circle as seen from camera c's centre
-// (EllipsoidContourPoint). Legs and antennae are dark but not modelled: a robust loss keeps
-// their edges from pulling the body.
+// X_k the point at angle a_k of the ellipsoid's contour circle as seen from camera c's centre
+// (EllipsoidContour, set up once per evaluation). Legs and antennae are dark but not
+// modelled: the robust loss keeps their edges from pulling the body.
+
+#include <vector>
 
 #include <Eigen/Core>
 
 #include "calib/camera.h"
 #include "core/morphology.h"
 #include "fitting/cost_functions/image_field.h"
+#include "fitting/cost_functions/wing_view_cost.h"
 #include "fitting/insect_model.h"
 
 namespace wingbeat::fitting {
 
 struct BodyContourCost {
   BodyContourCost(const Camera& camera, const ImageField& sdf, const Ellipsoid& ellipsoid,
-                  double angle, const Eigen::Vector3d& helper_axis)
+                  std::vector<double> angles, const Eigen::Vector3d& helper_axis, double huber_px)
       : camera(camera), sdf(sdf), ellipsoid(ellipsoid), center_W(camera.CenterInWorld()),
-        angle(angle), helper_axis(helper_axis) {}
+        angles(std::move(angles)), helper_axis(helper_axis), huber_px(huber_px),
+        cam_from_world_r(camera.cam_from_world.RotationMatrix()),
+        cam_from_world_t(camera.cam_from_world.translation) {}
+
+  int NumResiduals() const { return static_cast<int>(angles.size()); }
 
   template <typename T>
   bool operator()(const T* body_q, const T* body_t, T* residual) const {
-    const Vec3<T> p =
-        EllipsoidContourPoint(body_q, body_t, ellipsoid, center_W, angle, helper_axis);
-    const Vec2<T> px = ProjectToPixel(camera, p);
-    residual[0] = sdf.At(px.x(), px.y());
+    const EllipsoidContour<T> contour(body_q, body_t, ellipsoid, center_W, helper_axis);
+    T intrinsics[kNumIntrinsics];
+    for (int k = 0; k < kNumIntrinsics; ++k) intrinsics[k] = T(camera.intrinsics[k]);
+    const Mat3<T> r = cam_from_world_r.cast<T>();
+    const Vec3<T> t = cam_from_world_t.cast<T>();
+    for (size_t k = 0; k < angles.size(); ++k) {
+      const Vec2<T> px = ProjectCameraPoint(intrinsics, Vec3<T>(r * contour.Point(angles[k]) + t));
+      residual[k] = HuberResidual(sdf.At(px.x(), px.y()), huber_px);
+    }
     return true;
   }
 
@@ -36,8 +49,11 @@ struct BodyContourCost {
   const ImageField& sdf;
   const Ellipsoid& ellipsoid;
   Eigen::Vector3d center_W;
-  double angle;
+  std::vector<double> angles;
   Eigen::Vector3d helper_axis;
+  double huber_px;
+  Eigen::Matrix3d cam_from_world_r;
+  Eigen::Vector3d cam_from_world_t;
 };
 
 }  // namespace wingbeat::fitting

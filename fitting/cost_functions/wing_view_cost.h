@@ -29,6 +29,16 @@
 
 namespace wingbeat::fitting {
 
+// h(e) above: the residual whose square is ρ(e²) of ceres::HuberLoss(δ).
+template <typename T>
+T HuberResidual(const T& e, double delta) {
+  using std::sqrt;
+  const T a = e < T(0) ? -e : e;
+  if (a <= T(delta)) return e;
+  const T r = sqrt(T(2 * delta) * a - T(delta * delta));
+  return e < T(0) ? -r : r;
+}
+
 struct WingViewCost {
   struct Sample {
     double xi = 0, eta = 0;
@@ -45,15 +55,6 @@ struct WingViewCost {
         cam_from_world_t(camera.cam_from_world.translation) {}
 
   int NumResiduals() const { return static_cast<int>(samples.size()); }
-
-  template <typename T>
-  T Huber(const T& e) const {
-    using std::sqrt;
-    const T a = e < T(0) ? -e : e;
-    if (a <= T(huber_px)) return e;
-    const T r = sqrt(T(2 * huber_px) * a - T(huber_px * huber_px));
-    return e < T(0) ? -r : r;
-  }
 
   template <typename T>
   bool operator()(const T* wing_q, const T* bend, T* residual) const {
@@ -75,7 +76,7 @@ struct WingViewCost {
         e += T(interior_margin_px);
         e = e > T(0) ? T(interior_weight) * e : T(0);
       }
-      residual[k] = Huber(e);
+      residual[k] = HuberResidual(e, huber_px);
     }
     return true;
   }
