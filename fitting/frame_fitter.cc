@@ -49,6 +49,8 @@ void FrameFitterOptions::Check() const {
     throw MakeError("fit options: too few model samples");
   if (!(robust_px > 0)) throw MakeError("fit options: robust_px must be positive");
   if (max_iterations < 1 || outer_passes < 1) throw MakeError("fit options: iterations ≥ 1");
+  if (!(function_tolerance > 0 && function_tolerance < 1))
+    throw MakeError("fit options: function_tolerance must lie in (0, 1), got ", function_tolerance);
   if (!(prior_body_rotation_deg > 0 && prior_body_translation_mm > 0 &&
         prior_wing_rotation_deg > 0 && prior_bend_over_r > 0))
     throw MakeError("fit options: prior sigmas must be positive");
@@ -150,7 +152,7 @@ ceres::Solver::Summary SolveProblem(ceres::Problem* problem, const FrameFitterOp
   solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
   solver_options.max_num_iterations = options.max_iterations;
   solver_options.num_threads = options.num_threads;
-  solver_options.function_tolerance = 1e-7;
+  solver_options.function_tolerance = options.function_tolerance;
   solver_options.parameter_tolerance = 1e-9;
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options, problem, &summary);

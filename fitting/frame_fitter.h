@@ -49,6 +49,10 @@ struct FrameFitterOptions {
   double prior_bend_over_r = 0.05;
   double max_bend_over_r = 0.3;
   int max_iterations = 30;
+  // Ceres stops when the cost changes by less than this fraction. 1e-5 instead of 1e-7: the
+  // sample fits 1.3× faster with the same accuracy (1e-4 lost 0.2° of φ at 896 × 488;
+  // benchmarks/RESULTS.md).
+  double function_tolerance = 1e-5;
   int outer_passes = 2;
   int num_threads = 1;
   double min_overlap = 0.55;        // mean IoU below this flags the frame
