@@ -132,8 +132,12 @@ void FitBatch::EstimateBackgrounds() {
     for (int c = 0; c < recording_->NumCameras(); ++c)
       frames[c].push_back(ToUnitFloat(recording_->Read(c, k), recording_->camera(c).bit_depth));
   }
-  backgrounds_.clear();
-  for (auto& f : frames) backgrounds_.push_back(BackgroundModel::Estimate(f, options_.silhouette));
+  // The per-pixel medians, one camera per core (the frame reads above stay serial: a video
+  // source decodes sequentially).
+  backgrounds_.assign(frames.size(), BackgroundModel());
+#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
+  for (int c = 0; c < static_cast<int>(frames.size()); ++c)
+    backgrounds_[c] = BackgroundModel::Estimate(frames[c], options_.silhouette);
 }
 
 std::vector<Silhouette> FitBatch::Silhouettes(int k, const ModelParameters* predicted) {
