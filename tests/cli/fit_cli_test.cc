@@ -3,7 +3,7 @@
 // against the renderer's truth; resume continues an interrupted run; bad input is refused.
 //
 // Tolerances are today's measured accuracy at 416 × 320 px with a margin (these 40 frames:
-// φ 0.82°, θ 0.77°, ψ 2.5°, d_m/R 0.019, body 2.7 µm, long axis 0.5°), not issue 4's targets
+// φ 0.88°, θ 0.77°, ψ 2.6°, d_m/R 0.022, body 2.7 µm, long axis 0.5°), not issue 4's targets
 // (φ, θ ≤ 1°, ψ ≤ 2°, d_m/R ≤ 0.01), which ψ and d_m/R do not reach yet.
 
 #include <cmath>
@@ -75,13 +75,13 @@ TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   test::ScratchDir dir("fitcli");
   const fs::path out = dir.path() / "fits.json";
   FitAndCheck(test::SourceDir() / "sample_frames" / "recording.json", "--end 40", out, 36,
-              {1.2, 1.2, 3.5, 0.03});
+              {1.0, 1.0, 3.0, 0.025});
   EXPECT_EQ(KinematicSeries::Load(out).frames.size(), 40u);
 }
 
 // Fast mode (--fast: the other starts only where the prediction and the last fit fail) on the
-// same 40 frames. Measured: φ 0.91°, θ 0.86°, ψ 2.9°, d_m/R 0.025 (all starts: 0.82°, 0.77°,
-// 2.5°, 0.019).
+// same 40 frames. Measured: φ 0.90°, θ 0.84°, ψ 2.9°, d_m/R 0.025 (all starts: 0.88°, 0.77°,
+// 2.6°, 0.022).
 TEST(FitCli, FastModeTracksTheSampleRecording) {
   test::ScratchDir dir("fitfast");
   FitAndCheck(test::SourceDir() / "sample_frames" / "recording.json", "--end 40 --fast",
@@ -89,7 +89,7 @@ TEST(FitCli, FastModeTracksTheSampleRecording) {
 }
 
 // A second sequence: normal hovering (horizontal stroke plane), rendered here, 40 frames from
-// 0.2 T before the foremost position. Measured: φ 0.63°, θ 1.02°, ψ 1.58°, d_m/R 0.013.
+// 0.2 T before the foremost position. Measured: φ 0.59°, θ 0.93°, ψ 1.57°, d_m/R 0.013.
 TEST(FitCli, TracksANormalHoveringSequence) {
   test::ScratchDir dir("fithover");
   const fs::path rec = dir.path() / "hover";
