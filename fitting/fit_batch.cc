@@ -254,27 +254,24 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
         }
     }
     std::vector<FrameFitResult> fits(starts.size());
+    auto fit_starts = [&](int lo, int hi) {
+#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
+      for (int i = lo; i < hi; ++i) fits[i] = fitter_.Fit(views, starts[i], &predicted);
+    };
     // Fast mode: the prediction and the last fit first; the other starts only when neither
     // looks like the last frame (cost within `confident_cost_ratio`, overlap within 0.02).
     const double lazy = options_.confident_cost_ratio;
-    const int first_round =
-        lazy > 0 && last_cost > 0 ? std::min<int>(2, starts.size()) : static_cast<int>(starts.size());
-#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
-    for (int i = 0; i < first_round; ++i)
-      fits[i] = fitter_.Fit(views, starts[i], &predicted);
-    if (first_round < static_cast<int>(starts.size())) {
-      double c = fits[0].cost, iou = MeanOverlap(fits[0]);
+    const int all = static_cast<int>(starts.size());
+    const int first_round = lazy > 0 && last_cost > 0 ? std::min(2, all) : all;
+    fit_starts(0, first_round);
+    if (first_round < all) {
+      int lowest = 0;
       for (int i = 1; i < first_round; ++i)
-        if (fits[i].cost < c) c = fits[i].cost, iou = MeanOverlap(fits[i]);
-      const bool confident = c <= lazy * last_cost && iou >= last_iou - 0.02 && fits[0].flag.empty();
-      if (confident) {
-        starts.resize(first_round);
-        fits.resize(first_round);
-      } else {
-#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
-        for (int i = first_round; i < static_cast<int>(starts.size()); ++i)
-          fits[i] = fitter_.Fit(views, starts[i], &predicted);
-      }
+        if (fits[i].cost < fits[lowest].cost) lowest = i;
+      const bool confident = fits[lowest].cost <= lazy * last_cost &&
+                             MeanOverlap(fits[lowest]) >= last_iou - 0.02 && fits[0].flag.empty();
+      if (confident) fits.resize(first_round);
+      else fit_starts(first_round, all);
     }
     // Near-ties keep the branch closest to the prediction (the starts are in that order): a
     // mirrored pitch that explains the images equally well is the ambiguity itself, and
@@ -286,11 +283,12 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
     // hide a better branch of the first in the total. Each wing from the fit that explains
     // it best (near-ties keep the earlier start), refitted together once.
     std::array<size_t, 2> source{0, 0};
-    for (int w = 0; w < 2; ++w)
-      for (size_t i = 1; i < fits.size(); ++i)
-        if (fits[i].wing_cost[w] < fits[source[w]].wing_cost[w] * (1 - kBranchMargin))
-          source[w] = i;
-    if (source[0] != source[1] && options_.per_wing_choice) {
+    if (options_.per_wing_choice)
+      for (int w = 0; w < 2; ++w)
+        for (size_t i = 1; i < fits.size(); ++i)
+          if (fits[i].wing_cost[w] < fits[source[w]].wing_cost[w] * (1 - kBranchMargin))
+            source[w] = i;
+    if (source[0] != source[1]) {
       ModelParameters combined = fits[source[0]].parameters;
       combined.wing_rotation[1] = fits[source[1]].parameters.wing_rotation[1];
       combined.wing_bend[1] = fits[source[1]].parameters.wing_bend[1];

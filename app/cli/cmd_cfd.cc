@@ -29,6 +29,7 @@
 #include "app/cli/progress_bar.h"
 #include "core/analysis.h"
 #include "core/error.h"
+#include "core/geometry.h"
 #include "solver_bridge/aero.h"
 #include "solver_bridge/ns/solver.h"
 #include "solver_bridge/qs_coefficients.h"
@@ -376,12 +377,12 @@ void AddCfdCommand(CLI::App& app) {
     const aero::ForceCoefficients& k = fit.coefficients;
     Out("%8s %8s %8s %8s %8s %9s %6s\n", "alpha", "C_L", "fit", "C_D", "fit", "cells", "s");
     for (const auto& x : samples) {
-      const double a = x.alpha_deg * M_PI / 180;
+      const double a = DegToRad(x.alpha_deg);
       Out("%8.1f %8.4f %8.4f %8.4f %8.4f %9ld %6.0f\n", x.alpha_deg, x.cl, k.CL(a), x.cd, k.CD(a),
           x.cells, x.seconds);
     }
     Out("C_L = %.4f + %.4f sin(%.4f a %+.2f deg), C_D = %.4f - %.4f cos(%.4f a %+.2f deg); rms "
-        "%.4f / %.4f\n", k.l0, k.l1, k.l2, k.l3 * 180 / M_PI, k.d0, k.d1, k.d2, k.d3 * 180 / M_PI,
+        "%.4f / %.4f\n", k.l0, k.l1, k.l2, RadToDeg(k.l3), k.d0, k.d1, k.d2, RadToDeg(k.d3),
         fit.rms_cl, fit.rms_cd);
     if (Root()) {
       nlohmann::json j = aero::CoefficientsJson(k);
