@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <deque>
 
 #include <nlohmann/json.hpp>
 
@@ -52,6 +53,9 @@ void FitBatchOptions::Check() const {
   if (threads < 1) throw MakeError("fit: threads must be ≥ 1");
   if (!(confident_cost_ratio >= 0))
     throw MakeError("fit: confident_cost_ratio must be ≥ 0 (0: off), got ", confident_cost_ratio);
+  if (!(redetect_overlap_drop >= 0 && redetect_overlap_drop < 1))
+    throw MakeError("fit: redetect_overlap_drop must be in [0, 1) (0: off), got ", redetect_overlap_drop);
+  auto_init.Check();
 }
 
 ModelParameters PredictNext(const ModelParameters& last, const ModelParameters* before_last,
@@ -168,6 +172,49 @@ double MeanOverlap(const FrameFitResult& r) {
 }
 }  // namespace
 
+FrameKinematics FitBatch::AutoInitialFrame(std::optional<int> k, AutoInitResult* report) {
+  const int requested = k.value_or(options_.first_frame.value_or(recording_->SyncBegin()));
+  const Eigen::Vector3d up = -recording_->Manifest().gravity_W.normalized();
+  AutoInitOptions ao = options_.auto_init;
+  ao.threads = options_.threads;
+  // Some frames are ambiguous on their own (the clap: both wings over each other). Search
+  // on from the requested frame until the fit explains the silhouettes well; the run then
+  // starts there.
+  AutoInitResult r;
+  int frame = requested;
+  const int last = k ? requested : std::min(recording_->SyncEnd() - 1, requested + ao.frames_ahead);
+  for (;; ++frame) {
+    try {
+      r = AutoInitialize(fitter_, Silhouettes(frame, nullptr), up, ao);
+      r.frame = frame;
+    } catch (const Error& e) {
+      if (frame >= last) throw MakeError("fit: frame ", frame, ": ", e.what());
+      continue;
+    }
+    if ((r.fit.flag.empty() && MeanOverlap(r.fit) >= ao.confident_overlap) || frame >= last) break;
+  }
+  if (report) *report = r;
+  if (!r.fit.flag.empty() || MeanOverlap(r.fit) < ao.confident_overlap)
+    throw MakeError("fit: the automatic first-frame search found no good fit in frames ", requested,
+                    "–", frame, " (best: ", r.fit.flag.empty() ? "" : r.fit.flag + ", ",
+                    "mean overlap ", MeanOverlap(r.fit), " < ", ao.confident_overlap,
+                    "): give a first-frame guess (--guess, or adjust it in the GUI)");
+  if (frame != requested) {
+    options_.first_frame = frame;
+    notes_.push_back("the automatic search found frame " + std::to_string(requested) +
+                     " ambiguous; the fit starts at frame " + std::to_string(frame));
+  }
+  FrameKinematics f;
+  f.frame = frame;
+  f.time_s = frame / recording_->FrameRateHz();
+  r.fit.parameters.ToFrame(DegToRad(options_.beta_ref_deg), up, &f);
+  f.valid = true;
+  for (auto& w : f.wings) w.valid = true;
+  f.cost = r.fit.cost;
+  f.overlap_per_view = r.fit.overlap;
+  return f;
+}
+
 KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesystem::path& output,
                               const Progress& progress) {
   const RecordingManifest& manifest = recording_->Manifest();
@@ -189,6 +236,8 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
                     recording_->SyncBegin(), ", ", recording_->SyncEnd(), ")");
 
   std::vector<ModelParameters> history;  // valid fits, newest last
+  std::deque<double> recent_overlap;  // mean over the views, of the last valid frames
+  redetections_ = recoveries_ = 0;
   int start = first;
   if (options_.resume && std::filesystem::exists(output)) {
     series = KinematicSeries::Load(output);
@@ -295,6 +344,75 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
       const FrameFitResult refit = fitter_.Fit(views, combined, &predicted);
       if (refit.cost < best.cost - kBranchMargin * best.cost) best = refit;
     }
+    // Re-detection: a wing lost behind the body or the other wing does not come back from
+    // starts near the prediction (they all inherit the loss). When a view's overlap falls well
+    // below its best of the last frames, or the frame is flagged, each wing's orientation is
+    // searched afresh over the whole dark region (auto_initialize.h) and fitted from there;
+    // the lowest cost among the fits that explain about as much of the silhouettes as the
+    // best of them wins (the cost alone favours the hidden wing).
+    bool lost = best.flag == "low_overlap";
+    if (!recent_overlap.empty())
+      lost = lost || *std::max_element(recent_overlap.begin(), recent_overlap.end()) -
+                             MeanOverlap(best) > options_.redetect_overlap_drop;
+    if (options_.redetect_overlap_drop > 0 && lost && !history.empty()) {
+      const std::vector<Silhouette> wide = Silhouettes(k, nullptr);
+      AutoInitOptions ao = options_.auto_init;
+      ao.threads = options_.threads;
+      const auto found = SearchWingOrientations(fitter_, wide, best.parameters, up, ao);
+      std::vector<ModelParameters> retry = {best.parameters};
+      for (int w = 0; w < 2; ++w)
+        for (const Eigen::Matrix3d& r : found[w]) {
+          ModelParameters p = best.parameters;
+          const Eigen::Quaterniond q(r);
+          p.wing_rotation[w] = {q.x(), q.y(), q.z(), q.w()};
+          p.wing_bend[w] = 0;
+          retry.push_back(p);
+        }
+      std::vector<FrameFitResult> refits(retry.size());
+#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
+      for (int i = 0; i < static_cast<int>(retry.size()); ++i)
+        refits[i] = fitter_.Fit(wide, retry[i], &predicted);
+      double top = 0;
+      for (const auto& f : refits) top = std::max(top, MeanOverlap(f));
+      size_t chosen = 0;  // the tracked fit, refitted on the same region
+      for (size_t i = 1; i < refits.size(); ++i)
+        if (MeanOverlap(refits[i]) >= top - ao.overlap_tolerance &&
+            (MeanOverlap(refits[chosen]) < top - ao.overlap_tolerance ||
+             refits[i].cost < refits[chosen].cost * (1 - kBranchMargin)))
+          chosen = i;
+      ++redetections_;
+      if (chosen != 0) {
+        best = refits[chosen];
+        history.clear();  // a velocity across the jump would throw the next prediction off
+        ++recoveries_;
+      }
+    }
+    // A first frame that fits badly from the user's guess: the guess was far off. Start over
+    // from the automatic search; if that fails too the frame stays flagged (and the run goes on
+    // from the guess, whose later frames will say the same).
+    if (k == first && history.empty() && series.frames.empty() && options_.recover_bad_guess &&
+        (best.flag == "low_overlap" ||
+         (best.flag.empty() && MeanOverlap(best) < options_.auto_init.confident_overlap))) {
+      try {
+        AutoInitOptions ao = options_.auto_init;
+        ao.threads = options_.threads;
+        const AutoInitResult report = AutoInitialize(fitter_, Silhouettes(k, nullptr), up, ao);
+        if (!report.fit.flag.empty() || MeanOverlap(report.fit) < MeanOverlap(best) + 0.02)
+          throw MakeError("the automatic search does no better (mean overlap ",
+                          MeanOverlap(report.fit), ")");
+        notes_.push_back("frame " + std::to_string(k) + ": the first-frame guess fits badly (mean overlap " +
+                         std::to_string(MeanOverlap(best)) + "); using the automatic search instead (" +
+                         std::to_string(MeanOverlap(report.fit)) + ")");
+        best = report.fit;
+        start_params = best.parameters;
+        FrameKinematics g;
+        best.parameters.ToFrame(beta, up, &g);
+        for (int w = 0; w < 2; ++w) psi_ref[w] = g.wings[w].psi;
+      } catch (const Error& e) {
+        notes_.push_back(std::string("frame ") + std::to_string(k) +
+                         ": the first-frame guess fits badly and " + e.what());
+      }
+    }
     FrameKinematics f;
     f.frame = k;
     f.time_s = k / fps;
@@ -307,6 +425,8 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
     f.overlap_per_view = best.overlap;
     series.frames.push_back(f);
     if (f.valid) {
+      recent_overlap.push_back(MeanOverlap(best));
+      if (recent_overlap.size() > 10) recent_overlap.pop_front();
       last_cost = best.cost;
       last_iou = MeanOverlap(best);
       history.push_back(best.parameters);

@@ -15,6 +15,7 @@
 #include "core/morphology.h"
 #include "core/progress.h"
 #include "core/recording.h"
+#include "fitting/auto_initialize.h"
 #include "fitting/frame_fitter.h"
 #include "fitting/silhouette.h"
 
@@ -44,6 +45,17 @@ struct FitBatchOptions {
   // the last frame's. 1.3 (`wingbeat fit --fast`): sample 2× faster, φ/ψ 1.14°/3.44° RMS
   // instead of 0.95°/2.78°. 0: every start on every frame.
   double confident_cost_ratio = 0;
+  // The automatic first-frame search (auto_initialize.h): used when no guess is given, and
+  // when the given guess's first frame fits badly (a far-off guess is recovered, or the run
+  // stops saying so) if `recover_bad_guess`.
+  AutoInitOptions auto_init;
+  // Re-detect the wings (SearchWingOrientations over the whole dark region, then full fits)
+  // in a frame whose mean overlap falls more than this below its best of the last 10 valid
+  // frames (0: never). Off by default: on a rig turned by 20° (40 frames) 0.03 brings ψ from
+  // 36.8° to 7.8° RMS but re-detects in 25 of 40 frames, 5× slower; it never triggers usefully
+  // on the sample rig. `wingbeat fit --redetect 0.03`.
+  double redetect_overlap_drop = 0;
+  bool recover_bad_guess = true;
   void Check() const;
 };
 
@@ -51,10 +63,23 @@ class FitBatch {
  public:
   FitBatch(Recording* recording, CameraRig rig, Morphology morphology, FitBatchOptions options);
 
-  // `initial`: the pose of the first frame (from a guess file, the GUI, or AutoInitialize).
+  // `initial`: the pose of the first frame (from a guess file, the GUI, or AutoInitialFrame).
   // Writes `output` (JSON; a CSV beside it at the end). Returns the series.
   KinematicSeries Run(const FrameKinematics& initial, const std::filesystem::path& output,
                       const Progress& progress = {});
+
+  // The automatic first-frame search, as a frame at the options' β_ref. On frame k only when
+  // given; otherwise from the range's first frame on, up to auto_init.frames_ahead frames
+  // further until a fit is trusted (auto_init.confident_overlap), and the range then starts
+  // there (a note says so). Throws wingbeat::Error naming the frames when no fit is trusted:
+  // then only a guess can start the run.
+  FrameKinematics AutoInitialFrame(std::optional<int> k = std::nullopt,
+                                   AutoInitResult* report = nullptr);
+  // Notes on what the batch did beyond fitting (a far-off guess replaced, a later start).
+  const std::vector<std::string>& notes() const { return notes_; }
+  // Frames of the last Run where the wings were searched afresh, and where that won.
+  int redetections() const { return redetections_; }
+  int recoveries() const { return recoveries_; }
 
   // The silhouettes of synchronized frame k, each around the predicted model's projection.
   std::vector<Silhouette> Silhouettes(int k, const ModelParameters* predicted);
@@ -69,6 +94,8 @@ class FitBatch {
   FrameFitter fitter_;
   std::vector<BackgroundModel> backgrounds_;
   int bit_depth_check_ = 0;
+  std::vector<std::string> notes_;
+  int redetections_ = 0, recoveries_ = 0;
 };
 
 // Reads an initial guess: a kinematics file's first frame (fits.json / a truth file in the

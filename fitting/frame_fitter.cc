@@ -217,17 +217,11 @@ void WingCovariance(ceres::Problem* problem, const ceres::Solver::Summary& summa
 
 }  // namespace
 
-FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
-                                const ModelParameters& initial,
-                                const ModelParameters* prior) const {
+std::string FrameFitter::PrepareFields(const std::vector<Silhouette>& views,
+                                       std::vector<std::unique_ptr<ImageField>>* body_fields,
+                                       std::vector<std::unique_ptr<ImageField>>* wing_fields) const {
   if (views.size() != rig_.cameras.size())
     throw MakeError("fit: ", views.size(), " views for ", rig_.cameras.size(), " cameras");
-  FrameFitResult result;
-  result.parameters = initial;
-  ModelParameters& p = result.parameters;
-
-  std::vector<std::unique_ptr<ImageField>> body_fields, wing_fields;
-  std::vector<std::vector<Eigen::Vector2d>> edges;
   std::string blind;
   for (size_t c = 0; c < views.size(); ++c) {
     const Silhouette& s = views[c];
@@ -239,20 +233,34 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
       blind += (blind.empty() ? "" : ",") + rig_.cameras[c].name;
       continue;
     }
-    body_fields.push_back(std::make_unique<ImageField>(s.body_sdf, s.roi));
-    wing_fields.push_back(std::make_unique<ImageField>(s.wing_sdf, s.roi));
-    edges.push_back(options_.edge_weight > 0 ? MembraneEdges(s, options_.edge_step_px)
-                                             : std::vector<Eigen::Vector2d>{});
+    body_fields->push_back(std::make_unique<ImageField>(s.body_sdf, s.roi));
+    if (wing_fields) wing_fields->push_back(std::make_unique<ImageField>(s.wing_sdf, s.roi));
   }
-  if (!blind.empty()) {
-    result.flag = "camera_sees_nothing:" + blind;
-    return result;
-  }
-  auto inner_roi = [&](size_t c) {
-    const cv::Rect roi = views[c].roi;
-    return cv::Rect2f(roi.x + 1.f, roi.y + 1.f, roi.width - 2.f, roi.height - 2.f);
-  };
+  return blind.empty() ? std::string() : "camera_sees_nothing:" + blind;
+}
 
+namespace {
+cv::Rect2f InnerRoi(const cv::Rect& roi) {
+  return cv::Rect2f(roi.x + 1.f, roi.y + 1.f, roi.width - 2.f, roi.height - 2.f);
+}
+}  // namespace
+
+FrameFitResult FrameFitter::FitBody(const std::vector<Silhouette>& views,
+                                    const ModelParameters& initial,
+                                    const ModelParameters* prior) const {
+  FrameFitResult result;
+  result.parameters = initial;
+  std::vector<std::unique_ptr<ImageField>> body_fields;
+  result.flag = PrepareFields(views, &body_fields, nullptr);
+  if (result.flag.empty()) BodyStage(views, body_fields, prior, &result);
+  return result;
+}
+
+void FrameFitter::BodyStage(const std::vector<Silhouette>& views,
+                            const std::vector<std::unique_ptr<ImageField>>& body_fields,
+                            const ModelParameters* prior, FrameFitResult* result) const {
+  ModelParameters& p = result->parameters;
+  auto inner_roi = [&](size_t c) { return InnerRoi(views[c].roi); };
   // Stage 1: the body alone, from its ellipsoids' contours.
   double* body_q = p.body_rotation.data();
   double* body_t = p.body_translation.data();
@@ -302,11 +310,32 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
           nullptr, body_t);
     }
     const ceres::Solver::Summary summary = SolveProblem(&problem, options_);
-    result.iterations += static_cast<int>(summary.iterations.size());
-    result.body_cost = summary.final_cost;
-    result.residuals = residuals;
+    result->iterations += static_cast<int>(summary.iterations.size());
+    result->body_cost = summary.final_cost;
+    result->residuals = residuals;
     if (summary.termination_type == ceres::FAILURE) break;
   }
+
+}
+
+FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
+                                const ModelParameters& initial,
+                                const ModelParameters* prior) const {
+  FrameFitResult result;
+  result.parameters = initial;
+  ModelParameters& p = result.parameters;
+
+  std::vector<std::unique_ptr<ImageField>> body_fields, wing_fields;
+  result.flag = PrepareFields(views, &body_fields, &wing_fields);
+  if (!result.flag.empty()) return result;
+  std::vector<std::vector<Eigen::Vector2d>> edges;
+  for (size_t c = 0; c < views.size(); ++c)
+    edges.push_back(options_.edge_weight > 0 ? MembraneEdges(views[c], options_.edge_step_px)
+                                             : std::vector<Eigen::Vector2d>{});
+  auto inner_roi = [&](size_t c) { return InnerRoi(views[c].roi); };
+
+  // Stage 1: the body alone, from its ellipsoids' contours.
+  BodyStage(views, body_fields, prior, &result);
 
   // Stage 2: both wings with the body held: outlines, interiors and the membrane's edges.
   const Rigid3d body = p.WorldFromBody();

@@ -12,6 +12,7 @@
 
 #include <array>
 #include <cmath>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,8 @@
 #include "fitting/silhouette.h"
 
 namespace wingbeat::fitting {
+
+class ImageField;
 
 struct FrameFitterOptions {
   int outline_points = 48;          // per wing
@@ -106,6 +109,10 @@ class FrameFitter {
   FrameFitResult Fit(const std::vector<Silhouette>& views, const ModelParameters& initial,
                      const ModelParameters* prior) const;
 
+  // Stage 1 alone: the body pose from its ellipsoids' contours (the wings are left as given).
+  FrameFitResult FitBody(const std::vector<Silhouette>& views, const ModelParameters& initial,
+                         const ModelParameters* prior) const;
+
   ProjectedModel Project(const ModelParameters& p, int view) const;
   // IoU of the filled model and the silhouette's wing mask inside the silhouette's roi.
   double Overlap(const ProjectedModel& model, const Silhouette& view) const;
@@ -115,8 +122,18 @@ class FrameFitter {
   const CameraRig& rig() const { return rig_; }
   const Morphology& morphology() const { return morphology_; }
   const FrameFitterOptions& options() const { return options_; }
+  const PlanformSamples& samples() const { return samples_; }
 
  private:
+  // Checks the views against the rig and builds the fields the costs sample; returns the
+  // "camera_sees_nothing:…" flag (empty when every camera sees something).
+  std::string PrepareFields(const std::vector<Silhouette>& views,
+                            std::vector<std::unique_ptr<ImageField>>* body_fields,
+                            std::vector<std::unique_ptr<ImageField>>* wing_fields) const;
+  void BodyStage(const std::vector<Silhouette>& views,
+                 const std::vector<std::unique_ptr<ImageField>>& body_fields,
+                 const ModelParameters* prior, FrameFitResult* result) const;
+
   CameraRig rig_;
   Morphology morphology_;
   FrameFitterOptions options_;

@@ -19,9 +19,10 @@ echo "== wingbeat morphology"
 $WB morphology sample_frames/morphology.json
 echo
 echo "== wingbeat fit: six wingbeats, per frame with Ceres, scored against the synthetic truth"
-# With the calibration just computed; --guess-from-truth starts frame 0 from the renderer's
-# truth, carried into the calibration's world through the true cameras (truth/).
-$WB fit "$REC" --guess-from-truth --wingbeats 6 -o "$OUT/fits.json" --force
+# With the calibration just computed and no guess: the first frame comes from the automatic
+# search (body from the opaque cores, wings from a coarse orientation search). The accuracy is
+# scored in the truth's world, related to the calibration's through the true cameras (truth/).
+$WB fit "$REC" --wingbeats 6 -o "$OUT/fits.json" --force
 echo
 echo "== wingbeat analyse: the fits (and, for comparison, the synthetic ground truth)"
 $WB analyse "$OUT/fits.json" --recording "$REC" -o "$OUT/analysis" --force

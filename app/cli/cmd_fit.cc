@@ -23,16 +23,17 @@ void AddFitCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "fit",
       "Fit the body pose and both wings (phi, theta, psi, d_m) to every frame of a recording\n"
-      "with Ceres, starting from an initial guess of the first frame (--guess, a frame object\n"
-      "as in fits.json, or --guess-from-truth for synthetic recordings). Writes fits.json and\n"
-      "fits.csv; prints the accuracy when the recording has ground truth.");
+      "with Ceres. The first frame starts from an automatic search (body from the silhouettes'\n"
+      "opaque cores, wings from a coarse orientation search), or from a guess (--guess, a frame\n"
+      "object as in fits.json; --guess-from-truth for synthetic recordings). Writes fits.json\n"
+      "and fits.csv; prints the accuracy when the recording has ground truth.");
   struct Opts {
     std::string recording, output, guess, calibration;
     bool guess_from_truth = false, resume = false, force = false, quiet = false;
     int wingbeats = 6, threads = 2;
     bool fast = false;
     std::optional<int> first, end;
-    double beta = 0;
+    double beta = 0, redetect = 0;
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("recording", o->recording, "recording.json")->required();
@@ -51,6 +52,10 @@ void AddFitCommand(CLI::App& app) {
   cmd->add_flag("--fast", o->fast,
                 "fast mode: the other starts only where the prediction and the last fit fail "
                 "(about 2x faster, somewhat less accurate; benchmarks/RESULTS.md)");
+  cmd->add_option("--redetect", o->redetect,
+                  "search the wings afresh where the mean overlap drops by more than this below "
+                  "its recent best (e.g. 0.03; slow, for hard camera angles; 0: off)")
+      ->capture_default_str();
   cmd->add_flag("--resume", o->resume, "continue an interrupted run from its results file");
   cmd->add_flag("--force", o->force, "overwrite an existing results file");
   cmd->add_flag("-q,--quiet", o->quiet, "no progress bar");
@@ -80,6 +85,7 @@ void AddFitCommand(CLI::App& app) {
     options.beta_ref_deg = o->beta;
     options.threads = o->threads;
     if (o->fast) options.confident_cost_ratio = 1.3;
+    options.redetect_overlap_drop = o->redetect;
     options.resume = o->resume;
 
     FrameKinematics initial;
@@ -118,17 +124,25 @@ void AddFitCommand(CLI::App& app) {
       const fitting::ModelParameters p =
           fitting::ModelParameters::FromFrame(guess, truth->beta_ref, -m.gravity_W.normalized());
       p.ToFrame(DegToRad(o->beta), -m.gravity_W.normalized(), &initial);
-    } else {
-      throw Error(
-          "fit: no initial guess of the first frame: give --guess G.json (a frame as in "
-          "fits.json, e.g. saved from the GUI) or --guess-from-truth for synthetic recordings");
     }
 
     fitting::FitBatch batch(&rec, rig, morphology, options);
+    const bool resuming = o->resume && fs::exists(output);
+    if (o->guess.empty() && !o->guess_from_truth && !resuming) {
+      const auto t0 = std::chrono::steady_clock::now();
+      fitting::AutoInitResult report;
+      initial = batch.AutoInitialFrame(std::nullopt, &report);
+      std::printf("%s (%.2f s)\n", report.Summary().c_str(),
+                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
     ProgressBar bar(!o->quiet);
     const auto start = std::chrono::steady_clock::now();
     const KinematicSeries fits = batch.Run(initial, output, bar.MakeProgress());
     bar.Finish();
+    for (const std::string& note : batch.notes()) std::printf("note: %s\n", note.c_str());
+    if (batch.redetections() > 0)
+      std::printf("wings searched afresh in %d frames (a view's overlap dropped), %d recovered\n",
+                  batch.redetections(), batch.recoveries());
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     int flagged = 0;
     for (const auto& f : fits.frames) flagged += f.valid ? 0 : 1;

@@ -50,6 +50,10 @@ void FitWorker::run() {
         },
         &stop_);
     if (stop_) return;
+    if (request_.auto_start) {
+      emit ProgressChanged(0, 0, "searching the first frame");
+      request_.initial = batch.AutoInitialFrame(request_.first);
+    }
     result_ = batch.Run(request_.initial, out, progress);
     Deliver(result_);
   } catch (const std::exception& e) {

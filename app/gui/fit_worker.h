@@ -25,6 +25,7 @@ struct FitRequest {
   CameraRig rig;
   Morphology morphology;
   FrameKinematics initial;       // pose of the first frame, angles at beta_ref
+  bool auto_start = false;       // ignore `initial`: the automatic search on frame `first`
   double beta_ref = 0;           // rad: the edited series' stroke plane
   int first = 0;
   std::optional<int> end;        // exclusive; none: stop after `wingbeats` wingbeats

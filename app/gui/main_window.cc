@@ -430,6 +430,7 @@ void MainWindow::StartFit(int first, std::optional<int> end, int wingbeats) {
   r.rig = session_.rig();
   r.morphology = session_.morphology();
   r.initial = session_.KinematicsAt(first);
+  r.auto_start = !session_.HasPoseFor(first);
   r.beta_ref = session_.series().beta_ref;
   r.first = first;
   r.end = end;

@@ -188,6 +188,15 @@ FrameKinematics Session::DefaultPose(int k) const {
   return f;
 }
 
+bool Session::HasPoseFor(int k) const {
+  for (const auto& g : series_.frames)
+    if (g.valid || g.frame == k) return true;
+  if (truth_)
+    for (const auto& g : truth_->frames)
+      if (g.frame == k) return true;
+  return false;
+}
+
 FrameKinematics Session::KinematicsAt(int k) const {
   const int i = IndexOf(k);
   if (i >= 0) return series_.frames[i];

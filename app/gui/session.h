@@ -101,6 +101,9 @@ class Session : public QObject {
   // Moves to frame k (clamped to the synchronized range); reads the three frames.
   void SetCurrentFrame(int k);
 
+  // Whether KinematicsAt(k) has a pose to offer (a fit, an edit or the truth) rather than
+  // the default pose: without one a fit starts from the automatic first-frame search.
+  bool HasPoseFor(int k) const;
   // The pose shown at frame k: the series' frame k, else the nearest fitted frame before it,
   // else after it, else the truth's frame k, else a default pose at the rig's common focus.
   FrameKinematics KinematicsAt(int k) const;

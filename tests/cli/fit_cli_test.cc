@@ -1,6 +1,7 @@
 // wingbeat fit end to end on sample_frames/ (the synthetic E. formosa recording): the first 40
 // frames (1.4 wingbeats, through both stroke reversals) from the truth's first pose, scored
-// against the renderer's truth; resume continues an interrupted run; bad input is refused.
+// against the renderer's truth; a hovering sequence from the automatic first-frame search; a
+// far-off guess recovered; resume continues an interrupted run; bad input is refused.
 //
 // Tolerances are today's measured accuracy at 416 × 320 px with a margin (these 40 frames:
 // φ 0.88°, θ 0.77°, ψ 2.6°, d_m/R 0.022, body 2.7 µm, long axis 0.5°), not issue 4's targets
@@ -32,15 +33,18 @@ struct Tolerances {
   double phi_deg, theta_deg, psi_deg, dm_over_r, body_um = 5.0, axis_deg = 1.0;
 };
 
-// Fits `recording` (its true cameras, the truth's first pose) and checks the accuracy.
-void FitAndCheck(const fs::path& recording, const std::string& extra, const fs::path& out,
-                 int min_compared, const Tolerances& tol) {
+// Fits `recording` (its true cameras; `start` picks the first pose: the truth's, a guess
+// file, or "" for the automatic search) and checks the accuracy. Returns the CLI's output.
+std::string FitAndCheck(const fs::path& recording, const std::string& extra, const fs::path& out,
+                        int min_compared, const Tolerances& tol,
+                        const std::string& start = "--guess-from-truth") {
   const fs::path truth_dir = recording.parent_path() / "truth";
   const test::CommandResult res =
       test::RunCli("fit " + recording.string() + " --calibration " +
-                   (truth_dir / "cameras_true.json").string() + " --guess-from-truth -q " + extra +
+                   (truth_dir / "cameras_true.json").string() + " " + start + " -q " + extra +
                    " -o " + out.string());
-  ASSERT_EQ(res.exit_code, 0) << res.output;
+  EXPECT_EQ(res.exit_code, 0) << res.output;
+  if (res.exit_code != 0) return res.output;
   EXPECT_TRUE(fs::exists(out.parent_path() / "fits.csv"));
   const KinematicSeries fit = KinematicSeries::Load(out);
   // Each valid frame carries one-σ uncertainties from the Ceres covariance: finite, positive,
@@ -69,6 +73,7 @@ void FitAndCheck(const fs::path& recording, const std::string& extra, const fs::
   EXPECT_LT(a.rms_dm_over_r, tol.dm_over_r);
   EXPECT_LT(a.rms_body_position_um, tol.body_um);
   EXPECT_LT(a.rms_body_angle_deg, tol.axis_deg);
+  return res.output;
 }
 
 TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
@@ -89,8 +94,9 @@ TEST(FitCli, FastModeTracksTheSampleRecording) {
 }
 
 // A second sequence: normal hovering (horizontal stroke plane), rendered here, 40 frames from
-// 0.2 T before the foremost position. Measured: φ 0.59°, θ 0.93°, ψ 1.57°, d_m/R 0.013.
-TEST(FitCli, TracksANormalHoveringSequence) {
+// 0.2 T before the foremost position, started by the automatic first-frame search (no guess).
+// Measured: φ 0.59°, θ 0.93°, ψ 1.57°, d_m/R 0.013 (the same as from the truth's first pose).
+TEST(FitCli, TracksANormalHoveringSequenceWithoutAGuess) {
   test::ScratchDir dir("fithover");
   const fs::path rec = dir.path() / "hover";
   ASSERT_EQ(test::RunCli("synth " + rec.string() +
@@ -98,7 +104,29 @@ TEST(FitCli, TracksANormalHoveringSequence) {
                          " --no-calibration --png-compression 1 -q")
                 .exit_code,
             0);
-  FitAndCheck(rec / "recording.json", "", dir.path() / "fits.json", 36, {1.0, 1.5, 2.5, 0.02});
+  const std::string out =
+      FitAndCheck(rec / "recording.json", "", dir.path() / "fits.json", 36, {1.0, 1.5, 2.5, 0.02}, "");
+  EXPECT_NE(out.find("automatic first frame"), std::string::npos) << out;
+}
+
+// A first-frame guess far off (wings turned by 80–100°, body 87 µm away) is noticed by its
+// poor overlap and replaced by the automatic search; the run then tracks as from the truth.
+TEST(FitCli, RecoversFromAFarOffGuess) {
+  test::ScratchDir dir("fitbadguess");
+  const fs::path truth_start = dir.path() / "truth_start.json";
+  ASSERT_EQ(test::RunCli("fit " + SampleArgs() + " --end 1 -o " + truth_start.string()).exit_code, 0);
+  KinematicSeries guess = KinematicSeries::Load(truth_start);
+  FrameKinematics& f = guess.frames.at(0);
+  f.wings[0].phi += DegToRad(100);
+  f.wings[1].phi -= DegToRad(80);
+  f.wings[1].psi += DegToRad(60);
+  f.world_from_body.translation += Eigen::Vector3d(0.05, 0.05, 0.05);
+  const fs::path guess_file = dir.path() / "guess.json";
+  guess.Save(guess_file);
+  const fs::path rec = test::SourceDir() / "sample_frames" / "recording.json";
+  const std::string out = FitAndCheck(rec, "--end 20", dir.path() / "fits.json", 18,
+                                      {1.5, 1.5, 3.5, 0.03}, "--guess " + guess_file.string());
+  EXPECT_NE(out.find("using the automatic search instead"), std::string::npos) << out;
 }
 
 TEST(FitCli, ResumeContinuesAnInterruptedRunAndRefusesToOverwrite) {
@@ -122,12 +150,13 @@ TEST(FitCli, ResumeContinuesAnInterruptedRunAndRefusesToOverwrite) {
   EXPECT_EQ(both.frames[4].frame, 4);
 }
 
-TEST(FitCli, RejectsAMissingGuessAndAMissingRecording) {
+TEST(FitCli, RejectsAMissingGuessFileAndAMissingRecording) {
   test::ScratchDir dir("fitbad");
   const test::CommandResult no_guess = test::RunCli(
       "fit " + (test::SourceDir() / "sample_frames" / "recording.json").string() + " --end 2 -q -o " +
-      (dir.path() / "f.json").string());
+      (dir.path() / "f.json").string() + " --guess " + (dir.path() / "no_such_guess.json").string());
   EXPECT_NE(no_guess.exit_code, 0);
+  EXPECT_NE(no_guess.output.find("no_such_guess.json"), std::string::npos) << no_guess.output;
   const test::CommandResult missing = test::RunCli("fit " + (dir.path() / "nope.json").string());
   EXPECT_NE(missing.exit_code, 0);
   EXPECT_NE(missing.output.find("nope.json"), std::string::npos) << missing.output;

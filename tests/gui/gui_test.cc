@@ -24,6 +24,7 @@
 #include "calib/rig_alignment.h"
 #include "core/json_io.h"
 #include "core/truth_io.h"
+#include "fitting/insect_model.h"
 
 using namespace wingbeat;
 using namespace wingbeat::gui;
@@ -544,6 +545,47 @@ class GuiTest : public QObject {
              qPrintable(QString("phi fit %1 truth %2 deg").arg(phi_fit * 180 / M_PI).arg(phi_true * 180 / M_PI)));
     s.MergeFits(w.result());
     QVERIFY(s.HasFit(50));
+  }
+
+  // A recording with no fits and no truth: nothing to start from, so the worker starts from the
+  // automatic first-frame search; the frame lands within a few degrees of the (hidden) truth.
+  void WorkerStartsFromTheAutomaticSearch() {
+    nlohmann::json m = ReadJsonFile(manifest_);
+    m.erase("truth");
+    const fs::path no_truth = fs::path(dir_.path().toStdString()) / "recording_no_truth.json";
+    std::ofstream(no_truth) << m.dump(1);
+    Session s;
+    QString error;
+    QVERIFY2(s.Open(no_truth, &error), qPrintable(error));
+    QVERIFY(!s.HasPoseFor(50));
+    FitRequest r;
+    r.manifest = no_truth;
+    r.rig = s.rig();
+    r.morphology = s.morphology();
+    r.initial = s.KinematicsAt(50);
+    r.auto_start = !s.HasPoseFor(50);
+    r.beta_ref = s.series().beta_ref;
+    r.first = 50;
+    r.end = 51;
+    FitWorker w(r);
+    w.start();
+    QVERIFY(w.wait(60000));
+    QVERIFY2(w.error().isEmpty(), qPrintable(w.error()));
+    QCOMPARE(w.result().frames.size(), size_t(1));
+    const KinematicSeries truth = LoadSyntheticTruth(kSample / "truth" / "truth.json");
+    const FrameKinematics* t = nullptr;
+    for (const auto& f : truth.frames)
+      if (f.frame == 50) t = &f;
+    QVERIFY(t);
+    const Eigen::Vector3d up = -truth.gravity_W.normalized();
+    const fitting::ModelParameters got =
+        fitting::ModelParameters::FromFrame(w.result().frames[0], r.beta_ref, up);
+    const fitting::ModelParameters want = fitting::ModelParameters::FromFrame(*t, truth.beta_ref, up);
+    for (int k = 0; k < 2; ++k) {
+      const Eigen::Matrix3d d = got.WorldFromWing(k).transpose() * want.WorldFromWing(k);
+      const double angle = std::acos(std::clamp(0.5 * (d.trace() - 1), -1.0, 1.0)) * 180 / M_PI;
+      QVERIFY2(angle < 5, qPrintable(QString("wing %1 is %2 deg from the truth").arg(k).arg(angle)));
+    }
   }
 
   void WorkerCancels() {

@@ -1,0 +1,416 @@
+#include "fitting/auto_initialize.h"
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <sstream>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+#include <opencv2/imgproc.hpp>
+
+#include "calib/triangulation.h"
+#include "core/conventions.h"
+#include "core/error.h"
+#include "fitting/cost_functions/image_field.h"
+#include "fitting/cost_functions/wing_view_cost.h"
+
+namespace wingbeat::fitting {
+namespace {
+
+// Right wings must point at least this far to the body's right (y_b), left wings to its left:
+// a wing is never far across the midline, even at the clap (both wings above the body).
+constexpr double kMinSideward = -0.35;
+
+// 2 × 3 Jacobian of a camera's projection at a world point (central differences, mm → px).
+Eigen::Matrix<double, 2, 3> ProjectionJacobian(const Camera& cam, const Eigen::Vector3d& x) {
+  constexpr double h = 1e-3;  // mm: ~0.1 px at macro scale, well inside the linear range
+  Eigen::Matrix<double, 2, 3> j;
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::Vector3d dx = h * Eigen::Vector3d::Unit(i);
+    j.col(i) = (cam.Project(x + dx) - cam.Project(x - dx)) / (2 * h);
+  }
+  return j;
+}
+
+double RotationAngleDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+  const double c = std::clamp(0.5 * ((a.transpose() * b).trace() - 1), -1.0, 1.0);
+  return RadToDeg(std::acos(c));
+}
+
+// Centroid (full-frame px) of the filled union of the body parts' projected outlines.
+bool ModelBodyCentroid(const ProjectedModel& pm, Eigen::Vector2d* centroid) {
+  std::vector<cv::Point2f> all;
+  for (const auto& part : pm.body_parts) all.insert(all.end(), part.begin(), part.end());
+  if (all.size() < 3) return false;
+  const cv::Rect box = cv::boundingRect(all) + cv::Size(2, 2);
+  if (box.area() <= 0 || box.area() > 4000 * 4000) return false;
+  cv::Mat filled = cv::Mat::zeros(box.size(), CV_8U);
+  for (const auto& part : pm.body_parts) {
+    std::vector<cv::Point> pts;
+    for (const auto& q : part) pts.emplace_back(cvRound(q.x - box.x), cvRound(q.y - box.y));
+    if (pts.size() >= 3) cv::fillConvexPoly(filled, pts, cv::Scalar(255));
+  }
+  const cv::Moments m = cv::moments(filled, true);
+  if (m.m00 <= 0) return false;
+  *centroid = Eigen::Vector2d(m.m10 / m.m00 + box.x, m.m01 / m.m00 + box.y);
+  return true;
+}
+
+bool InsideBody(const Rigid3d& world_from_body, const BodyMorphology& body,
+                const Eigen::Vector3d& p_W) {
+  const Eigen::Vector3d q = world_from_body.Inverse() * p_W;
+  for (const Ellipsoid& e : body.ellipsoids) {
+    const Eigen::Vector3d local = e.body_from_ellipsoid.conjugate() * (q - e.center_b);
+    if (local.cwiseQuotient(e.semi_axes).squaredNorm() < 1) return true;
+  }
+  return false;
+}
+
+struct Candidate {
+  double score = 0;
+  Eigen::Matrix3d world_from_wing = Eigen::Matrix3d::Identity();
+};
+
+void StoreRotation(const Eigen::Matrix3d& r, std::array<double, 4>* q) {
+  const Eigen::Quaterniond quat(r);
+  *q = {quat.x(), quat.y(), quat.z(), quat.w()};
+}
+
+}  // namespace
+
+void AutoInitOptions::Check() const {
+  if (phi_steps < 4 || psi_steps < 4)
+    throw MakeError("auto-init: phi_steps and psi_steps must be ≥ 4");
+  if (theta_deg.empty()) throw MakeError("auto-init: theta_deg must not be empty");
+  if (candidates_per_wing < 1) throw MakeError("auto-init: candidates_per_wing must be ≥ 1");
+  if (!(opening_fraction >= 0 && opening_fraction < 2))
+    throw MakeError("auto-init: opening_fraction must be in [0, 2)");
+  if (threads < 1) throw MakeError("auto-init: threads must be ≥ 1");
+  if (refined_per_wing < candidates_per_wing)
+    throw MakeError("auto-init: refined_per_wing must be ≥ candidates_per_wing");
+  if (!(confident_overlap >= 0 && confident_overlap <= 1))
+    throw MakeError("auto-init: confident_overlap must be in [0, 1]");
+  if (frames_ahead < 0) throw MakeError("auto-init: frames_ahead must be ≥ 0");
+  if (!(hidden_residual_px >= 0)) throw MakeError("auto-init: hidden_residual_px must be ≥ 0");
+}
+
+std::string AutoInitResult::Summary() const {
+  double overlap = 0;
+  for (double o : fit.overlap) overlap += o / std::max<size_t>(1, fit.overlap.size());
+  std::ostringstream s;
+  s.precision(3);
+  s << "automatic first frame";
+  if (frame >= 0) s << " (" << frame << ")";
+  s << ": body at (" << body_center_W.x() << ", " << body_center_W.y()
+    << ", " << body_center_W.z() << ") mm (triangulated to " << body_center_rms_px << " px), "
+    << body_hypotheses << " body and " << orientations_scored << " wing orientations scored, "
+    << full_fits << " full fits; mean overlap " << overlap
+    << (fit.flag.empty() ? "" : " [" + fit.flag + "]");
+  return s.str();
+}
+
+BodyBlob DetectBodyBlob(const Silhouette& view, double opening_px, int min_pixels) {
+  BodyBlob blob;
+  if (view.body_mask.empty()) return blob;
+  // A new image: opening into a header of the view's mask would change the caller's mask.
+  cv::Mat opened;
+  const int k = static_cast<int>(std::lround(opening_px)) | 1;  // odd kernel
+  if (k >= 3)
+    cv::morphologyEx(view.body_mask, opened, cv::MORPH_OPEN,
+                     cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
+  else
+    opened = view.body_mask.clone();
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(opened, labels, stats, centroids, 8, CV_32S);
+  int best = 0, best_area = 0;
+  for (int i = 1; i < n; ++i)
+    if (stats.at<int>(i, cv::CC_STAT_AREA) > best_area) {
+      best_area = stats.at<int>(i, cv::CC_STAT_AREA);
+      best = i;
+    }
+  blob.pixels = best_area;
+  if (best == 0 || best_area < min_pixels) return blob;
+  const cv::Moments m = cv::moments(labels == best, true);
+  blob.centroid = Eigen::Vector2d(m.m10 / m.m00 + view.roi.x, m.m01 / m.m00 + view.roi.y);
+  Eigen::Matrix2d cov;
+  cov << m.mu20 / m.m00, m.mu11 / m.m00, m.mu11 / m.m00, m.mu02 / m.m00;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);  // ascending eigenvalues
+  blob.axis = eig.eigenvectors().col(1).normalized();
+  const double l1 = eig.eigenvalues()(1), l2 = eig.eigenvalues()(0);
+  blob.elongation = l1 > 0 ? std::clamp(1 - l2 / l1, 0.0, 1.0) : 0;
+  return blob;
+}
+
+std::array<std::vector<Eigen::Matrix3d>, 2> SearchWingOrientations(
+    const FrameFitter& fitter, const std::vector<Silhouette>& views, const ModelParameters& pb,
+    const Eigen::Vector3d& up, const AutoInitOptions& options, long* evaluations) {
+  const CameraRig& rig = fitter.rig();
+  const Morphology& morph = fitter.morphology();
+  const FrameFitterOptions& fo = fitter.options();
+  std::vector<std::unique_ptr<ImageField>> fields;
+  for (const Silhouette& s : views) fields.push_back(std::make_unique<ImageField>(s.wing_sdf, s.roi));
+  const PlanformSamples& samples = fitter.samples();
+  const double r_wing = morph.wing.WingLength();
+  const double delta = fo.robust_px;
+  // A hidden outline point costs as much as a visible one `hidden_residual_px` off: less, and
+  // the coarse grid (whose points are all somewhat off) prefers wings tucked behind the body.
+  const double hidden_h = HuberResidual(options.hidden_residual_px, delta);
+  const double hidden_cost = 0.5 * hidden_h * hidden_h;
+  const double through_body_cost = 2 * delta * delta * views.size();
+  std::vector<Eigen::Vector3d> grid;  // (φ, θ, ψ) in rad
+  for (int i = 0; i < options.phi_steps; ++i)
+    for (double theta : options.theta_deg)
+      for (int j = 0; j < options.psi_steps; ++j)
+        grid.emplace_back(-kPi + 2 * kPi * i / options.phi_steps, DegToRad(theta),
+                          2 * kPi * j / options.psi_steps);
+
+  const Rigid3d body = pb.WorldFromBody();
+  const Eigen::Matrix3d body_r = body.RotationMatrix();
+  const Eigen::Matrix3d world_from_insect = WorldFromInsectRotation<double>(body_r.col(0), up);
+  std::vector<ProjectedModel> projected;
+  for (size_t c = 0; c < views.size(); ++c) projected.push_back(fitter.Project(pb, static_cast<int>(c)));
+  std::array<std::vector<Eigen::Matrix3d>, 2> kept;
+  long count = 0;
+  for (Side side : {Side::kRight, Side::kLeft}) {
+    const int w = WingIndex(side);
+    const double sign = WingSign(side);
+    const Eigen::Vector3d base =
+        body * (side == Side::kRight ? morph.body.right_hinge_b : morph.body.left_hinge_b);
+    // S above for one orientation of this wing, unbent.
+    auto score = [&](const Eigen::Matrix3d& rw) {
+      double s = 0;
+      for (size_t c = 0; c < views.size(); ++c) {
+        const Camera& cam = rig.cameras[c];
+        for (const auto& q : samples.outline) {
+          const Eigen::Vector2d px = cam.Project(base + q.x() * rw.col(1) + q.y() * rw.col(0));
+          const cv::Point2f pt(static_cast<float>(px.x()), static_cast<float>(px.y()));
+          bool hidden = false;
+          for (const auto& part : projected[c].body_parts)
+            hidden = hidden || (part.size() >= 3 &&
+                                cv::pointPolygonTest(part, pt, true) > fo.hidden_margin_px);
+          if (hidden) {
+            s += hidden_cost;
+            continue;
+          }
+          const double h = HuberResidual(fields[c]->At(px.x(), px.y()), delta);
+          s += 0.5 * h * h;
+        }
+        for (const auto& q : samples.interior) {
+          const Eigen::Vector3d p = base + q.x() * rw.col(1) + q.y() * rw.col(0);
+          if (c == 0 && q.x() > fo.collision_min_span * r_wing && InsideBody(body, morph.body, p))
+            s += through_body_cost;  // through the body: never a real pose
+          const Eigen::Vector2d px = cam.Project(p);
+          const double e = std::max(0.0, fields[c]->At(px.x(), px.y()) + fo.interior_margin_px);
+          const double h = HuberResidual(fo.interior_weight * e, delta);
+          s += 0.5 * h * h;
+        }
+      }
+      return s;
+    };
+    auto allowed = [&](const Eigen::Matrix3d& rw) {
+      return sign * rw.col(1).dot(body_r.col(1)) >= kMinSideward;
+    };
+    std::vector<Candidate> scored(grid.size());
+#pragma omp parallel for num_threads(options.threads) schedule(static)
+    for (size_t g = 0; g < grid.size(); ++g) {
+      const WingAxes<double> a = WingAxesInInsect(grid[g](0), grid[g](1), grid[g](2), 0.0, side);
+      Eigen::Matrix3d rw;
+      rw.col(0) = world_from_insect * a.e_c;
+      rw.col(1) = world_from_insect * a.e_r;
+      rw.col(2) = rw.col(0).cross(rw.col(1));
+      scored[g] = {allowed(rw) ? score(rw) : INFINITY, rw};
+    }
+    count += static_cast<long>(grid.size());
+    // The grid is coarse next to the cost's basin (15° turns the tip by tens of pixels):
+    // refine the best few grid points by a pattern search over small turns about the world
+    // axes (10°, 5°, 2.5°), then keep the best distinct ones.
+    auto by_score = [](const Candidate& a, const Candidate& b) { return a.score < b.score; };
+    std::sort(scored.begin(), scored.end(), by_score);
+    auto pick = [](const std::vector<Candidate>& from, size_t n, double separation_deg) {
+      std::vector<Candidate> out;
+      for (const Candidate& cand : from) {
+        if (!std::isfinite(cand.score) || out.size() >= n) break;
+        bool distinct = true;
+        for (const Candidate& k : out)
+          distinct = distinct && RotationAngleDeg(k.world_from_wing, cand.world_from_wing) >= separation_deg;
+        if (distinct) out.push_back(cand);
+      }
+      return out;
+    };
+    std::vector<Candidate> seeds = pick(scored, options.refined_per_wing, 10);
+    long refined = 0;
+#pragma omp parallel for num_threads(options.threads) schedule(dynamic) reduction(+ : refined)
+    for (size_t i = 0; i < seeds.size(); ++i) {
+      Candidate& cand = seeds[i];
+      for (double step : {10.0, 5.0, 2.5})
+        for (int iter = 0; iter < 4; ++iter) {
+          bool improved = false;
+          for (int axis = 0; axis < 3; ++axis)
+            for (double sgn : {-1.0, 1.0}) {
+              const Eigen::Matrix3d rw =
+                  Eigen::AngleAxisd(sgn * DegToRad(step), Eigen::Vector3d::Unit(axis)).toRotationMatrix() *
+                  cand.world_from_wing;
+              if (!allowed(rw)) continue;
+              const double sc = score(rw);
+              ++refined;
+              if (sc < cand.score) {
+                cand = {sc, rw};
+                improved = true;
+              }
+            }
+          if (!improved) break;
+        }
+    }
+    count += refined;
+    std::sort(seeds.begin(), seeds.end(), by_score);
+    for (const Candidate& c : pick(seeds, options.candidates_per_wing, options.min_separation_deg))
+      kept[w].push_back(c.world_from_wing);
+  }
+  if (evaluations) *evaluations += count;
+  return kept;
+}
+
+AutoInitResult AutoInitialize(const FrameFitter& fitter, const std::vector<Silhouette>& views,
+                              const Eigen::Vector3d& up, const AutoInitOptions& options) {
+  options.Check();
+  const CameraRig& rig = fitter.rig();
+  const Morphology& morph = fitter.morphology();
+  if (views.size() != rig.cameras.size())
+    throw MakeError("auto-init: ", views.size(), " views for ", rig.cameras.size(), " cameras");
+  AutoInitResult result;
+
+  // --- Body: where it is and which way its long axis points.
+  std::vector<PointObservation> raw;
+  for (size_t c = 0; c < views.size(); ++c) {
+    const Silhouette& s = views[c];
+    const std::string& name = rig.cameras[c].name;
+    if (s.dark_pixels == 0 || s.body_mask.empty())
+      throw MakeError("auto-init: camera '", name, "' sees nothing dark in this frame");
+    const cv::Moments m = cv::moments(s.body_mask, true);
+    if (m.m00 < options.min_body_pixels)
+      throw MakeError("auto-init: camera '", name, "' shows no opaque body (", m.m00,
+                      " pixels darker than the body threshold)");
+    raw.push_back({&rig.cameras[c], Eigen::Vector2d(m.m10 / m.m00 + s.roi.x, m.m01 / m.m00 + s.roi.y)});
+  }
+  const Eigen::Vector3d x_raw = TriangulatePoint(raw).point_W;
+  // The thickest part (largest volume) sets the opening that removes thinner appendages.
+  double thickest_mm = 0, best_volume = 0;
+  Eigen::Vector3d center_b = Eigen::Vector3d::Zero();
+  double volume_sum = 0;
+  for (const Ellipsoid& e : morph.body.ellipsoids) {
+    const double v = e.semi_axes.prod();
+    center_b += v * e.center_b;
+    volume_sum += v;
+    if (v > best_volume) {
+      best_volume = v;
+      thickest_mm = 2 * e.semi_axes.minCoeff();
+    }
+  }
+  center_b /= volume_sum;
+  std::vector<PointObservation> cores;
+  for (size_t c = 0; c < views.size(); ++c) {
+    const double ppm = rig.cameras[c].PixelsPerMmAt(x_raw);
+    result.blobs.push_back(
+        DetectBodyBlob(views[c], options.opening_fraction * thickest_mm * ppm, options.min_body_pixels));
+    if (result.blobs.back().pixels < options.min_body_pixels)
+      throw MakeError("auto-init: camera '", rig.cameras[c].name,
+                      "': no opaque body left after removing thin parts (", result.blobs.back().pixels,
+                      " pixels)");
+    cores.push_back({&rig.cameras[c], result.blobs.back().centroid});
+  }
+  const TriangulatedPoint x0 = TriangulatePoint(cores);
+  result.body_center_W = x0.point_W;
+  result.body_center_rms_px = x0.rms_px;
+  const double body_px = morph.body.BodyLength() * rig.cameras[0].PixelsPerMmAt(x0.point_W);
+  if (x0.rms_px > 0.5 * body_px)
+    throw MakeError("auto-init: the cameras disagree on where the body is (its centroids "
+                    "triangulate to ", x0.rms_px, " px RMS): check the calibration");
+  std::vector<Eigen::Matrix<double, 2, 3>> jacobians;
+  Eigen::MatrixXd normals(views.size(), 3);
+  for (size_t c = 0; c < views.size(); ++c) {
+    jacobians.push_back(ProjectionJacobian(rig.cameras[c], x0.point_W));
+    const BodyBlob& b = result.blobs[c];
+    Eigen::Vector3d n = jacobians.back().transpose() * Eigen::Vector2d(-b.axis.y(), b.axis.x());
+    normals.row(c) = b.elongation * n.normalized().transpose();
+  }
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(normals, Eigen::ComputeFullV);
+  const Eigen::Vector3d axis = svd.matrixV().col(2).normalized();
+
+  // Head-first and abdomen-first, roll zero, centred on the observed cores, then fitted.
+  std::vector<FrameFitResult> bodies;
+  for (double sign : {1.0, -1.0}) {
+    const Eigen::Vector3d x_b = sign * axis;
+    Eigen::Vector3d y_b = up.cross(x_b);
+    if (y_b.norm() < 1e-6) y_b = x_b.unitOrthogonal();  // body vertical: roll is arbitrary
+    y_b.normalize();
+    Eigen::Matrix3d r;
+    r << x_b, y_b, x_b.cross(y_b);
+    ModelParameters p;
+    StoreRotation(r, &p.body_rotation);
+    Eigen::Vector3d t = x0.point_W - r * center_b;
+    for (int iter = 0; iter < 2; ++iter) {
+      for (int k = 0; k < 3; ++k) p.body_translation[k] = t(k);
+      Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+      for (size_t c = 0; c < views.size(); ++c) {
+        Eigen::Vector2d m;
+        if (!ModelBodyCentroid(fitter.Project(p, static_cast<int>(c)), &m)) continue;
+        a += jacobians[c].transpose() * jacobians[c];
+        rhs += jacobians[c].transpose() * (result.blobs[c].centroid - m);
+      }
+      if (a.determinant() != 0) t += a.ldlt().solve(rhs);
+    }
+    for (int k = 0; k < 3; ++k) p.body_translation[k] = t(k);
+    bodies.push_back(fitter.FitBody(views, p, nullptr));
+  }
+  // The head/abdomen choice is usually plain from the body alone (the ellipsoids differ):
+  // carry a hypothesis on only if its body cost is within `body_cost_ratio` of the best.
+  const double best_body = std::min(bodies[0].body_cost, bodies[1].body_cost);
+  std::erase_if(bodies, [&](const FrameFitResult& b) {
+    return !(b.body_cost <= options.body_cost_ratio * best_body) || !b.flag.empty();
+  });
+  if (bodies.empty()) throw MakeError("auto-init: the body fit failed from both directions");
+  result.body_hypotheses = static_cast<int>(bodies.size());
+
+  // --- Wings: a coarse search per wing with each body held, then full fits of the pairings.
+  std::vector<ModelParameters> starts;
+  for (const FrameFitResult& body_fit : bodies) {
+    const auto kept = SearchWingOrientations(fitter, views, body_fit.parameters, up, options,
+                                             &result.orientations_scored);
+    for (const Eigen::Matrix3d& right : kept[0])
+      for (const Eigen::Matrix3d& left : kept[1]) {
+        ModelParameters p = body_fit.parameters;
+        StoreRotation(right, &p.wing_rotation[0]);
+        StoreRotation(left, &p.wing_rotation[1]);
+        p.wing_bend = {0, 0};
+        starts.push_back(p);
+      }
+  }
+  if (starts.empty())
+    throw MakeError("auto-init: no wing orientation could be scored (the planform has no samples?)");
+
+  std::vector<FrameFitResult> fits(starts.size());
+#pragma omp parallel for num_threads(options.threads) schedule(dynamic)
+  for (size_t i = 0; i < starts.size(); ++i) fits[i] = fitter.Fit(views, starts[i], nullptr);
+  result.full_fits = static_cast<int>(fits.size());
+  // The lowest cost among the fits that explain nearly as much of the silhouettes as the best
+  // one: the cost alone prefers a wing tucked behind the body or the other wing (its hidden
+  // outline points leave the cost), the overlap does not.
+  std::vector<double> overlap(fits.size(), 0);
+  double best_overlap = 0;
+  for (size_t i = 0; i < fits.size(); ++i) {
+    for (double o : fits[i].overlap) overlap[i] += o / std::max<size_t>(1, fits[i].overlap.size());
+    best_overlap = std::max(best_overlap, overlap[i]);
+  }
+  size_t best = fits.size();
+  for (size_t i = 0; i < fits.size(); ++i)
+    if (overlap[i] >= best_overlap - options.overlap_tolerance &&
+        (best == fits.size() ||
+         fits[i].cost + fits[i].body_cost < fits[best].cost + fits[best].body_cost))
+      best = i;
+  result.fit = fits[best];
+  return result;
+}
+
+}  // namespace wingbeat::fitting
