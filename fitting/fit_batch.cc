@@ -215,6 +215,88 @@ FrameKinematics FitBatch::AutoInitialFrame(std::optional<int> k, AutoInitResult*
   return f;
 }
 
+FrameFitResult FitBatch::FitFrame(const std::vector<Silhouette>& views,
+                                  const ModelParameters& predicted, const ModelParameters* last,
+                                  const ModelParameters* periodic, double last_cost,
+                                  double last_iou) {
+  // Several starts, the lowest cost kept, one core each:
+  //  * the motion prediction;
+  //  * the last fit held still (a wing that stops at a stroke reversal overshoots it);
+  //  * the prediction unbent (a wrong bending otherwise carries on from frame to frame);
+  //  * each wing pitched ±30° about its own span axis: the fast pronation and supination
+  //    turn a wing by up to ≈ 30° per frame about that axis, and near ψ ≈ 90° the two
+  //    branches ψ and π − ψ look alike, so the prediction alone cannot tell which way it
+  //    turns; both ways are fitted and the images decide. (Turning about the span is
+  //    independent of the stroke plane the angles are stored against; the mirrored
+  //    ψ → π − ψ start it replaced depended on it and helped less: hover ψ 10.8° vs 1.6° RMS.)
+  std::vector<ModelParameters> starts = {predicted};
+  if (last) starts.push_back(*last);
+  ModelParameters unbent = predicted;
+  unbent.wing_bend = {0, 0};
+  starts.push_back(unbent);
+  for (int w = 0; w < 2; ++w)
+    for (double sign : {-1.0, 1.0}) {
+      ModelParameters turned = predicted;
+      const Eigen::Matrix3d r = turned.WorldFromWing(w);
+      const Eigen::Quaterniond q(
+          Eigen::AngleAxisd(sign * DegToRad(kPitchStartDeg), r.col(1)) * Eigen::Quaterniond(r));
+      turned.wing_rotation[w] = {q.x(), q.y(), q.z(), q.w()};
+      starts.push_back(turned);
+    }
+  // The wings one wingbeat ago (or ahead, tracking backward), with this frame's body:
+  // recovers a wing lost in the last wingbeat where this one's prediction failed (and vice
+  // versa) as the motion repeats.
+  if (periodic) {
+    ModelParameters p = predicted;
+    p.wing_rotation = periodic->wing_rotation;
+    p.wing_bend = periodic->wing_bend;
+    starts.push_back(p);
+  }
+  std::vector<FrameFitResult> fits(starts.size());
+  auto fit_starts = [&](int lo, int hi) {
+#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
+    for (int i = lo; i < hi; ++i) fits[i] = fitter_.Fit(views, starts[i], &predicted);
+  };
+  // Fast mode: the prediction and the last fit first; the other starts only when neither
+  // looks like the last frame (cost within `confident_cost_ratio`, overlap within 0.02).
+  const double lazy = options_.confident_cost_ratio;
+  const int all = static_cast<int>(starts.size());
+  const int first_round = lazy > 0 && last_cost > 0 ? std::min(2, all) : all;
+  fit_starts(0, first_round);
+  if (first_round < all) {
+    int lowest = 0;
+    for (int i = 1; i < first_round; ++i)
+      if (fits[i].cost < fits[lowest].cost) lowest = i;
+    const bool confident = fits[lowest].cost <= lazy * last_cost &&
+                           MeanOverlap(fits[lowest]) >= last_iou - 0.02 && fits[0].flag.empty();
+    if (confident) fits.resize(first_round);
+    else fit_starts(first_round, all);
+  }
+  // Near-ties keep the branch closest to the prediction (the starts are in that order): a
+  // mirrored pitch that explains the images equally well is the ambiguity itself, and
+  // jumping to it on noise would swap branches silently.
+  FrameFitResult best = fits[0];
+  for (size_t i = 1; i < fits.size(); ++i)
+    if (fits[i].cost < best.cost - kBranchMargin * best.cost) best = fits[i];
+  // Per-wing choice: the starts mostly perturb one wing, and the other wing's noise would
+  // hide a better branch of the first in the total. Each wing from the fit that explains
+  // it best (near-ties keep the earlier start), refitted together once.
+  std::array<size_t, 2> source{0, 0};
+  if (options_.per_wing_choice)
+    for (int w = 0; w < 2; ++w)
+      for (size_t i = 1; i < fits.size(); ++i)
+        if (fits[i].wing_cost[w] < fits[source[w]].wing_cost[w] * (1 - kBranchMargin))
+          source[w] = i;
+  if (source[0] != source[1]) {
+    ModelParameters combined = fits[source[0]].parameters;
+    combined.wing_rotation[1] = fits[source[1]].parameters.wing_rotation[1];
+    combined.wing_bend[1] = fits[source[1]].parameters.wing_bend[1];
+    const FrameFitResult refit = fitter_.Fit(views, combined, &predicted);
+    if (refit.cost < best.cost - kBranchMargin * best.cost) best = refit;
+  }
+  return best;
+}
+
 KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesystem::path& output,
                               const Progress& progress) {
   const RecordingManifest& manifest = recording_->Manifest();
@@ -262,88 +344,21 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
                         : PredictNext(history.back(),
                                       history.size() > 1 ? &history[history.size() - 2] : nullptr);
     const std::vector<Silhouette> views = Silhouettes(k, &predicted);
-    // Several starts, the lowest cost kept, one core each:
-    //  * the motion prediction;
-    //  * the last fit held still (a wing that stops at a stroke reversal overshoots it);
-    //  * the prediction unbent (a wrong bending otherwise carries on from frame to frame);
-    //  * each wing pitched ±30° about its own span axis: the fast pronation and supination
-    //    turn a wing by up to ≈ 30° per frame about that axis, and near ψ ≈ 90° the two
-    //    branches ψ and π − ψ look alike, so the prediction alone cannot tell which way it
-    //    turns; both ways are fitted and the images decide. (Turning about the span is
-    //    independent of the stroke plane the angles are stored against; the mirrored
-    //    ψ → π − ψ start it replaced depended on it and helped less: hover ψ 10.8° vs 1.6° RMS.)
-    std::vector<ModelParameters> starts = {predicted};
-    if (!history.empty()) starts.push_back(history.back());
-    ModelParameters unbent = predicted;
-    unbent.wing_bend = {0, 0};
-    starts.push_back(unbent);
-    for (int w = 0; w < 2; ++w)
-      for (double sign : {-1.0, 1.0}) {
-        ModelParameters turned = predicted;
-        const Eigen::Matrix3d r = turned.WorldFromWing(w);
-        const Eigen::Quaterniond q(
-            Eigen::AngleAxisd(sign * DegToRad(kPitchStartDeg), r.col(1)) * Eigen::Quaterniond(r));
-        turned.wing_rotation[w] = {q.x(), q.y(), q.z(), q.w()};
-        starts.push_back(turned);
-      }
-    // The wings one wingbeat ago, with this frame's body: recovers a wing lost in the last
-    // wingbeat where this one's prediction failed (and vice versa) as the motion repeats.
+    const ModelParameters* periodic = nullptr;
+    ModelParameters then;
     if (period_frames > 0 && options_.periodic_start) {
       const int ago = k - static_cast<int>(std::lround(period_frames));
       for (auto it = series.frames.rbegin(); it != series.frames.rend(); ++it)
         if (it->frame <= ago) {
           if (it->frame == ago && it->valid) {
-            const ModelParameters then = ModelParameters::FromFrame(*it, beta, up);
-            ModelParameters periodic = predicted;
-            periodic.wing_rotation = then.wing_rotation;
-            periodic.wing_bend = then.wing_bend;
-            starts.push_back(periodic);
+            then = ModelParameters::FromFrame(*it, beta, up);
+            periodic = &then;
           }
           break;
         }
     }
-    std::vector<FrameFitResult> fits(starts.size());
-    auto fit_starts = [&](int lo, int hi) {
-#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
-      for (int i = lo; i < hi; ++i) fits[i] = fitter_.Fit(views, starts[i], &predicted);
-    };
-    // Fast mode: the prediction and the last fit first; the other starts only when neither
-    // looks like the last frame (cost within `confident_cost_ratio`, overlap within 0.02).
-    const double lazy = options_.confident_cost_ratio;
-    const int all = static_cast<int>(starts.size());
-    const int first_round = lazy > 0 && last_cost > 0 ? std::min(2, all) : all;
-    fit_starts(0, first_round);
-    if (first_round < all) {
-      int lowest = 0;
-      for (int i = 1; i < first_round; ++i)
-        if (fits[i].cost < fits[lowest].cost) lowest = i;
-      const bool confident = fits[lowest].cost <= lazy * last_cost &&
-                             MeanOverlap(fits[lowest]) >= last_iou - 0.02 && fits[0].flag.empty();
-      if (confident) fits.resize(first_round);
-      else fit_starts(first_round, all);
-    }
-    // Near-ties keep the branch closest to the prediction (the starts are in that order): a
-    // mirrored pitch that explains the images equally well is the ambiguity itself, and
-    // jumping to it on noise would swap branches silently.
-    FrameFitResult best = fits[0];
-    for (size_t i = 1; i < fits.size(); ++i)
-      if (fits[i].cost < best.cost - kBranchMargin * best.cost) best = fits[i];
-    // Per-wing choice: the starts mostly perturb one wing, and the other wing's noise would
-    // hide a better branch of the first in the total. Each wing from the fit that explains
-    // it best (near-ties keep the earlier start), refitted together once.
-    std::array<size_t, 2> source{0, 0};
-    if (options_.per_wing_choice)
-      for (int w = 0; w < 2; ++w)
-        for (size_t i = 1; i < fits.size(); ++i)
-          if (fits[i].wing_cost[w] < fits[source[w]].wing_cost[w] * (1 - kBranchMargin))
-            source[w] = i;
-    if (source[0] != source[1]) {
-      ModelParameters combined = fits[source[0]].parameters;
-      combined.wing_rotation[1] = fits[source[1]].parameters.wing_rotation[1];
-      combined.wing_bend[1] = fits[source[1]].parameters.wing_bend[1];
-      const FrameFitResult refit = fitter_.Fit(views, combined, &predicted);
-      if (refit.cost < best.cost - kBranchMargin * best.cost) best = refit;
-    }
+    FrameFitResult best = FitFrame(views, predicted, history.empty() ? nullptr : &history.back(),
+                                   periodic, last_cost, last_iou);
     // Re-detection: a wing lost behind the body or the other wing does not come back from
     // starts near the prediction (they all inherit the loss). When a view's overlap falls well
     // below its best of the last frames, or the frame is flagged, each wing's orientation is
@@ -460,11 +475,132 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
       }
     }
   }
+  if (options_.bidirectional && !progress.StopRequested()) {
+    series.Save(output);  // the forward pass, should the backward one be interrupted
+    TrackBackwardAndMerge(&series, period_frames, up, progress);
+  }
   series.Save(output);
   std::filesystem::path csv = output;
   csv.replace_extension(".csv");
   series.SaveCsv(csv);
   return series;
+}
+
+namespace {
+double RotationAngle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+  return std::acos(std::clamp(0.5 * ((a.transpose() * b).trace() - 1), -1.0, 1.0));
+}
+}  // namespace
+
+void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_frames,
+                                     const Eigen::Vector3d& up, const Progress& progress) {
+  const double beta = series->beta_ref;
+  std::vector<FrameKinematics>& frames = series->frames;
+  const int n = static_cast<int>(frames.size());
+  int last = n - 1;
+  while (last >= 0 && !frames[last].valid) --last;
+  if (last < 2) return;
+  // Backward from the last valid frame, started from the better (on the same silhouettes) of
+  // the forward pass's fit and the automatic search there: the forward pass may have lost a
+  // wing long before its end.
+  std::vector<std::optional<ModelParameters>> back(n);
+  back[last] = ModelParameters::FromFrame(frames[last], beta, up);
+  try {
+    AutoInitOptions ao = options_.auto_init;
+    ao.threads = options_.threads;
+    const std::vector<Silhouette> wide = Silhouettes(frames[last].frame, nullptr);
+    const AutoInitResult a = AutoInitialize(fitter_, wide, up, ao);
+    const FrameFitResult fw = fitter_.Fit(wide, *back[last], &*back[last]);
+    if (a.fit.flag.empty() && a.fit.cost < fw.cost * (1 - kBranchMargin)) back[last] = a.fit.parameters;
+  } catch (const Error&) {
+    // No automatic start there: the forward fit it is.
+  }
+  std::vector<ModelParameters> history = {*back[last]};
+  double last_cost = frames[last].cost, last_iou = 0;
+  for (double o : frames[last].overlap_per_view) last_iou += o / frames[last].overlap_per_view.size();
+  const int period = static_cast<int>(std::lround(period_frames));
+  for (int i = last - 1; i >= 0; --i) {
+    if (progress.StopRequested()) return;  // the forward series stands
+    const int k = frames[i].frame;
+    const ModelParameters predicted =
+        PredictNext(history.back(), history.size() > 1 ? &history[history.size() - 2] : nullptr);
+    const ModelParameters* periodic = nullptr;  // one wingbeat ahead, from this pass
+    if (period > 0 && options_.periodic_start && i + period < n &&
+        frames[i + period].frame == k + period && back[i + period])
+      periodic = &*back[i + period];
+    const FrameFitResult r =
+        FitFrame(Silhouettes(k, &predicted), predicted, &history.back(), periodic, last_cost, last_iou);
+    progress.Report(n + (last - i), n + last, "fitting backward");
+    if (!r.flag.empty()) continue;
+    back[i] = r.parameters;
+    history.push_back(r.parameters);
+    if (history.size() > 3) history.erase(history.begin());
+    last_cost = r.cost;
+    last_iou = MeanOverlap(r);
+  }
+  // Merge: where the passes disagree, the candidates (forward, backward, and each wing from
+  // the other pass) are refitted on the same silhouettes and the lowest cost wins (near-ties
+  // keep the forward fit). A wing lost by one pass is usually kept by the other, which
+  // approaches the difficult frames from the other side.
+  merged_frames_ = 0;
+  double psi_ref[2] = {NAN, NAN};
+  for (int i = 0; i < n; ++i) {
+    FrameKinematics& f = frames[i];
+    if (back[i]) {
+      const ModelParameters& bw = *back[i];
+      std::vector<ModelParameters> candidates;
+      bool differs = !f.valid;
+      if (f.valid) {
+        const ModelParameters fw = ModelParameters::FromFrame(f, beta, up);
+        for (int w = 0; w < 2; ++w)
+          differs = differs || RotationAngle(fw.WorldFromWing(w), bw.WorldFromWing(w)) > DegToRad(5);
+        candidates.push_back(fw);
+        for (int w = 0; w < 2 && differs; ++w) {
+          ModelParameters mix = fw;
+          mix.wing_rotation[w] = bw.wing_rotation[w];
+          mix.wing_bend[w] = bw.wing_bend[w];
+          candidates.push_back(mix);
+        }
+      }
+      if (differs) {
+        candidates.push_back(bw);
+        const std::vector<Silhouette> wide = Silhouettes(f.frame, nullptr);
+        std::vector<FrameFitResult> fits(candidates.size());
+#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
+        for (int c = 0; c < static_cast<int>(candidates.size()); ++c)
+          fits[c] = fitter_.Fit(wide, candidates[c], &candidates[c]);
+        // The lowest cost among those that explain nearly as much of the silhouettes as the
+        // best (the cost alone prefers a wing lost behind the body: frame 13 of a 20°-turned
+        // rig, 280 at overlap 0.56 against 308 at 0.73 for the truth's branch).
+        double top = 0;
+        for (const auto& r : fits) top = std::max(top, MeanOverlap(r));
+        const double floor = top - options_.auto_init.overlap_tolerance;
+        size_t best = fits.size();
+        for (size_t c = 0; c < fits.size(); ++c)
+          if (fits[c].flag.empty() && MeanOverlap(fits[c]) >= floor &&
+              (best == fits.size() || fits[c].cost < fits[best].cost * (1 - kBranchMargin)))
+            best = c;
+        if (best == fits.size()) best = 0;
+        if (!f.valid || best != 0) {
+          const FrameFitResult& r = fits[best];
+          r.parameters.ToFrame(beta, up, &f, std::isfinite(psi_ref[0]) ? psi_ref : nullptr);
+          SetStandardDeviations(r, beta, up, &f);
+          f.flag = r.flag;
+          f.valid = r.flag.empty();
+          for (auto& w : f.wings) w.valid = f.valid;
+          f.cost = r.cost;
+          f.overlap_per_view = r.overlap;
+          ++merged_frames_;
+        }
+      }
+    }
+    if (f.valid) {
+      for (int w = 0; w < 2; ++w) {
+        if (std::isfinite(psi_ref[w])) f.wings[w].psi = UnwrapNear(f.wings[w].psi, psi_ref[w]);
+        psi_ref[w] = f.wings[w].psi;
+      }
+    }
+  }
 }
 
 }  // namespace wingbeat::fitting

@@ -49,6 +49,10 @@ struct FitBatchOptions {
   // when the given guess's first frame fits badly (a far-off guess is recovered, or the run
   // stops saying so) if `recover_bad_guess`.
   AutoInitOptions auto_init;
+  // After the forward pass, track the same frames backward (from the last fit) and merge:
+  // where the passes disagree the lower cost on common silhouettes wins, per frame and wing.
+  // About 2× the time; for sequences where a wing is lost at a stroke reversal.
+  bool bidirectional = false;
   // Re-detect the wings (SearchWingOrientations over the whole dark region, then full fits)
   // in a frame whose mean overlap falls more than this below its best of the last 10 valid
   // frames (0: never). Off by default: on a rig turned by 20° (40 frames) 0.03 brings ψ from
@@ -79,6 +83,8 @@ class FitBatch {
   const std::vector<std::string>& notes() const { return notes_; }
   // Frames of the last Run where the wings were searched afresh, and where that won.
   int redetections() const { return redetections_; }
+  // Frames the backward pass changed (bidirectional).
+  int merged_frames() const { return merged_frames_; }
   int recoveries() const { return recoveries_; }
 
   // The silhouettes of synchronized frame k, each around the predicted model's projection.
@@ -88,6 +94,13 @@ class FitBatch {
 
  private:
   void EstimateBackgrounds();
+  // One frame from every start (prediction, last fit, unbent, ±30° pitch turns, the periodic
+  // start), the lowest cost kept; `last_cost`/`last_iou` drive the fast mode.
+  FrameFitResult FitFrame(const std::vector<Silhouette>& views, const ModelParameters& predicted,
+                          const ModelParameters* last, const ModelParameters* periodic,
+                          double last_cost, double last_iou);
+  void TrackBackwardAndMerge(KinematicSeries* series, double period_frames,
+                             const Eigen::Vector3d& up, const Progress& progress);
 
   Recording* recording_;
   FitBatchOptions options_;
@@ -95,7 +108,7 @@ class FitBatch {
   std::vector<BackgroundModel> backgrounds_;
   int bit_depth_check_ = 0;
   std::vector<std::string> notes_;
-  int redetections_ = 0, recoveries_ = 0;
+  int redetections_ = 0, recoveries_ = 0, merged_frames_ = 0;
 };
 
 // Reads an initial guess: a kinematics file's first frame (fits.json / a truth file in the
