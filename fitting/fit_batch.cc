@@ -538,60 +538,139 @@ void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_fram
     last_cost = r.cost;
     last_iou = MeanOverlap(r);
   }
-  // Merge: where the passes disagree, the candidates (forward, backward, and each wing from
-  // the other pass) are refitted on the same silhouettes and the lowest cost wins (near-ties
-  // keep the forward fit). A wing lost by one pass is usually kept by the other, which
-  // approaches the difficult frames from the other side.
+  // Merge. Where the passes disagree (a wing > 5° apart), the candidates (forward, backward,
+  // and each wing from the other pass) are refitted on the same silhouettes (the whole dark
+  // region); those within `overlap_tolerance` of the best overlap stay in the running (the
+  // cost alone prefers a wing lost behind the body: frame 13 of a 20°-turned rig, 280 at
+  // overlap 0.56 against 308 at 0.73 for the truth's branch). Then one candidate per frame by
+  // dynamic programming over the sequence, minimising
+  //   Σ_i cost_i + λ Σ_i Σ_w ∠(R_w,i , R_w,i−1 R_w,i−2ᵀ R_w,i−1)²      (degrees)
+  // the second term penalising departures from constant angular velocity: a pass that jumps
+  // between branches pays for it where both explain the images about equally well.
+  struct Candidate {
+    ModelParameters parameters;
+    double cost = 0;
+    int fit = -1;  // index into `refits` of this frame; −1: the forward fit as it stands
+  };
+  std::vector<std::vector<Candidate>> candidates(n);
+  std::vector<std::vector<FrameFitResult>> refits(n);
+  for (int i = 0; i < n; ++i) {
+    FrameKinematics& f = frames[i];
+    const bool forward = f.valid;
+    ModelParameters fw;
+    if (forward) fw = ModelParameters::FromFrame(f, beta, up);
+    bool differs = !forward && back[i];
+    if (forward && back[i])
+      for (int w = 0; w < 2; ++w)
+        differs = differs || RotationAngle(fw.WorldFromWing(w), back[i]->WorldFromWing(w)) > DegToRad(5);
+    if (!differs) {
+      if (forward) candidates[i].push_back({fw, 0, -1});
+      continue;
+    }
+    std::vector<ModelParameters> starts;
+    if (forward) {
+      starts.push_back(fw);
+      for (int w = 0; w < 2; ++w) {
+        ModelParameters mix = fw;
+        mix.wing_rotation[w] = back[i]->wing_rotation[w];
+        mix.wing_bend[w] = back[i]->wing_bend[w];
+        starts.push_back(mix);
+      }
+    }
+    starts.push_back(*back[i]);
+    const std::vector<Silhouette> wide = Silhouettes(f.frame, nullptr);
+    refits[i].resize(starts.size());
+#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
+    for (int c = 0; c < static_cast<int>(starts.size()); ++c)
+      refits[i][c] = fitter_.Fit(wide, starts[c], &starts[c]);
+    double top = 0;
+    for (const auto& r : refits[i])
+      if (r.flag.empty()) top = std::max(top, MeanOverlap(r));
+    for (size_t c = 0; c < refits[i].size(); ++c)
+      if (refits[i][c].flag.empty() &&
+          MeanOverlap(refits[i][c]) >= top - options_.auto_init.overlap_tolerance)
+        candidates[i].push_back({refits[i][c].parameters, refits[i][c].cost, static_cast<int>(c)});
+  }
+  // The dynamic programme over the frames that have candidates, states = (previous, current).
+  std::vector<int> seq;
+  for (int i = 0; i < n; ++i)
+    if (!candidates[i].empty()) seq.push_back(i);
+  std::vector<int> choice(n, 0);
+  if (seq.size() >= 3) {
+    const double lambda = options_.smoothness_weight;
+    auto departure = [&](const Candidate& a, const Candidate& b, const Candidate& c) {
+      double sum = 0;
+      for (int w = 0; w < 2; ++w) {
+        const Eigen::Matrix3d ra = a.parameters.WorldFromWing(w), rb = b.parameters.WorldFromWing(w);
+        const Eigen::Matrix3d predicted = rb * ra.transpose() * rb;
+        const double deg = RadToDeg(RotationAngle(predicted, c.parameters.WorldFromWing(w)));
+        sum += deg * deg;
+      }
+      return lambda * sum;
+    };
+    // best[t][a][b]: the lowest total over seq[0..t] ending in candidate a at seq[t−1] and b at
+    // seq[t]; from[t][a][b]: the candidate at seq[t−2] it came from.
+    const size_t m = seq.size();
+    std::vector<std::vector<std::vector<double>>> best(m);
+    std::vector<std::vector<std::vector<int>>> from(m);
+    auto& c0 = candidates[seq[0]];
+    auto& c1 = candidates[seq[1]];
+    best[1].assign(c0.size(), std::vector<double>(c1.size()));
+    from[1].assign(c0.size(), std::vector<int>(c1.size(), -1));
+    for (size_t a = 0; a < c0.size(); ++a)
+      for (size_t b = 0; b < c1.size(); ++b) best[1][a][b] = c0[a].cost + c1[b].cost;
+    for (size_t t = 2; t < m; ++t) {
+      const auto& ca = candidates[seq[t - 2]];
+      const auto& cb = candidates[seq[t - 1]];
+      const auto& cc = candidates[seq[t]];
+      best[t].assign(cb.size(), std::vector<double>(cc.size(), INFINITY));
+      from[t].assign(cb.size(), std::vector<int>(cc.size(), -1));
+      for (size_t b = 0; b < cb.size(); ++b)
+        for (size_t c = 0; c < cc.size(); ++c)
+          for (size_t a = 0; a < ca.size(); ++a) {
+            const double v = best[t - 1][a][b] + cc[c].cost + departure(ca[a], cb[b], cc[c]);
+            if (v < best[t][b][c]) {
+              best[t][b][c] = v;
+              from[t][b][c] = static_cast<int>(a);
+            }
+          }
+    }
+    size_t bb = 0, bc = 0;
+    for (size_t b = 0; b < best[m - 1].size(); ++b)
+      for (size_t c = 0; c < best[m - 1][b].size(); ++c)
+        if (best[m - 1][b][c] < best[m - 1][bb][bc]) {
+          bb = b;
+          bc = c;
+        }
+    choice[seq[m - 1]] = static_cast<int>(bc);
+    choice[seq[m - 2]] = static_cast<int>(bb);
+    for (size_t t = m - 1; t >= 2; --t) {
+      const int a = from[t][choice[seq[t - 1]]][choice[seq[t]]];
+      choice[seq[t - 2]] = a;
+    }
+  } else {
+    for (int i : seq)
+      for (size_t c = 1; c < candidates[i].size(); ++c)
+        if (candidates[i][c].cost < candidates[i][choice[i]].cost) choice[i] = static_cast<int>(c);
+  }
   merged_frames_ = 0;
   double psi_ref[2] = {NAN, NAN};
   for (int i = 0; i < n; ++i) {
     FrameKinematics& f = frames[i];
-    if (back[i]) {
-      const ModelParameters& bw = *back[i];
-      std::vector<ModelParameters> candidates;
-      bool differs = !f.valid;
-      if (f.valid) {
-        const ModelParameters fw = ModelParameters::FromFrame(f, beta, up);
-        for (int w = 0; w < 2; ++w)
-          differs = differs || RotationAngle(fw.WorldFromWing(w), bw.WorldFromWing(w)) > DegToRad(5);
-        candidates.push_back(fw);
-        for (int w = 0; w < 2 && differs; ++w) {
-          ModelParameters mix = fw;
-          mix.wing_rotation[w] = bw.wing_rotation[w];
-          mix.wing_bend[w] = bw.wing_bend[w];
-          candidates.push_back(mix);
-        }
-      }
-      if (differs) {
-        candidates.push_back(bw);
-        const std::vector<Silhouette> wide = Silhouettes(f.frame, nullptr);
-        std::vector<FrameFitResult> fits(candidates.size());
-#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
-        for (int c = 0; c < static_cast<int>(candidates.size()); ++c)
-          fits[c] = fitter_.Fit(wide, candidates[c], &candidates[c]);
-        // The lowest cost among those that explain nearly as much of the silhouettes as the
-        // best (the cost alone prefers a wing lost behind the body: frame 13 of a 20°-turned
-        // rig, 280 at overlap 0.56 against 308 at 0.73 for the truth's branch).
-        double top = 0;
-        for (const auto& r : fits) top = std::max(top, MeanOverlap(r));
-        const double floor = top - options_.auto_init.overlap_tolerance;
-        size_t best = fits.size();
-        for (size_t c = 0; c < fits.size(); ++c)
-          if (fits[c].flag.empty() && MeanOverlap(fits[c]) >= floor &&
-              (best == fits.size() || fits[c].cost < fits[best].cost * (1 - kBranchMargin)))
-            best = c;
-        if (best == fits.size()) best = 0;
-        if (!f.valid || best != 0) {
-          const FrameFitResult& r = fits[best];
-          r.parameters.ToFrame(beta, up, &f, std::isfinite(psi_ref[0]) ? psi_ref : nullptr);
-          SetStandardDeviations(r, beta, up, &f);
-          f.flag = r.flag;
-          f.valid = r.flag.empty();
-          for (auto& w : f.wings) w.valid = f.valid;
-          f.cost = r.cost;
-          f.overlap_per_view = r.overlap;
-          ++merged_frames_;
-        }
+    if (!candidates[i].empty()) {
+      const Candidate& chosen = candidates[i][choice[i]];
+      // Index 0 of the refits is the forward fit (when there was one): keep it as it stands.
+      const bool forward_kept = chosen.fit < 0 || (f.valid && chosen.fit == 0);
+      if (!forward_kept) {
+        const FrameFitResult& r = refits[i][chosen.fit];
+        r.parameters.ToFrame(beta, up, &f, std::isfinite(psi_ref[0]) ? psi_ref : nullptr);
+        SetStandardDeviations(r, beta, up, &f);
+        f.flag = r.flag;
+        f.valid = r.flag.empty();
+        for (auto& w : f.wings) w.valid = f.valid;
+        f.cost = r.cost;
+        f.overlap_per_view = r.overlap;
+        ++merged_frames_;
       }
     }
     if (f.valid) {

@@ -53,6 +53,9 @@ struct FitBatchOptions {
   // where the passes disagree the lower cost on common silhouettes wins, per frame and wing.
   // About 2× the time; for sequences where a wing is lost at a stroke reversal.
   bool bidirectional = false;
+  // The merge's weight on departures from constant angular velocity (per deg² of each wing's
+  // turn away from the constant-velocity prediction), against the fit cost.
+  double smoothness_weight = 0.3;
   // Re-detect the wings (SearchWingOrientations over the whole dark region, then full fits)
   // in a frame whose mean overlap falls more than this below its best of the last 10 valid
   // frames (0: never). Off by default: on a rig turned by 20° (40 frames) 0.03 brings ψ from

@@ -31,7 +31,7 @@ void AddFitCommand(CLI::App& app) {
     std::string recording, output, guess, calibration;
     bool guess_from_truth = false, resume = false, force = false, quiet = false;
     int wingbeats = 6, threads = 2;
-    bool fast = false, both_ways = false;
+    bool fast = false, one_way = false;
     std::optional<int> first, end;
     double beta = 0, redetect = 0;
   };
@@ -50,15 +50,15 @@ void AddFitCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--threads", o->threads, "threads")->capture_default_str();
   cmd->add_flag("--fast", o->fast,
-                "fast mode: the other starts only where the prediction and the last fit fail "
-                "(about 2x faster, somewhat less accurate; benchmarks/RESULTS.md)");
+                "fast mode: forward only, and the other starts only where the prediction and the "
+                "last fit fail (about 4x faster, less accurate; benchmarks/RESULTS.md)");
   cmd->add_option("--redetect", o->redetect,
                   "search the wings afresh where the mean overlap drops by more than this below "
                   "its recent best (e.g. 0.03; slow, for hard camera angles; 0: off)")
       ->capture_default_str();
-  cmd->add_flag("--both-ways", o->both_ways,
-                "also track backward from the last frame and keep, per frame and wing, the pass "
-                "that fits better (about 2x the time; for wings lost at stroke reversals)");
+  cmd->add_flag("--one-way", o->one_way,
+                "forward only: skip the backward pass and merge (about 2x faster; --fast "
+                "implies it)");
   cmd->add_flag("--resume", o->resume, "continue an interrupted run from its results file");
   cmd->add_flag("--force", o->force, "overwrite an existing results file");
   cmd->add_flag("-q,--quiet", o->quiet, "no progress bar");
@@ -89,7 +89,9 @@ void AddFitCommand(CLI::App& app) {
     options.threads = o->threads;
     if (o->fast) options.confident_cost_ratio = 1.3;
     options.redetect_overlap_drop = o->redetect;
-    options.bidirectional = o->both_ways;
+    // Both ways by default: the backward pass keeps wings the forward one loses (a turned rig)
+    // and improves the sample (φ 0.97° → 0.87°, ψ 2.84° → 2.39° RMS) for twice the time.
+    options.bidirectional = !o->one_way && !o->fast;
     options.resume = o->resume;
 
     FrameKinematics initial;
@@ -144,7 +146,7 @@ void AddFitCommand(CLI::App& app) {
     const KinematicSeries fits = batch.Run(initial, output, bar.MakeProgress());
     bar.Finish();
     for (const std::string& note : batch.notes()) std::printf("note: %s\n", note.c_str());
-    if (o->both_ways)
+    if (options.bidirectional)
       std::printf("backward pass: %d frames changed in the merge\n", batch.merged_frames());
     if (batch.redetections() > 0)
       std::printf("wings searched afresh in %d frames (a view's overlap dropped), %d recovered\n",

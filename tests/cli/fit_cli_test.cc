@@ -129,12 +129,12 @@ TEST(FitCli, RecoversFromAFarOffGuess) {
   EXPECT_NE(out.find("using the automatic search instead"), std::string::npos) << out;
 }
 
-// Other camera angles: with the rig turned 40° the forward pass loses the left wing at the
-// rear stroke reversal (φ 50°, ψ 27° RMS, 21 frames > 10°); tracking backward from the last
-// frame (started by the automatic search) keeps it, and the merge (lowest cost among the
-// candidates within 0.03 of the best overlap) takes each frame's better pass. Measured:
-// φ 5.5°, θ 0.7°, ψ 4.6°, d_m/R 0.049, 4 frames > 10°: far better, still short of issue 4's
-// targets.
+// Other camera angles: with the rig turned 40° the forward pass alone (--one-way) loses the
+// left wing at the rear stroke reversal (φ 50°, ψ 27° RMS, 21 frames > 10°); the backward pass
+// from the last frame (started by the automatic search) keeps it, and the merge (candidates
+// within 0.03 of the best overlap, one per frame by dynamic programming on cost + smoothness)
+// takes each frame's better pass. Measured: φ 3.3°, θ 0.65°, ψ 4.5°, d_m/R 0.045, 3 frames
+// > 10°: far better, still short of issue 4's targets.
 TEST(FitCli, BothWaysKeepsAWingTheForwardPassLosesOnATurnedRig) {
   test::ScratchDir dir("fitturned");
   const fs::path rec = dir.path() / "turned";
@@ -143,8 +143,8 @@ TEST(FitCli, BothWaysKeepsAWingTheForwardPassLosesOnATurnedRig) {
                          " --no-calibration --png-compression 1 -q")
                 .exit_code,
             0);
-  const std::string out = FitAndCheck(rec / "recording.json", "--both-ways --wingbeats 0",
-                                      dir.path() / "fits.json", 36, {8.0, 1.5, 7.0, 0.07});
+  const std::string out = FitAndCheck(rec / "recording.json", "--wingbeats 0",
+                                      dir.path() / "fits.json", 36, {5.0, 1.2, 6.5, 0.065});
   EXPECT_NE(out.find("backward pass"), std::string::npos) << out;
 }
 
