@@ -297,6 +297,54 @@ FrameFitResult FitBatch::FitFrame(const std::vector<Silhouette>& views,
   return best;
 }
 
+bool FitBatch::Redetect(int k, const ModelParameters& predicted, const Eigen::Vector3d& up,
+                        const std::deque<double>& recent_overlap, FrameFitResult* best) {
+  // Re-detection: a wing lost behind the body or the other wing does not come back from
+  // starts near the prediction (they all inherit the loss). When the mean overlap falls well
+  // below its best of the last 10 frames, or the frame is flagged, each wing's orientation is
+  // searched afresh over the whole dark region (auto_initialize.h) and fitted from there;
+  // the lowest cost among the fits that explain about as much of the silhouettes as the
+  // best of them wins (the cost alone favours the hidden wing).
+  bool lost = best->flag == "low_overlap";
+  if (!recent_overlap.empty())
+    lost = lost || *std::max_element(recent_overlap.begin(), recent_overlap.end()) -
+                           MeanOverlap(*best) > options_.redetect_overlap_drop;
+  if (options_.redetect_overlap_drop > 0 && lost) {
+    const std::vector<Silhouette> wide = Silhouettes(k, nullptr);
+    AutoInitOptions ao = options_.auto_init;
+    ao.threads = options_.threads;
+    const auto found = SearchWingOrientations(fitter_, wide, best->parameters, up, ao);
+    std::vector<ModelParameters> retry = {best->parameters};
+    for (int w = 0; w < 2; ++w)
+      for (const Eigen::Matrix3d& r : found[w]) {
+        ModelParameters p = best->parameters;
+        const Eigen::Quaterniond q(r);
+        p.wing_rotation[w] = {q.x(), q.y(), q.z(), q.w()};
+        p.wing_bend[w] = 0;
+        retry.push_back(p);
+      }
+    std::vector<FrameFitResult> refits(retry.size());
+#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
+    for (int i = 0; i < static_cast<int>(retry.size()); ++i)
+      refits[i] = fitter_.Fit(wide, retry[i], &predicted);
+    double top = 0;
+    for (const auto& f : refits) top = std::max(top, MeanOverlap(f));
+    size_t chosen = 0;  // the tracked fit, refitted on the same region
+    for (size_t i = 1; i < refits.size(); ++i)
+      if (MeanOverlap(refits[i]) >= top - ao.overlap_tolerance &&
+          (MeanOverlap(refits[chosen]) < top - ao.overlap_tolerance ||
+           refits[i].cost < refits[chosen].cost * (1 - kBranchMargin)))
+        chosen = i;
+    ++redetections_;
+    if (chosen != 0) {
+      *best = refits[chosen];
+      ++recoveries_;
+      return true;  // a velocity across the jump would throw the next prediction off
+    }
+  }
+  return false;
+}
+
 KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesystem::path& output,
                               const Progress& progress) {
   const RecordingManifest& manifest = recording_->Manifest();
@@ -359,49 +407,7 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
     }
     FrameFitResult best = FitFrame(views, predicted, history.empty() ? nullptr : &history.back(),
                                    periodic, last_cost, last_iou);
-    // Re-detection: a wing lost behind the body or the other wing does not come back from
-    // starts near the prediction (they all inherit the loss). When a view's overlap falls well
-    // below its best of the last frames, or the frame is flagged, each wing's orientation is
-    // searched afresh over the whole dark region (auto_initialize.h) and fitted from there;
-    // the lowest cost among the fits that explain about as much of the silhouettes as the
-    // best of them wins (the cost alone favours the hidden wing).
-    bool lost = best.flag == "low_overlap";
-    if (!recent_overlap.empty())
-      lost = lost || *std::max_element(recent_overlap.begin(), recent_overlap.end()) -
-                             MeanOverlap(best) > options_.redetect_overlap_drop;
-    if (options_.redetect_overlap_drop > 0 && lost && !history.empty()) {
-      const std::vector<Silhouette> wide = Silhouettes(k, nullptr);
-      AutoInitOptions ao = options_.auto_init;
-      ao.threads = options_.threads;
-      const auto found = SearchWingOrientations(fitter_, wide, best.parameters, up, ao);
-      std::vector<ModelParameters> retry = {best.parameters};
-      for (int w = 0; w < 2; ++w)
-        for (const Eigen::Matrix3d& r : found[w]) {
-          ModelParameters p = best.parameters;
-          const Eigen::Quaterniond q(r);
-          p.wing_rotation[w] = {q.x(), q.y(), q.z(), q.w()};
-          p.wing_bend[w] = 0;
-          retry.push_back(p);
-        }
-      std::vector<FrameFitResult> refits(retry.size());
-#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
-      for (int i = 0; i < static_cast<int>(retry.size()); ++i)
-        refits[i] = fitter_.Fit(wide, retry[i], &predicted);
-      double top = 0;
-      for (const auto& f : refits) top = std::max(top, MeanOverlap(f));
-      size_t chosen = 0;  // the tracked fit, refitted on the same region
-      for (size_t i = 1; i < refits.size(); ++i)
-        if (MeanOverlap(refits[i]) >= top - ao.overlap_tolerance &&
-            (MeanOverlap(refits[chosen]) < top - ao.overlap_tolerance ||
-             refits[i].cost < refits[chosen].cost * (1 - kBranchMargin)))
-          chosen = i;
-      ++redetections_;
-      if (chosen != 0) {
-        best = refits[chosen];
-        history.clear();  // a velocity across the jump would throw the next prediction off
-        ++recoveries_;
-      }
-    }
+    if (Redetect(k, predicted, up, recent_overlap, &best)) history.clear();
     // A first frame that fits badly from the user's guess: the guess was far off. Start over
     // from the automatic search; if that fails too the frame stays flagged (and the run goes on
     // from the guess, whose later frames will say the same).
@@ -519,6 +525,7 @@ void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_fram
   double last_cost = frames[last].cost, last_iou = 0;
   for (double o : frames[last].overlap_per_view) last_iou += o / frames[last].overlap_per_view.size();
   const int period = static_cast<int>(std::lround(period_frames));
+  std::deque<double> recent_overlap;
   for (int i = last - 1; i >= 0; --i) {
     if (progress.StopRequested()) return;  // the forward series stands
     const int k = frames[i].frame;
@@ -528,10 +535,13 @@ void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_fram
     if (period > 0 && options_.periodic_start && i + period < n &&
         frames[i + period].frame == k + period && back[i + period])
       periodic = &*back[i + period];
-    const FrameFitResult r =
+    FrameFitResult r =
         FitFrame(Silhouettes(k, &predicted), predicted, &history.back(), periodic, last_cost, last_iou);
+    if (Redetect(k, predicted, up, recent_overlap, &r)) history.clear();
     progress.Report(n + (last - i), n + last, "fitting backward");
     if (!r.flag.empty()) continue;
+    recent_overlap.push_back(MeanOverlap(r));
+    if (recent_overlap.size() > 10) recent_overlap.pop_front();
     back[i] = r.parameters;
     history.push_back(r.parameters);
     if (history.size() > 3) history.erase(history.begin());

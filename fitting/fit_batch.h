@@ -5,6 +5,7 @@
 // cost is kept; frames that still fit badly are flagged, never faked. Resumable: the results
 // file is written every `checkpoint_every` frames, and a rerun with `resume` continues from it.
 
+#include <deque>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -58,9 +59,10 @@ struct FitBatchOptions {
   double smoothness_weight = 0.3;
   // Re-detect the wings (SearchWingOrientations over the whole dark region, then full fits)
   // in a frame whose mean overlap falls more than this below its best of the last 10 valid
-  // frames (0: never). Off by default: on a rig turned by 20° (40 frames) 0.03 brings ψ from
-  // 36.8° to 7.8° RMS but re-detects in 25 of 40 frames, 5× slower; it never triggers usefully
-  // on the sample rig. `wingbeat fit --redetect 0.03`.
+  // frames, in both passes (0: never). Off by default: it re-detects in most frames of a
+  // hard sequence (3× slower) and never helps the sample rig; on the 84-frame heavy sequence
+  // (noise, blur, rig turned 40° and tilted 12°) 0.05 brings φ from 41° to 5.7° RMS and ψ from
+  // 33° to 15° (benchmarks/RESULTS.md). `wingbeat fit --redetect 0.05`.
   double redetect_overlap_drop = 0;
   bool recover_bad_guess = true;
   void Check() const;
@@ -102,6 +104,10 @@ class FitBatch {
   FrameFitResult FitFrame(const std::vector<Silhouette>& views, const ModelParameters& predicted,
                           const ModelParameters* last, const ModelParameters* periodic,
                           double last_cost, double last_iou);
+  // The re-detection of lost wings (redetect_overlap_drop): replaces *best and returns true
+  // when a fresh search of the wings wins.
+  bool Redetect(int k, const ModelParameters& predicted, const Eigen::Vector3d& up,
+                const std::deque<double>& recent_overlap, FrameFitResult* best);
   void TrackBackwardAndMerge(KinematicSeries* series, double period_frames,
                              const Eigen::Vector3d& up, const Progress& progress);
 

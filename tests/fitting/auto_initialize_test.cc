@@ -95,6 +95,34 @@ TEST(AutoInitialize, FindsBodyAndWingsFromNothingThroughAWingbeat) {
   EXPECT_GE(trusted, 3);
 }
 
+// The wing search alone (what the batch's re-detection runs), with the body at the truth: some
+// candidate of each wing lies within 25° of the truth, inside the full fit's basin (measured
+// 16–18°: the coarse score leaves the wing unbent and stops at 2.5° steps), and the
+// candidates are at least min_separation_deg apart.
+TEST(AutoInitialize, WingSearchOffersTheTrueOrientation) {
+  static Scene scene;
+  const auto& ins = scene.ins;
+  const fitting::FrameFitter fitter(ins.rig, ins.preset.morphology, fitting::FrameFitterOptions());
+  const fitting::AutoInitOptions options;
+  for (int frame : {3, 20}) {
+    const fitting::ModelParameters truth = ins.Truth(frame);
+    long evaluations = 0;
+    const auto found = fitting::SearchWingOrientations(fitter, scene.WholeDarkRegion(frame, 25),
+                                                       truth, ins.Up(), options, &evaluations);
+    EXPECT_GT(evaluations, 2 * 2016);
+    for (int w = 0; w < 2; ++w) {
+      ASSERT_FALSE(found[w].empty());
+      EXPECT_LE(static_cast<int>(found[w].size()), options.candidates_per_wing);
+      double nearest = 180;
+      for (const auto& r : found[w]) nearest = std::min(nearest, AngleDeg(r, truth.WorldFromWing(w)));
+      EXPECT_LT(nearest, 25.0) << "frame " << frame << " wing " << w;
+      for (size_t a = 0; a < found[w].size(); ++a)
+        for (size_t b = a + 1; b < found[w].size(); ++b)
+          EXPECT_GE(AngleDeg(found[w][a], found[w][b]), options.min_separation_deg - 1e-9);
+    }
+  }
+}
+
 TEST(AutoInitialize, NamesACameraThatSeesNothing) {
   static Scene scene;
   const auto& ins = scene.ins;
