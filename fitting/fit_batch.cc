@@ -454,7 +454,8 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
       if (history.size() > 3) history.erase(history.begin());
       for (int w = 0; w < 2; ++w) psi_ref[w] = f.wings[w].psi;
     }
-    progress.Report(k - start + 1, total, "fitting");
+    // Both ways: the backward pass reports the second half.
+    progress.Report(k - start + 1, options_.bidirectional ? 2 * total - 1 : total, "fitting");
     if ((k - start + 1) % options_.checkpoint_every == 0) series.Save(output);
 
     // Enough wingbeats? Count complete ones in the right wing's φ so far (and keep the
