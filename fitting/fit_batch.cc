@@ -170,6 +170,19 @@ double MeanOverlap(const FrameFitResult& r) {
   for (double o : r.overlap) m += o;
   return r.overlap.empty() ? 0 : m / r.overlap.size();
 }
+
+// A fit into the stored form: angles at β (ψ unwrapped near `psi_ref` when given), the
+// covariance's standard deviations, the flag and validity, cost and overlaps.
+void StoreFit(const FrameFitResult& r, double beta, const Eigen::Vector3d& up,
+              const double* psi_ref, FrameKinematics* f) {
+  r.parameters.ToFrame(beta, up, f, psi_ref);
+  SetStandardDeviations(r, beta, up, f);
+  f->flag = r.flag;
+  f->valid = r.flag.empty();
+  for (auto& w : f->wings) w.valid = f->valid;
+  f->cost = r.cost;
+  f->overlap_per_view = r.overlap;
+}
 }  // namespace
 
 FrameKinematics FitBatch::AutoInitialFrame(std::optional<int> k, AutoInitResult* report) {
@@ -207,11 +220,7 @@ FrameKinematics FitBatch::AutoInitialFrame(std::optional<int> k, AutoInitResult*
   FrameKinematics f;
   f.frame = frame;
   f.time_s = frame / recording_->FrameRateHz();
-  r.fit.parameters.ToFrame(DegToRad(options_.beta_ref_deg), up, &f);
-  f.valid = true;
-  for (auto& w : f.wings) w.valid = true;
-  f.cost = r.fit.cost;
-  f.overlap_per_view = r.fit.overlap;
+  StoreFit(r.fit, DegToRad(options_.beta_ref_deg), up, nullptr, &f);
   return f;
 }
 
@@ -437,13 +446,7 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
     FrameKinematics f;
     f.frame = k;
     f.time_s = k / fps;
-    best.parameters.ToFrame(beta, up, &f, psi_ref);
-    SetStandardDeviations(best, beta, up, &f);
-    f.flag = best.flag;
-    f.valid = best.flag.empty();
-    for (auto& w : f.wings) w.valid = f.valid;
-    f.cost = best.cost;
-    f.overlap_per_view = best.overlap;
+    StoreFit(best, beta, up, psi_ref, &f);
     series.frames.push_back(f);
     if (f.valid) {
       recent_overlap.push_back(MeanOverlap(best));
@@ -673,14 +676,7 @@ void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_fram
       // Index 0 of the refits is the forward fit (when there was one): keep it as it stands.
       const bool forward_kept = chosen.fit < 0 || (f.valid && chosen.fit == 0);
       if (!forward_kept) {
-        const FrameFitResult& r = refits[i][chosen.fit];
-        r.parameters.ToFrame(beta, up, &f, std::isfinite(psi_ref[0]) ? psi_ref : nullptr);
-        SetStandardDeviations(r, beta, up, &f);
-        f.flag = r.flag;
-        f.valid = r.flag.empty();
-        for (auto& w : f.wings) w.valid = f.valid;
-        f.cost = r.cost;
-        f.overlap_per_view = r.overlap;
+        StoreFit(refits[i][chosen.fit], beta, up, std::isfinite(psi_ref[0]) ? psi_ref : nullptr, &f);
         ++merged_frames_;
       }
     }

@@ -44,14 +44,7 @@ struct Scene {
   test::RenderedInsect ins{"encarsia", 416, 320};
   fitting::SilhouetteOptions so;
   std::vector<fitting::BackgroundModel> backgrounds;
-  Scene() {
-    std::vector<std::vector<cv::Mat>> frames(3);
-    for (int k = 0; k < 25; ++k) {
-      const auto v = ins.Render(k * 7);
-      for (int c = 0; c < 3; ++c) frames[c].push_back(v[c]);
-    }
-    for (int c = 0; c < 3; ++c) backgrounds.push_back(fitting::BackgroundModel::Estimate(frames[c], so));
-  }
+  Scene() : backgrounds(ins.Backgrounds(so)) {}
   std::vector<fitting::Silhouette> WholeDarkRegion(int frame, int margin) const {
     const auto views = ins.Render(frame);
     std::vector<fitting::Silhouette> sil;

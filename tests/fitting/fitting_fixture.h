@@ -63,6 +63,18 @@ struct RenderedInsect {
     return p;
   }
 
+  // Per-camera median backgrounds from 25 frames spread through the sequence (as the batch's).
+  std::vector<fitting::BackgroundModel> Backgrounds(const fitting::SilhouetteOptions& so) const {
+    std::vector<std::vector<cv::Mat>> frames(rig.cameras.size());
+    for (int k = 0; k < 25; ++k) {
+      const auto v = Render(k * 7);
+      for (size_t c = 0; c < v.size(); ++c) frames[c].push_back(v[c]);
+    }
+    std::vector<fitting::BackgroundModel> out;
+    for (const auto& f : frames) out.push_back(fitting::BackgroundModel::Estimate(f, so));
+    return out;
+  }
+
   double Beta() const { return DegToRad(preset.kinematics.stroke_plane_deg); }
   Eigen::Vector3d Up() const { return preset.kinematics.Up(); }
 };
