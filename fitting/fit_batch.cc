@@ -188,8 +188,7 @@ void StoreFit(const FrameFitResult& r, double beta, const Eigen::Vector3d& up,
 FrameKinematics FitBatch::AutoInitialFrame(std::optional<int> k, AutoInitResult* report) {
   const int requested = k.value_or(options_.first_frame.value_or(recording_->SyncBegin()));
   const Eigen::Vector3d up = -recording_->Manifest().gravity_W.normalized();
-  AutoInitOptions ao = options_.auto_init;
-  ao.threads = options_.threads;
+  const AutoInitOptions& ao = options_.auto_init;
   // Some frames are ambiguous on their own (the clap: both wings over each other). Search
   // on from the requested frame until the fit explains the silhouettes well; the run then
   // starts there.
@@ -320,8 +319,7 @@ bool FitBatch::Redetect(int k, const ModelParameters& predicted, const Eigen::Ve
                            MeanOverlap(*best) > options_.redetect_overlap_drop;
   if (options_.redetect_overlap_drop > 0 && lost) {
     const std::vector<Silhouette> wide = Silhouettes(k, nullptr);
-    AutoInitOptions ao = options_.auto_init;
-    ao.threads = options_.threads;
+    const AutoInitOptions& ao = options_.auto_init;
     const auto found = SearchWingOrientations(fitter_, wide, best->parameters, up, ao);
     std::vector<ModelParameters> retry = {best->parameters};
     for (int w = 0; w < 2; ++w)
@@ -424,8 +422,7 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
         (best.flag == "low_overlap" ||
          (best.flag.empty() && MeanOverlap(best) < options_.auto_init.confident_overlap))) {
       try {
-        AutoInitOptions ao = options_.auto_init;
-        ao.threads = options_.threads;
+        const AutoInitOptions& ao = options_.auto_init;
         const AutoInitResult report = AutoInitialize(fitter_, Silhouettes(k, nullptr), up, ao);
         if (!report.fit.flag.empty() || MeanOverlap(report.fit) < MeanOverlap(best) + 0.02)
           throw MakeError("the automatic search does no better (mean overlap ",
@@ -516,8 +513,7 @@ void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_fram
   std::vector<std::optional<ModelParameters>> back(n);
   back[last] = ModelParameters::FromFrame(frames[last], beta, up);
   try {
-    AutoInitOptions ao = options_.auto_init;
-    ao.threads = options_.threads;
+    const AutoInitOptions& ao = options_.auto_init;
     const std::vector<Silhouette> wide = Silhouettes(frames[last].frame, nullptr);
     const AutoInitResult a = AutoInitialize(fitter_, wide, up, ao);
     const FrameFitResult fw = fitter_.Fit(wide, *back[last], &*back[last]);
