@@ -118,6 +118,7 @@ FitBatch::FitBatch(Recording* recording, CameraRig rig, Morphology morphology,
       options_(options),
       fitter_(MatchRigToRecording(rig, *recording), morphology, options.frame) {
   options_.Check();
+  options_.auto_init.threads = options_.threads;  // the searches run on the batch's cores
   if (recording_->FrameRateHz() <= 0)
     throw MakeError(recording_->Manifest().manifest_path.string(),
                     ": no frame rate (set frame_rate_hz per camera): times are needed");
