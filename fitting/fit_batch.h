@@ -2,7 +2,9 @@
 // Headless fitting of a frame range (or a number of wingbeats) of a recording, frame after
 // frame: each frame is fitted from several starts (the motion prediction of the previous fits,
 // the last fit, the prediction unbent, each wing turned ±30° about its span) and the lowest
-// cost is kept; frames that still fit badly are flagged, never faked. Resumable: the results
+// cost is kept; frames that still fit badly are flagged, never faked. The first frame comes
+// from a guess or the automatic search (auto_initialize.h). Optionally the frames are tracked
+// backward too and the two passes merged per frame (`bidirectional`). Resumable: the results
 // file is written every `checkpoint_every` frames, and a rerun with `resume` continues from it.
 
 #include <deque>
@@ -52,7 +54,8 @@ struct FitBatchOptions {
   AutoInitOptions auto_init;
   // After the forward pass, track the same frames backward (from the last fit) and merge:
   // where the passes disagree the lower cost on common silhouettes wins, per frame and wing.
-  // About 2× the time; for sequences where a wing is lost at a stroke reversal.
+  // About 2× the time; for sequences where a wing is lost at a stroke reversal. `wingbeat fit`
+  // turns it on unless --one-way or --fast.
   bool bidirectional = false;
   // The merge's weight on departures from constant angular velocity (per deg² of each wing's
   // turn away from the constant-velocity prediction), against the fit cost.
