@@ -171,8 +171,11 @@ TEST(FitCli, ResumeContinuesAnInterruptedRunAndRefusesToOverwrite) {
 
 TEST(FitCli, RejectsAMissingGuessFileAndAMissingRecording) {
   test::ScratchDir dir("fitbad");
+  // (The true cameras: a fresh checkout has no calibration.json until the demo writes it.)
+  const fs::path sample = test::SourceDir() / "sample_frames";
   const test::CommandResult no_guess = test::RunCli(
-      "fit " + (test::SourceDir() / "sample_frames" / "recording.json").string() + " --end 2 -q -o " +
+      "fit " + (sample / "recording.json").string() + " --calibration " +
+      (sample / "truth" / "cameras_true.json").string() + " --end 2 -q -o " +
       (dir.path() / "f.json").string() + " --guess " + (dir.path() / "no_such_guess.json").string());
   EXPECT_NE(no_guess.exit_code, 0);
   EXPECT_NE(no_guess.output.find("no_such_guess.json"), std::string::npos) << no_guess.output;
