@@ -10,7 +10,7 @@ FitAccuracy CompareWithTruth(const KinematicSeries& fit, const KinematicSeries& 
   std::map<int, size_t> truth_index;
   for (size_t i = 0; i < truth.frames.size(); ++i) truth_index[truth.frames[i].frame] = i;
   FitAccuracy a;
-  double s_phi = 0, s_theta = 0, s_psi = 0, s_dm = 0, s_pos = 0, s_axis = 0;
+  double s_phi = 0, s_theta = 0, s_psi = 0, s_dm = 0, s_pos = 0, s_axis = 0, s_roll = 0;
   int wings = 0;
   for (size_t i = 0; i < fit.frames.size(); ++i) {
     const FrameKinematics& f = fit.frames[i];
@@ -26,6 +26,10 @@ FitAccuracy CompareWithTruth(const KinematicSeries& fit, const KinematicSeries& 
     const double axis_cos = f.world_from_body.RotationMatrix().col(0).dot(
         t.world_from_body.RotationMatrix().col(0));
     s_axis += std::pow(RadToDeg(std::acos(std::min(1.0, axis_cos))), 2);
+    // Roll: the turn about the truth's long axis from its y_b to the fit's (projected).
+    const Eigen::Matrix3d rf = f.world_from_body.RotationMatrix(), rt = t.world_from_body.RotationMatrix();
+    const Eigen::Vector3d y_fit = rf.col(1) - rf.col(1).dot(rt.col(0)) * rt.col(0);
+    s_roll += std::pow(RadToDeg(std::atan2(rt.col(1).cross(y_fit).dot(rt.col(0)), rt.col(1).dot(y_fit))), 2);
     // The fit's wing axes, from its own insect frame into the truth's stroke-plane angles.
     const Eigen::Matrix3d fit_world_from_insect = fit.WorldFromInsect(i);
     const Eigen::Matrix3d truth_insect_from_world = truth.WorldFromInsect(it->second).transpose();
@@ -59,6 +63,7 @@ FitAccuracy CompareWithTruth(const KinematicSeries& fit, const KinematicSeries& 
   if (a.frames_compared > 0) {
     a.rms_body_position_um = 1000 * std::sqrt(s_pos / a.frames_compared);
     a.rms_body_angle_deg = std::sqrt(s_axis / a.frames_compared);
+    a.rms_body_roll_deg = std::sqrt(s_roll / a.frames_compared);
   }
   return a;
 }
@@ -68,11 +73,11 @@ std::string FitAccuracy::Table() const {
   std::snprintf(buf, sizeof(buf),
                 "accuracy against truth (%d frames compared, %d flagged)\n"
                 "  RMS error   phi %.2f deg   theta %.2f deg   psi %.2f deg   d_m/R %.4f\n"
-                "              body position %.1f um   body axis %.2f deg\n"
+                "              body position %.1f um   body axis %.2f deg   roll %.2f deg\n"
                 "  worst angle error %.1f deg; %d frames with an error > 10 deg\n"
                 "  targets     phi <= 1, theta <= 1, psi <= 2 deg, d_m/R <= 0.01, body <= 5 um, <= 1 deg\n",
                 frames_compared, frames_flagged, rms_phi_deg, rms_theta_deg, rms_psi_deg,
-                rms_dm_over_r, rms_body_position_um, rms_body_angle_deg, max_angle_error_deg,
+                rms_dm_over_r, rms_body_position_um, rms_body_angle_deg, rms_body_roll_deg, max_angle_error_deg,
                 frames_over_10deg);
   return buf;
 }

@@ -17,6 +17,7 @@ struct FitAccuracy {
   int frames_over_10deg = 0;       // valid frames with any angle error > 10°
   double rms_body_position_um = 0;
   double rms_body_angle_deg = 0;   // long-axis direction error
+  double rms_body_roll_deg = 0;    // roll about the long axis (barely observable: see RESULTS)
   std::string Table() const;
 };
 
