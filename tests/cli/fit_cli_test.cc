@@ -148,6 +148,18 @@ TEST(FitCli, BothWaysKeepsAWingTheForwardPassLosesOnATurnedRig) {
   EXPECT_NE(out.find("backward pass"), std::string::npos) << out;
 }
 
+// Re-detection (--redetect) forced on almost every frame of a sequence that tracks well: the
+// fresh searches compete with the tracked fit and must not pull it off (12 frames of the
+// sample; measured: φ 0.70°, θ 0.91°, ψ 3.49°, d_m/R 0.022, re-detected on most frames).
+TEST(FitCli, RedetectionDoesNotDisturbAGoodTrack) {
+  test::ScratchDir dir("fitredetect");
+  const std::string out =
+      FitAndCheck(test::SourceDir() / "sample_frames" / "recording.json",
+                  "--end 12 --one-way --redetect 0.0001", dir.path() / "fits.json", 11,
+                  {1.5, 1.5, 4.0, 0.035});
+  EXPECT_NE(out.find("searched afresh"), std::string::npos) << out;
+}
+
 TEST(FitCli, ResumeContinuesAnInterruptedRunAndRefusesToOverwrite) {
   test::ScratchDir dir("fitresume");
   const fs::path out = dir.path() / "fits.json";
