@@ -149,8 +149,9 @@ TEST(FitCli, BothWaysKeepsAWingTheForwardPassLosesOnATurnedRig) {
 }
 
 // Re-detection (--redetect) forced on almost every frame of a sequence that tracks well: the
-// fresh searches compete with the tracked fit and must not pull it off (12 frames of the
-// sample; measured: φ 0.70°, θ 0.91°, ψ 3.49°, d_m/R 0.022, re-detected on most frames).
+// fresh searches compete with the tracked fit and must not pull it off a branch (12 frames of
+// the sample; measured φ 0.70°, θ 0.91°, ψ 3.49°, d_m/R 0.022; without re-detection 0.65°,
+// 0.88°, 2.61°, 0.014: the refits on the whole dark region cost ψ some precision).
 TEST(FitCli, RedetectionDoesNotDisturbAGoodTrack) {
   test::ScratchDir dir("fitredetect");
   const std::string out =
