@@ -28,6 +28,15 @@ std::string SampleArgs() {
          (s / "truth" / "cameras_true.json").string() + " --guess-from-truth -q";
 }
 
+// Renders a 40-frame sequence from 0.2 T before the foremost position at 416 × 320 (noise
+// 0.35), with `extra` synth options (preset, rig), into `folder`.
+bool Synthesize(const fs::path& folder, const std::string& extra) {
+  return test::RunCli("synth " + folder.string() + " " + extra +
+                      " --frames 40 --start-phase -0.2 --size 416x320 --noise 0.35"
+                      " --no-calibration --png-compression 1 -q")
+             .exit_code == 0;
+}
+
 // Tolerances on one synthetic sequence's fit (RMS over the valid frames).
 struct Tolerances {
   double phi_deg, theta_deg, psi_deg, dm_over_r, body_um = 5.0, axis_deg = 1.0;
@@ -99,11 +108,7 @@ TEST(FitCli, FastModeTracksTheSampleRecording) {
 TEST(FitCli, TracksANormalHoveringSequenceWithoutAGuess) {
   test::ScratchDir dir("fithover");
   const fs::path rec = dir.path() / "hover";
-  ASSERT_EQ(test::RunCli("synth " + rec.string() +
-                         " --preset hover --frames 40 --start-phase -0.2 --size 416x320 --noise 0.35"
-                         " --no-calibration --png-compression 1 -q")
-                .exit_code,
-            0);
+  ASSERT_TRUE(Synthesize(rec, "--preset hover"));
   const std::string out =
       FitAndCheck(rec / "recording.json", "", dir.path() / "fits.json", 36, {1.0, 1.5, 2.5, 0.02}, "");
   EXPECT_NE(out.find("automatic first frame"), std::string::npos) << out;
@@ -138,11 +143,7 @@ TEST(FitCli, RecoversFromAFarOffGuess) {
 TEST(FitCli, BothWaysKeepsAWingTheForwardPassLosesOnATurnedRig) {
   test::ScratchDir dir("fitturned");
   const fs::path rec = dir.path() / "turned";
-  ASSERT_EQ(test::RunCli("synth " + rec.string() +
-                         " --frames 40 --start-phase -0.2 --size 416x320 --noise 0.35 --rig-turn 40"
-                         " --no-calibration --png-compression 1 -q")
-                .exit_code,
-            0);
+  ASSERT_TRUE(Synthesize(rec, "--rig-turn 40"));
   const std::string out = FitAndCheck(rec / "recording.json", "--wingbeats 0",
                                       dir.path() / "fits.json", 36, {5.0, 1.2, 6.5, 0.065});
   EXPECT_NE(out.find("backward pass"), std::string::npos) << out;
