@@ -96,8 +96,7 @@ void AutoInitOptions::Check() const {
 }
 
 std::string AutoInitResult::Summary() const {
-  double overlap = 0;
-  for (double o : fit.overlap) overlap += o / std::max<size_t>(1, fit.overlap.size());
+  const double overlap = MeanOverlap(fit);
   std::ostringstream s;
   s.precision(3);
   s << "automatic first frame";
@@ -397,15 +396,11 @@ AutoInitResult AutoInitialize(const FrameFitter& fitter, const std::vector<Silho
   // The lowest cost among the fits that explain nearly as much of the silhouettes as the best
   // one: the cost alone prefers a wing tucked behind the body or the other wing (its hidden
   // outline points leave the cost), the overlap does not.
-  std::vector<double> overlap(fits.size(), 0);
   double best_overlap = 0;
-  for (size_t i = 0; i < fits.size(); ++i) {
-    for (double o : fits[i].overlap) overlap[i] += o / std::max<size_t>(1, fits[i].overlap.size());
-    best_overlap = std::max(best_overlap, overlap[i]);
-  }
+  for (const FrameFitResult& f : fits) best_overlap = std::max(best_overlap, MeanOverlap(f));
   size_t best = fits.size();
   for (size_t i = 0; i < fits.size(); ++i)
-    if (overlap[i] >= best_overlap - options.overlap_tolerance &&
+    if (MeanOverlap(fits[i]) >= best_overlap - options.overlap_tolerance &&
         (best == fits.size() ||
          fits[i].cost + fits[i].body_cost < fits[best].cost + fits[best].body_cost))
       best = i;

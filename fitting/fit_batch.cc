@@ -166,12 +166,6 @@ std::vector<Silhouette> FitBatch::Silhouettes(int k, const ModelParameters* pred
 }
 
 namespace {
-double MeanOverlap(const FrameFitResult& r) {
-  double m = 0;
-  for (double o : r.overlap) m += o;
-  return r.overlap.empty() ? 0 : m / r.overlap.size();
-}
-
 // A fit into the stored form: angles at β (ψ unwrapped near `psi_ref` when given), the
 // covariance's standard deviations, the flag and validity, cost and overlaps.
 void StoreFit(const FrameFitResult& r, double beta, const Eigen::Vector3d& up,

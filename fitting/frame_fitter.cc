@@ -454,13 +454,16 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
     }
   }
 
-  double mean_overlap = 0;
-  for (size_t c = 0; c < views.size(); ++c) {
+  for (size_t c = 0; c < views.size(); ++c)
     result.overlap.push_back(Overlap(Project(p, static_cast<int>(c)), views[c]));
-    mean_overlap += result.overlap.back() / views.size();
-  }
-  if (mean_overlap < options_.min_overlap) result.flag = "low_overlap";
+  if (MeanOverlap(result) < options_.min_overlap) result.flag = "low_overlap";
   return result;
+}
+
+double MeanOverlap(const FrameFitResult& r) {
+  double m = 0;
+  for (double o : r.overlap) m += o;
+  return r.overlap.empty() ? 0 : m / r.overlap.size();
 }
 
 void SetStandardDeviations(const FrameFitResult& fit, double beta, const Eigen::Vector3d& up,

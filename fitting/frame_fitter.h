@@ -94,6 +94,9 @@ struct FrameFitResult {
   std::array<double, 2> bend_variance{NAN, NAN};
 };
 
+// The fit's IoU averaged over the views (0 when none was computed).
+double MeanOverlap(const FrameFitResult& r);
+
 // One-σ uncertainties of the stored angles (φ, θ, ψ relative to `beta`) and d_m from a fit's
 // covariance, by first-order propagation through the angle conversion (numeric Jacobian):
 // Σ_angles = J Σ_ω Jᵀ. Leaves NaN where the covariance is unknown.
