@@ -29,6 +29,18 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 add_library(wingbeat_warnings INTERFACE)
 target_compile_options(wingbeat_warnings INTERFACE -Wall -Wextra -Wpedantic)
 
+# Ceres cost functors on Jet<double, N>: GCC's default growth limits stop inlining Eigen's
+# fixed-size loops inside the big functors, leaving each Jet + and * an out-of-line call
+# (a quarter of `wingbeat fit`'s profile). Raising them doubles the fit loop's speed
+# (896 x 488, 180 frames, --fast: 9.7 s -> 5.1 s, identical results; benchmarks/RESULTS.md).
+add_library(wingbeat_autodiff_inlining INTERFACE)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set(WINGBEAT_INLINE_PARAMS --param=max-inline-insns-single=1000 --param=max-inline-insns-auto=200
+      --param=inline-unit-growth=400 --param=large-function-growth=1000 --param=early-inlining-insns=100)
+  target_compile_options(wingbeat_autodiff_inlining INTERFACE
+    "$<$<NOT:$<CONFIG:Debug>>:${WINGBEAT_INLINE_PARAMS}>")
+endif()
+
 # core -> calib -> synth -> fitting -> solver_bridge -> app (one library per folder, one way).
 add_subdirectory(core)
 add_subdirectory(calib)

@@ -22,33 +22,47 @@ namespace {
 
 // Least-squares 2-D polynomial (degree 4 in normalised coordinates) through the pixels of
 // `image` where `use` is set, evaluated over the whole image: the smooth part of the backlight.
+// The basis x^i y^j is separable, so powers are tabulated per column and row once (a pow per
+// term and pixel was ~5 % of a whole `wingbeat fit` at 896 × 488).
 cv::Mat SmoothSurface(const cv::Mat& image, const cv::Mat& use) {
-  const int w = image.cols, h = image.rows, degree = 4, step = 4;
+  constexpr int kDegree = 4, kStep = 4;
+  const int w = image.cols, h = image.rows;
+  // xp(u, i) = x_u^i, yp(v, j) = y_v^j with x, y ∈ [−1, 1].
+  Eigen::MatrixXd xp(w, kDegree + 1), yp(h, kDegree + 1);
+  for (int u = 0; u < w; ++u) {
+    const double x = w > 1 ? 2.0 * u / (w - 1) - 1 : 0;
+    xp(u, 0) = 1;
+    for (int i = 1; i <= kDegree; ++i) xp(u, i) = xp(u, i - 1) * x;
+  }
+  for (int v = 0; v < h; ++v) {
+    const double y = h > 1 ? 2.0 * v / (h - 1) - 1 : 0;
+    yp(v, 0) = 1;
+    for (int j = 1; j <= kDegree; ++j) yp(v, j) = yp(v, j - 1) * y;
+  }
   std::vector<std::pair<int, int>> powers;
-  for (int i = 0; i <= degree; ++i)
-    for (int j = 0; i + j <= degree; ++j) powers.emplace_back(i, j);
+  for (int i = 0; i <= kDegree; ++i)
+    for (int j = 0; i + j <= kDegree; ++j) powers.emplace_back(i, j);
   const int m = static_cast<int>(powers.size());
   Eigen::MatrixXd ata = Eigen::MatrixXd::Zero(m, m);
   Eigen::VectorXd atb = Eigen::VectorXd::Zero(m);
   Eigen::VectorXd row(m);
-  auto basis = [&](int u, int v) {
-    const double x = 2.0 * u / (w - 1) - 1, y = 2.0 * v / (h - 1) - 1;
-    for (int k = 0; k < m; ++k) row(k) = std::pow(x, powers[k].first) * std::pow(y, powers[k].second);
-  };
-  for (int v = 0; v < h; v += step)
-    for (int u = 0; u < w; u += step) {
+  for (int v = 0; v < h; v += kStep)
+    for (int u = 0; u < w; u += kStep) {
       if (!use.at<uint8_t>(v, u)) continue;
-      basis(u, v);
-      ata += row * row.transpose();
+      for (int k = 0; k < m; ++k) row(k) = xp(u, powers[k].first) * yp(v, powers[k].second);
+      ata.selfadjointView<Eigen::Lower>().rankUpdate(row);
       atb += row * image.at<float>(v, u);
     }
-  const Eigen::VectorXd c = ata.ldlt().solve(atb);
+  const Eigen::VectorXd c = ata.selfadjointView<Eigen::Lower>().ldlt().solve(atb);
+  // Per row, the polynomial in x: a_i(v) = Σ_j c_ij y_v^j.
   cv::Mat out(h, w, CV_32F);
-  for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u) {
-      basis(u, v);
-      out.at<float>(v, u) = static_cast<float>(row.dot(c));
-    }
+  Eigen::VectorXd a(kDegree + 1);
+  for (int v = 0; v < h; ++v) {
+    a.setZero();
+    for (int k = 0; k < m; ++k) a(powers[k].first) += c(k) * yp(v, powers[k].second);
+    float* o = out.ptr<float>(v);
+    for (int u = 0; u < w; ++u) o[u] = static_cast<float>(xp.row(u).dot(a));
+  }
   return out;
 }
 

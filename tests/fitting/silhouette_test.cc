@@ -60,6 +60,31 @@ TEST(Silhouette, BackgroundAndDarknessMatchRendererTruth) {
   EXPECT_NEAR(s.light_gain, 1.0, 0.02);
 }
 
+// Where something dark never moves (a pixel the insect never leaves), the background comes from
+// the smooth backlight fitted around it: a degree-4 vignetting must be recovered under a blob.
+TEST(Silhouette, BackgroundUnderAStillBlobFollowsTheVignetting) {
+  const int w = 160, h = 120;
+  cv::Mat light(h, w, CV_32F);
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const double x = 2.0 * u / (w - 1) - 1, y = 2.0 * v / (h - 1) - 1;
+      light.at<float>(v, u) = static_cast<float>(0.9 - 0.25 * x * x - 0.15 * y * y * y * y +
+                                                 0.05 * x * y + 0.03 * x);
+    }
+  std::vector<cv::Mat> frames;
+  for (int k = 0; k < 5; ++k) {
+    cv::Mat f = light.clone();
+    cv::circle(f, {110, 40}, 15, cv::Scalar(0.05), cv::FILLED);  // still: in every frame
+    cv::circle(f, {20 + 25 * k, 90}, 8, cv::Scalar(0.1), cv::FILLED);  // moving
+    frames.push_back(f);
+  }
+  const fitting::BackgroundModel bg = fitting::BackgroundModel::Estimate(frames, fitting::SilhouetteOptions{});
+  for (const auto& [u, v] : std::vector<std::pair<int, int>>{{110, 40}, {100, 35}, {120, 48}, {70, 90}}) {
+    const float truth = light.at<float>(v, u);
+    EXPECT_NEAR(bg.image().at<float>(v, u), truth, 0.005 * truth) << u << "," << v;
+  }
+}
+
 TEST(Silhouette, RejectsMismatchedFrames) {
   fitting::SilhouetteOptions so;
   std::vector<cv::Mat> frames(3, cv::Mat(20, 30, CV_32F, cv::Scalar(0.8)));
