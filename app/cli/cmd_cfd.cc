@@ -42,6 +42,12 @@ namespace {
 class PetscSession {
  public:
   explicit PetscSession(const std::vector<std::string>& extras) {
+    // The subcommands pass their unparsed arguments to PETSc, whose options take one dash; a
+    // mistyped "--option" would otherwise vanish into PETSc's database unused.
+    for (const auto& e : extras)
+      if (e.rfind("--", 0) == 0)
+        throw MakeError("cfd: unknown option '", e, "' (PETSc options take one dash, e.g. "
+                        "-p_pc_type hypre; see --help)");
     args_.push_back("wingbeat");
     for (const auto& e : extras) args_.push_back(e);
     for (auto& a : args_) argv_.push_back(a.data());
@@ -123,7 +129,7 @@ void AddCfdCommand(CLI::App& app) {
   auto quick = std::make_shared<bool>(false);
   auto vh = std::make_shared<double>(0);
   validate->add_flag("--quick", *quick, "coarse grids, short runs (a few minutes)");
-  validate->add_option("--h", *vh, "near-field cell width in diameters (default 1/16, quick 1/8)");
+  validate->add_option("--h", *vh, "near-field cell width in diameters (default 1/20, quick 1/8)");
   auto rich = std::make_shared<bool>(false);
   validate->add_flag("--richardson", *rich,
                      "also run each sphere at h / 1.5 and extrapolate C_D (formal order 2)");
@@ -136,9 +142,14 @@ void AddCfdCommand(CLI::App& app) {
     const std::vector<double> res = *quick ? std::vector<double>{1, 10}
                                            : std::vector<double>{0.5, 1, 2, 5, 10, 20};
     ns::SphereCase c;
-    c.h = *vh > 0 ? *vh : (*quick ? 1.0 / 8 : 1.0 / 16);
+    // 20 cells per diameter: Re 10 is +3.69 / +3.12 / +2.49 % at 12 / 16 / 20 (the error is
+    // first order in h plus ~1.4 %), so 16 does not hold 3 % (benchmarks/RESULTS.md).
+    c.h = *vh > 0 ? *vh : (*quick ? 1.0 / 8 : 1.0 / 20);
     c.far = *quick ? 8 : 20;
     c.ratio = *quick ? 1.2 : 1.12;
+    // The steady drag does not depend on dt: Re 10, 12 cells/D gives C_D 4.3982 at CFL 0.5 and
+    // 1 alike (at CFL 4, Re 0.5 drifts: the pressure part lags), so the full table runs at 1.
+    c.cfl = *quick ? 0.5 : 1.0;
     const double far0 = c.far;
     Out("Sphere drag (D = 1, U = 1), far field >= %.0f D (and >= 20 / Re D: 10 Oseen lengths), "
         "stretching <= %.2f; pass: |error| < 3%%\n", far0, c.ratio);
@@ -197,7 +208,6 @@ void AddCfdCommand(CLI::App& app) {
   sphere->allow_extras();
   struct SphereOpts {
     double re = 10, grid = 16, far = 20, ratio = 1.12, t_end = 0, cfl = 0.5;
-    std::string csv, json, vtk;
   };
   auto so = std::make_shared<SphereOpts>();
   sphere->add_option("--re", so->re, "Reynolds number U D / nu")->required();
