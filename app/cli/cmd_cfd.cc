@@ -158,7 +158,9 @@ void AddCfdCommand(CLI::App& app) {
     for (double re : res) {
       c.re = re;
       c.far = std::max(far0, *quick ? far0 : 20.0 / re);
-      c.t_end = *quick ? 8 : std::max(15.0, 30.0 / std::sqrt(re));
+      // Steady by t = 15 D/U at Re ≥ 1 (|C_D(15) − C_D(14)| / C_D ≤ 0.04 %); Re 0.5 is still
+      // 0.38 % high at t = 15 (8 cells/D: 53.75 vs 53.55 at t = 42), hence 15 / Re there.
+      c.t_end = *quick ? 8 : std::max(15.0, 15.0 / re);
       const ns::SphereResult r = ns::SphereDrag(PETSC_COMM_WORLD, c);
       PrintSphere(r, c.h);
       double err = r.rel_error;
@@ -214,7 +216,7 @@ void AddCfdCommand(CLI::App& app) {
   sphere->add_option("--grid", so->grid, "cells per diameter in the near field");
   sphere->add_option("--far", so->far, "far-field distance in diameters");
   sphere->add_option("--ratio", so->ratio, "maximum cell stretching ratio");
-  sphere->add_option("--t-end", so->t_end, "dimensionless end time (default by Re)");
+  sphere->add_option("--t-end", so->t_end, "dimensionless end time (default max(15, 15 / Re))");
   sphere->add_option("--cfl", so->cfl, "time step as a CFL number in the near field");
   sphere->callback([sphere, so] {
     PetscSession petsc(sphere->remaining());
@@ -225,7 +227,7 @@ void AddCfdCommand(CLI::App& app) {
     c.far = so->far;
     c.ratio = so->ratio;
     c.cfl = so->cfl;
-    c.t_end = so->t_end > 0 ? so->t_end : std::max(15.0, 30.0 / std::sqrt(so->re));
+    c.t_end = so->t_end > 0 ? so->t_end : std::max(15.0, 15.0 / so->re);  // see validate
     ProgressBar bar(Root());
     const ns::SphereResult r = ns::SphereDrag(PETSC_COMM_WORLD, c, bar.MakeProgress());
     bar.Finish();
