@@ -66,6 +66,22 @@ class PetscSession {
   std::vector<char*> argv_;
 };
 
+// --vtk, --checkpoint, --checkpoint-every, --restart for the single-run subcommands.
+void AddRunFileOptions(CLI::App* c, ns::RunFiles* files) {
+  c->add_option("--vtk", files->vtk_path, "write the final flow field (legacy VTK, ParaView)");
+  c->add_option("--checkpoint", files->checkpoint_path, "checkpoint file (with --checkpoint-every)");
+  c->add_option("--checkpoint-every", files->checkpoint_every, "write the checkpoint every N steps")
+      ->check(CLI::PositiveNumber);
+  c->add_option("--restart", files->restart_path, "continue from this checkpoint to --t-end");
+}
+
+void CheckRunFiles(const ns::RunFiles& files) {
+  if (files.checkpoint_path.empty() != (files.checkpoint_every == 0))
+    throw Error("cfd: --checkpoint and --checkpoint-every go together");
+  if (!files.restart_path.empty() && !std::filesystem::exists(files.restart_path))
+    throw MakeError(files.restart_path, ": no such checkpoint");
+}
+
 bool Root() {
   int r = 0;
   MPI_Comm_rank(PETSC_COMM_WORLD, &r);
@@ -212,15 +228,18 @@ void AddCfdCommand(CLI::App& app) {
     double re = 10, grid = 16, far = 20, ratio = 1.12, t_end = 0, cfl = 0.5;
   };
   auto so = std::make_shared<SphereOpts>();
+  auto sphere_files = std::make_shared<ns::RunFiles>();
+  AddRunFileOptions(sphere, sphere_files.get());
   sphere->add_option("--re", so->re, "Reynolds number U D / nu")->required();
   sphere->add_option("--grid", so->grid, "cells per diameter in the near field");
   sphere->add_option("--far", so->far, "far-field distance in diameters");
   sphere->add_option("--ratio", so->ratio, "maximum cell stretching ratio");
   sphere->add_option("--t-end", so->t_end, "dimensionless end time (default max(15, 15 / Re))");
   sphere->add_option("--cfl", so->cfl, "time step as a CFL number in the near field");
-  sphere->callback([sphere, so] {
+  sphere->callback([sphere, so, sphere_files] {
     PetscSession petsc(sphere->remaining());
     if (so->grid < 2) throw Error("cfd sphere: --grid must be at least 2");
+    CheckRunFiles(*sphere_files);
     ns::SphereCase c;
     c.re = so->re;
     c.h = 1.0 / so->grid;
@@ -228,6 +247,7 @@ void AddCfdCommand(CLI::App& app) {
     c.ratio = so->ratio;
     c.cfl = so->cfl;
     c.t_end = so->t_end > 0 ? so->t_end : std::max(15.0, 15.0 / so->re);  // see validate
+    c.files = *sphere_files;
     ProgressBar bar(Root());
     const ns::SphereResult r = ns::SphereDrag(PETSC_COMM_WORLD, c, bar.MakeProgress());
     bar.Finish();
@@ -262,6 +282,7 @@ void AddCfdCommand(CLI::App& app) {
     if (study) c->add_option("--refine", po->refine, "grid refinement ratio between runs");
     else c->add_option("--csv", po->csv, "write the force history (CSV)");
   };
+  auto plate_files = std::make_shared<ns::RunFiles>();
   auto make_case = [po] {
     ns::PlateCase c;
     c.re = po->re;
@@ -290,9 +311,12 @@ void AddCfdCommand(CLI::App& app) {
   auto* plate = cfd->add_subcommand("plate", "Impulsively started flat plate (translating or "
                                              "revolving): mean force coefficients");
   plate_options(plate, false);
-  plate->callback([plate, po, make_case, print_plate_header, print_plate] {
+  AddRunFileOptions(plate, plate_files.get());
+  plate->callback([plate, po, plate_files, make_case, print_plate_header, print_plate] {
     PetscSession petsc(plate->remaining());
-    const ns::PlateCase c = make_case();
+    CheckRunFiles(*plate_files);
+    ns::PlateCase c = make_case();
+    c.files = *plate_files;
     ProgressBar bar(Root());
     const ns::PlateResult r = ns::PlateRun(PETSC_COMM_WORLD, c, bar.MakeProgress());
     bar.Finish();

@@ -74,7 +74,7 @@ struct SphereSetup {
   std::unique_ptr<Solver> solver;
 };
 SphereSetup MakeSphere(MPI_Comm comm, double re, double h, double far, double ratio,
-                       double cfl) {
+                       double cfl, const RunFiles& files = RunFiles()) {
   std::array<Axis, 3> axes{Axis::Stretched(-far, 1.5 * far, -0.75, 1.75, h, ratio, kMgCellMultiple),
                            Axis::Stretched(-far, far, -0.75, 0.75, h, ratio, kMgCellMultiple),
                            Axis::Stretched(-far, far, -0.75, 0.75, h, ratio, kMgCellMultiple)};
@@ -88,6 +88,8 @@ SphereSetup MakeSphere(MPI_Comm comm, double re, double h, double far, double ra
   o.re = re;
   o.dt = cfl * h;
   o.cfl_max = 2.5 * cfl;
+  o.checkpoint_path = files.checkpoint_path;
+  o.checkpoint_every = files.checkpoint_every;
   st.solver = std::make_unique<Solver>(*st.grid, o);
   st.solver->AddBody(std::make_shared<Body>("sphere", std::make_shared<Sphere>(0.5),
                                             std::make_shared<FixedMotion>()));
@@ -97,11 +99,13 @@ SphereSetup MakeSphere(MPI_Comm comm, double re, double h, double far, double ra
 }  // namespace
 
 SphereResult SphereDrag(MPI_Comm comm, const SphereCase& c, const Progress& progress) {
-  SphereSetup st = MakeSphere(comm, c.re, c.h, c.far, c.ratio, c.cfl);
+  SphereSetup st = MakeSphere(comm, c.re, c.h, c.far, c.ratio, c.cfl, c.files);
   Solver& s = *st.solver;
   const double q = 0.5 * M_PI / 4;  // 1/2 rho U^2 A
   const double t0 = MPI_Wtime();
+  if (!c.files.restart_path.empty()) s.LoadCheckpoint(c.files.restart_path);
   s.Run(c.t_end, progress);
+  if (!c.files.vtk_path.empty()) s.WriteVtk(c.files.vtk_path);
   SphereResult r;
   r.re = c.re;
   const auto& hist = s.history();
@@ -170,6 +174,8 @@ PlateResult PlateRun(MPI_Comm comm, const PlateCase& c, const Progress& progress
   o.re = c.re;
   o.dt = c.cfl * c.h;
   o.cfl_max = 3 * c.cfl;
+  o.checkpoint_path = c.files.checkpoint_path;
+  o.checkpoint_every = c.files.checkpoint_every;
   Solver s(grid, o);
   // Leading edge (body X = +c/2) raised by alpha: R_y(-alpha) X = (cos a, 0, sin a).
   const double a = c.alpha_deg * M_PI / 180;
@@ -189,7 +195,14 @@ PlateResult PlateRun(MPI_Comm comm, const PlateCase& c, const Progress& progress
   auto plate = s.AddPlate("plate", RigidPlateCallback(RectangularPlate(1, c.span, nc, ns,
                                                                        c.thickness), motion));
   const double t0 = MPI_Wtime();
+  if (!c.files.restart_path.empty()) {
+    s.LoadCheckpoint(c.files.restart_path);
+    if (s.time() > c.t_mean + 1e-9)
+      throw MakeError(c.files.restart_path, ": the checkpoint is at t = ", s.time(),
+                      ", after t_mean = ", c.t_mean, "; the means need the steps from t_mean on");
+  }
   s.Run(c.t_end, progress);
+  if (!c.files.vtk_path.empty()) s.WriteVtk(c.files.vtk_path);
   PlateResult r;
   const double q = 0.5 * c.span;  // 1/2 rho U^2 S
   int nmean = 0;

@@ -38,6 +38,15 @@ ConvergenceResult TaylorGreenConvergence(MPI_Comm comm, int n0, double re, doubl
 
 double WhiteSphereDrag(double re);
 
+// Files a validation run may write or read: the final flow field for ParaView (legacy VTK),
+// periodic checkpoints, and a checkpoint to continue from (the run then goes on to t_end).
+struct RunFiles {
+  std::string vtk_path;
+  std::string checkpoint_path;
+  int checkpoint_every = 0;
+  std::string restart_path;
+};
+
 struct SphereCase {
   double re = 10;
   double h = 1.0 / 16;   // near-field cell width (D = 1)
@@ -45,6 +54,7 @@ struct SphereCase {
   double ratio = 1.12;   // maximum stretching ratio
   double t_end = 20;
   double cfl = 0.5;
+  RunFiles files;
 };
 struct SphereResult {
   double cd_pressure_jump = 0;  // pressure drag from PressureJumpForce (diagnostic)
@@ -76,6 +86,7 @@ struct PlateCase {
   double cfl = 0.5;        // dt = cfl h (dt ~ h: the study refines space and time together)
   // Revolving: angular speed about -z that gives U = 1 at r_ref = root + 0.75 span.
   double Omega() const { return 1.0 / (root + 0.75 * span); }
+  RunFiles files;
 };
 struct PlateResult {
   std::vector<double> time;
