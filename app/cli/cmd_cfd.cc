@@ -225,7 +225,7 @@ void AddCfdCommand(CLI::App& app) {
   auto* sphere = cfd->add_subcommand("sphere", "Drag of a fixed sphere in a uniform stream");
   sphere->allow_extras();
   struct SphereOpts {
-    double re = 10, grid = 16, far = 20, ratio = 1.12, t_end = 0, cfl = 0.5;
+    double re = 10, grid = 20, far = 20, ratio = 1.12, t_end = 0, cfl = 1.0;  // as validate
   };
   auto so = std::make_shared<SphereOpts>();
   auto sphere_files = std::make_shared<ns::RunFiles>();

@@ -31,7 +31,7 @@ std::string DragRow(const std::string& output) {
 TEST(CfdCli, RestartFromACheckpointContinuesTheRunAndWritesTheField) {
   test::ScratchDir tmp("cfd_cli_restart");
   const std::string ck = (tmp / "state.bin").string(), vtk = (tmp / "flow.vtk").string();
-  const std::string base = "cfd sphere --re 10 --grid 3 --far 2 ";
+  const std::string base = "cfd sphere --re 10 --grid 3 --far 2 --cfl 0.5 ";
   const auto straight = test::RunCli(base + "--t-end 1");
   ASSERT_EQ(straight.exit_code, 0) << straight.output;
   auto res = test::RunCli(base + "--t-end 0.5 --checkpoint '" + ck + "' --checkpoint-every 2");
