@@ -187,7 +187,7 @@ std::array<std::vector<Eigen::Matrix3d>, 2> SearchWingOrientations(
           bool hidden = false;
           for (const auto& part : projected[c].body_parts)
             hidden = hidden || (part.size() >= 3 &&
-                                cv::pointPolygonTest(part, pt, true) > fo.hidden_margin_px);
+                                cv::pointPolygonTest(part, pt, true) > fo.body_hidden_margin_px);
           if (hidden) {
             s += hidden_cost;
             continue;

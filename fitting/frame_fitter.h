@@ -41,7 +41,12 @@ struct FrameFitterOptions {
   double edge_weight = 0;
   int edge_step_px = 3;             // subsampling of the observed edge
   double edge_max_distance_px = 25; // farther edge pixels are clutter (legs), not a wing
-  double hidden_margin_px = 3;      // an outline point deeper inside another part is hidden
+  double hidden_margin_px = 3;      // a point deeper inside the other wing (or ellipsoid) is hidden
+  // ... or deeper inside a body part. The body is opaque and its outline sharp, so a wing's
+  // outline point even just inside it is not on the membrane's boundary: at 3 px such points
+  // pulled d_m toward 0 at the rear reversal, and wings slid behind the body on a turned rig
+  // (sample d_m/R 0.0227 → 0.0166, ψ 2.41° → 2.05°; rig turned 40°, 84 frames: φ 62° → 7°).
+  double body_hidden_margin_px = 0.5;
   double collision_weight = 20;     // wing inside a body ellipsoid (normalised depth)
   double collision_min_span = 0.35; // only wing samples beyond this fraction of R collide
   // Priors toward the motion prediction (1 σ). Weak: they only matter where the images say
