@@ -41,9 +41,11 @@ struct FrameFitterOptions {
   double edge_weight = 0;
   int edge_step_px = 3;             // subsampling of the observed edge
   double edge_max_distance_px = 25; // farther edge pixels are clutter (legs), not a wing
-  double hidden_margin_px = 3;      // a point deeper inside the other wing (or ellipsoid) is hidden
-  // ... or deeper inside a body part. The body is opaque and its outline sharp, so a wing's
-  // outline point even just inside it is not on the membrane's boundary: at 3 px such points
+  // An outline point deeper than this inside the other wing (for the body's contours: inside
+  // another ellipsoid) is hidden.
+  double hidden_margin_px = 3;
+  // The same for a wing's outline point inside a body part. The body is opaque and its outline
+  // sharp, so a point even just inside it is not on the membrane's boundary: at 3 px such points
   // pulled d_m toward 0 at the rear reversal, and wings slid behind the body on a turned rig
   // (sample d_m/R 0.0227 → 0.0166, ψ 2.41° → 2.05°; rig turned 40°, 84 frames: φ 62° → 7°).
   double body_hidden_margin_px = 0.5;

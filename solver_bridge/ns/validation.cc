@@ -69,6 +69,24 @@ ConvergenceResult TaylorGreenConvergence(MPI_Comm comm, int n0, double re, doubl
 double WhiteSphereDrag(double re) { return 24 / re + 6 / (1 + std::sqrt(re)) + 0.4; }
 
 namespace {
+// RunFiles on a solver: checkpoints through its options, then restart → run → flow field.
+// A restart later than `latest_restart` is refused (a case whose means need earlier steps).
+void SetCheckpointing(const RunFiles& files, SolverOptions* o) {
+  o->checkpoint_path = files.checkpoint_path;
+  o->checkpoint_every = files.checkpoint_every;
+}
+void RunWithFiles(Solver& s, const RunFiles& files, double t_end, const Progress& progress,
+                  double latest_restart = INFINITY) {
+  if (!files.restart_path.empty()) {
+    s.LoadCheckpoint(files.restart_path);
+    if (s.time() > latest_restart + 1e-9)
+      throw MakeError(files.restart_path, ": the checkpoint is at t = ", s.time(),
+                      ", after t_mean = ", latest_restart, "; the means need the steps from t_mean on");
+  }
+  s.Run(t_end, progress);
+  if (!files.vtk_path.empty()) s.WriteVtk(files.vtk_path);
+}
+
 struct SphereSetup {
   std::unique_ptr<Grid> grid;
   std::unique_ptr<Solver> solver;
@@ -88,8 +106,7 @@ SphereSetup MakeSphere(MPI_Comm comm, double re, double h, double far, double ra
   o.re = re;
   o.dt = cfl * h;
   o.cfl_max = 2.5 * cfl;
-  o.checkpoint_path = files.checkpoint_path;
-  o.checkpoint_every = files.checkpoint_every;
+  SetCheckpointing(files, &o);
   st.solver = std::make_unique<Solver>(*st.grid, o);
   st.solver->AddBody(std::make_shared<Body>("sphere", std::make_shared<Sphere>(0.5),
                                             std::make_shared<FixedMotion>()));
@@ -103,9 +120,7 @@ SphereResult SphereDrag(MPI_Comm comm, const SphereCase& c, const Progress& prog
   Solver& s = *st.solver;
   const double q = 0.5 * M_PI / 4;  // 1/2 rho U^2 A
   const double t0 = MPI_Wtime();
-  if (!c.files.restart_path.empty()) s.LoadCheckpoint(c.files.restart_path);
-  s.Run(c.t_end, progress);
-  if (!c.files.vtk_path.empty()) s.WriteVtk(c.files.vtk_path);
+  RunWithFiles(s, c.files, c.t_end, progress);
   SphereResult r;
   r.re = c.re;
   const auto& hist = s.history();
@@ -174,8 +189,7 @@ PlateResult PlateRun(MPI_Comm comm, const PlateCase& c, const Progress& progress
   o.re = c.re;
   o.dt = c.cfl * c.h;
   o.cfl_max = 3 * c.cfl;
-  o.checkpoint_path = c.files.checkpoint_path;
-  o.checkpoint_every = c.files.checkpoint_every;
+  SetCheckpointing(c.files, &o);
   Solver s(grid, o);
   // Leading edge (body X = +c/2) raised by alpha: R_y(-alpha) X = (cos a, 0, sin a).
   const double a = c.alpha_deg * M_PI / 180;
@@ -195,14 +209,7 @@ PlateResult PlateRun(MPI_Comm comm, const PlateCase& c, const Progress& progress
   auto plate = s.AddPlate("plate", RigidPlateCallback(RectangularPlate(1, c.span, nc, ns,
                                                                        c.thickness), motion));
   const double t0 = MPI_Wtime();
-  if (!c.files.restart_path.empty()) {
-    s.LoadCheckpoint(c.files.restart_path);
-    if (s.time() > c.t_mean + 1e-9)
-      throw MakeError(c.files.restart_path, ": the checkpoint is at t = ", s.time(),
-                      ", after t_mean = ", c.t_mean, "; the means need the steps from t_mean on");
-  }
-  s.Run(c.t_end, progress);
-  if (!c.files.vtk_path.empty()) s.WriteVtk(c.files.vtk_path);
+  RunWithFiles(s, c.files, c.t_end, progress, c.t_mean);
   PlateResult r;
   const double q = 0.5 * c.span;  // 1/2 rho U^2 S
   int nmean = 0;
