@@ -2,7 +2,10 @@
 
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <map>
+
+#include "core/error.h"
 
 namespace wingbeat::fitting {
 
@@ -22,14 +25,20 @@ FitAccuracy CompareWithTruth(const KinematicSeries& fit, const KinematicSeries& 
     if (it == truth_index.end()) continue;
     const FrameKinematics& t = truth.frames[it->second];
     ++a.frames_compared;
+    FrameError fe;
+    fe.frame = f.frame;
+    fe.time_s = t.time_s;
+    fe.position_um = 1000 * (f.world_from_body.translation - t.world_from_body.translation).norm();
     s_pos += (f.world_from_body.translation - t.world_from_body.translation).squaredNorm();
     const double axis_cos = f.world_from_body.RotationMatrix().col(0).dot(
         t.world_from_body.RotationMatrix().col(0));
-    s_axis += std::pow(RadToDeg(std::acos(std::min(1.0, axis_cos))), 2);
+    fe.axis_deg = RadToDeg(std::acos(std::min(1.0, axis_cos)));
+    s_axis += fe.axis_deg * fe.axis_deg;
     // Roll: the turn about the truth's long axis from its y_b to the fit's (projected).
     const Eigen::Matrix3d rf = f.world_from_body.RotationMatrix(), rt = t.world_from_body.RotationMatrix();
     const Eigen::Vector3d y_fit = rf.col(1) - rf.col(1).dot(rt.col(0)) * rt.col(0);
-    s_roll += std::pow(RadToDeg(std::atan2(rt.col(1).cross(y_fit).dot(rt.col(0)), rt.col(1).dot(y_fit))), 2);
+    fe.roll_deg = RadToDeg(std::atan2(rt.col(1).cross(y_fit).dot(rt.col(0)), rt.col(1).dot(y_fit)));
+    s_roll += fe.roll_deg * fe.roll_deg;
     // The fit's wing axes, from its own insect frame into the truth's stroke-plane angles.
     const Eigen::Matrix3d fit_world_from_insect = fit.WorldFromInsect(i);
     const Eigen::Matrix3d truth_insect_from_world = truth.WorldFromInsect(it->second).transpose();
@@ -44,6 +53,7 @@ FitAccuracy CompareWithTruth(const KinematicSeries& fit, const KinematicSeries& 
       const double dtheta = RadToDeg(got.theta - tw.theta);
       const double dpsi = RadToDeg(UnwrapNear(got.psi, tw.psi) - tw.psi);
       const double ddm = (f.Wing(side).d_max_mm - tw.d_max_mm) / truth.wing_length_mm;
+      fe.wings[side == Side::kRight ? 0 : 1] = {dphi, dtheta, dpsi, ddm};
       s_phi += dphi * dphi;
       s_theta += dtheta * dtheta;
       s_psi += dpsi * dpsi;
@@ -51,6 +61,7 @@ FitAccuracy CompareWithTruth(const KinematicSeries& fit, const KinematicSeries& 
       ++wings;
       worst = std::max({worst, std::abs(dphi), std::abs(dtheta), std::abs(dpsi)});
     }
+    a.frames.push_back(fe);
     a.max_angle_error_deg = std::max(a.max_angle_error_deg, worst);
     if (worst > 10) ++a.frames_over_10deg;
   }
@@ -80,6 +91,29 @@ std::string FitAccuracy::Table() const {
                 rms_dm_over_r, rms_body_position_um, rms_body_angle_deg, rms_body_roll_deg, max_angle_error_deg,
                 frames_over_10deg);
   return buf;
+}
+
+void FitAccuracy::WriteCsv(const std::string& path) const {
+  std::ofstream out(path);
+  if (!out) throw MakeError(path, ": cannot write file");
+  out << "frame,time_s";
+  for (const char* w : {"right", "left"})
+    for (const char* q : {"dphi_deg", "dtheta_deg", "dpsi_deg", "ddm_over_R"}) out << ',' << w << '_' << q;
+  out << ",body_position_um,body_axis_deg,body_roll_deg\n";
+  char buf[64];
+  for (const FrameError& e : frames) {
+    out << e.frame;
+    std::snprintf(buf, sizeof(buf), ",%.7f", e.time_s);
+    out << buf;
+    for (const auto& w : e.wings)
+      for (int k = 0; k < 4; ++k) {
+        std::snprintf(buf, sizeof(buf), k == 3 ? ",%.5f" : ",%.3f", w[k]);
+        out << buf;
+      }
+    std::snprintf(buf, sizeof(buf), ",%.3f,%.3f,%.3f\n", e.position_um, e.axis_deg, e.roll_deg);
+    out << buf;
+  }
+  if (!out) throw MakeError(path, ": write failed");
 }
 
 }  // namespace wingbeat::fitting

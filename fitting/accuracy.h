@@ -3,11 +3,21 @@
 // frame on the frames both have, with the wing angles of both compared relative to the truth's
 // stroke plane.
 
+#include <array>
 #include <string>
+#include <vector>
 
 #include "core/kinematic_series.h"
 
 namespace wingbeat::fitting {
+
+// One compared frame's errors (fit − truth): per wing φ, θ, ψ (deg) and d_m / R, and the body's.
+struct FrameError {
+  int frame = 0;
+  double time_s = 0;
+  std::array<std::array<double, 4>, 2> wings{};  // right, left: dφ, dθ, dψ, d(d_m)/R
+  double position_um = 0, axis_deg = 0, roll_deg = 0;  // roll signed, the others magnitudes
+};
 
 struct FitAccuracy {
   int frames_compared = 0;  // valid fitted frames that the truth also has
@@ -18,7 +28,10 @@ struct FitAccuracy {
   double rms_body_position_um = 0;
   double rms_body_angle_deg = 0;   // long-axis direction error
   double rms_body_roll_deg = 0;    // roll about the long axis (barely observable: see RESULTS)
+  std::vector<FrameError> frames;  // every compared frame, in the fit's order
   std::string Table() const;
+  // frame,time_s,right_dphi_deg,...,left_ddm_over_R,body_position_um,body_axis_deg,body_roll_deg
+  void WriteCsv(const std::string& path) const;
 };
 
 FitAccuracy CompareWithTruth(const KinematicSeries& fit, const KinematicSeries& truth);

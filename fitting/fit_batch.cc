@@ -4,6 +4,8 @@
 #include <array>
 #include <cmath>
 #include <deque>
+#include <map>
+#include <memory>
 
 #include <nlohmann/json.hpp>
 
@@ -18,6 +20,13 @@ namespace {
 constexpr double kBranchMargin = 0.01;
 // Extra starts: each wing turned by this about its span axis, both ways.
 constexpr double kPitchStartDeg = 30;
+// The temporal refinement also starts a frame from its neighbours' interpolation when a wing
+// of its own fit is this far from it.
+constexpr double kTemporalSecondStartDeg = 3;
+// ... and keeps a frame's own fit where the refit's mean overlap is this much lower (a guard
+// against spreading a neighbour's tracking error: rig turned 40°, 180 frames, φ 16.8° RMS
+// without it, 7.2° with it; benchmarks/RESULTS.md).
+constexpr double kTemporalOverlapGuard = 0.03;
 
 // Orders the calibrated cameras like the recording's and checks their image sizes.
 CameraRig MatchRigToRecording(const CameraRig& rig, const Recording& rec) {
@@ -55,6 +64,10 @@ void FitBatchOptions::Check() const {
     throw MakeError("fit: confident_cost_ratio must be ≥ 0 (0: off), got ", confident_cost_ratio);
   if (!(redetect_overlap_drop >= 0 && redetect_overlap_drop < 1))
     throw MakeError("fit: redetect_overlap_drop must be in [0, 1) (0: off), got ", redetect_overlap_drop);
+  if (temporal_sweeps < 0) throw MakeError("fit: temporal_sweeps must be ≥ 0, got ", temporal_sweeps);
+  if (!(temporal_wing_rotation_deg > 0 && temporal_bend_over_r > 0 &&
+        temporal_body_rotation_deg > 0 && temporal_body_translation_mm > 0))
+    throw MakeError("fit: the temporal refinement's scales must be positive");
   auto_init.Check();
 }
 
@@ -148,8 +161,12 @@ void FitBatch::EstimateBackgrounds() {
 std::vector<Silhouette> FitBatch::Silhouettes(int k, const ModelParameters* predicted) {
   const int n = recording_->NumCameras();
   std::vector<cv::Mat> frames(n);
+  // The sources decode statefully (a video seeks and decodes in order): one reader at a time
+  // when frames are fitted in parallel (the temporal refinement).
+#pragma omp critical(wingbeat_recording_read)
+  for (int c = 0; c < n; ++c) frames[c] = recording_->Read(c, k);
   for (int c = 0; c < n; ++c) {
-    frames[c] = ToUnitFloat(recording_->Read(c, k), recording_->camera(c).bit_depth);
+    frames[c] = ToUnitFloat(frames[c], recording_->camera(c).bit_depth);
     if (frames[c].empty())
       throw MakeError("fit: camera '", recording_->camera(c).name, "' frame ", k, " is empty");
   }
@@ -481,6 +498,10 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
     series.Save(output);  // the forward pass, should the backward one be interrupted
     TrackBackwardAndMerge(&series, period_frames, up, progress);
   }
+  if (options_.temporal_sweeps > 0 && !progress.StopRequested()) {
+    series.Save(output);
+    RefineTemporally(&series, up, progress);
+  }
   series.Save(output);
   std::filesystem::path csv = output;
   csv.replace_extension(".csv");
@@ -678,6 +699,145 @@ void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_fram
       }
     }
   }
+}
+
+std::array<double, 7> ThirdDifferenceRow(int i, int n) {
+  static constexpr double c[4] = {-1, 3, -3, 1};
+  std::array<double, 7> row{};
+  for (int j = std::max(0, i - 3); j <= std::min(i, n - 4); ++j)  // windows [j, j+3] holding i
+    for (int k = j; k < j + 4; ++k) row[k - i + 3] += c[i - j] * c[k - j];
+  return row;
+}
+
+namespace {
+
+Eigen::Quaterniond Quat(const std::array<double, 4>& q) {
+  return Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized();
+}
+
+// Σ_k a_k q_k over quaternions taken on q_ref's side, normalised (the weights sum to 1 and
+// the rotations are close: a chordal mean).
+std::array<double, 4> WeightedQuaternion(const std::vector<std::pair<double, Eigen::Quaterniond>>& terms,
+                                         const Eigen::Quaterniond& ref) {
+  Eigen::Vector4d sum = Eigen::Vector4d::Zero();
+  for (const auto& [a, q] : terms) sum += a * (q.coeffs().dot(ref.coeffs()) < 0 ? -q.coeffs() : q.coeffs());
+  if (sum.norm() < 1e-9) return {ref.x(), ref.y(), ref.z(), ref.w()};
+  sum.normalize();
+  return {sum[0], sum[1], sum[2], sum[3]};
+}
+}  // namespace
+
+void FitBatch::RefineTemporally(KinematicSeries* series, const Eigen::Vector3d& up,
+                                const Progress& progress) {
+  const double beta = series->beta_ref;
+  std::vector<FrameKinematics>& frames = series->frames;
+  const int n = static_cast<int>(frames.size());
+  // Runs of consecutive valid frames: the differences never reach across a gap.
+  std::vector<int> run_start(n, -1), run_length(n, 0);
+  for (int i = 0; i < n;) {
+    if (!frames[i].valid) {
+      ++i;
+      continue;
+    }
+    int j = i;
+    while (j + 1 < n && frames[j + 1].valid && frames[j + 1].frame == frames[j].frame + 1) ++j;
+    for (int k = i; k <= j; ++k) {
+      run_start[k] = i;
+      run_length[k] = j - i + 1;
+    }
+    i = j + 1;
+  }
+  std::vector<ModelParameters> x(n);
+  for (int i = 0; i < n; ++i)
+    if (frames[i].valid) x[i] = ModelParameters::FromFrame(frames[i], beta, up);
+  // One fitter per prior strength: the conditional prior's scale is σ / √P_ii.
+  std::map<int, std::unique_ptr<FrameFitter>> fitters;
+  auto fitter_for = [&](double p_ii) -> const FrameFitter& {
+    const int key = static_cast<int>(std::lround(p_ii));
+    auto& f = fitters[key];
+    if (!f) {
+      FrameFitterOptions o = fitter_.options();
+      const double s = 1 / std::sqrt(p_ii);
+      o.prior_wing_rotation_deg = options_.temporal_wing_rotation_deg * s;
+      o.prior_bend_over_r = options_.temporal_bend_over_r * s;
+      o.prior_body_rotation_deg = options_.temporal_body_rotation_deg * s;
+      o.prior_body_translation_mm = options_.temporal_body_translation_mm * s;
+      f = std::make_unique<FrameFitter>(fitter_.rig(), fitter_.morphology(), o);
+    }
+    return *f;
+  };
+  for (int i = 0; i < n; ++i)
+    if (run_length[i] >= 4) fitter_for(ThirdDifferenceRow(i - run_start[i], run_length[i])[3]);
+  std::vector<char> changed(n, 0);
+  // The guard compares with the overlap before any refinement, so it cannot creep sweep by sweep.
+  std::vector<double> own_overlap(n, 0);
+  for (int i = 0; i < n; ++i)
+    for (double o : frames[i].overlap_per_view) own_overlap[i] += o / frames[i].overlap_per_view.size();
+  const long total = static_cast<long>(options_.temporal_sweeps) * n;
+  for (int sweep = 0; sweep < options_.temporal_sweeps; ++sweep) {
+    // Four colours: frames 4 apart share no Δ³ window, so one colour's frames are independent.
+    for (int colour = 0; colour < 4; ++colour) {
+      if (progress.StopRequested()) return;  // the series as it stands is consistent
+      std::vector<int> todo;
+      for (int i = colour; i < n; i += 4)
+        if (run_length[i] >= 4) todo.push_back(i);
+#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
+      for (int t = 0; t < static_cast<int>(todo.size()); ++t) {
+        const int i = todo[t];
+        const int r = i - run_start[i];
+        const std::array<double, 7> row = ThirdDifferenceRow(r, run_length[i]);
+        const double p_ii = row[3];
+        // The conditional mean given the neighbours: −Σ_{k≠i} P_ik x_k / P_ii.
+        ModelParameters prior = x[i];
+        std::vector<std::pair<double, Eigen::Quaterniond>> body_q, wing_q[2];
+        for (auto& v : prior.body_translation) v = 0;
+        prior.wing_bend = {0, 0};
+        for (int d = -3; d <= 3; ++d) {
+          if (d == 0 || row[d + 3] == 0) continue;
+          const double a = -row[d + 3] / p_ii;
+          const ModelParameters& xk = x[i + d];
+          body_q.push_back({a, Quat(xk.body_rotation)});
+          for (int c = 0; c < 3; ++c) prior.body_translation[c] += a * xk.body_translation[c];
+          for (int w = 0; w < 2; ++w) {
+            wing_q[w].push_back({a, Quat(xk.wing_rotation[w])});
+            prior.wing_bend[w] += a * xk.wing_bend[w];
+          }
+        }
+        prior.body_rotation = WeightedQuaternion(body_q, Quat(x[i].body_rotation));
+        for (int w = 0; w < 2; ++w)
+          prior.wing_rotation[w] = WeightedQuaternion(wing_q[w], Quat(x[i].wing_rotation[w]));
+        const FrameFitter& fitter = fitter_for(p_ii);
+        const std::vector<Silhouette> views = Silhouettes(frames[i].frame, &prior);
+        // From the frame's own fit and, where a wing is more than a few degrees from it, from
+        // the neighbours' interpolation (close starts reach the same minimum); the lower joint
+        // cost wins (both carry the same prior).
+        FrameFitResult best = fitter.Fit(views, x[i], &prior);
+        bool apart = false;
+        for (int w = 0; w < 2; ++w)
+          apart = apart || RotationAngle(x[i].WorldFromWing(w), prior.WorldFromWing(w)) >
+                               DegToRad(kTemporalSecondStartDeg);
+        if (apart) {
+          const FrameFitResult other = fitter.Fit(views, prior, &prior);
+          if (other.flag.empty() && (!best.flag.empty() || other.cost + other.body_cost <
+                                                               best.cost + best.body_cost))
+            best = other;
+        }
+        if (!best.flag.empty()) continue;  // keep the frame as it was
+        // A frame the neighbours pull away from its silhouettes (they are on a wrong branch
+        // there) keeps its own fit: the prior must not spread a tracking error.
+        if (MeanOverlap(best) < own_overlap[i] - kTemporalOverlapGuard) continue;
+        x[i] = best.parameters;
+        FrameKinematics& f = frames[i];
+        const double psi_ref[2] = {f.wings[0].psi, f.wings[1].psi};
+        StoreFit(best, beta, up, psi_ref, &f);
+        changed[i] = 1;
+      }
+      progress.Report(static_cast<long>(sweep) * n + std::min(n, (colour + 1) * n / 4), total,
+                      "temporal refinement");
+    }
+  }
+  refined_frames_ = 0;
+  for (char c : changed) refined_frames_ += c;
 }
 
 }  // namespace wingbeat::fitting

@@ -4,9 +4,12 @@
 // the last fit, the prediction unbent, each wing turned ±30° about its span) and the lowest
 // cost is kept; frames that still fit badly are flagged, never faked. The first frame comes
 // from a guess or the automatic search (auto_initialize.h). Optionally the frames are tracked
-// backward too and the two passes merged per frame (`bidirectional`). Resumable: the results
-// file is written every `checkpoint_every` frames, and a rerun with `resume` continues from it.
+// backward too and the two passes merged per frame (`bidirectional`), and then refined jointly
+// over time (`temporal_sweeps`). Resumable: the results file is written every
+// `checkpoint_every` frames, and a rerun with `resume` continues the forward pass from it (the
+// backward pass and the refinement then run over the whole range).
 
+#include <array>
 #include <deque>
 #include <filesystem>
 #include <optional>
@@ -68,6 +71,19 @@ struct FitBatchOptions {
   // 33° to 15° (benchmarks/RESULTS.md). `wingbeat fit --redetect 0.05`.
   double redetect_overlap_drop = 0;
   bool recover_bad_guess = true;
+  // Temporal refinement after the passes: Gauss–Seidel sweeps over the joint problem
+  //   E = Σ_i E_i(x_i) + Σ_j ‖Δ³x_j‖² / σ²
+  // (E_i frame i's image cost, Δ³ the third difference over consecutive valid frames, σ per
+  // quantity below). A frame whose images say little (a wing edge-on in one view and behind
+  // the other wing in the next) takes its neighbours' interpolation; a well-seen frame keeps
+  // its own fit. 0 sweeps: off.
+  // Measured (both ways, 4 sweeps; benchmarks/RESULTS.md): sample ψ 2.04° → 1.97°, d_m/R
+  // 0.0167 → 0.0136; hovering, 180 frames, ψ 1.73° → 1.04°. `wingbeat fit` runs 4 unless --fast.
+  int temporal_sweeps = 0;
+  double temporal_wing_rotation_deg = 2;
+  double temporal_bend_over_r = 0.01;
+  double temporal_body_rotation_deg = 0.5;
+  double temporal_body_translation_mm = 0.002;
   void Check() const;
 };
 
@@ -93,6 +109,8 @@ class FitBatch {
   int redetections() const { return redetections_; }
   // Frames the backward pass changed (bidirectional).
   int merged_frames() const { return merged_frames_; }
+  // Frames the temporal refinement refitted (temporal_sweeps > 0).
+  int refined_frames() const { return refined_frames_; }
   int recoveries() const { return recoveries_; }
 
   // The silhouettes of synchronized frame k, each around the predicted model's projection.
@@ -113,6 +131,7 @@ class FitBatch {
                 const std::deque<double>& recent_overlap, FrameFitResult* best);
   void TrackBackwardAndMerge(KinematicSeries* series, double period_frames,
                              const Eigen::Vector3d& up, const Progress& progress);
+  void RefineTemporally(KinematicSeries* series, const Eigen::Vector3d& up, const Progress& progress);
 
   Recording* recording_;
   FitBatchOptions options_;
@@ -120,13 +139,19 @@ class FitBatch {
   std::vector<BackgroundModel> backgrounds_;
   int bit_depth_check_ = 0;
   std::vector<std::string> notes_;
-  int redetections_ = 0, recoveries_ = 0, merged_frames_ = 0;
+  int redetections_ = 0, recoveries_ = 0, merged_frames_ = 0, refined_frames_ = 0;
 };
 
 // Reads an initial guess: a kinematics file's first frame (fits.json / a truth file in the
 // same format) or a single frame object {"body": …, "wings": …} as written in fits.json.
 FrameKinematics LoadInitialGuess(const std::filesystem::path& path, double* beta_ref,
                                  double wing_length_mm);
+
+// Row i of P = Δ³ᵀΔ³ for a run of n ≥ 4 consecutive samples (Δ³ the third-difference
+// operator): P(i, i + d) for d = −3..3 (zero outside the run). The temporal refinement's
+// conditional prior of sample i given the others has mean −Σ_{k≠i} P_ik x_k / P_ii and weight
+// P_ii; interior rows are (−1, 6, −15, 20, −15, 6, −1).
+std::array<double, 7> ThirdDifferenceRow(int i, int n);
 
 // Constant-velocity prediction from the two latest fits (damped), in parameter space.
 ModelParameters PredictNext(const ModelParameters& last, const ModelParameters* before_last,

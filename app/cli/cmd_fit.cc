@@ -28,9 +28,10 @@ void AddFitCommand(CLI::App& app) {
       "object as in fits.json; --guess-from-truth for synthetic recordings). Writes fits.json\n"
       "and fits.csv; prints the accuracy when the recording has ground truth.");
   struct Opts {
-    std::string recording, output, guess, calibration;
+    std::string recording, output, guess, calibration, errors;
     bool guess_from_truth = false, resume = false, force = false, quiet = false;
     int wingbeats = 6, threads = 2;
+    std::optional<int> temporal;
     bool fast = false, one_way = false;
     std::optional<int> first, end;
     double beta = 0, redetect = 0;
@@ -62,6 +63,11 @@ void AddFitCommand(CLI::App& app) {
   cmd->add_flag("--resume", o->resume, "continue an interrupted run from its results file");
   cmd->add_flag("--force", o->force, "overwrite an existing results file");
   cmd->add_flag("-q,--quiet", o->quiet, "no progress bar");
+  cmd->add_option("--temporal", o->temporal,
+                  "temporal refinement: Gauss-Seidel sweeps refitting each frame with its "
+                  "neighbours' smoothness prior (default 4; 0 with --fast; 0: off)");
+  cmd->add_option("--errors", o->errors,
+                  "per-frame errors against the truth (CSV; synthetic recordings only)");
   cmd->callback([o] {
     namespace fs = std::filesystem;
     Recording rec = Recording::Open(o->recording);
@@ -70,6 +76,8 @@ void AddFitCommand(CLI::App& app) {
     if (fs::exists(output) && !o->force && !o->resume)
       throw MakeError(output.string(), ": exists; pass --resume to continue it or --force to replace it");
     if (fs::exists(output) && o->force && !o->resume) fs::remove(output);
+    if (!o->errors.empty() && fs::exists(o->errors) && !o->force)
+      throw MakeError(o->errors, ": exists; pass --force to replace it");
     RecordingManifest with_calibration = m;
     if (!o->calibration.empty()) {
       with_calibration.calibration = fs::absolute(o->calibration).string();
@@ -93,11 +101,14 @@ void AddFitCommand(CLI::App& app) {
     // and improves the sample (φ 0.97° → 0.87°, ψ 2.84° → 2.39° RMS) for twice the time.
     options.bidirectional = !o->one_way && !o->fast;
     options.resume = o->resume;
+    options.temporal_sweeps = o->temporal.value_or(o->fast ? 0 : 4);
 
     FrameKinematics initial;
     const int first = o->first.value_or(rec.SyncBegin());
     std::optional<KinematicSeries> truth;
     if (!m.truth.empty() && fs::exists(m.Resolve(m.truth))) truth = LoadSyntheticTruth(m.Resolve(m.truth));
+    if (!o->errors.empty() && !truth)
+      throw MakeError(m.manifest_path.string(), ": --errors needs a synthetic recording's truth file");
     // A synthetic recording's truth lives in the renderer's world; a bundle adjustment of its
     // target images has its own (the board's). Relate them through the true cameras beside
     // the truth (body points projected by those, triangulated by the calibration).
@@ -146,6 +157,8 @@ void AddFitCommand(CLI::App& app) {
     const KinematicSeries fits = batch.Run(initial, output, bar.MakeProgress());
     bar.Finish();
     for (const std::string& note : batch.notes()) std::printf("note: %s\n", note.c_str());
+    if (batch.refined_frames() > 0)
+      std::printf("temporal refinement: %d frames refitted\n", batch.refined_frames());
     if (options.bidirectional)
       std::printf("backward pass: %d frames changed in the merge\n", batch.merged_frames());
     if (batch.redetections() > 0)
@@ -161,7 +174,12 @@ void AddFitCommand(CLI::App& app) {
       KinematicSeries in_truth_world = fits;
       const Rigid3d truth_from_calibration = calibration_from_truth.Inverse();
       for (auto& f : in_truth_world.frames) f.world_from_body = truth_from_calibration * f.world_from_body;
-      std::printf("%s", fitting::CompareWithTruth(in_truth_world, *truth).Table().c_str());
+      const fitting::FitAccuracy accuracy = fitting::CompareWithTruth(in_truth_world, *truth);
+      std::printf("%s", accuracy.Table().c_str());
+      if (!o->errors.empty()) {
+        accuracy.WriteCsv(o->errors);
+        std::printf("wrote %s\n", o->errors.c_str());
+      }
     }
   });
 }

@@ -9,6 +9,10 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -85,12 +89,63 @@ std::string FitAndCheck(const fs::path& recording, const std::string& extra, con
   return res.output;
 }
 
+// With the temporal refinement (the default, 4 sweeps) and without it (--temporal 0).
+// Measured on these 40 frames: φ 0.62°, θ 0.66°, ψ 1.70°, d_m/R 0.0132 with it; 0.72°, 0.74°,
+// 2.09°, 0.0166 without.
 TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   test::ScratchDir dir("fitcli");
+  const fs::path rec = test::SourceDir() / "sample_frames" / "recording.json";
   const fs::path out = dir.path() / "fits.json";
-  FitAndCheck(test::SourceDir() / "sample_frames" / "recording.json", "--end 40", out, 36,
-              {1.0, 1.0, 3.0, 0.025});
+  const std::string refined = FitAndCheck(rec, "--end 40", out, 36, {0.8, 0.8, 2.0, 0.015});
+  EXPECT_NE(refined.find("temporal refinement"), std::string::npos) << refined;
   EXPECT_EQ(KinematicSeries::Load(out).frames.size(), 40u);
+  const fs::path plain = dir.path() / "plain" / "fits.json";
+  fs::create_directories(plain.parent_path());
+  FitAndCheck(rec, "--end 40 --temporal 0", plain, 36, {1.0, 1.0, 3.0, 0.025});
+  const KinematicSeries truth =
+      LoadSyntheticTruth(test::SourceDir() / "sample_frames" / "truth" / "truth.json");
+  const fitting::FitAccuracy with = fitting::CompareWithTruth(KinematicSeries::Load(out), truth);
+  const fitting::FitAccuracy without = fitting::CompareWithTruth(KinematicSeries::Load(plain), truth);
+  EXPECT_LT(with.rms_psi_deg, without.rms_psi_deg - 0.2);
+  EXPECT_LT(with.rms_dm_over_r, without.rms_dm_over_r - 0.002);
+  EXPECT_LT(with.rms_phi_deg, without.rms_phi_deg);
+  EXPECT_LT(with.rms_theta_deg, without.rms_theta_deg);
+}
+
+// --errors writes the per-frame errors behind the accuracy table: one row per compared frame,
+// whose RMS is the table's.
+TEST(FitCli, WritesPerFrameErrorsAgainstTheTruth) {
+  test::ScratchDir dir("fiterrors");
+  const fs::path out = dir.path() / "fits.json", errors = dir.path() / "errors.csv";
+  const test::CommandResult res = test::RunCli("fit " + SampleArgs() + " --end 6 --one-way -o " +
+                                               out.string() + " --errors " + errors.string());
+  ASSERT_EQ(res.exit_code, 0) << res.output;
+  std::ifstream in(errors);
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line));
+  EXPECT_EQ(line.rfind("frame,time_s,right_dphi_deg,right_dtheta_deg,right_dpsi_deg,right_ddm_over_R,", 0), 0u) << line;
+  const fitting::FitAccuracy a = fitting::CompareWithTruth(
+      KinematicSeries::Load(out),
+      LoadSyntheticTruth(test::SourceDir() / "sample_frames" / "truth" / "truth.json"));
+  double sum_psi = 0;
+  int rows = 0;
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::vector<double> v;
+    for (std::string cell; std::getline(ss, cell, ',');) v.push_back(std::stod(cell));
+    ASSERT_EQ(v.size(), 13u) << line;
+    EXPECT_EQ(static_cast<int>(v[0]), rows);
+    sum_psi += v[4] * v[4] + v[8] * v[8];
+    ++rows;
+  }
+  EXPECT_EQ(rows, 6);
+  EXPECT_NEAR(std::sqrt(sum_psi / (2 * rows)), a.rms_psi_deg, 2e-3);
+  // An existing errors file is the user's: refused without --force, naming it.
+  const test::CommandResult again = test::RunCli("fit " + SampleArgs() + " --end 2 --one-way -o " +
+                                                 (dir.path() / "other.json").string() +
+                                                 " --errors " + errors.string());
+  EXPECT_NE(again.exit_code, 0);
+  EXPECT_NE(again.output.find("errors.csv"), std::string::npos) << again.output;
 }
 
 // Fast mode (--fast: the other starts only where the prediction and the last fit fail) on the
@@ -162,17 +217,19 @@ TEST(FitCli, RedetectionDoesNotDisturbAGoodTrack) {
   EXPECT_NE(out.find("searched afresh"), std::string::npos) << out;
 }
 
+// (--temporal 0: the temporal refinement reruns over the whole range after a resume, and
+// refits the earlier frames with their new neighbours, as a straight run would.)
 TEST(FitCli, ResumeContinuesAnInterruptedRunAndRefusesToOverwrite) {
   test::ScratchDir dir("fitresume");
   const fs::path out = dir.path() / "fits.json";
-  ASSERT_EQ(test::RunCli("fit " + SampleArgs() + " --end 4 -o " + out.string()).exit_code, 0);
+  ASSERT_EQ(test::RunCli("fit " + SampleArgs() + " --temporal 0 --end 4 -o " + out.string()).exit_code, 0);
   const KinematicSeries first = KinematicSeries::Load(out);
   // Without --force or --resume the results file is the user's: refused.
   const test::CommandResult again = test::RunCli("fit " + SampleArgs() + " --end 6 -o " + out.string());
   EXPECT_NE(again.exit_code, 0);
   EXPECT_NE(again.output.find(out.filename().string()), std::string::npos) << again.output;
   const test::CommandResult resumed =
-      test::RunCli("fit " + SampleArgs() + " --end 6 --resume -o " + out.string());
+      test::RunCli("fit " + SampleArgs() + " --temporal 0 --end 6 --resume -o " + out.string());
   ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
   const KinematicSeries both = KinematicSeries::Load(out);
   ASSERT_EQ(both.frames.size(), 6u);

@@ -1,0 +1,68 @@
+// The temporal refinement's prior (fit_batch.h): rows of P = Δ³ᵀΔ³. The conditional mean
+// −Σ_{k≠i} P_ik x_k / P_ii must reproduce any quadratic sequence exactly (Δ³ annihilates it),
+// at the ends of a run as well as inside; P is symmetric and its rows sum to zero.
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "fitting/fit_batch.h"
+
+namespace wingbeat {
+namespace {
+
+TEST(TemporalRefinement, InteriorRowIsTheSixthDifferenceStencil) {
+  const std::array<double, 7> row = fitting::ThirdDifferenceRow(10, 30);
+  const std::array<double, 7> expected = {-1, 6, -15, 20, -15, 6, -1};
+  for (int d = 0; d < 7; ++d) EXPECT_DOUBLE_EQ(row[d], expected[d]) << "d = " << d - 3;
+}
+
+TEST(TemporalRefinement, RowsAreSymmetricSumToZeroAndStayInsideTheRun) {
+  for (int n : {4, 5, 7, 12}) {
+    for (int i = 0; i < n; ++i) {
+      const std::array<double, 7> row = fitting::ThirdDifferenceRow(i, n);
+      double sum = 0;
+      for (int d = -3; d <= 3; ++d) {
+        sum += row[d + 3];
+        if (i + d < 0 || i + d >= n) {
+          EXPECT_EQ(row[d + 3], 0) << "n " << n << " i " << i << " d " << d;
+          continue;
+        }
+        EXPECT_DOUBLE_EQ(row[d + 3], fitting::ThirdDifferenceRow(i + d, n)[3 - d])
+            << "n " << n << " i " << i << " d " << d;
+      }
+      EXPECT_NEAR(sum, 0, 1e-12) << "n " << n << " i " << i;
+      EXPECT_GT(row[3], 0) << "n " << n << " i " << i;
+    }
+  }
+  // The first sample of a run sits in one window only: weight 1, mean 3x₁ − 3x₂ + x₃.
+  const std::array<double, 7> first = fitting::ThirdDifferenceRow(0, 9);
+  EXPECT_DOUBLE_EQ(first[3], 1);
+  EXPECT_DOUBLE_EQ(first[4], -3);
+  EXPECT_DOUBLE_EQ(first[5], 3);
+  EXPECT_DOUBLE_EQ(first[6], -1);
+}
+
+TEST(TemporalRefinement, ConditionalMeanReproducesQuadraticsButNotCubics) {
+  const int n = 11;
+  auto quadratic = [](int k) { return 2.0 - 0.7 * k + 0.3 * k * k; };
+  auto cubic = [](int k) { return 0.05 * k * k * k; };
+  for (int i = 0; i < n; ++i) {
+    const std::array<double, 7> row = fitting::ThirdDifferenceRow(i, n);
+    double mean_q = 0, mean_c = 0;
+    for (int d = -3; d <= 3; ++d) {
+      if (d == 0 || row[d + 3] == 0) continue;
+      mean_q -= row[d + 3] * quadratic(i + d) / row[3];
+      mean_c -= row[d + 3] * cubic(i + d) / row[3];
+    }
+    EXPECT_NEAR(mean_q, quadratic(i), 1e-9) << "i = " << i;
+    // A cubic's third difference is constant, not zero: at the ends of the run the prior
+    // pulls toward lower order (inside, the windows' contributions cancel).
+    if (i == 0) {
+      EXPECT_GT(std::abs(mean_c - cubic(i)), 0.1);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace wingbeat
