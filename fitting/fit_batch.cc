@@ -585,25 +585,49 @@ void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_fram
     const bool forward = f.valid;
     ModelParameters fw;
     if (forward) fw = ModelParameters::FromFrame(f, beta, up);
-    bool differs = !forward && back[i];
-    if (forward && back[i])
+    auto apart = [](const ModelParameters& a, const ModelParameters& b) {
       for (int w = 0; w < 2; ++w)
-        differs = differs || RotationAngle(fw.WorldFromWing(w), back[i]->WorldFromWing(w)) > DegToRad(5);
-    if (!differs) {
-      if (forward) candidates[i].push_back({fw, 0, -1});
-      continue;
-    }
+        if (RotationAngle(a.WorldFromWing(w), b.WorldFromWing(w)) > DegToRad(5)) return true;
+      return false;
+    };
+    const bool differs = back[i] && (!forward || apart(fw, *back[i]));
     std::vector<ModelParameters> starts;
-    if (forward) {
-      starts.push_back(fw);
-      for (int w = 0; w < 2; ++w) {
-        ModelParameters mix = fw;
-        mix.wing_rotation[w] = back[i]->wing_rotation[w];
-        mix.wing_bend[w] = back[i]->wing_bend[w];
-        starts.push_back(mix);
+    if (forward) starts.push_back(fw);
+    if (differs) {
+      if (forward)
+        for (int w = 0; w < 2; ++w) {
+          ModelParameters mix = fw;
+          mix.wing_rotation[w] = back[i]->wing_rotation[w];
+          mix.wing_bend[w] = back[i]->wing_bend[w];
+          starts.push_back(mix);
+        }
+      starts.push_back(*back[i]);
+    }
+    // The wings one wingbeat before and after (both passes), with this frame's body: where
+    // both passes went the same wrong way for a few frames, the same phase of a neighbouring
+    // wingbeat often did not, and the programme below can take the whole stretch from there.
+    if (period > 0 && !starts.empty()) {
+      const ModelParameters& body_from = starts.front();
+      for (int j : {i - period, i + period}) {
+        if (j < 0 || j >= n || frames[j].frame != f.frame + (j - i)) continue;
+        std::vector<ModelParameters> sources;
+        if (frames[j].valid) sources.push_back(ModelParameters::FromFrame(frames[j], beta, up));
+        if (back[j]) sources.push_back(*back[j]);
+        for (const ModelParameters& src : sources) {
+          ModelParameters p = body_from;
+          p.wing_rotation = src.wing_rotation;
+          p.wing_bend = src.wing_bend;
+          bool is_new = true;
+          for (const ModelParameters& s : starts) is_new = is_new && apart(p, s);
+          if (is_new) starts.push_back(p);
+        }
       }
     }
-    starts.push_back(*back[i]);
+    if (starts.empty()) continue;
+    if (forward && starts.size() == 1) {
+      candidates[i].push_back({fw, 0, -1});
+      continue;
+    }
     const std::vector<Silhouette> wide = Silhouettes(f.frame, nullptr);
     refits[i].resize(starts.size());
 #pragma omp parallel for num_threads(options_.threads) schedule(dynamic)

@@ -159,13 +159,14 @@ TEST(FitCli, FastModeTracksTheSampleRecording) {
 
 // A second sequence: normal hovering (horizontal stroke plane), rendered here, 40 frames from
 // 0.2 T before the foremost position, started by the automatic first-frame search (no guess).
-// Measured: φ 0.59°, θ 0.93°, ψ 1.57°, d_m/R 0.013 (the same as from the truth's first pose).
+// Measured: φ 0.51°, θ 0.89°, ψ 1.04°, d_m/R 0.0090 (issue 4's targets; before the temporal
+// refinement 0.53°, 0.91°, 1.32°, 0.0099).
 TEST(FitCli, TracksANormalHoveringSequenceWithoutAGuess) {
   test::ScratchDir dir("fithover");
   const fs::path rec = dir.path() / "hover";
   ASSERT_TRUE(Synthesize(rec, "--preset hover"));
   const std::string out =
-      FitAndCheck(rec / "recording.json", "", dir.path() / "fits.json", 36, {1.0, 1.5, 2.5, 0.02}, "");
+      FitAndCheck(rec / "recording.json", "", dir.path() / "fits.json", 36, {0.8, 1.2, 1.6, 0.012}, "");
   EXPECT_NE(out.find("automatic first frame"), std::string::npos) << out;
 }
 
@@ -193,14 +194,14 @@ TEST(FitCli, RecoversFromAFarOffGuess) {
 // left wing at the rear stroke reversal (φ 50°, ψ 27° RMS, 21 frames > 10°); the backward pass
 // from the last frame (started by the automatic search) keeps it, and the merge (candidates
 // within 0.03 of the best overlap, one per frame by dynamic programming on cost + smoothness)
-// takes each frame's better pass. Measured: φ 3.3°, θ 0.65°, ψ 4.5°, d_m/R 0.045, 3 frames
-// > 10°: far better, still short of issue 4's targets.
+// takes each frame's better pass (or the same phase one wingbeat away). Measured: φ 1.00°,
+// θ 0.57°, ψ 3.91°, d_m/R 0.0128, 3 frames > 10°: still short of issue 4's ψ target.
 TEST(FitCli, BothWaysKeepsAWingTheForwardPassLosesOnATurnedRig) {
   test::ScratchDir dir("fitturned");
   const fs::path rec = dir.path() / "turned";
   ASSERT_TRUE(Synthesize(rec, "--rig-turn 40"));
   const std::string out = FitAndCheck(rec / "recording.json", "--wingbeats 0",
-                                      dir.path() / "fits.json", 36, {5.0, 1.2, 6.5, 0.065});
+                                      dir.path() / "fits.json", 36, {2.0, 1.0, 5.0, 0.02});
   EXPECT_NE(out.find("backward pass"), std::string::npos) << out;
 }
 
