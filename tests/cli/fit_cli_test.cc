@@ -34,9 +34,9 @@ std::string SampleArgs() {
 
 // Renders a 40-frame sequence from 0.2 T before the foremost position at 416 × 320 (noise
 // 0.35), with `extra` synth options (preset, rig), into `folder`.
-bool Synthesize(const fs::path& folder, const std::string& extra) {
-  return test::RunCli("synth " + folder.string() + " " + extra +
-                      " --frames 40 --start-phase -0.2 --size 416x320 --noise 0.35"
+bool Synthesize(const fs::path& folder, const std::string& extra, int frames = 40) {
+  return test::RunCli("synth " + folder.string() + " " + extra + " --frames " +
+                      std::to_string(frames) + " --start-phase -0.2 --size 416x320 --noise 0.35"
                       " --no-calibration --png-compression 1 -q")
              .exit_code == 0;
 }
@@ -191,18 +191,25 @@ TEST(FitCli, RecoversFromAFarOffGuess) {
 }
 
 // Other camera angles: with the rig turned 40° the forward pass alone (--one-way) loses the
-// left wing at the rear stroke reversal (φ 50°, ψ 27° RMS, 21 frames > 10°); the backward pass
-// from the last frame (started by the automatic search) keeps it, and the merge (candidates
-// within 0.03 of the best overlap, one per frame by dynamic programming on cost + smoothness)
-// takes each frame's better pass (or the same phase one wingbeat away). Measured: φ 1.00°,
-// θ 0.57°, ψ 3.91°, d_m/R 0.0128, 3 frames > 10°: still short of issue 4's ψ target.
+// left wing at the rear stroke reversal; the backward pass from the last frame (started by the
+// automatic search) keeps it, and the merge (candidates within 0.03 of the best overlap, one
+// per frame by dynamic programming on cost + smoothness) takes each frame's better pass, or
+// the same phase one wingbeat away where both passes went wrong. Three wingbeats (84 frames),
+// so that the neighbouring wingbeats exist. Measured: φ 1.17°, θ 0.55°, ψ 3.28°, d_m/R 0.0153,
+// 2 frames > 10° (worst 12.4°); without the neighbouring wingbeats' candidates φ 4.65°,
+// ψ 5.80°, 9 frames > 10° (worst 45°). Still short of issue 4's ψ target.
 TEST(FitCli, BothWaysKeepsAWingTheForwardPassLosesOnATurnedRig) {
   test::ScratchDir dir("fitturned");
   const fs::path rec = dir.path() / "turned";
-  ASSERT_TRUE(Synthesize(rec, "--rig-turn 40"));
-  const std::string out = FitAndCheck(rec / "recording.json", "--wingbeats 0",
-                                      dir.path() / "fits.json", 36, {2.0, 1.0, 5.0, 0.02});
-  EXPECT_NE(out.find("backward pass"), std::string::npos) << out;
+  ASSERT_TRUE(Synthesize(rec, "--rig-turn 40", 84));
+  const fs::path out = dir.path() / "fits.json";
+  const std::string log = FitAndCheck(rec / "recording.json", "--wingbeats 0", out, 80,
+                                      {2.0, 1.0, 4.5, 0.02});
+  EXPECT_NE(log.find("backward pass"), std::string::npos) << log;
+  const fitting::FitAccuracy a = fitting::CompareWithTruth(
+      KinematicSeries::Load(out), LoadSyntheticTruth(rec / "truth" / "truth.json"));
+  EXPECT_LE(a.frames_over_10deg, 4);
+  EXPECT_LT(a.max_angle_error_deg, 25);
 }
 
 // Re-detection (--redetect) forced on almost every frame of a sequence that tracks well: the
