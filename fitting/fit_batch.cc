@@ -161,12 +161,8 @@ void FitBatch::EstimateBackgrounds() {
 std::vector<Silhouette> FitBatch::Silhouettes(int k, const ModelParameters* predicted) {
   const int n = recording_->NumCameras();
   std::vector<cv::Mat> frames(n);
-  // The sources decode statefully (a video seeks and decodes in order): one reader at a time
-  // when frames are fitted in parallel (the temporal refinement).
-#pragma omp critical(wingbeat_recording_read)
-  for (int c = 0; c < n; ++c) frames[c] = recording_->Read(c, k);
   for (int c = 0; c < n; ++c) {
-    frames[c] = ToUnitFloat(frames[c], recording_->camera(c).bit_depth);
+    frames[c] = ToUnitFloat(recording_->Read(c, k), recording_->camera(c).bit_depth);
     if (frames[c].empty())
       throw MakeError("fit: camera '", recording_->camera(c).name, "' frame ", k, " is empty");
   }
@@ -749,6 +745,31 @@ std::array<double, 4> WeightedQuaternion(const std::vector<std::pair<double, Eig
   sum.normalize();
   return {sum[0], sum[1], sum[2], sum[3]};
 }
+
+// The conditional mean of sample i given its neighbours: −Σ_{k≠i} P_ik x_k / P_ii (`row`: P's
+// row i, ThirdDifferenceRow).
+ModelParameters TemporalPrior(const std::vector<ModelParameters>& x, int i,
+                              const std::array<double, 7>& row) {
+  ModelParameters prior = x[i];
+  std::vector<std::pair<double, Eigen::Quaterniond>> body_q, wing_q[2];
+  for (auto& v : prior.body_translation) v = 0;
+  prior.wing_bend = {0, 0};
+  for (int d = -3; d <= 3; ++d) {
+    if (d == 0 || row[d + 3] == 0) continue;
+    const double a = -row[d + 3] / row[3];
+    const ModelParameters& xk = x[i + d];
+    body_q.push_back({a, Quat(xk.body_rotation)});
+    for (int c = 0; c < 3; ++c) prior.body_translation[c] += a * xk.body_translation[c];
+    for (int w = 0; w < 2; ++w) {
+      wing_q[w].push_back({a, Quat(xk.wing_rotation[w])});
+      prior.wing_bend[w] += a * xk.wing_bend[w];
+    }
+  }
+  prior.body_rotation = WeightedQuaternion(body_q, Quat(x[i].body_rotation));
+  for (int w = 0; w < 2; ++w)
+    prior.wing_rotation[w] = WeightedQuaternion(wing_q[w], Quat(x[i].wing_rotation[w]));
+  return prior;
+}
 }  // namespace
 
 void FitBatch::RefineTemporally(KinematicSeries* series, const Eigen::Vector3d& up,
@@ -775,23 +796,21 @@ void FitBatch::RefineTemporally(KinematicSeries* series, const Eigen::Vector3d& 
   for (int i = 0; i < n; ++i)
     if (frames[i].valid) x[i] = ModelParameters::FromFrame(frames[i], beta, up);
   // One fitter per prior strength: the conditional prior's scale is σ / √P_ii.
+  // (Built here, before the parallel sweeps only look them up; P_ii is an integer.)
   std::map<int, std::unique_ptr<FrameFitter>> fitters;
-  auto fitter_for = [&](double p_ii) -> const FrameFitter& {
-    const int key = static_cast<int>(std::lround(p_ii));
-    auto& f = fitters[key];
-    if (!f) {
-      FrameFitterOptions o = fitter_.options();
-      const double s = 1 / std::sqrt(p_ii);
-      o.prior_wing_rotation_deg = options_.temporal_wing_rotation_deg * s;
-      o.prior_bend_over_r = options_.temporal_bend_over_r * s;
-      o.prior_body_rotation_deg = options_.temporal_body_rotation_deg * s;
-      o.prior_body_translation_mm = options_.temporal_body_translation_mm * s;
-      f = std::make_unique<FrameFitter>(fitter_.rig(), fitter_.morphology(), o);
-    }
-    return *f;
-  };
-  for (int i = 0; i < n; ++i)
-    if (run_length[i] >= 4) fitter_for(ThirdDifferenceRow(i - run_start[i], run_length[i])[3]);
+  for (int i = 0; i < n; ++i) {
+    if (run_length[i] < 4) continue;
+    const int p_ii = static_cast<int>(ThirdDifferenceRow(i - run_start[i], run_length[i])[3]);
+    auto& f = fitters[p_ii];
+    if (f) continue;
+    FrameFitterOptions o = fitter_.options();
+    const double s = 1 / std::sqrt(static_cast<double>(p_ii));
+    o.prior_wing_rotation_deg = options_.temporal_wing_rotation_deg * s;
+    o.prior_bend_over_r = options_.temporal_bend_over_r * s;
+    o.prior_body_rotation_deg = options_.temporal_body_rotation_deg * s;
+    o.prior_body_translation_mm = options_.temporal_body_translation_mm * s;
+    f = std::make_unique<FrameFitter>(fitter_.rig(), fitter_.morphology(), o);
+  }
   std::vector<char> changed(n, 0);
   // The guard compares with the overlap before any refinement, so it cannot creep sweep by sweep.
   std::vector<double> own_overlap(n, 0);
@@ -805,56 +824,55 @@ void FitBatch::RefineTemporally(KinematicSeries* series, const Eigen::Vector3d& 
       std::vector<int> todo;
       for (int i = colour; i < n; i += 4)
         if (run_length[i] >= 4) todo.push_back(i);
+      // A chunk at a time: the priors and silhouettes serially (the frame sources decode in
+      // order), the fits in parallel, the results stored serially.
+      const int chunk = 4 * options_.threads;
+      for (size_t c0 = 0; c0 < todo.size(); c0 += chunk) {
+        const int m = static_cast<int>(std::min(todo.size() - c0, static_cast<size_t>(chunk)));
+        std::vector<ModelParameters> priors(m);
+        std::vector<std::vector<Silhouette>> views(m);
+        for (int t = 0; t < m; ++t) {
+          const int i = todo[c0 + t];
+          const std::array<double, 7> row = ThirdDifferenceRow(i - run_start[i], run_length[i]);
+          priors[t] = TemporalPrior(x, i, row);
+          views[t] = Silhouettes(frames[i].frame, &priors[t]);
+        }
+        std::vector<FrameFitResult> results(m);
 #pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
-      for (int t = 0; t < static_cast<int>(todo.size()); ++t) {
-        const int i = todo[t];
-        const int r = i - run_start[i];
-        const std::array<double, 7> row = ThirdDifferenceRow(r, run_length[i]);
-        const double p_ii = row[3];
-        // The conditional mean given the neighbours: −Σ_{k≠i} P_ik x_k / P_ii.
-        ModelParameters prior = x[i];
-        std::vector<std::pair<double, Eigen::Quaterniond>> body_q, wing_q[2];
-        for (auto& v : prior.body_translation) v = 0;
-        prior.wing_bend = {0, 0};
-        for (int d = -3; d <= 3; ++d) {
-          if (d == 0 || row[d + 3] == 0) continue;
-          const double a = -row[d + 3] / p_ii;
-          const ModelParameters& xk = x[i + d];
-          body_q.push_back({a, Quat(xk.body_rotation)});
-          for (int c = 0; c < 3; ++c) prior.body_translation[c] += a * xk.body_translation[c];
-          for (int w = 0; w < 2; ++w) {
-            wing_q[w].push_back({a, Quat(xk.wing_rotation[w])});
-            prior.wing_bend[w] += a * xk.wing_bend[w];
+        for (int t = 0; t < m; ++t) {
+          const int i = todo[c0 + t];
+          const ModelParameters& prior = priors[t];
+          const FrameFitter& fitter = *fitters.at(
+              static_cast<int>(ThirdDifferenceRow(i - run_start[i], run_length[i])[3]));
+          // From the frame's own fit and, where a wing is more than a few degrees from it, from
+          // the neighbours' interpolation (close starts reach the same minimum); the lower
+          // joint cost wins (both carry the same prior).
+          FrameFitResult best = fitter.Fit(views[t], x[i], &prior);
+          bool apart = false;
+          for (int w = 0; w < 2; ++w)
+            apart = apart || RotationAngle(x[i].WorldFromWing(w), prior.WorldFromWing(w)) >
+                                 DegToRad(kTemporalSecondStartDeg);
+          if (apart) {
+            const FrameFitResult other = fitter.Fit(views[t], prior, &prior);
+            if (other.flag.empty() && (!best.flag.empty() || other.cost + other.body_cost <
+                                                                 best.cost + best.body_cost))
+              best = other;
           }
+          results[t] = std::move(best);
         }
-        prior.body_rotation = WeightedQuaternion(body_q, Quat(x[i].body_rotation));
-        for (int w = 0; w < 2; ++w)
-          prior.wing_rotation[w] = WeightedQuaternion(wing_q[w], Quat(x[i].wing_rotation[w]));
-        const FrameFitter& fitter = fitter_for(p_ii);
-        const std::vector<Silhouette> views = Silhouettes(frames[i].frame, &prior);
-        // From the frame's own fit and, where a wing is more than a few degrees from it, from
-        // the neighbours' interpolation (close starts reach the same minimum); the lower joint
-        // cost wins (both carry the same prior).
-        FrameFitResult best = fitter.Fit(views, x[i], &prior);
-        bool apart = false;
-        for (int w = 0; w < 2; ++w)
-          apart = apart || RotationAngle(x[i].WorldFromWing(w), prior.WorldFromWing(w)) >
-                               DegToRad(kTemporalSecondStartDeg);
-        if (apart) {
-          const FrameFitResult other = fitter.Fit(views, prior, &prior);
-          if (other.flag.empty() && (!best.flag.empty() || other.cost + other.body_cost <
-                                                               best.cost + best.body_cost))
-            best = other;
+        for (int t = 0; t < m; ++t) {
+          const int i = todo[c0 + t];
+          const FrameFitResult& best = results[t];
+          if (!best.flag.empty()) continue;  // keep the frame as it was
+          // A frame the neighbours pull away from its silhouettes (they are on a wrong branch
+          // there) keeps its own fit: the prior must not spread a tracking error.
+          if (MeanOverlap(best) < own_overlap[i] - kTemporalOverlapGuard) continue;
+          x[i] = best.parameters;
+          FrameKinematics& f = frames[i];
+          const double psi_ref[2] = {f.wings[0].psi, f.wings[1].psi};
+          StoreFit(best, beta, up, psi_ref, &f);
+          changed[i] = 1;
         }
-        if (!best.flag.empty()) continue;  // keep the frame as it was
-        // A frame the neighbours pull away from its silhouettes (they are on a wrong branch
-        // there) keeps its own fit: the prior must not spread a tracking error.
-        if (MeanOverlap(best) < own_overlap[i] - kTemporalOverlapGuard) continue;
-        x[i] = best.parameters;
-        FrameKinematics& f = frames[i];
-        const double psi_ref[2] = {f.wings[0].psi, f.wings[1].psi};
-        StoreFit(best, beta, up, psi_ref, &f);
-        changed[i] = 1;
       }
       progress.Report(static_cast<long>(sweep) * n + std::min(n, (colour + 1) * n / 4), total,
                       "temporal refinement");
