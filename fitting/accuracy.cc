@@ -29,7 +29,7 @@ FitAccuracy CompareWithTruth(const KinematicSeries& fit, const KinematicSeries& 
     fe.frame = f.frame;
     fe.time_s = t.time_s;
     fe.position_um = 1000 * (f.world_from_body.translation - t.world_from_body.translation).norm();
-    s_pos += (f.world_from_body.translation - t.world_from_body.translation).squaredNorm();
+    s_pos += fe.position_um * fe.position_um;
     const double axis_cos = f.world_from_body.RotationMatrix().col(0).dot(
         t.world_from_body.RotationMatrix().col(0));
     fe.axis_deg = RadToDeg(std::acos(std::min(1.0, axis_cos)));
@@ -72,7 +72,7 @@ FitAccuracy CompareWithTruth(const KinematicSeries& fit, const KinematicSeries& 
     a.rms_dm_over_r = std::sqrt(s_dm / wings);
   }
   if (a.frames_compared > 0) {
-    a.rms_body_position_um = 1000 * std::sqrt(s_pos / a.frames_compared);
+    a.rms_body_position_um = std::sqrt(s_pos / a.frames_compared);
     a.rms_body_angle_deg = std::sqrt(s_axis / a.frames_compared);
     a.rms_body_roll_deg = std::sqrt(s_roll / a.frames_compared);
   }

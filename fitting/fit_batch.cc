@@ -20,6 +20,8 @@ namespace {
 constexpr double kBranchMargin = 0.01;
 // Extra starts: each wing turned by this about its span axis, both ways.
 constexpr double kPitchStartDeg = 30;
+// The merge refits a frame's candidates where a wing differs by more than this between them.
+constexpr double kMergeApartDeg = 5;
 // The temporal refinement also starts a frame from its neighbours' interpolation when a wing
 // of its own fit is this far from it.
 constexpr double kTemporalSecondStartDeg = 3;
@@ -27,6 +29,21 @@ constexpr double kTemporalSecondStartDeg = 3;
 // against spreading a neighbour's tracking error: rig turned 40°, 180 frames, φ 16.8° RMS
 // without it, 7.2° with it; benchmarks/RESULTS.md).
 constexpr double kTemporalOverlapGuard = 0.03;
+
+Eigen::Quaterniond Quat(const std::array<double, 4>& q) {
+  return Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized();
+}
+
+double RotationAngle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+  return std::acos(std::clamp(0.5 * ((a.transpose() * b).trace() - 1), -1.0, 1.0));
+}
+
+// Whether either wing of `a` is more than `deg` from the same wing of `b`.
+bool WingsApart(const ModelParameters& a, const ModelParameters& b, double deg) {
+  for (int w = 0; w < 2; ++w)
+    if (RotationAngle(a.WorldFromWing(w), b.WorldFromWing(w)) > DegToRad(deg)) return true;
+  return false;
+}
 
 // Orders the calibrated cameras like the recording's and checks their image sizes.
 CameraRig MatchRigToRecording(const CameraRig& rig, const Recording& rec) {
@@ -75,14 +92,11 @@ ModelParameters PredictNext(const ModelParameters& last, const ModelParameters* 
                             double damping) {
   if (!before_last) return last;
   ModelParameters p = last;
-  auto quat = [](const std::array<double, 4>& q) {
-    return Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized();
-  };
   auto store = [](const Eigen::Quaterniond& q, std::array<double, 4>* out) {
     *out = {q.x(), q.y(), q.z(), q.w()};
   };
   auto extrapolate = [&](const std::array<double, 4>& a, const std::array<double, 4>& b) {
-    const Eigen::Quaterniond qa = quat(a), qb = quat(b);
+    const Eigen::Quaterniond qa = Quat(a), qb = Quat(b);
     // q and −q are the same rotation: take the step the short way round, or a sign flip
     // between two fits would extrapolate a near-full turn.
     Eigen::Quaterniond d = qa * qb.conjugate();
@@ -505,12 +519,6 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
   return series;
 }
 
-namespace {
-double RotationAngle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
-  return std::acos(std::clamp(0.5 * ((a.transpose() * b).trace() - 1), -1.0, 1.0));
-}
-}  // namespace
-
 void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_frames,
                                      const Eigen::Vector3d& up, const Progress& progress) {
   const double beta = series->beta_ref;
@@ -581,12 +589,7 @@ void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_fram
     const bool forward = f.valid;
     ModelParameters fw;
     if (forward) fw = ModelParameters::FromFrame(f, beta, up);
-    auto apart = [](const ModelParameters& a, const ModelParameters& b) {
-      for (int w = 0; w < 2; ++w)
-        if (RotationAngle(a.WorldFromWing(w), b.WorldFromWing(w)) > DegToRad(5)) return true;
-      return false;
-    };
-    const bool differs = back[i] && (!forward || apart(fw, *back[i]));
+    const bool differs = back[i] && (!forward || WingsApart(fw, *back[i], kMergeApartDeg));
     std::vector<ModelParameters> starts;
     if (forward) starts.push_back(fw);
     if (differs) {
@@ -614,7 +617,7 @@ void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_fram
           p.wing_rotation = src.wing_rotation;
           p.wing_bend = src.wing_bend;
           bool is_new = true;
-          for (const ModelParameters& s : starts) is_new = is_new && apart(p, s);
+          for (const ModelParameters& s : starts) is_new = is_new && WingsApart(p, s, kMergeApartDeg);
           if (is_new) starts.push_back(p);
         }
       }
@@ -731,10 +734,6 @@ std::array<double, 7> ThirdDifferenceRow(int i, int n) {
 
 namespace {
 
-Eigen::Quaterniond Quat(const std::array<double, 4>& q) {
-  return Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized();
-}
-
 // Σ_k a_k q_k over quaternions taken on q_ref's side, normalised (the weights sum to 1 and
 // the rotations are close: a chordal mean).
 std::array<double, 4> WeightedQuaternion(const std::vector<std::pair<double, Eigen::Quaterniond>>& terms,
@@ -793,14 +792,17 @@ void FitBatch::RefineTemporally(KinematicSeries* series, const Eigen::Vector3d& 
     i = j + 1;
   }
   std::vector<ModelParameters> x(n);
-  for (int i = 0; i < n; ++i)
+  std::vector<std::array<double, 7>> rows(n);  // P's row of each frame in a run of ≥ 4
+  for (int i = 0; i < n; ++i) {
     if (frames[i].valid) x[i] = ModelParameters::FromFrame(frames[i], beta, up);
+    if (run_length[i] >= 4) rows[i] = ThirdDifferenceRow(i - run_start[i], run_length[i]);
+  }
   // One fitter per prior strength: the conditional prior's scale is σ / √P_ii.
   // (Built here, before the parallel sweeps only look them up; P_ii is an integer.)
   std::map<int, std::unique_ptr<FrameFitter>> fitters;
   for (int i = 0; i < n; ++i) {
     if (run_length[i] < 4) continue;
-    const int p_ii = static_cast<int>(ThirdDifferenceRow(i - run_start[i], run_length[i])[3]);
+    const int p_ii = static_cast<int>(rows[i][3]);
     auto& f = fitters[p_ii];
     if (f) continue;
     FrameFitterOptions o = fitter_.options();
@@ -833,8 +835,7 @@ void FitBatch::RefineTemporally(KinematicSeries* series, const Eigen::Vector3d& 
         std::vector<std::vector<Silhouette>> views(m);
         for (int t = 0; t < m; ++t) {
           const int i = todo[c0 + t];
-          const std::array<double, 7> row = ThirdDifferenceRow(i - run_start[i], run_length[i]);
-          priors[t] = TemporalPrior(x, i, row);
+          priors[t] = TemporalPrior(x, i, rows[i]);
           views[t] = Silhouettes(frames[i].frame, &priors[t]);
         }
         std::vector<FrameFitResult> results(m);
@@ -842,17 +843,12 @@ void FitBatch::RefineTemporally(KinematicSeries* series, const Eigen::Vector3d& 
         for (int t = 0; t < m; ++t) {
           const int i = todo[c0 + t];
           const ModelParameters& prior = priors[t];
-          const FrameFitter& fitter = *fitters.at(
-              static_cast<int>(ThirdDifferenceRow(i - run_start[i], run_length[i])[3]));
+          const FrameFitter& fitter = *fitters.at(static_cast<int>(rows[i][3]));
           // From the frame's own fit and, where a wing is more than a few degrees from it, from
           // the neighbours' interpolation (close starts reach the same minimum); the lower
           // joint cost wins (both carry the same prior).
           FrameFitResult best = fitter.Fit(views[t], x[i], &prior);
-          bool apart = false;
-          for (int w = 0; w < 2; ++w)
-            apart = apart || RotationAngle(x[i].WorldFromWing(w), prior.WorldFromWing(w)) >
-                                 DegToRad(kTemporalSecondStartDeg);
-          if (apart) {
+          if (WingsApart(x[i], prior, kTemporalSecondStartDeg)) {
             const FrameFitResult other = fitter.Fit(views[t], prior, &prior);
             if (other.flag.empty() && (!best.flag.empty() || other.cost + other.body_cost <
                                                                  best.cost + best.body_cost))
