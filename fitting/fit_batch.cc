@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/conventions.h"
 #include "core/error.h"
 #include "core/json_io.h"
 #include "core/wingbeats.h"
@@ -510,7 +511,7 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
   }
   if (options_.temporal_sweeps > 0 && !progress.StopRequested()) {
     series.Save(output);
-    RefineTemporally(&series, up, progress);
+    RefineTemporally(&series, period_frames, up, progress);
   }
   series.Save(output);
   std::filesystem::path csv = output;
@@ -732,6 +733,19 @@ std::array<double, 7> ThirdDifferenceRow(int i, int n) {
   return row;
 }
 
+std::vector<double> WingbeatMean(const std::vector<double>& y, const std::vector<int>& run_start,
+                                 const std::vector<int>& run_length, int h) {
+  std::vector<double> out = y;
+  for (int i = 0; i < static_cast<int>(y.size()); ++i) {
+    if (run_length[i] < 2 * h + 1) continue;
+    const int lo = std::clamp(i - h, run_start[i], run_start[i] + run_length[i] - 1 - 2 * h);
+    double sum = 0;
+    for (int k = lo; k <= lo + 2 * h; ++k) sum += std::remainder(y[k] - y[i], 2 * kPi);
+    out[i] = y[i] + sum / (2 * h + 1);
+  }
+  return out;
+}
+
 namespace {
 
 // Σ_k a_k q_k over quaternions taken on q_ref's side, normalised (the weights sum to 1 and
@@ -769,10 +783,24 @@ ModelParameters TemporalPrior(const std::vector<ModelParameters>& x, int i,
     prior.wing_rotation[w] = WeightedQuaternion(wing_q[w], Quat(x[i].wing_rotation[w]));
   return prior;
 }
+
+// The prior's body turned about its long axis to `roll` (yaw and body angle kept), about the
+// ellipsoids' centroid, so the body's outline stays where the neighbours put it and only the
+// hinges move.
+void WithRoll(double roll, const Eigen::Vector3d& centroid_b, const Eigen::Vector3d& up,
+              ModelParameters* p) {
+  const Rigid3d pose = p->WorldFromBody();
+  BodyAngles<double> a = BodyAnglesFromPose<double>(pose.RotationMatrix(), up);
+  a.roll = roll;
+  const Eigen::Quaterniond q(WorldFromBodyRotation<double>(a, up));
+  const Eigen::Vector3d t = pose * centroid_b - q * centroid_b;
+  p->body_rotation = {q.x(), q.y(), q.z(), q.w()};
+  p->body_translation = {t.x(), t.y(), t.z()};
+}
 }  // namespace
 
-void FitBatch::RefineTemporally(KinematicSeries* series, const Eigen::Vector3d& up,
-                                const Progress& progress) {
+void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
+                                const Eigen::Vector3d& up, const Progress& progress) {
   const double beta = series->beta_ref;
   std::vector<FrameKinematics>& frames = series->frames;
   const int n = static_cast<int>(frames.size());
@@ -813,6 +841,19 @@ void FitBatch::RefineTemporally(KinematicSeries* series, const Eigen::Vector3d& 
     o.prior_body_translation_mm = options_.temporal_body_translation_mm * s;
     f = std::make_unique<FrameFitter>(fitter_.rig(), fitter_.morphology(), o);
   }
+  // The roll averaged over one wingbeat, from the fits the refinement starts from.
+  std::vector<double> roll_trend;
+  const int half_window = static_cast<int>(std::floor(period_frames / 2));
+  Eigen::Vector3d centroid_b = Eigen::Vector3d::Zero();
+  for (const Ellipsoid& e : fitter_.morphology().body.ellipsoids)
+    centroid_b += e.center_b / fitter_.morphology().body.ellipsoids.size();
+  if (options_.temporal_roll_over_wingbeat && half_window >= 3) {
+    std::vector<double> roll(n, NAN);
+    for (int i = 0; i < n; ++i)
+      if (frames[i].valid)
+        roll[i] = BodyAnglesFromPose<double>(x[i].WorldFromBody().RotationMatrix(), up).roll;
+    roll_trend = WingbeatMean(roll, run_start, run_length, half_window);
+  }
   std::vector<char> changed(n, 0);
   // The guard compares with the overlap before any refinement, so it cannot creep sweep by sweep.
   std::vector<double> own_overlap(n, 0);
@@ -836,6 +877,7 @@ void FitBatch::RefineTemporally(KinematicSeries* series, const Eigen::Vector3d& 
         for (int t = 0; t < m; ++t) {
           const int i = todo[c0 + t];
           priors[t] = TemporalPrior(x, i, rows[i]);
+          if (!roll_trend.empty()) WithRoll(roll_trend[i], centroid_b, up, &priors[t]);
           views[t] = Silhouettes(frames[i].frame, &priors[t]);
         }
         std::vector<FrameFitResult> results(m);

@@ -84,6 +84,15 @@ struct FitBatchOptions {
   double temporal_bend_over_r = 0.01;
   double temporal_body_rotation_deg = 0.5;
   double temporal_body_translation_mm = 0.002;
+  // The body's roll in the refinement's prior: its mean over one wingbeat around the frame
+  // instead of the neighbours' third-difference interpolation. A body of nearly round
+  // sections shows its roll only through small asymmetries of its outline, so each frame's
+  // roll carries an error that the wings' phase sets (legs, wings over the body's edge): a
+  // smoothness prior on Δ³ cannot remove an error at the wingbeat frequency, a wingbeat's
+  // mean does. A real body cannot roll to and fro within one wingbeat by degrees (its inertia
+  // is thousands of times the wings'), while a steady roll over several wingbeats passes.
+  // Needs the wingbeat period (found while fitting); off for shorter records.
+  bool temporal_roll_over_wingbeat = true;
   void Check() const;
 };
 
@@ -131,7 +140,8 @@ class FitBatch {
                 const std::deque<double>& recent_overlap, FrameFitResult* best);
   void TrackBackwardAndMerge(KinematicSeries* series, double period_frames,
                              const Eigen::Vector3d& up, const Progress& progress);
-  void RefineTemporally(KinematicSeries* series, const Eigen::Vector3d& up, const Progress& progress);
+  void RefineTemporally(KinematicSeries* series, double period_frames, const Eigen::Vector3d& up,
+                        const Progress& progress);
 
   Recording* recording_;
   FitBatchOptions options_;
@@ -152,6 +162,15 @@ FrameKinematics LoadInitialGuess(const std::filesystem::path& path, double* beta
 // conditional prior of sample i given the others has mean −Σ_{k≠i} P_ik x_k / P_ii and weight
 // P_ii; interior rows are (−1, 6, −15, 20, −15, 6, −1).
 std::array<double, 7> ThirdDifferenceRow(int i, int n);
+
+// The mean of y (angles, rad) over one wingbeat around each sample: the 2h + 1 samples centred
+// on it, the window shifted to stay inside the sample's run [run_start, run_start + run_length)
+// at the run's ends, angles unwrapped around y_i. Centred, it keeps a linear trend exactly and
+// removes any part periodic over 2h + 1 samples; a local line would extrapolate that periodic
+// part at the ends. Samples in runs shorter than the window keep their own value. (The
+// refinement's roll: temporal_roll_over_wingbeat.)
+std::vector<double> WingbeatMean(const std::vector<double>& y, const std::vector<int>& run_start,
+                                 const std::vector<int>& run_length, int h);
 
 // Constant-velocity prediction from the two latest fits (damped), in parameter space.
 ModelParameters PredictNext(const ModelParameters& last, const ModelParameters* before_last,

@@ -43,7 +43,7 @@ bool Synthesize(const fs::path& folder, const std::string& extra, int frames = 4
 
 // Tolerances on one synthetic sequence's fit (RMS over the valid frames).
 struct Tolerances {
-  double phi_deg, theta_deg, psi_deg, dm_over_r, body_um = 5.0, axis_deg = 1.0;
+  double phi_deg, theta_deg, psi_deg, dm_over_r, body_um = 5.0, axis_deg = 1.0, roll_deg = 180;
 };
 
 // Fits `recording` (its true cameras; `start` picks the first pose: the truth's, a guess
@@ -86,17 +86,19 @@ std::string FitAndCheck(const fs::path& recording, const std::string& extra, con
   EXPECT_LT(a.rms_dm_over_r, tol.dm_over_r);
   EXPECT_LT(a.rms_body_position_um, tol.body_um);
   EXPECT_LT(a.rms_body_angle_deg, tol.axis_deg);
+  EXPECT_LT(a.rms_body_roll_deg, tol.roll_deg);
   return res.output;
 }
 
-// With the temporal refinement (the default, 4 sweeps) and without it (--temporal 0).
-// Measured on these 40 frames: φ 0.62°, θ 0.66°, ψ 1.70°, d_m/R 0.0132 with it; 0.72°, 0.74°,
-// 2.09°, 0.0166 without.
+// With the temporal refinement (the default, 4 sweeps; the roll averaged over a wingbeat) and
+// without it (--temporal 0). Measured on these 40 frames: φ 0.62°, θ 0.47°, ψ 1.75°, d_m/R
+// 0.0134, roll 0.47° with it; 0.73°, 0.76°, 2.17°, 0.0161, roll 2.92° without.
 TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   test::ScratchDir dir("fitcli");
   const fs::path rec = test::SourceDir() / "sample_frames" / "recording.json";
   const fs::path out = dir.path() / "fits.json";
-  const std::string refined = FitAndCheck(rec, "--end 40", out, 36, {0.8, 0.8, 2.0, 0.015});
+  const std::string refined =
+      FitAndCheck(rec, "--end 40", out, 36, {0.8, 0.8, 2.0, 0.015, 5.0, 1.0, 1.0});
   EXPECT_NE(refined.find("temporal refinement"), std::string::npos) << refined;
   EXPECT_EQ(KinematicSeries::Load(out).frames.size(), 40u);
   const fs::path plain = dir.path() / "plain" / "fits.json";
@@ -110,6 +112,7 @@ TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   EXPECT_LT(with.rms_dm_over_r, without.rms_dm_over_r - 0.002);
   EXPECT_LT(with.rms_phi_deg, without.rms_phi_deg);
   EXPECT_LT(with.rms_theta_deg, without.rms_theta_deg);
+  EXPECT_LT(with.rms_body_roll_deg, without.rms_body_roll_deg - 1.0);
 }
 
 // --errors writes the per-frame errors behind the accuracy table: one row per compared frame,

@@ -1,8 +1,11 @@
 // The temporal refinement's prior (fit_batch.h): rows of P = Δ³ᵀΔ³. The conditional mean
 // −Σ_{k≠i} P_ik x_k / P_ii must reproduce any quadratic sequence exactly (Δ³ annihilates it),
-// at the ends of a run as well as inside; P is symmetric and its rows sum to zero.
+// at the ends of a run as well as inside; P is symmetric and its rows sum to zero. The roll's
+// wingbeat mean (WingbeatMean) must remove a wingbeat-periodic error everywhere, keep a steady
+// roll rate inside the run, and never reach across a gap.
 
 #include <cmath>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -62,6 +65,41 @@ TEST(TemporalRefinement, ConditionalMeanReproducesQuadraticsButNotCubics) {
       EXPECT_GT(std::abs(mean_c - cubic(i)), 0.1);
     }
   }
+}
+
+// A roll ramp plus a 5° error periodic over one wingbeat (11 samples, h = 5), in two runs of
+// 30 and 12 samples split by one invalid sample.
+TEST(TemporalRefinement, WingbeatMeanRemovesThePeriodicErrorAndKeepsTheRamp) {
+  const int h = 5, period = 2 * h + 1;
+  const double kPi = 3.14159265358979323846;
+  std::vector<double> y, truth;
+  std::vector<int> start, length;
+  for (int i = 0; i < 43; ++i) {
+    const double ramp = 0.002 * i;
+    truth.push_back(ramp);
+    y.push_back(i == 30 ? NAN : ramp + 0.087 * std::sin(2 * kPi * i / period + 0.4));
+    start.push_back(i < 30 ? 0 : i == 30 ? -1 : 31);
+    length.push_back(i < 30 ? 30 : i == 30 ? 0 : 12);
+  }
+  const std::vector<double> m = fitting::WingbeatMean(y, start, length, h);
+  for (int i = 0; i < 30; ++i) {
+    // Centred windows (h ≤ i < 30 − h): the ramp exactly. Shifted ones at the run's ends: the
+    // periodic part still cancels; the ramp is off by its rate times the shift.
+    const int shift = std::max(0, h - i) + std::max(0, i + h - 29);
+    EXPECT_NEAR(m[i], truth[i] + (i < h ? 1 : -1) * 0.002 * shift, 1e-12) << "i " << i;
+  }
+  EXPECT_TRUE(std::isnan(m[30]));
+  for (int i = 31; i < 43; ++i) {
+    // The second run holds 12 ≥ 11 samples: its windows stay inside it.
+    const int lo = std::clamp(i - h, 31, 42 - 2 * h);
+    EXPECT_NEAR(m[i], 0.002 * (lo + h), 1e-12) << "i " << i;
+  }
+  // Angles near ±π are averaged across the cut, not through zero.
+  std::vector<double> wrap(period);
+  for (int i = 0; i < period; ++i) wrap[i] = i % 2 ? kPi - 0.01 : -kPi + 0.01;
+  const std::vector<double> w = fitting::WingbeatMean(wrap, std::vector<int>(period, 0),
+                                                      std::vector<int>(period, period), h);
+  EXPECT_GT(std::abs(std::remainder(w[h], 2 * kPi)), kPi - 0.02);
 }
 
 }  // namespace
