@@ -623,6 +623,22 @@ void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_fram
         }
       }
     }
+    // Each pass's fit with one wing replaced by the mirror image of the other: a wing lost
+    // for a few frames (edge-on behind the body on a turned rig) while the other is well seen
+    // gets a start on its own branch. Only a start: the images decide, and it adds nothing
+    // where the two wings already move alike.
+    if (options_.mirrored_starts) {
+      const size_t own = starts.size();
+      for (size_t s0 = 0; s0 < own && s0 < 4; ++s0) {
+        if (s0 != 0 && s0 + 1 != own) continue;  // the forward and the backward fit
+        for (int w = 0; w < 2; ++w) {
+          const ModelParameters p = MirroredWing(starts[s0], w, beta, up);
+          bool is_new = true;
+          for (const ModelParameters& s : starts) is_new = is_new && WingsApart(p, s, kMergeApartDeg);
+          if (is_new) starts.push_back(p);
+        }
+      }
+    }
     if (starts.empty()) continue;
     if (forward && starts.size() == 1) {
       candidates[i].push_back({fw, 0, -1});
@@ -723,6 +739,24 @@ void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_fram
       }
     }
   }
+}
+
+ModelParameters MirroredWing(const ModelParameters& p, int to, double beta,
+                             const Eigen::Vector3d& up) {
+  FrameKinematics f;
+  p.ToFrame(beta, up, &f);
+  const WingFrame& from = f.wings[1 - to];
+  WingFrame& mirrored = f.wings[to];
+  mirrored.phi = from.phi;
+  mirrored.theta = from.theta;
+  mirrored.psi = from.psi;
+  mirrored.d_max_mm = from.d_max_mm;
+  ModelParameters m = ModelParameters::FromFrame(f, beta, up);
+  m.body_rotation = p.body_rotation;
+  m.body_translation = p.body_translation;
+  m.wing_rotation[1 - to] = p.wing_rotation[1 - to];
+  m.wing_bend[1 - to] = p.wing_bend[1 - to];
+  return m;
 }
 
 std::array<double, 7> ThirdDifferenceRow(int i, int n) {

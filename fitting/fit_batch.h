@@ -93,6 +93,9 @@ struct FitBatchOptions {
   // is thousands of times the wings'), while a steady roll over several wingbeats passes.
   // Needs the wingbeat period (found while fitting); off for shorter records.
   bool temporal_roll_over_wingbeat = true;
+  // The merge also starts each frame from each pass's fit with one wing mirrored from the
+  // other (MirroredWing), where that is > 5° from every other start.
+  bool mirrored_starts = true;
   void Check() const;
 };
 
@@ -162,6 +165,12 @@ FrameKinematics LoadInitialGuess(const std::filesystem::path& path, double* beta
 // conditional prior of sample i given the others has mean −Σ_{k≠i} P_ik x_k / P_ii and weight
 // P_ii; interior rows are (−1, 6, −15, 20, −15, 6, −1).
 std::array<double, 7> ThirdDifferenceRow(int i, int n);
+
+// `p` with wing `to` (0 right, 1 left) replaced by the mirror image of the other wing: the
+// same φ, θ, ψ and d_m, which mean the same thing anatomically on both sides (CONVENTIONS §5).
+// The body and the other wing stay as they are. (A start for the merge: mirrored_starts.)
+ModelParameters MirroredWing(const ModelParameters& p, int to, double beta,
+                             const Eigen::Vector3d& up);
 
 // The mean of y (angles, rad) over one wingbeat around each sample: the 2h + 1 samples centred
 // on it, the window shifted to stay inside the sample's run [run_start, run_start + run_length)

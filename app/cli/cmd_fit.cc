@@ -102,6 +102,15 @@ void AddFitCommand(CLI::App& app) {
     options.bidirectional = !o->one_way && !o->fast;
     options.resume = o->resume;
     options.temporal_sweeps = o->temporal.value_or(o->fast ? 0 : 4);
+    // TEMP experiment hooks
+    auto envd = [](const char* n, double* v) { if (getenv(n)) *v = atof(getenv(n)); };
+    envd("WB_WT", &options.silhouette.wing_threshold);
+    envd("WB_BT", &options.silhouette.body_threshold);
+    envd("WB_SDFS", &options.silhouette.sdf_smoothing_px);
+    envd("WB_IM", &options.frame.interior_margin_px);
+    envd("WB_IW", &options.frame.interior_weight);
+    envd("WB_RP", &options.frame.robust_px);
+    envd("WB_HM", &options.frame.hidden_margin_px);
 
     FrameKinematics initial;
     const int first = o->first.value_or(rec.SyncBegin());

@@ -197,22 +197,24 @@ TEST(FitCli, RecoversFromAFarOffGuess) {
 // left wing at the rear stroke reversal; the backward pass from the last frame (started by the
 // automatic search) keeps it, and the merge (candidates within 0.03 of the best overlap, one
 // per frame by dynamic programming on cost + smoothness) takes each frame's better pass, or
-// the same phase one wingbeat away where both passes went wrong. Three wingbeats (84 frames),
-// so that the neighbouring wingbeats exist. Measured: φ 1.17°, θ 0.55°, ψ 3.28°, d_m/R 0.0153,
-// 2 frames > 10° (worst 12.4°); without the neighbouring wingbeats' candidates φ 4.65°,
-// ψ 5.80°, 9 frames > 10° (worst 45°). Still short of issue 4's ψ target.
+// the same phase one wingbeat away where both passes went wrong, or each pass's fit with the
+// lost wing mirrored from the other. Three wingbeats (84 frames), so that the neighbouring
+// wingbeats exist. Measured: φ 1.09°, θ 0.61°, ψ 2.84°, d_m/R 0.0150, no frame > 10° (worst
+// 8.3°); without the mirrored starts φ 1.17°, ψ 3.28°, 2 frames > 10° (worst 12.4°); without
+// the neighbouring wingbeats' candidates as well φ 4.65°, ψ 5.80°, 9 frames > 10° (worst 45°).
+// Still short of issue 4's ψ target.
 TEST(FitCli, BothWaysKeepsAWingTheForwardPassLosesOnATurnedRig) {
   test::ScratchDir dir("fitturned");
   const fs::path rec = dir.path() / "turned";
   ASSERT_TRUE(Synthesize(rec, "--rig-turn 40", 84));
   const fs::path out = dir.path() / "fits.json";
   const std::string log = FitAndCheck(rec / "recording.json", "--wingbeats 0", out, 80,
-                                      {2.0, 1.0, 4.5, 0.02});
+                                      {1.5, 1.0, 3.5, 0.02});
   EXPECT_NE(log.find("backward pass"), std::string::npos) << log;
   const fitting::FitAccuracy a = fitting::CompareWithTruth(
       KinematicSeries::Load(out), LoadSyntheticTruth(rec / "truth" / "truth.json"));
-  EXPECT_LE(a.frames_over_10deg, 4);
-  EXPECT_LT(a.max_angle_error_deg, 25);
+  EXPECT_EQ(a.frames_over_10deg, 0);
+  EXPECT_LT(a.max_angle_error_deg, 10);
 }
 
 // Re-detection (--redetect) forced on almost every frame of a sequence that tracks well: the
