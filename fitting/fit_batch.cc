@@ -607,7 +607,8 @@ void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_fram
     // both passes went the same wrong way for a few frames, the same phase of a neighbouring
     // wingbeat often did not, and the programme below can take the whole stretch from there.
     if (period > 0 && !starts.empty()) {
-      const ModelParameters& body_from = starts.front();
+      // A copy: the pushes below may move `starts`.
+      const ModelParameters body_from = starts.front();
       for (int j : {i - period, i + period}) {
         if (j < 0 || j >= n || frames[j].frame != f.frame + (j - i)) continue;
         std::vector<ModelParameters> sources;

@@ -151,6 +151,29 @@ TEST(FitCli, WritesPerFrameErrorsAgainstTheTruth) {
   EXPECT_NE(again.output.find("errors.csv"), std::string::npos) << again.output;
 }
 
+// The same recording gives the same results, byte for byte, from run to run and on one
+// thread or two: 60 frames (two wingbeats, so the merge's candidates from the neighbouring
+// wingbeat and the refinement's wingbeat mean take part). A dangling reference into the merge's
+// start list once made the periodic candidates read freed memory: runs then differed.
+TEST(FitCli, ResultsDoNotDependOnTheRunOrTheThreadCount) {
+  test::ScratchDir dir("fitrepeat");
+  const fs::path rec = test::SourceDir() / "sample_frames" / "recording.json";
+  auto fit = [&](const std::string& name, int threads) {
+    const fs::path out = dir.path() / name;
+    const test::CommandResult res = test::RunCli("fit " + rec.string() + " --end 60 -q --threads " +
+                                                 std::to_string(threads) + " -o " + out.string());
+    EXPECT_EQ(res.exit_code, 0) << res.output;
+    std::ifstream in(out, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  const std::string a = fit("a.json", 2), b = fit("b.json", 2), c = fit("c.json", 1);
+  ASSERT_FALSE(a.empty());
+  EXPECT_TRUE(a == b) << "two runs on 2 threads differ";
+  EXPECT_TRUE(a == c) << "1 thread and 2 threads differ";
+}
+
 // Fast mode (--fast: the other starts only where the prediction and the last fit fail) on the
 // same 40 frames. Measured: φ 0.90°, θ 0.84°, ψ 2.9°, d_m/R 0.025 (all starts: 0.88°, 0.77°,
 // 2.6°, 0.022).
