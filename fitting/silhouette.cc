@@ -1,6 +1,7 @@
 #include "fitting/silhouette.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include <Eigen/Dense>
@@ -16,6 +17,10 @@ void SilhouetteOptions::Check() const {
   if (background_frames < 3) throw MakeError("silhouette options: background_frames must be ≥ 3");
   if (!(background_percentile >= 0.5 && background_percentile <= 1))
     throw MakeError("silhouette options: background_percentile must lie in [0.5, 1]");
+  if (!(optical_blur_px >= 0 && optical_blur_px < 20 && edge_darkness_smoothing_px >= 0 &&
+        edge_darkness_cap > wing_threshold && edge_darkness_cap <= 1))
+    throw MakeError("silhouette options: need optical_blur_px in [0, 20), "
+                    "edge_darkness_smoothing_px ≥ 0 and wing_threshold < edge_darkness_cap ≤ 1");
 }
 
 namespace {
@@ -120,7 +125,50 @@ cv::Mat SignedDistance(const cv::Mat& mask, double clamp_px) {
   return out;
 }
 
+double ThresholdCrossingOffset(double threshold, double darkness, double sigma_px) {
+  // Φ⁻¹ by bisection on Φ(z) = erfc(−z/√2)/2 (monotone; 60 halvings of [−8, 8]).
+  const double p = threshold / darkness;
+  double lo = -8, hi = 8;
+  for (int k = 0; k < 60; ++k) {
+    const double m = 0.5 * (lo + hi);
+    (0.5 * std::erfc(-m / std::sqrt(2.0)) < p ? lo : hi) = m;
+  }
+  return -sigma_px * 0.5 * (lo + hi);
+}
+
 namespace {
+
+constexpr double kDarknessSmoothingPx = 0.7;
+
+// SDF += x_T(D_local) near the boundary (SilhouetteOptions::edge_correction). D_local: the
+// smoothed darkness' maximum nearby, so a pixel just outside an edge sees the darkness behind
+// it; x_T tabulated over D.
+void CorrectEdgeOffsets(const cv::Mat& darkness, const SilhouetteOptions& o, cv::Mat* sdf) {
+  const double sigma = std::hypot(o.optical_blur_px, kDarknessSmoothingPx);
+  cv::Mat local = darkness;
+  if (o.edge_darkness_smoothing_px > 0)
+    cv::GaussianBlur(darkness, local, cv::Size(0, 0), o.edge_darkness_smoothing_px);
+  // 2σ: a pixel just outside the edge reaches most of the plateau. (Reaching all of it, past
+  // the estimate's own smoothing, corrects a pale disk exactly but reaches across a wing into
+  // the other lying over it: sample 3 frames > 10° instead of 0; as it is, D = 0.3 is over-
+  // corrected by 0.2 px where it was 0.45 px short.)
+  const int r = std::max(1, static_cast<int>(std::ceil(2 * sigma)));
+  cv::dilate(local, local, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
+  const double t = o.wing_threshold;
+  std::array<float, 256> table;
+  for (int k = 0; k < 256; ++k) {
+    const double d = std::clamp(k / 255.0, t + 0.02, std::max(t + 0.02, o.edge_darkness_cap));
+    table[k] = static_cast<float>(ThresholdCrossingOffset(t, d, sigma));
+  }
+  // Far from the boundary the SDF only steers a start toward it: left as it is.
+  const float near = static_cast<float>(4 * sigma + 2);
+  for (int y = 0; y < sdf->rows; ++y) {
+    float* out = sdf->ptr<float>(y);
+    const float* d = local.ptr<float>(y);
+    for (int x = 0; x < sdf->cols; ++x)
+      if (std::abs(out[x]) <= near) out[x] += table[std::clamp(static_cast<int>(d[x] * 255 + 0.5f), 0, 255)];
+  }
+}
 
 // Frame / background over the roi, normalised by the frame's light level (median ratio of the
 // clearly bright pixels of the whole frame: robust to the insect, follows LED flicker).
@@ -173,12 +221,13 @@ Silhouette MakeSilhouette(const cv::Mat& frame, const BackgroundModel& backgroun
   s.darkness = Darkness(frame(roi), background.image()(roi), s.light_gain);
   // Smooth first so single noisy pixels don't make mask speckle.
   cv::Mat smoothed;
-  cv::GaussianBlur(s.darkness, smoothed, cv::Size(0, 0), 0.7);
+  cv::GaussianBlur(s.darkness, smoothed, cv::Size(0, 0), kDarknessSmoothingPx);
   s.body_mask = smoothed > options.body_threshold;
   s.wing_mask = smoothed > options.wing_threshold;
   s.dark_pixels = cv::countNonZero(s.wing_mask);
   s.body_sdf = SignedDistance(s.body_mask, options.sdf_clamp_px);
   s.wing_sdf = SignedDistance(s.wing_mask, options.sdf_clamp_px);
+  if (options.edge_correction) CorrectEdgeOffsets(smoothed, options, &s.wing_sdf);
   if (options.sdf_smoothing_px > 0) {
     cv::GaussianBlur(s.body_sdf, s.body_sdf, cv::Size(0, 0), options.sdf_smoothing_px);
     cv::GaussianBlur(s.wing_sdf, s.wing_sdf, cv::Size(0, 0), options.sdf_smoothing_px);

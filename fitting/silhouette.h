@@ -23,12 +23,34 @@ struct SilhouetteOptions {
   double body_threshold = 0.7;   // opaque body ≈ 0.8–0.95; two membranes over each other < 0.7
   double wing_threshold = 0.2;   // membranes (transmit 50–70 %) ≈ 0.3–0.5; the hair brim, part
                                  // of the model planform (seed §2.2), ≈ 0.2–0.3 face-on
+  // Where a blurred edge crosses the threshold depends on the darkness D behind it: for a
+  // Gaussian blur σ the crossing of T lies x_T = −σ Φ⁻¹(T / D) outside the true edge (inside
+  // for D < 2T: a pale membrane or the hair brim looks smaller, a doubled membrane larger).
+  // The wing SDF is shifted by x_T, D taken locally (the darkness smoothed by
+  // `edge_darkness_smoothing_px`, its maximum nearby, at most `edge_darkness_cap`).
+  // σ = √(optical_blur_px² + 0.7²): the optics' blur and the darkness' own smoothing below.
+  // Off by default (`wingbeat fit --edge-correction`): on the sample (180 frames) it brings
+  // d_m/R 0.0132 → 0.0095, φ 0.75° → 0.59°, ψ 2.00° → 1.88°, but it biases the left wing's ψ
+  // at the rear reversal (t/T 0.41–0.49) by +6°…12° in every wingbeat, which pushes frames
+  // over 10° at 896 × 488 and on a turned rig (benchmarks/RESULTS.md). 0.8 px suits the
+  // project's renderer; set it for the lens (`--optical-blur`).
+  bool edge_correction = false;
+  double optical_blur_px = 0.8;
+  double edge_darkness_smoothing_px = 1.0;
+  // Above this D is two membranes over each other or the opaque body: capped, because the
+  // larger outward shift there moved a wing lying over the other (sample, rear reversal:
+  // left ψ +7°…10° at a cap of 0.6, 0 frames > 10° at 0.5).
+  double edge_darkness_cap = 0.5;
   double sdf_smoothing_px = 0.8;
   double sdf_clamp_px = 40;      // distances saturate beyond this (keeps far pixels from pulling)
   int background_frames = 25;
   double background_percentile = 0.5;  // the median: unbiased by noise; insect-free repair below
   void Check() const;
 };
+
+// x_T = −σ Φ⁻¹(T / D) for D in (T, 1): the offset (px, positive outward) of the threshold
+// crossing of a Gaussian-blurred straight edge from the true edge (SilhouetteOptions).
+double ThresholdCrossingOffset(double threshold, double darkness, double sigma_px);
 
 class BackgroundModel {
  public:

@@ -34,7 +34,8 @@ void AddFitCommand(CLI::App& app) {
     std::optional<int> temporal;
     bool fast = false, one_way = false;
     std::optional<int> first, end;
-    double beta = 0, redetect = 0;
+    double beta = 0, redetect = 0, optical_blur = 0.8;
+    bool edge_correction = false;
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("recording", o->recording, "recording.json")->required();
@@ -57,6 +58,13 @@ void AddFitCommand(CLI::App& app) {
                   "search the wings afresh where the mean overlap drops by more than this below "
                   "its recent best (e.g. 0.03; slow, for hard camera angles; 0: off)")
       ->capture_default_str();
+  cmd->add_flag("--edge-correction", o->edge_correction,
+                "correct the membranes' thresholded edges for blur and the darkness behind them "
+                "(d_m much better, but a bias in psi at the rear reversal; benchmarks/RESULTS.md)");
+  cmd->add_option("--optical-blur", o->optical_blur,
+                  "the lens' blur (Gaussian sigma, px) that --edge-correction assumes")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 20.0));
   cmd->add_flag("--one-way", o->one_way,
                 "forward only: skip the backward pass and merge (about 2x faster; --fast "
                 "implies it)");
@@ -102,15 +110,8 @@ void AddFitCommand(CLI::App& app) {
     options.bidirectional = !o->one_way && !o->fast;
     options.resume = o->resume;
     options.temporal_sweeps = o->temporal.value_or(o->fast ? 0 : 4);
-    // TEMP experiment hooks
-    auto envd = [](const char* n, double* v) { if (getenv(n)) *v = atof(getenv(n)); };
-    envd("WB_WT", &options.silhouette.wing_threshold);
-    envd("WB_BT", &options.silhouette.body_threshold);
-    envd("WB_SDFS", &options.silhouette.sdf_smoothing_px);
-    envd("WB_IM", &options.frame.interior_margin_px);
-    envd("WB_IW", &options.frame.interior_weight);
-    envd("WB_RP", &options.frame.robust_px);
-    envd("WB_HM", &options.frame.hidden_margin_px);
+    options.silhouette.optical_blur_px = o->optical_blur;
+    options.silhouette.edge_correction = o->edge_correction;
 
     FrameKinematics initial;
     const int first = o->first.value_or(rec.SyncBegin());

@@ -91,8 +91,10 @@ std::string FitAndCheck(const fs::path& recording, const std::string& extra, con
 }
 
 // With the temporal refinement (the default, 4 sweeps; the roll averaged over a wingbeat) and
-// without it (--temporal 0). Measured on these 40 frames: φ 0.62°, θ 0.47°, ψ 1.75°, d_m/R
-// 0.0134, roll 0.47° with it; 0.73°, 0.76°, 2.17°, 0.0161, roll 2.92° without.
+// without it (--temporal 0), and with the edge correction (--edge-correction). Measured on
+// these 40 frames: φ 0.60°, θ 0.43°, ψ 1.73°, d_m/R 0.0126, roll 0.49° with the refinement;
+// 0.73°, 0.76°, 2.17°, 0.0161, roll 2.92° without; with the edge correction as well 0.55°,
+// 0.39°, 1.76°, 0.0098.
 TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   test::ScratchDir dir("fitcli");
   const fs::path rec = test::SourceDir() / "sample_frames" / "recording.json";
@@ -113,6 +115,12 @@ TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   EXPECT_LT(with.rms_phi_deg, without.rms_phi_deg);
   EXPECT_LT(with.rms_theta_deg, without.rms_theta_deg);
   EXPECT_LT(with.rms_body_roll_deg, without.rms_body_roll_deg - 1.0);
+  const fs::path edges = dir.path() / "edges" / "fits.json";
+  fs::create_directories(edges.parent_path());
+  FitAndCheck(rec, "--end 40 --edge-correction", edges, 36, {0.8, 0.8, 2.0, 0.0105});
+  const fitting::FitAccuracy corrected =
+      fitting::CompareWithTruth(KinematicSeries::Load(edges), truth);
+  EXPECT_LT(corrected.rms_dm_over_r, with.rms_dm_over_r - 0.002);
 }
 
 // --errors writes the per-frame errors behind the accuracy table: one row per compared frame,

@@ -3,6 +3,10 @@
 
 #include "fitting/silhouette.h"
 
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
 #include "core/error.h"
 
 #include <gtest/gtest.h>
@@ -24,6 +28,71 @@ TEST(SignedDistance, DiskMatchesAnalyticDistance) {
   EXPECT_LT(sdf.at<float>(50, 50), 0);
   const cv::Mat clamped = fitting::SignedDistance(mask, 10);
   EXPECT_FLOAT_EQ(clamped.at<float>(0, 0), 10.0f);
+}
+
+TEST(EdgeCorrection, ThresholdCrossingOffsetIsTheBlurredEdgesCrossing) {
+  // D Φ(−x/σ) = T at x = x_T, and x_T = 0 where T is half of D.
+  for (double d : {0.25, 0.3, 0.4, 0.6, 0.95})
+    for (double sigma : {0.5, 1.0, 1.5}) {
+      const double x = fitting::ThresholdCrossingOffset(0.2, d, sigma);
+      EXPECT_NEAR(d * 0.5 * std::erfc(x / (sigma * std::sqrt(2.0))), 0.2, 1e-9) << d << " " << sigma;
+    }
+  EXPECT_NEAR(fitting::ThresholdCrossingOffset(0.2, 0.4, 1.0), 0.0, 1e-9);
+  EXPECT_LT(fitting::ThresholdCrossingOffset(0.2, 0.3, 1.0), -0.4);  // pale: looks smaller
+}
+
+// A pale disk (a membrane of darkness D, radius 20 px) blurred by the optics (σ 0.8 px): the
+// thresholded mask's edge lies inside the disk's (D < 2T); the corrected wing SDF's zero level
+// is the true circle to 0.25 px, averaged over 72 directions, and at least twice as close.
+TEST(EdgeCorrection, PutsABlurredPaleDisksEdgeWhereItIs) {
+  fitting::SilhouetteOptions so;
+  std::vector<cv::Mat> empty(5, cv::Mat(121, 121, CV_32F, cv::Scalar(0.8)));
+  const fitting::BackgroundModel bg = fitting::BackgroundModel::Estimate(empty, so);
+  const double radius = 20, c = 60;
+  for (double d : {0.25, 0.3}) {
+    cv::Mat disk(121, 121, CV_32F);
+    const int sub = 8;  // area coverage by supersampling
+    for (int y = 0; y < disk.rows; ++y)
+      for (int x = 0; x < disk.cols; ++x) {
+        int in = 0;
+        for (int i = 0; i < sub; ++i)
+          for (int j = 0; j < sub; ++j)
+            in += std::hypot(x - 0.5 + (i + 0.5) / sub - c, y - 0.5 + (j + 0.5) / sub - c) < radius;
+        disk.at<float>(y, x) = static_cast<float>(in) / (sub * sub);
+      }
+    cv::GaussianBlur(disk, disk, cv::Size(0, 0), so.optical_blur_px);
+    const cv::Mat frame = 0.8 * (1.0 - d * disk);
+    auto crossing = [&](bool corrected) {
+      fitting::SilhouetteOptions o = so;
+      o.edge_correction = corrected;
+      const fitting::Silhouette s = fitting::MakeSilhouette(frame, bg, o);
+      double sum = 0;
+      for (int k = 0; k < 72; ++k) {
+        const double a = 2 * M_PI * k / 72;
+        double prev = -1, r = radius - 4;
+        for (double q = radius - 4; q <= radius + 4; q += 0.05) {
+          const cv::Point2f p(static_cast<float>(c + q * std::cos(a)), static_cast<float>(c + q * std::sin(a)));
+          cv::Mat v;
+          cv::getRectSubPix(s.wing_sdf, cv::Size(1, 1), p, v);
+          if (v.at<float>(0, 0) >= 0 && prev < 0) {
+            r = q;
+            break;
+          }
+          prev = v.at<float>(0, 0);
+        }
+        sum += r;
+      }
+      return sum / 72;
+    };
+    // Measured: D 0.25: 18.96 → 20.14 px; D 0.3: 19.55 → 20.21 px (silhouette.cc: the
+    // darkness behind the edge is taken within 2σ, short of the plateau of its smoothed profile).
+    const double plain = crossing(false), corrected = crossing(true);
+    std::printf("D %.2f: edge at %.2f px uncorrected, %.2f px corrected (true %.0f)\n", d, plain,
+                corrected, radius);
+    EXPECT_LT(plain, radius - 0.3) << "D " << d;
+    EXPECT_NEAR(corrected, radius, 0.25) << "D " << d << " (uncorrected " << plain << ")";
+    EXPECT_LT(std::abs(corrected - radius), 0.5 * std::abs(plain - radius)) << "D " << d;
+  }
 }
 
 TEST(Silhouette, BackgroundAndDarknessMatchRendererTruth) {
