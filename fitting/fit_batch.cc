@@ -624,20 +624,17 @@ void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_fram
         }
       }
     }
-    // Each pass's fit with one wing replaced by the mirror image of the other: a wing lost
-    // for a few frames (edge-on behind the body on a turned rig) while the other is well seen
-    // gets a start on its own branch. Only a start: the images decide, and it adds nothing
-    // where the two wings already move alike.
-    if (options_.mirrored_starts) {
-      const size_t own = starts.size();
-      for (size_t s0 = 0; s0 < own && s0 < 4; ++s0) {
-        if (s0 != 0 && s0 + 1 != own) continue;  // the forward and the backward fit
-        for (int w = 0; w < 2; ++w) {
-          const ModelParameters p = MirroredWing(starts[s0], w, beta, up);
-          bool is_new = true;
-          for (const ModelParameters& s : starts) is_new = is_new && WingsApart(p, s, kMergeApartDeg);
-          if (is_new) starts.push_back(p);
-        }
+    // The forward fit (else the backward one) with one wing replaced by the mirror image of
+    // the other: a wing lost for a few frames (edge-on behind the body on a turned rig) while
+    // the other is well seen gets a start on its own branch. Only a start: the images decide,
+    // and it adds nothing where the two wings already move alike.
+    if (options_.mirrored_starts && !starts.empty()) {
+      const ModelParameters pass = starts.front();  // a copy: the pushes may move `starts`
+      for (int w = 0; w < 2; ++w) {
+        const ModelParameters p = MirroredWing(pass, w, beta, up);
+        bool is_new = true;
+        for (const ModelParameters& s : starts) is_new = is_new && WingsApart(p, s, kMergeApartDeg);
+        if (is_new) starts.push_back(p);
       }
     }
     if (starts.empty()) continue;

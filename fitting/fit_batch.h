@@ -93,8 +93,8 @@ struct FitBatchOptions {
   // is thousands of times the wings'), while a steady roll over several wingbeats passes.
   // Needs the wingbeat period (found while fitting); off for shorter records.
   bool temporal_roll_over_wingbeat = true;
-  // The merge also starts each frame from each pass's fit with one wing mirrored from the
-  // other (MirroredWing), where that is > 5° from every other start.
+  // The merge also starts each frame from its forward fit (else the backward one) with one wing
+  // mirrored from the other (MirroredWing), where that is > 5° from every other start.
   bool mirrored_starts = true;
   void Check() const;
 };

@@ -168,8 +168,11 @@ TEST(FitCli, ResultsDoNotDependOnTheRunOrTheThreadCount) {
   const fs::path rec = test::SourceDir() / "sample_frames" / "recording.json";
   auto fit = [&](const std::string& name, int threads) {
     const fs::path out = dir.path() / name;
-    const test::CommandResult res = test::RunCli("fit " + rec.string() + " --end 60 -q --threads " +
-                                                 std::to_string(threads) + " -o " + out.string());
+    // The true cameras: a fresh checkout has no sample_frames/calibration.json (the demo makes it).
+    const test::CommandResult res = test::RunCli(
+        "fit " + rec.string() + " --calibration " +
+        (rec.parent_path() / "truth" / "cameras_true.json").string() + " --end 60 -q --threads " +
+        std::to_string(threads) + " -o " + out.string());
     EXPECT_EQ(res.exit_code, 0) << res.output;
     std::ifstream in(out, std::ios::binary);
     std::stringstream ss;
