@@ -89,8 +89,9 @@ struct FitBatchOptions {
   // sections shows its roll only through small asymmetries of its outline, so each frame's
   // roll carries an error that the wings' phase sets (legs, wings over the body's edge): a
   // smoothness prior on Δ³ cannot remove an error at the wingbeat frequency, a wingbeat's
-  // mean does. A real body cannot roll to and fro within one wingbeat by degrees (its inertia
-  // is thousands of times the wings'), while a steady roll over several wingbeats passes.
+  // mean does. What this removes is the body's own roll oscillation within a wingbeat, small
+  // where the two wings beat alike (their roll moments cancel); a steady roll over several
+  // wingbeats passes.
   // Needs the wingbeat period (found while fitting); off for shorter records.
   bool temporal_roll_over_wingbeat = true;
   // The merge also starts each frame from its forward fit (else the backward one) with one wing
