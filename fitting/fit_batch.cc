@@ -82,6 +82,8 @@ void FitBatchOptions::Check() const {
     throw MakeError("fit: confident_cost_ratio must be ≥ 0 (0: off), got ", confident_cost_ratio);
   if (!(redetect_overlap_drop >= 0 && redetect_overlap_drop < 1))
     throw MakeError("fit: redetect_overlap_drop must be in [0, 1) (0: off), got ", redetect_overlap_drop);
+  if (!std::isfinite(temporal_wing_hidden_margin_px))
+    throw MakeError("fit: temporal_wing_hidden_margin_px must be finite");
   if (temporal_sweeps < 0) throw MakeError("fit: temporal_sweeps must be ≥ 0, got ", temporal_sweeps);
   if (!(temporal_wing_rotation_deg > 0 && temporal_bend_over_r > 0 &&
         temporal_body_rotation_deg > 0 && temporal_body_translation_mm > 0))
@@ -173,7 +175,9 @@ void FitBatch::EstimateBackgrounds() {
     backgrounds_[c] = BackgroundModel::Estimate(frames[c], options_.silhouette);
 }
 
-std::vector<Silhouette> FitBatch::Silhouettes(int k, const ModelParameters* predicted) {
+std::vector<Silhouette> FitBatch::Silhouettes(int k, const ModelParameters* predicted,
+                                              const SilhouetteOptions* options) {
+  const SilhouetteOptions& so = options ? *options : options_.silhouette;
   const int n = recording_->NumCameras();
   std::vector<cv::Mat> frames(n);
   for (int c = 0; c < n; ++c) {
@@ -185,9 +189,9 @@ std::vector<Silhouette> FitBatch::Silhouettes(int k, const ModelParameters* pred
 #pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
   for (int c = 0; c < n; ++c) {
     const cv::Rect roi = predicted ? fitter_.RoiFor(*predicted, c)
-                                   : DarkRegion(frames[c], backgrounds_[c], options_.silhouette,
+                                   : DarkRegion(frames[c], backgrounds_[c], so,
                                                 options_.frame.roi_margin_px);
-    views[c] = MakeSilhouette(frames[c], backgrounds_[c], options_.silhouette,
+    views[c] = MakeSilhouette(frames[c], backgrounds_[c], so,
                               roi.empty() ? cv::Rect(0, 0, 1, 1) : roi);
   }
   return views;
@@ -871,6 +875,7 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
     o.prior_bend_over_r = options_.temporal_bend_over_r * s;
     o.prior_body_rotation_deg = options_.temporal_body_rotation_deg * s;
     o.prior_body_translation_mm = options_.temporal_body_translation_mm * s;
+    o.wing_hidden_margin_px = options_.temporal_wing_hidden_margin_px;
     f = std::make_unique<FrameFitter>(fitter_.rig(), fitter_.morphology(), o);
   }
   // The roll averaged over one wingbeat, from the fits the refinement starts from.
@@ -886,6 +891,8 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
         roll[i] = BodyAnglesFromPose<double>(x[i].WorldFromBody().RotationMatrix(), up).roll;
     roll_trend = WingbeatMean(roll, run_start, run_length, half_window);
   }
+  SilhouetteOptions refine_silhouette = options_.silhouette;
+  refine_silhouette.edge_correction |= options_.temporal_edge_correction;
   std::vector<char> changed(n, 0);
   // The guard compares with the overlap before any refinement, so it cannot creep sweep by sweep.
   std::vector<double> own_overlap(n, 0);
@@ -910,7 +917,7 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
           const int i = todo[c0 + t];
           priors[t] = TemporalPrior(x, i, rows[i]);
           if (!roll_trend.empty()) WithRoll(roll_trend[i], centroid_b, up, &priors[t]);
-          views[t] = Silhouettes(frames[i].frame, &priors[t]);
+          views[t] = Silhouettes(frames[i].frame, &priors[t], &refine_silhouette);
         }
         std::vector<FrameFitResult> results(m);
 #pragma omp parallel for num_threads(options_.threads) schedule(dynamic)

@@ -81,7 +81,11 @@ struct FitBatchOptions {
   // 0.0167 → 0.0136; hovering, 180 frames, ψ 1.73° → 1.04°. `wingbeat fit` runs 4 unless --fast.
   int temporal_sweeps = 0;
   double temporal_wing_rotation_deg = 2;
-  double temporal_bend_over_r = 0.01;
+  // d_m's scale: the Encarsia-like kinematics' own Δ³ reaches 0.017 R per frame at 10 000 fps
+  // (RMS 0.006 R), and 0.01 R flattened the bend at the clap (sample d_m/R 0.0109; 0.015 R:
+  // 0.0098; 0.02–0.03 R: 0.0095) while the noisier heavy sequence prefers 0.01 R (0.0219;
+  // 0.015 R: 0.0231; 0.02 R: 0.0250).
+  double temporal_bend_over_r = 0.015;
   double temporal_body_rotation_deg = 0.5;
   double temporal_body_translation_mm = 0.002;
   // The body's roll in the refinement's prior: its mean over one wingbeat around the frame
@@ -94,6 +98,21 @@ struct FitBatchOptions {
   // wingbeats passes.
   // Needs the wingbeat period (found while fitting); off for shorter records.
   bool temporal_roll_over_wingbeat = true;
+  // The refinement starts near the right branch and its prior carries a wing through frames
+  // that say little, so it can use the sharper, less forgiving image terms the passes cannot:
+  //  - a wing's outline point anywhere inside the other wing is hidden (the passes: deeper
+  //    than FrameFitterOptions::wing_hidden_margin_px). A point just inside the other wing
+  //    lies inside the union's silhouette and pulled its wing outward at the clap: the left
+  //    wing's ψ +4°…7° at t/T 0.45 on the sample;
+  //  - the membranes' edges corrected for blur and the darkness behind them
+  //    (SilhouetteOptions::edge_correction). In the passes as well it turned wings over on the
+  //    heavy sequence once given its true blur (1.3 px: ψ 72° RMS).
+  // Measured with both, and temporal_bend_over_r 0.015 instead of 0.01, six wingbeats
+  // (benchmarks/RESULTS.md): sample ψ 2.00° → 1.20°, d_m/R 0.0132 → 0.0098, worst 8.1° → 3.8°;
+  // at 896 × 488 ψ 1.91° → 1.27°; rig turned 40° ψ 2.73° → 2.24°. Losses: hover ψ 0.93° → 1.02°,
+  // heavy θ 0.95° → 1.07° and 3 frames > 10° instead of 1 (worst 13.0° instead of 11.7°).
+  double temporal_wing_hidden_margin_px = 0;
+  bool temporal_edge_correction = true;
   // The merge also starts each frame from its forward fit (else the backward one) with one wing
   // mirrored from the other (MirroredWing), where that is > 5° from every other start.
   bool mirrored_starts = true;
@@ -127,7 +146,8 @@ class FitBatch {
   int recoveries() const { return recoveries_; }
 
   // The silhouettes of synchronized frame k, each around the predicted model's projection.
-  std::vector<Silhouette> Silhouettes(int k, const ModelParameters* predicted);
+  std::vector<Silhouette> Silhouettes(int k, const ModelParameters* predicted,
+                                      const SilhouetteOptions* options = nullptr);
   FrameFitter& fitter() { return fitter_; }
   const std::vector<BackgroundModel>& backgrounds() const { return backgrounds_; }
 

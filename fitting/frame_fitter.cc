@@ -55,7 +55,8 @@ void FrameFitterOptions::Check() const {
         prior_wing_rotation_deg > 0 && prior_bend_over_r > 0))
     throw MakeError("fit options: prior sigmas must be positive");
   if (!(min_overlap >= 0 && min_overlap <= 1)) throw MakeError("fit options: min_overlap in [0, 1]");
-  if (!std::isfinite(hidden_margin_px) || !std::isfinite(body_hidden_margin_px))
+  if (!std::isfinite(hidden_margin_px) || !std::isfinite(body_hidden_margin_px) ||
+      !std::isfinite(wing_hidden_margin_px))
     throw MakeError("fit options: the hidden margins must be finite");
 }
 
@@ -372,7 +373,7 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
         for (size_t k = 0; k < samples_.outline.size(); ++k) {
           const cv::Point2f px = pm.wings[w][k];
           if (!inner.contains(px)) continue;
-          bool hidden = Hidden(pm.wings[1 - w], px, options_.hidden_margin_px);
+          bool hidden = Hidden(pm.wings[1 - w], px, options_.wing_hidden_margin_px);
           for (const auto& part : pm.body_parts)
             hidden = hidden || Hidden(part, px, options_.body_hidden_margin_px);
           if (hidden) continue;

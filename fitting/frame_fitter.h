@@ -41,9 +41,13 @@ struct FrameFitterOptions {
   double edge_weight = 0;
   int edge_step_px = 3;             // subsampling of the observed edge
   double edge_max_distance_px = 25; // farther edge pixels are clutter (legs), not a wing
-  // An outline point deeper than this inside the other wing (for the body's contours: inside
-  // another ellipsoid) is hidden.
+  // A body contour point deeper than this inside another ellipsoid is hidden, and a wing's
+  // outline point deeper than `wing_hidden_margin_px` inside the other wing. The wings' margin
+  // allows for the other wing's own error where the two lie over each other (the clap): at 0
+  // the passes lost both wings at the clap of the heavy sequence (ψ −30°…−45°). The temporal
+  // refinement, whose prior holds the wings there, uses 0 (FitBatchOptions).
   double hidden_margin_px = 3;
+  double wing_hidden_margin_px = 3;
   // The same for a wing's outline point inside a body part. The body is opaque and its outline
   // sharp, so a point even just inside it is not on the membrane's boundary: at 3 px such points
   // pulled d_m toward 0 at the rear reversal, and wings slid behind the body on a turned rig

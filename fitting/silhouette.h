@@ -29,11 +29,12 @@ struct SilhouetteOptions {
   // The wing SDF is shifted by x_T, D taken locally (the darkness smoothed by
   // `edge_darkness_smoothing_px`, its maximum nearby, at most `edge_darkness_cap`).
   // σ = √(optical_blur_px² + 0.7²): the optics' blur and the darkness' own smoothing below.
-  // Off by default (`wingbeat fit --edge-correction`): on the sample (180 frames) it brings
-  // d_m/R 0.0132 → 0.0095, φ 0.75° → 0.59°, ψ 2.00° → 1.88°, but it biases the left wing's ψ
-  // at the rear reversal (t/T 0.41–0.49) by +6°…12° in every wingbeat, which pushes frames
-  // over 10° at 896 × 488 and on a turned rig (benchmarks/RESULTS.md). 0.8 px suits the
-  // project's renderer; set it for the lens (`--optical-blur`).
+  // Off here by default; the batch's temporal refinement turns it on for its own silhouettes
+  // (FitBatchOptions::temporal_edge_correction; `wingbeat fit --edge-correction
+  // off|refinement|all`). In the passes it biased the left wing's ψ at the rear reversal
+  // (t/T 0.41–0.49) by +6°…12° in every wingbeat of the sample, and with the heavy sequence's
+  // true blur it turned wings over (benchmarks/RESULTS.md). 0.8 px suits the project's
+  // renderer; set it for the lens (`--optical-blur`).
   bool edge_correction = false;
   double optical_blur_px = 0.8;
   double edge_darkness_smoothing_px = 1.0;

@@ -35,7 +35,7 @@ void AddFitCommand(CLI::App& app) {
     bool fast = false, one_way = false;
     std::optional<int> first, end;
     double beta = 0, redetect = 0, optical_blur = 0.8;
-    bool edge_correction = false;
+    std::string edge_correction = "refinement";
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("recording", o->recording, "recording.json")->required();
@@ -58,9 +58,12 @@ void AddFitCommand(CLI::App& app) {
                   "search the wings afresh where the mean overlap drops by more than this below "
                   "its recent best (e.g. 0.03; slow, for hard camera angles; 0: off)")
       ->capture_default_str();
-  cmd->add_flag("--edge-correction", o->edge_correction,
-                "correct the membranes' thresholded edges for blur and the darkness behind them "
-                "(d_m much better, but a bias in psi at the rear reversal; benchmarks/RESULTS.md)");
+  cmd->add_option("--edge-correction", o->edge_correction,
+                  "where the membranes' thresholded edges are corrected for blur and the "
+                  "darkness behind them: off, refinement (the temporal refinement only), or all "
+                  "(the passes too: flips wings on blurry, turned rigs; benchmarks/RESULTS.md)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"off", "refinement", "all"}));
   cmd->add_option("--optical-blur", o->optical_blur,
                   "the lens' blur (Gaussian sigma, px) that --edge-correction assumes")
       ->capture_default_str()
@@ -111,7 +114,8 @@ void AddFitCommand(CLI::App& app) {
     options.resume = o->resume;
     options.temporal_sweeps = o->temporal.value_or(o->fast ? 0 : 4);
     options.silhouette.optical_blur_px = o->optical_blur;
-    options.silhouette.edge_correction = o->edge_correction;
+    options.silhouette.edge_correction = o->edge_correction == "all";
+    options.temporal_edge_correction = o->edge_correction != "off";
 
     FrameKinematics initial;
     const int first = o->first.value_or(rec.SyncBegin());

@@ -3,9 +3,9 @@
 // against the renderer's truth; a hovering sequence from the automatic first-frame search; a
 // far-off guess recovered; resume continues an interrupted run; bad input is refused.
 //
-// Tolerances are today's measured accuracy at 416 × 320 px with a margin (these 40 frames:
-// φ 0.88°, θ 0.77°, ψ 2.6°, d_m/R 0.022, body 2.7 µm, long axis 0.5°), not issue 4's targets
-// (φ, θ ≤ 1°, ψ ≤ 2°, d_m/R ≤ 0.01), which ψ and d_m/R do not reach yet.
+// Tolerances are today's measured accuracy at 416 × 320 px with a margin; on the sample they
+// are at issue 4's targets (φ, θ ≤ 1°, ψ ≤ 2°, d_m/R ≤ 0.01 RMS) or tighter, except d_m/R
+// (0.011 against 0.0092 measured on 40 frames; 0.0098 over six wingbeats).
 
 #include <cmath>
 #include <filesystem>
@@ -90,37 +90,40 @@ std::string FitAndCheck(const fs::path& recording, const std::string& extra, con
   return res.output;
 }
 
-// With the temporal refinement (the default, 4 sweeps; the roll averaged over a wingbeat) and
-// without it (--temporal 0), and with the edge correction (--edge-correction). Measured on
-// these 40 frames: φ 0.60°, θ 0.43°, ψ 1.73°, d_m/R 0.0126, roll 0.49° with the refinement;
-// 0.73°, 0.76°, 2.17°, 0.0161, roll 2.92° without; with the edge correction as well 0.55°,
-// 0.39°, 1.76°, 0.0098.
+// With the temporal refinement (the default, 4 sweeps; the roll averaged over a wingbeat; its
+// membrane edges corrected for blur) and without it (--temporal 0); without the refinement's edge
+// correction (--edge-correction off) and with the correction in the passes as well (all).
+// Measured on these 40 frames: φ 0.40°, θ 0.39°, ψ 1.14°, d_m/R 0.0092, roll 0.49° by default;
+// 0.72°, 0.71°, 2.13°, 0.0160, roll 2.93° without the refinement; 0.58°, 0.44°, 1.71°, 0.0123
+// with the correction off; 0.47°, 0.44°, 1.75°, 0.0099 with it everywhere.
 TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   test::ScratchDir dir("fitcli");
   const fs::path rec = test::SourceDir() / "sample_frames" / "recording.json";
   const fs::path out = dir.path() / "fits.json";
   const std::string refined =
-      FitAndCheck(rec, "--end 40", out, 36, {0.8, 0.8, 2.0, 0.015, 5.0, 1.0, 1.0});
+      FitAndCheck(rec, "--end 40", out, 36, {0.6, 0.6, 1.5, 0.011, 5.0, 1.0, 1.0});
   EXPECT_NE(refined.find("temporal refinement"), std::string::npos) << refined;
   EXPECT_EQ(KinematicSeries::Load(out).frames.size(), 40u);
-  const fs::path plain = dir.path() / "plain" / "fits.json";
-  fs::create_directories(plain.parent_path());
-  FitAndCheck(rec, "--end 40 --temporal 0", plain, 36, {1.0, 1.0, 3.0, 0.025});
   const KinematicSeries truth =
       LoadSyntheticTruth(test::SourceDir() / "sample_frames" / "truth" / "truth.json");
+  auto fit_to = [&](const std::string& tag, const std::string& args, const Tolerances& tol) {
+    const fs::path path = dir.path() / tag / "fits.json";
+    fs::create_directories(path.parent_path());
+    FitAndCheck(rec, "--end 40 " + args, path, 36, tol);
+    return fitting::CompareWithTruth(KinematicSeries::Load(path), truth);
+  };
   const fitting::FitAccuracy with = fitting::CompareWithTruth(KinematicSeries::Load(out), truth);
-  const fitting::FitAccuracy without = fitting::CompareWithTruth(KinematicSeries::Load(plain), truth);
+  const fitting::FitAccuracy without = fit_to("plain", "--temporal 0", {1.0, 1.0, 3.0, 0.025});
   EXPECT_LT(with.rms_psi_deg, without.rms_psi_deg - 0.2);
   EXPECT_LT(with.rms_dm_over_r, without.rms_dm_over_r - 0.002);
   EXPECT_LT(with.rms_phi_deg, without.rms_phi_deg);
   EXPECT_LT(with.rms_theta_deg, without.rms_theta_deg);
   EXPECT_LT(with.rms_body_roll_deg, without.rms_body_roll_deg - 1.0);
-  const fs::path edges = dir.path() / "edges" / "fits.json";
-  fs::create_directories(edges.parent_path());
-  FitAndCheck(rec, "--end 40 --edge-correction", edges, 36, {0.8, 0.8, 2.0, 0.0105});
-  const fitting::FitAccuracy corrected =
-      fitting::CompareWithTruth(KinematicSeries::Load(edges), truth);
-  EXPECT_LT(corrected.rms_dm_over_r, with.rms_dm_over_r - 0.002);
+  const fitting::FitAccuracy uncorrected =
+      fit_to("uncorrected", "--edge-correction off", {0.8, 0.8, 2.0, 0.015});
+  EXPECT_LT(with.rms_psi_deg, uncorrected.rms_psi_deg - 0.3);
+  EXPECT_LT(with.rms_dm_over_r, uncorrected.rms_dm_over_r - 0.002);
+  fit_to("everywhere", "--edge-correction all", {0.8, 0.8, 2.0, 0.012});
 }
 
 // --errors writes the per-frame errors behind the accuracy table: one row per compared frame,

@@ -1,0 +1,62 @@
+// The temporal refinement's image terms, through the library on sample_frames/ (the synthetic
+// E. formosa recording): six wingbeats (180 frames), both passes, from the truth's first pose
+// with the true cameras, scored against the renderer's truth. These options are not on the CLI.
+
+#include <cstdio>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "calib/rig_loader.h"
+#include "core/morphology.h"
+#include "core/recording.h"
+#include "core/truth_io.h"
+#include "fitting/accuracy.h"
+#include "fitting/fit_batch.h"
+#include "tests/test_support.h"
+
+namespace wingbeat {
+namespace {
+
+namespace fs = std::filesystem;
+
+fitting::FitAccuracy FitSample(const fitting::FitBatchOptions& options, const fs::path& output) {
+  const fs::path dir = test::SourceDir() / "sample_frames";
+  Recording recording = Recording::Open(dir / "recording.json");
+  const RecordingManifest& m = recording.Manifest();
+  const KinematicSeries truth = LoadSyntheticTruth(dir / "truth" / "truth.json");
+  const Eigen::Vector3d up = -m.gravity_W.normalized();
+  FrameKinematics initial;
+  fitting::ModelParameters::FromFrame(truth.frames.front(), truth.beta_ref, up)
+      .ToFrame(DegToRad(options.beta_ref_deg), up, &initial);
+  fitting::FitBatch batch(&recording, CameraRig::Load(dir / "truth" / "cameras_true.json"),
+                          Morphology::Load(m.Resolve(m.morphology)), options);
+  const fitting::FitAccuracy a = fitting::CompareWithTruth(batch.Run(initial, output), truth);
+  std::printf("%s", a.Table().c_str());
+  return a;
+}
+
+// Where the wings lie over each other (the clap, t/T 0.4–0.5), an outline point just inside
+// the other wing lies inside their union's silhouette, not on its boundary. The passes keep
+// such points up to 3 px deep, allowing for the other wing's error; the refinement, starting
+// near the right branch and held by its prior, hides them all. Measured: ψ 1.22°, worst angle
+// error 3.8°, d_m/R 0.0097 at 0 px; ψ 1.60°, worst 8.1° (the left wing at the clap), d_m/R
+// 0.0100 at 3 px. (Fewer frames show less: 60 frames, two claps, ψ 1.16° against 1.23°.)
+TEST(FitBatchSample, RefinementHidesOutlinePointsInsideTheOtherWing) {
+  test::ScratchDir dir("fitbatch_margin");
+  fitting::FitBatchOptions o;
+  o.wingbeats = 6;  // six claps
+  o.bidirectional = true;
+  o.temporal_sweeps = 4;
+  ASSERT_EQ(o.temporal_wing_hidden_margin_px, 0);  // the default
+  const fitting::FitAccuracy hidden = FitSample(o, dir.path() / "hidden.json");
+  o.temporal_wing_hidden_margin_px = 3;
+  const fitting::FitAccuracy margin = FitSample(o, dir.path() / "margin.json");
+  EXPECT_LT(hidden.rms_psi_deg, margin.rms_psi_deg - 0.2);
+  EXPECT_LT(hidden.max_angle_error_deg, margin.max_angle_error_deg - 2);
+  EXPECT_LT(hidden.rms_psi_deg, 1.5);
+  EXPECT_LT(hidden.rms_dm_over_r, 0.0105);
+}
+
+}  // namespace
+}  // namespace wingbeat
