@@ -893,6 +893,38 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
   }
   SilhouetteOptions refine_silhouette = options_.silhouette;
   refine_silhouette.edge_correction |= options_.temporal_edge_correction;
+  // The exposure's smear of each outline point, from the neighbours' fits (OutlineSmear).
+  OutlineSmear smear_template;
+  smear_template.threshold = refine_silhouette.wing_threshold;
+  smear_template.sigma_px = EdgeCorrectionSigma(refine_silhouette);
+  smear_template.darkness_cap = refine_silhouette.edge_darkness_cap;
+  std::vector<double> exposure_frames;  // shutter × frame rate per camera
+  for (int c = 0; c < recording_->NumCameras(); ++c)
+    exposure_frames.push_back(recording_->camera(c).shutter_s * recording_->camera(c).frame_rate_hz);
+  const bool smear_on = options_.temporal_exposure_smear && refine_silhouette.edge_correction &&
+                        *std::max_element(exposure_frames.begin(), exposure_frames.end()) > 0;
+  auto ExposureSmear = [&](const std::vector<ModelParameters>& xs,
+                           const std::vector<FrameKinematics>& fs, int i,
+                           const OutlineSmear& base) {
+    OutlineSmear out = base;
+    const int n_frames = static_cast<int>(xs.size());
+    const bool before = i > 0 && fs[i - 1].valid, after = i + 1 < n_frames && fs[i + 1].valid;
+    if (!before && !after) return out;
+    const ModelParameters& a = before ? xs[i - 1] : xs[i];
+    const ModelParameters& b = after ? xs[i + 1] : xs[i];
+    const double steps = (before ? 1 : 0) + (after ? 1 : 0);  // frames between a and b
+    for (int c = 0; c < recording_->NumCameras(); ++c) {
+      const ProjectedModel pa = fitter_.Project(a, c), pb = fitter_.Project(b, c);
+      std::array<std::vector<Eigen::Vector2d>, 2> view;
+      for (int w = 0; w < 2; ++w)
+        for (size_t k = 0; k < pa.wings[w].size(); ++k) {
+          const cv::Point2f d = (pb.wings[w][k] - pa.wings[w][k]) * (exposure_frames[c] / steps);
+          view[w].emplace_back(d.x, d.y);
+        }
+      out.per_view.push_back(std::move(view));
+    }
+    return out;
+  };
   std::vector<char> changed(n, 0);
   // The guard compares with the overlap before any refinement, so it cannot creep sweep by sweep.
   std::vector<double> own_overlap(n, 0);
@@ -913,24 +945,27 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
         const int m = static_cast<int>(std::min(todo.size() - c0, static_cast<size_t>(chunk)));
         std::vector<ModelParameters> priors(m);
         std::vector<std::vector<Silhouette>> views(m);
+        std::vector<OutlineSmear> smears(m);
         for (int t = 0; t < m; ++t) {
           const int i = todo[c0 + t];
           priors[t] = TemporalPrior(x, i, rows[i]);
           if (!roll_trend.empty()) WithRoll(roll_trend[i], centroid_b, up, &priors[t]);
           views[t] = Silhouettes(frames[i].frame, &priors[t], &refine_silhouette);
+          if (smear_on) smears[t] = ExposureSmear(x, frames, i, smear_template);
         }
         std::vector<FrameFitResult> results(m);
 #pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
         for (int t = 0; t < m; ++t) {
           const int i = todo[c0 + t];
           const ModelParameters& prior = priors[t];
+          const OutlineSmear* smear = smears[t].per_view.empty() ? nullptr : &smears[t];
           const FrameFitter& fitter = *fitters.at(static_cast<int>(rows[i][3]));
           // From the frame's own fit and, where a wing is more than a few degrees from it, from
           // the neighbours' interpolation (close starts reach the same minimum); the lower
           // joint cost wins (both carry the same prior).
-          FrameFitResult best = fitter.Fit(views[t], x[i], &prior);
+          FrameFitResult best = fitter.Fit(views[t], x[i], &prior, smear);
           if (WingsApart(x[i], prior, kTemporalSecondStartDeg)) {
-            const FrameFitResult other = fitter.Fit(views[t], prior, &prior);
+            const FrameFitResult other = fitter.Fit(views[t], prior, &prior, smear);
             if (other.flag.empty() && (!best.flag.empty() || other.cost + other.body_cost <
                                                                  best.cost + best.body_cost))
               best = other;

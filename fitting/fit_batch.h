@@ -107,12 +107,16 @@ struct FitBatchOptions {
   //  - the membranes' edges corrected for blur and the darkness behind them
   //    (SilhouetteOptions::edge_correction). In the passes as well it turned wings over on the
   //    heavy sequence once given its true blur (1.3 px: ψ 72° RMS).
-  // Measured with both, and temporal_bend_over_r 0.015 instead of 0.01, six wingbeats
-  // (benchmarks/RESULTS.md): sample ψ 2.00° → 1.20°, d_m/R 0.0132 → 0.0098, worst 8.1° → 3.8°;
-  // at 896 × 488 ψ 1.91° → 1.27°; rig turned 40° ψ 2.73° → 2.24°. Losses: hover ψ 0.93° → 1.02°,
-  // heavy θ 0.95° → 1.07° and 3 frames > 10° instead of 1 (worst 13.0° instead of 11.7°).
+  //  - with the edge correction, each outline point also allows for how far its edge moved
+  //    during the exposure: the shutter time × its image velocity from the neighbours' fits
+  //    (OutlineSmear). The recording must state the shutter; 0 turns this off.
+  // Measured with all three, and temporal_bend_over_r 0.015 instead of 0.01, six wingbeats
+  // (benchmarks/RESULTS.md): sample ψ 2.00° → 1.15°, d_m/R 0.0132 → 0.0096, worst 8.1° → 3.7°;
+  // at 896 × 488 ψ 1.91° → 1.21°; rig turned 40° ψ 2.73° → 2.17°. Losses: hover ψ 0.93° → 1.02°,
+  // heavy θ 0.95° → 1.08° and 3 frames > 10° instead of 1 (worst 13.0° instead of 11.7°).
   double temporal_wing_hidden_margin_px = 0;
   bool temporal_edge_correction = true;
+  bool temporal_exposure_smear = true;
   // The merge also starts each frame from its forward fit (else the backward one) with one wing
   // mirrored from the other (MirroredWing), where that is > 5° from every other start.
   bool mirrored_starts = true;

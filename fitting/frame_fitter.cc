@@ -321,9 +321,26 @@ void FrameFitter::BodyStage(const std::vector<Silhouette>& views,
 
 }
 
+double OutlineSmearOffset(const OutlineSmear& smear, const Silhouette& view, const cv::Point2f& px,
+                          const cv::Point2f& tangent, const Eigen::Vector2d& displacement) {
+  const double len = std::hypot(tangent.x, tangent.y);
+  if (view.edge_darkness.empty() || !(len > 1e-6)) return 0;
+  // Only |displacement · n| enters, so the polygon's orientation does not matter.
+  const double along_normal =
+      std::abs(displacement.x() * tangent.y - displacement.y() * tangent.x) / len;
+  const cv::Point2f at = px - cv::Point2f(view.roi.tl());
+  const int x = std::clamp(cvRound(at.x), 0, view.edge_darkness.cols - 1);
+  const int y = std::clamp(cvRound(at.y), 0, view.edge_darkness.rows - 1);
+  const double lo = smear.threshold + 0.02;
+  const double d = std::clamp<double>(view.edge_darkness.at<float>(y, x), lo,
+                                      std::max(lo, smear.darkness_cap));
+  return SmearedCrossingOffset(smear.threshold, d, smear.sigma_px, along_normal) -
+         ThresholdCrossingOffset(smear.threshold, d, smear.sigma_px);
+}
+
 FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
-                                const ModelParameters& initial,
-                                const ModelParameters* prior) const {
+                                const ModelParameters& initial, const ModelParameters* prior,
+                                const OutlineSmear* smear) const {
   FrameFitResult result;
   result.parameters = initial;
   ModelParameters& p = result.parameters;
@@ -370,14 +387,25 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
         double* bend = &p.wing_bend[w];
         // The exposed outline samples and all interior samples: one block (wing_view_cost.h).
         std::vector<WingViewCost::Sample> samples;
-        for (size_t k = 0; k < samples_.outline.size(); ++k) {
-          const cv::Point2f px = pm.wings[w][k];
+        const auto& outline_px = pm.wings[w];
+        const size_t n_outline = outline_px.size();
+        const bool smeared = smear && c < smear->per_view.size() &&
+                             smear->per_view[c][w].size() == n_outline &&
+                             !views[c].edge_darkness.empty();
+        for (size_t k = 0; k < n_outline; ++k) {
+          const cv::Point2f px = outline_px[k];
           if (!inner.contains(px)) continue;
           bool hidden = Hidden(pm.wings[1 - w], px, options_.wing_hidden_margin_px);
           for (const auto& part : pm.body_parts)
             hidden = hidden || Hidden(part, px, options_.body_hidden_margin_px);
           if (hidden) continue;
-          samples.push_back({samples_.outline[k].x(), samples_.outline[k].y(), false});
+          const double offset =
+              smeared ? OutlineSmearOffset(*smear, views[c], px,
+                                           outline_px[(k + 1) % n_outline] -
+                                               outline_px[(k + n_outline - 1) % n_outline],
+                                           smear->per_view[c][w][k])
+                      : 0.0;
+          samples.push_back({samples_.outline[k].x(), samples_.outline[k].y(), false, offset});
         }
         for (const auto& s : samples_.interior) samples.push_back({s.x(), s.y(), true});
         auto* cost = new WingViewCost(cam, *wing_fields[c], bases[w], WingSign(side), r,

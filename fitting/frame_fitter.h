@@ -114,6 +114,25 @@ double MeanOverlap(const FrameFitResult& r);
 void SetStandardDeviations(const FrameFitResult& fit, double beta, const Eigen::Vector3d& up,
                            FrameKinematics* frame);
 
+// How far each wing outline point moves in the image during the exposure (px), per view and
+// wing (right, left), indexed like FrameFitter::samples().outline: the frame's image velocity
+// (from its neighbours' fits) times the shutter time. With the edge correction, an exposed
+// outline point's residual then allows for the thresholded edge's shift along its normal,
+// SmearedCrossingOffset(T, D, σ, |smear · n|) − ThresholdCrossingOffset(T, D, σ) (silhouette.h),
+// D the darkness behind it.
+struct OutlineSmear {
+  std::vector<std::array<std::vector<Eigen::Vector2d>, 2>> per_view;
+  double threshold = 0.2;     // the silhouettes' wing threshold T
+  double sigma_px = 1.06;     // the edge correction's σ
+  double darkness_cap = 0.5;  // its cap on D
+};
+
+// o_k of one outline point at full-image pixel `px` (the outline's tangent there `tangent`)
+// that moves by `displacement` px during the exposure, with D read from `view.edge_darkness`
+// (0 without it).
+double OutlineSmearOffset(const OutlineSmear& smear, const Silhouette& view, const cv::Point2f& px,
+                          const cv::Point2f& tangent, const Eigen::Vector2d& displacement);
+
 class FrameFitter {
  public:
   FrameFitter(const CameraRig& rig, const Morphology& morphology, FrameFitterOptions options);
@@ -121,7 +140,7 @@ class FrameFitter {
   // One silhouette per camera of the rig, in rig order. `prior` (optional): the motion
   // prediction the weak priors pull toward (usually the same as `initial`).
   FrameFitResult Fit(const std::vector<Silhouette>& views, const ModelParameters& initial,
-                     const ModelParameters* prior) const;
+                     const ModelParameters* prior, const OutlineSmear* smear = nullptr) const;
 
   // Stage 1 alone: the body pose from its ellipsoids' contours (the wings are left as given).
   FrameFitResult FitBody(const std::vector<Silhouette>& views, const ModelParameters& initial,

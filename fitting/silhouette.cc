@@ -136,6 +136,24 @@ double ThresholdCrossingOffset(double threshold, double darkness, double sigma_p
   return -sigma_px * 0.5 * (lo + hi);
 }
 
+double SmearedCrossingOffset(double threshold, double darkness, double sigma_px, double smear_px) {
+  const double l = std::abs(smear_px);
+  if (l < 1e-3 * sigma_px) return ThresholdCrossingOffset(threshold, darkness, sigma_px);
+  auto psi = [](double z) {
+    return z * 0.5 * std::erfc(-z / std::sqrt(2.0)) + std::exp(-0.5 * z * z) / std::sqrt(2 * M_PI);
+  };
+  auto coverage = [&](double u) {  // G(u): falls from 1 inside to 0 outside
+    return sigma_px / l * (psi((0.5 * l - u) / sigma_px) - psi((-0.5 * l - u) / sigma_px));
+  };
+  const double p = threshold / darkness;
+  double lo = -0.5 * l - 8 * sigma_px, hi = 0.5 * l + 8 * sigma_px;  // G(lo) ≈ 1, G(hi) ≈ 0
+  for (int k = 0; k < 60; ++k) {
+    const double m = 0.5 * (lo + hi);
+    (coverage(m) > p ? lo : hi) = m;
+  }
+  return 0.5 * (lo + hi);
+}
+
 namespace {
 
 constexpr double kDarknessSmoothingPx = 0.7;
@@ -143,17 +161,21 @@ constexpr double kDarknessSmoothingPx = 0.7;
 // SDF += x_T(D_local) near the boundary (SilhouetteOptions::edge_correction). D_local: the
 // smoothed darkness' maximum nearby, so a pixel just outside an edge sees the darkness behind
 // it; x_T tabulated over D.
-void CorrectEdgeOffsets(const cv::Mat& darkness, const SilhouetteOptions& o, cv::Mat* sdf) {
-  const double sigma = std::hypot(o.optical_blur_px, kDarknessSmoothingPx);
-  cv::Mat local = darkness;
+void CorrectEdgeOffsets(const cv::Mat& darkness, const SilhouetteOptions& o, cv::Mat* sdf,
+                        cv::Mat* edge_darkness) {
+  const double sigma = EdgeCorrectionSigma(o);
+  cv::Mat local;  // its own buffer: it is kept as the silhouette's edge_darkness
   if (o.edge_darkness_smoothing_px > 0)
     cv::GaussianBlur(darkness, local, cv::Size(0, 0), o.edge_darkness_smoothing_px);
+  else
+    local = darkness.clone();
   // 2σ: a pixel just outside the edge reaches most of the plateau. (Reaching all of it, past
   // the estimate's own smoothing, corrects a pale disk exactly but reaches across a wing into
   // the other lying over it: sample 3 frames > 10° instead of 0; as it is, D = 0.3 is over-
   // corrected by 0.2 px where it was 0.45 px short.)
   const int r = std::max(1, static_cast<int>(std::ceil(2 * sigma)));
   cv::dilate(local, local, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
+  *edge_darkness = local;
   const double t = o.wing_threshold;
   std::array<float, 256> table;
   for (int k = 0; k < 256; ++k) {
@@ -169,6 +191,14 @@ void CorrectEdgeOffsets(const cv::Mat& darkness, const SilhouetteOptions& o, cv:
       if (std::abs(out[x]) <= near) out[x] += table[std::clamp(static_cast<int>(d[x] * 255 + 0.5f), 0, 255)];
   }
 }
+
+}  // namespace
+
+double EdgeCorrectionSigma(const SilhouetteOptions& options) {
+  return std::hypot(options.optical_blur_px, kDarknessSmoothingPx);
+}
+
+namespace {
 
 // Frame / background over the roi, normalised by the frame's light level (median ratio of the
 // clearly bright pixels of the whole frame: robust to the insect, follows LED flicker).
@@ -227,7 +257,7 @@ Silhouette MakeSilhouette(const cv::Mat& frame, const BackgroundModel& backgroun
   s.dark_pixels = cv::countNonZero(s.wing_mask);
   s.body_sdf = SignedDistance(s.body_mask, options.sdf_clamp_px);
   s.wing_sdf = SignedDistance(s.wing_mask, options.sdf_clamp_px);
-  if (options.edge_correction) CorrectEdgeOffsets(smoothed, options, &s.wing_sdf);
+  if (options.edge_correction) CorrectEdgeOffsets(smoothed, options, &s.wing_sdf, &s.edge_darkness);
   if (options.sdf_smoothing_px > 0) {
     cv::GaussianBlur(s.body_sdf, s.body_sdf, cv::Size(0, 0), options.sdf_smoothing_px);
     cv::GaussianBlur(s.wing_sdf, s.wing_sdf, cv::Size(0, 0), options.sdf_smoothing_px);

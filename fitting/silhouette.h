@@ -53,6 +53,18 @@ struct SilhouetteOptions {
 // crossing of a Gaussian-blurred straight edge from the true edge (SilhouetteOptions).
 double ThresholdCrossingOffset(double threshold, double darkness, double sigma_px);
 
+// The same for an edge that also moved by `smear_px` along its normal during the exposure,
+// measured from its position at mid-exposure (the frame's time stamp). The recorded coverage is
+// the exposure's mean of the blurred edge,
+//   G(u) = (1/L) ∫_{−L/2}^{L/2} Φ((s − u)/σ) ds = (σ/L) [Ψ((L/2 − u)/σ) − Ψ((−L/2 − u)/σ)],
+//   Ψ(z) = z Φ(z) + φ(z),
+// and x_T solves D G(x_T) = T. L = 0 gives ThresholdCrossingOffset. A membrane darker than 2T
+// looks wider along its motion, a paler one (D < 2T: the hair brim) narrower.
+double SmearedCrossingOffset(double threshold, double darkness, double sigma_px, double smear_px);
+
+// The edge correction's σ: √(optical_blur_px² + σ_d²), σ_d the darkness' own smoothing.
+double EdgeCorrectionSigma(const SilhouetteOptions& options);
+
 class BackgroundModel {
  public:
   BackgroundModel() = default;
@@ -76,6 +88,9 @@ struct Silhouette {
   cv::Mat darkness;
   cv::Mat body_sdf;
   cv::Mat wing_sdf;
+  // With the edge correction: the darkness D that each pixel near a boundary sees behind the
+  // edge (what the correction used), for per-point offsets (the exposure's smear, frame_fitter.h).
+  cv::Mat edge_darkness;
   cv::Mat body_mask, wing_mask;  // CV_8U, 255 inside
   double light_gain = 1;
   int dark_pixels = 0;           // pixels in the wing mask (0: the camera sees nothing)

@@ -8,7 +8,8 @@
 // each residual:
 //
 //   r_k = h(e_k),   h(e) = e  (|e| ≤ δ),   h(e) = sign(e) √(2δ|e| − δ²)  (|e| > δ)
-//   e_k = SDF_wing,c( π_c(p(ξ_k, η_k)) )                 outline sample (exposed in view c)
+//   e_k = SDF_wing,c( π_c(p(ξ_k, η_k)) ) + o_k           outline sample (exposed in view c;
+//         o_k: where the exposure's smear moves the thresholded edge, 0 without it)
 //         (SDF_wing,c: signed distance to the wing-mask boundary of camera c, negative inside)
 //   e_k = w · max(0, SDF_wing,c( π_c(p(ξ_k, η_k)) ) + m)  interior sample (m: a small margin)
 //   p(ξ, η) = base + ξ e_r + η e_c + d(ξ) e_w             (insect_model.h)
@@ -43,6 +44,7 @@ struct WingViewCost {
   struct Sample {
     double xi = 0, eta = 0;
     bool interior = false;
+    double offset_px = 0;  // o_k (outline samples)
   };
 
   WingViewCost(const Camera& camera, const ImageField& sdf, const Eigen::Vector3d& base_W,
@@ -71,7 +73,7 @@ struct WingViewCost {
       const Vec3<T> p_cam = base_cam + T(s.xi) * axes_cam.col(1) + T(s.eta) * axes_cam.col(0) +
                             T(sign) * d * axes_cam.col(2);
       const Vec2<T> px = ProjectCameraPoint(intrinsics, p_cam);
-      T e = sdf.At(px.x(), px.y());
+      T e = sdf.At(px.x(), px.y()) + T(s.offset_px);
       if (s.interior) {
         e += T(interior_margin_px);
         e = e > T(0) ? T(interior_weight) * e : T(0);

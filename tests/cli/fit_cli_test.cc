@@ -93,9 +93,9 @@ std::string FitAndCheck(const fs::path& recording, const std::string& extra, con
 // With the temporal refinement (the default, 4 sweeps; the roll averaged over a wingbeat; its
 // membrane edges corrected for blur) and without it (--temporal 0); without the refinement's edge
 // correction (--edge-correction off) and with the correction in the passes as well (all).
-// Measured on these 40 frames: φ 0.40°, θ 0.39°, ψ 1.14°, d_m/R 0.0092, roll 0.49° by default;
+// Measured on these 40 frames: φ 0.42°, θ 0.47°, ψ 1.08°, d_m/R 0.0092, roll 0.49° by default;
 // 0.72°, 0.71°, 2.13°, 0.0160, roll 2.93° without the refinement; 0.58°, 0.44°, 1.71°, 0.0123
-// with the correction off; 0.47°, 0.44°, 1.75°, 0.0099 with it everywhere.
+// with the correction off; 0.49°, 0.51°, 1.71°, 0.0099 with it everywhere.
 TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   test::ScratchDir dir("fitcli");
   const fs::path rec = test::SourceDir() / "sample_frames" / "recording.json";

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
 #include "tests/fitting/fitting_fixture.h"
@@ -100,6 +101,67 @@ TEST(FrameFitter, FlagsABlindCameraAndRejectsWrongSizes) {
       fitting::BackgroundModel::Estimate(std::vector<cv::Mat>(3, small), so);
   sil[0] = fitting::MakeSilhouette(small, bg, so);
   EXPECT_THROW(fitter.Fit(sil, truth, &truth), Error);
+}
+
+// A 40 µs exposure smears the fast wing's edges by up to ≈ 7 px here. At the truth, the offsets
+// that allow for the smear (OutlineSmearOffset, from the neighbouring frames' motion) bring the
+// edge-corrected SDF at the exposed outline points whose edges moved > 2 px closer to zero.
+TEST(FrameFitter, SmearOffsetsExplainTheExposuresShiftOfMovingEdges) {
+  test::RenderedInsect ins("encarsia");
+  ins.imaging.shutter_s = 40e-6;
+  fitting::SilhouetteOptions so;
+  so.edge_correction = true;
+  const auto backgrounds = ins.Backgrounds(so);
+  fitting::FrameFitter fitter(ins.rig, ins.preset.morphology, fitting::FrameFitterOptions());
+  fitting::OutlineSmear smear;
+  smear.threshold = so.wing_threshold;
+  smear.sigma_px = fitting::EdgeCorrectionSigma(so);
+  smear.darkness_cap = so.edge_darkness_cap;
+  const double exposure_frames = ins.imaging.shutter_s * ins.fps;
+  double plain = 0, offset = 0, largest = 0;
+  int n = 0;
+  for (int frame : {3, 8, 14, 22, 26}) {
+    const fitting::ModelParameters p = ins.Truth(frame), a = ins.Truth(frame - 1),
+                                   b = ins.Truth(frame + 1);
+    const auto images = ins.Render(frame);
+    for (int c = 0; c < 3; ++c) {
+      const fitting::Silhouette view =
+          fitting::MakeSilhouette(images[c], backgrounds[c], so, fitter.RoiFor(p, c));
+      const fitting::ProjectedModel pm = fitter.Project(p, c), pa = fitter.Project(a, c),
+                                    pb = fitter.Project(b, c);
+      for (int w = 0; w < 2; ++w) {
+        const auto& poly = pm.wings[w];
+        const size_t m = poly.size();
+        for (size_t k = 0; k < m; ++k) {
+          const cv::Point2f px = poly[k];
+          bool hidden = cv::pointPolygonTest(pm.wings[1 - w], px, true) > 0;
+          for (const auto& part : pm.body_parts) hidden |= cv::pointPolygonTest(part, px, true) > 0;
+          if (hidden) continue;
+          const cv::Point2f tangent = poly[(k + 1) % m] - poly[(k + m - 1) % m];
+          const cv::Point2f moved = (pb.wings[w][k] - pa.wings[w][k]) * (0.5 * exposure_frames);
+          const double along_normal =
+              std::abs(moved.x * tangent.y - moved.y * tangent.x) / std::hypot(tangent.x, tangent.y);
+          if (along_normal < 2) continue;
+          largest = std::max(largest, along_normal);
+          cv::Mat v;
+          cv::getRectSubPix(view.wing_sdf, cv::Size(1, 1), px - cv::Point2f(view.roi.tl()), v);
+          const double sdf = v.at<float>(0, 0);
+          const double o = fitting::OutlineSmearOffset(smear, view, px, tangent,
+                                                       Eigen::Vector2d(moved.x, moved.y));
+          plain += sdf * sdf;
+          offset += (sdf + o) * (sdf + o);
+          ++n;
+        }
+      }
+    }
+  }
+  ASSERT_GT(n, 50);
+  plain = std::sqrt(plain / n);
+  offset = std::sqrt(offset / n);
+  std::printf("%d points, smear up to %.1f px: rms %.3f px -> %.3f px with the offsets\n", n,
+              largest, plain, offset);
+  EXPECT_GT(largest, 5.0);
+  EXPECT_LT(offset, 0.95 * plain);
 }
 
 }  // namespace

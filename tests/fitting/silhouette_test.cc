@@ -41,6 +41,30 @@ TEST(EdgeCorrection, ThresholdCrossingOffsetIsTheBlurredEdgesCrossing) {
   EXPECT_LT(fitting::ThresholdCrossingOffset(0.2, 0.3, 1.0), -0.4);  // pale: looks smaller
 }
 
+// An edge moving by L along its normal during the exposure: the recorded coverage is the mean
+// over the exposure of the blurred edge. Checked against a brute-force mean over 4000 instants,
+// the still edge (L = 0), and the sharp limit (σ → 0: a box, crossing at L (1/2 − T/D)).
+TEST(EdgeCorrection, SmearedCrossingOffsetIsTheExposuresMeanCrossing) {
+  for (double d : {0.25, 0.3, 0.4, 0.6})
+    for (double l : {0.5, 3.0, 7.0}) {
+      const double sigma = 1.0;
+      const double x = fitting::SmearedCrossingOffset(0.2, d, sigma, l);
+      double mean = 0;  // exposure mean of the blurred coverage at x
+      const int n = 4000;
+      for (int i = 0; i < n; ++i) {
+        const double s = -0.5 * l + l * (i + 0.5) / n;  // the edge's position at this instant
+        mean += 0.5 * std::erfc((x - s) / (sigma * std::sqrt(2.0))) / n;
+      }
+      EXPECT_NEAR(d * mean, 0.2, 2e-6) << d << " " << l;
+    }
+  EXPECT_NEAR(fitting::SmearedCrossingOffset(0.2, 0.3, 1.2, 0.0),
+              fitting::ThresholdCrossingOffset(0.2, 0.3, 1.2), 1e-12);
+  EXPECT_NEAR(fitting::SmearedCrossingOffset(0.2, 0.4, 1.0, 5.0), 0.0, 1e-9);  // D = 2T
+  EXPECT_NEAR(fitting::SmearedCrossingOffset(0.2, 0.3, 1e-3, 6.0), 6.0 * (0.5 - 0.2 / 0.3), 1e-3);
+  EXPECT_GT(fitting::SmearedCrossingOffset(0.2, 0.6, 1.0, 6.0),
+            fitting::SmearedCrossingOffset(0.2, 0.6, 1.0, 0.0) + 0.5);  // dark: looks wider
+}
+
 // A pale disk (a membrane of darkness D, radius 20 px) blurred by the optics (σ 0.8 px): the
 // thresholded mask's edge lies inside the disk's (D < 2T); the corrected wing SDF's zero level
 // is the true circle to 0.25 px, averaged over 72 directions, and at least twice as close.
