@@ -84,6 +84,9 @@ void FitBatchOptions::Check() const {
     throw MakeError("fit: redetect_overlap_drop must be in [0, 1) (0: off), got ", redetect_overlap_drop);
   if (!std::isfinite(temporal_wing_hidden_margin_px))
     throw MakeError("fit: temporal_wing_hidden_margin_px must be finite");
+  if (!(temporal_outline_min_span >= 0 && temporal_outline_min_span < 0.8))
+    throw MakeError("fit: temporal_outline_min_span must be in [0, 0.8), got ",
+                    temporal_outline_min_span);
   if (temporal_sweeps < 0) throw MakeError("fit: temporal_sweeps must be ≥ 0, got ", temporal_sweeps);
   if (!(temporal_wing_rotation_deg > 0 && temporal_bend_over_r > 0 &&
         temporal_body_rotation_deg > 0 && temporal_body_translation_mm > 0))
@@ -876,6 +879,7 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
     o.prior_body_rotation_deg = options_.temporal_body_rotation_deg * s;
     o.prior_body_translation_mm = options_.temporal_body_translation_mm * s;
     o.wing_hidden_margin_px = options_.temporal_wing_hidden_margin_px;
+    o.outline_min_span = options_.temporal_outline_min_span;
     f = std::make_unique<FrameFitter>(fitter_.rig(), fitter_.morphology(), o);
   }
   // The roll averaged over one wingbeat, from the fits the refinement starts from.

@@ -109,14 +109,20 @@ struct FitBatchOptions {
   //    heavy sequence once given its true blur (1.3 px: ψ 72° RMS).
   //  - with the edge correction, each outline point also allows for how far its edge moved
   //    during the exposure: the shutter time × its image velocity from the neighbours' fits
-  //    (OutlineSmear). The recording must state the shutter; 0 turns this off.
-  // Measured with all three, and temporal_bend_over_r 0.015 instead of 0.01, six wingbeats
-  // (benchmarks/RESULTS.md): sample ψ 2.00° → 1.15°, d_m/R 0.0132 → 0.0096, worst 8.1° → 3.7°;
-  // at 896 × 488 ψ 1.91° → 1.21°; rig turned 40° ψ 2.73° → 2.17°. Losses: hover ψ 0.93° → 1.02°,
-  // heavy θ 0.95° → 1.08° and 3 frames > 10° instead of 1 (worst 13.0° instead of 11.7°).
+  //    (OutlineSmear). The recording must state the shutter; 0 turns this off;
+  //  - the stalk's outline (ξ < `temporal_outline_min_span` R) is left out. It runs along the
+  //    dark leading-edge vein and into the body's shadow: at the truth the mask lies ≈ 1 px
+  //    beyond it on the sample and 1.1–1.6 px on the heavy sequence (the tip and most of the
+  //    trailing edge: within ±0.4 px), and that pulled d_m. Left out in
+  //    the passes as well, the rig turned 40° lost its wings (ψ 20° RMS, 84 frames).
+  // Measured with all four, and temporal_bend_over_r 0.015 instead of 0.01 (benchmarks/RESULTS.md,
+  // session 8): sample ψ 2.00° → 1.12°, d_m/R 0.0132 → 0.0082; at 896 × 488 ψ 1.91° → 1.19°; rig
+  // turned 40° ψ 2.73° → 2.13°; heavy, 84 frames, d_m/R 0.0219 → 0.0178. Losses: hover ψ
+  // (+0.1°) and heavy's frames > 10° (see RESULTS).
   double temporal_wing_hidden_margin_px = 0;
   bool temporal_edge_correction = true;
   bool temporal_exposure_smear = true;
+  double temporal_outline_min_span = 0.25;
   // The merge also starts each frame from its forward fit (else the backward one) with one wing
   // mirrored from the other (MirroredWing), where that is > 5° from every other start.
   bool mirrored_starts = true;

@@ -58,6 +58,8 @@ void FrameFitterOptions::Check() const {
   if (!std::isfinite(hidden_margin_px) || !std::isfinite(body_hidden_margin_px) ||
       !std::isfinite(wing_hidden_margin_px))
     throw MakeError("fit options: the hidden margins must be finite");
+  if (!(outline_min_span >= 0 && outline_min_span < 0.8))
+    throw MakeError("fit options: outline_min_span in [0, 0.8)");
 }
 
 cv::Rect ProjectedModel::BoundingBox() const {
@@ -395,6 +397,7 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
         for (size_t k = 0; k < n_outline; ++k) {
           const cv::Point2f px = outline_px[k];
           if (!inner.contains(px)) continue;
+          if (samples_.outline[k].x() < options_.outline_min_span * r) continue;
           bool hidden = Hidden(pm.wings[1 - w], px, options_.wing_hidden_margin_px);
           for (const auto& part : pm.body_parts)
             hidden = hidden || Hidden(part, px, options_.body_hidden_margin_px);

@@ -48,6 +48,8 @@ struct FrameFitterOptions {
   // refinement, whose prior holds the wings there, uses 0 (FitBatchOptions).
   double hidden_margin_px = 3;
   double wing_hidden_margin_px = 3;
+  // Outline points nearer the base than this fraction of R are left out (the stalk).
+  double outline_min_span = 0;
   // The same for a wing's outline point inside a body part. The body is opaque and its outline
   // sharp, so a point even just inside it is not on the membrane's boundary: at 3 px such points
   // pulled d_m toward 0 at the rear reversal, and wings slid behind the body on a turned rig

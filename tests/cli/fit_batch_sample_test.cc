@@ -39,9 +39,9 @@ fitting::FitAccuracy FitSample(const fitting::FitBatchOptions& options, const fs
 // Where the wings lie over each other (the clap, t/T 0.4–0.5), an outline point just inside
 // the other wing lies inside their union's silhouette, not on its boundary. The passes keep
 // such points up to 3 px deep, allowing for the other wing's error; the refinement, starting
-// near the right branch and held by its prior, hides them all. Measured: ψ 1.16°, worst angle
-// error 3.8°, d_m/R 0.0094 at 0 px; ψ 1.56°, worst 8.1° (the left wing at the clap), d_m/R
-// 0.0097 at 3 px. (Fewer frames show less: 60 frames, two claps, ψ 1.16° against 1.23°
+// near the right branch and held by its prior, hides them all. Measured: ψ 1.13°, worst angle
+// error 3.6°, d_m/R 0.0081 at 0 px; ψ 1.52°, worst 8.1° (the left wing at the clap), d_m/R
+// 0.0084 at 3 px. (Fewer frames show less: 60 frames, two claps, ψ 1.16° against 1.23°
 // before the exposure smear was added.)
 TEST(FitBatchSample, RefinementHidesOutlinePointsInsideTheOtherWing) {
   test::ScratchDir dir("fitbatch_margin");

@@ -4,8 +4,7 @@
 // far-off guess recovered; resume continues an interrupted run; bad input is refused.
 //
 // Tolerances are today's measured accuracy at 416 × 320 px with a margin; on the sample they
-// are at issue 4's targets (φ, θ ≤ 1°, ψ ≤ 2°, d_m/R ≤ 0.01 RMS) or tighter, except d_m/R
-// (0.011 against 0.0092 measured on 40 frames; 0.0098 over six wingbeats).
+// are at issue 4's targets (φ, θ ≤ 1°, ψ ≤ 2°, d_m/R ≤ 0.01 RMS) or tighter.
 
 #include <cmath>
 #include <filesystem>
@@ -93,15 +92,15 @@ std::string FitAndCheck(const fs::path& recording, const std::string& extra, con
 // With the temporal refinement (the default, 4 sweeps; the roll averaged over a wingbeat; its
 // membrane edges corrected for blur) and without it (--temporal 0); without the refinement's edge
 // correction (--edge-correction off) and with the correction in the passes as well (all).
-// Measured on these 40 frames: φ 0.42°, θ 0.47°, ψ 1.08°, d_m/R 0.0092, roll 0.49° by default;
-// 0.72°, 0.71°, 2.13°, 0.0160, roll 2.93° without the refinement; 0.58°, 0.44°, 1.71°, 0.0123
-// with the correction off; 0.49°, 0.51°, 1.71°, 0.0099 with it everywhere.
+// Measured on these 40 frames: φ 0.36°, θ 0.35°, ψ 1.06°, d_m/R 0.0073, roll 0.49° by default;
+// 0.72°, 0.71°, 2.13°, 0.0160, roll 2.93° without the refinement; 0.56°, 0.43°, 1.65°, 0.0107
+// with the correction off; 0.44°, 0.40°, 1.71°, 0.0083 with it everywhere.
 TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   test::ScratchDir dir("fitcli");
   const fs::path rec = test::SourceDir() / "sample_frames" / "recording.json";
   const fs::path out = dir.path() / "fits.json";
   const std::string refined =
-      FitAndCheck(rec, "--end 40", out, 36, {0.6, 0.6, 1.5, 0.011, 5.0, 1.0, 1.0});
+      FitAndCheck(rec, "--end 40", out, 36, {0.6, 0.6, 1.5, 0.010, 5.0, 1.0, 1.0});
   EXPECT_NE(refined.find("temporal refinement"), std::string::npos) << refined;
   EXPECT_EQ(KinematicSeries::Load(out).frames.size(), 40u);
   const KinematicSeries truth =
