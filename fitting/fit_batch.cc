@@ -898,24 +898,18 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
   SilhouetteOptions refine_silhouette = options_.silhouette;
   refine_silhouette.edge_correction |= options_.temporal_edge_correction;
   // The exposure's smear of each outline point, from the neighbours' fits (OutlineSmear).
-  OutlineSmear smear_template;
-  smear_template.threshold = refine_silhouette.wing_threshold;
-  smear_template.sigma_px = EdgeCorrectionSigma(refine_silhouette);
-  smear_template.darkness_cap = refine_silhouette.edge_darkness_cap;
   std::vector<double> exposure_frames;  // shutter × frame rate per camera
   for (int c = 0; c < recording_->NumCameras(); ++c)
     exposure_frames.push_back(recording_->camera(c).shutter_s * recording_->camera(c).frame_rate_hz);
   const bool smear_on = options_.temporal_exposure_smear && refine_silhouette.edge_correction &&
                         *std::max_element(exposure_frames.begin(), exposure_frames.end()) > 0;
-  auto ExposureSmear = [&](const std::vector<ModelParameters>& xs,
-                           const std::vector<FrameKinematics>& fs, int i,
-                           const OutlineSmear& base) {
-    OutlineSmear out = base;
-    const int n_frames = static_cast<int>(xs.size());
-    const bool before = i > 0 && fs[i - 1].valid, after = i + 1 < n_frames && fs[i + 1].valid;
+  auto exposure_smear = [&](int i) {
+    OutlineSmear out;
+    out.silhouette = refine_silhouette;
+    const bool before = i > 0 && frames[i - 1].valid, after = i + 1 < n && frames[i + 1].valid;
     if (!before && !after) return out;
-    const ModelParameters& a = before ? xs[i - 1] : xs[i];
-    const ModelParameters& b = after ? xs[i + 1] : xs[i];
+    const ModelParameters& a = before ? x[i - 1] : x[i];
+    const ModelParameters& b = after ? x[i + 1] : x[i];
     const double steps = (before ? 1 : 0) + (after ? 1 : 0);  // frames between a and b
     for (int c = 0; c < recording_->NumCameras(); ++c) {
       const ProjectedModel pa = fitter_.Project(a, c), pb = fitter_.Project(b, c);
@@ -955,7 +949,7 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
           priors[t] = TemporalPrior(x, i, rows[i]);
           if (!roll_trend.empty()) WithRoll(roll_trend[i], centroid_b, up, &priors[t]);
           views[t] = Silhouettes(frames[i].frame, &priors[t], &refine_silhouette);
-          if (smear_on) smears[t] = ExposureSmear(x, frames, i, smear_template);
+          if (smear_on) smears[t] = exposure_smear(i);
         }
         std::vector<FrameFitResult> results(m);
 #pragma omp parallel for num_threads(options_.threads) schedule(dynamic)

@@ -333,11 +333,11 @@ double OutlineSmearOffset(const OutlineSmear& smear, const Silhouette& view, con
   const cv::Point2f at = px - cv::Point2f(view.roi.tl());
   const int x = std::clamp(cvRound(at.x), 0, view.edge_darkness.cols - 1);
   const int y = std::clamp(cvRound(at.y), 0, view.edge_darkness.rows - 1);
-  const double lo = smear.threshold + 0.02;
-  const double d = std::clamp<double>(view.edge_darkness.at<float>(y, x), lo,
-                                      std::max(lo, smear.darkness_cap));
-  return SmearedCrossingOffset(smear.threshold, d, smear.sigma_px, along_normal) -
-         ThresholdCrossingOffset(smear.threshold, d, smear.sigma_px);
+  const SilhouetteOptions& so = smear.silhouette;
+  const double d = EdgeCorrectionDarkness(view.edge_darkness.at<float>(y, x), so);
+  const double sigma = EdgeCorrectionSigma(so);
+  return SmearedCrossingOffset(so.wing_threshold, d, sigma, along_normal) -
+         ThresholdCrossingOffset(so.wing_threshold, d, sigma);
 }
 
 FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,

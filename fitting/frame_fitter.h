@@ -124,9 +124,7 @@ void SetStandardDeviations(const FrameFitResult& fit, double beta, const Eigen::
 // D the darkness behind it.
 struct OutlineSmear {
   std::vector<std::array<std::vector<Eigen::Vector2d>, 2>> per_view;
-  double threshold = 0.2;     // the silhouettes' wing threshold T
-  double sigma_px = 1.06;     // the edge correction's σ
-  double darkness_cap = 0.5;  // its cap on D
+  SilhouetteOptions silhouette;  // those the views were made with (T, σ, the cap on D)
 };
 
 // o_k of one outline point at full-image pixel `px` (the outline's tangent there `tangent`)

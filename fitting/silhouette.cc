@@ -176,12 +176,10 @@ void CorrectEdgeOffsets(const cv::Mat& darkness, const SilhouetteOptions& o, cv:
   const int r = std::max(1, static_cast<int>(std::ceil(2 * sigma)));
   cv::dilate(local, local, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
   *edge_darkness = local;
-  const double t = o.wing_threshold;
   std::array<float, 256> table;
-  for (int k = 0; k < 256; ++k) {
-    const double d = std::clamp(k / 255.0, t + 0.02, std::max(t + 0.02, o.edge_darkness_cap));
-    table[k] = static_cast<float>(ThresholdCrossingOffset(t, d, sigma));
-  }
+  for (int k = 0; k < 256; ++k)
+    table[k] = static_cast<float>(
+        ThresholdCrossingOffset(o.wing_threshold, EdgeCorrectionDarkness(k / 255.0, o), sigma));
   // Far from the boundary the SDF only steers a start toward it: left as it is.
   const float near = static_cast<float>(4 * sigma + 2);
   for (int y = 0; y < sdf->rows; ++y) {
@@ -196,6 +194,11 @@ void CorrectEdgeOffsets(const cv::Mat& darkness, const SilhouetteOptions& o, cv:
 
 double EdgeCorrectionSigma(const SilhouetteOptions& options) {
   return std::hypot(options.optical_blur_px, kDarknessSmoothingPx);
+}
+
+double EdgeCorrectionDarkness(double darkness, const SilhouetteOptions& options) {
+  const double lo = options.wing_threshold + 0.02;
+  return std::clamp(darkness, lo, std::max(lo, options.edge_darkness_cap));
 }
 
 namespace {

@@ -65,6 +65,10 @@ double SmearedCrossingOffset(double threshold, double darkness, double sigma_px,
 // The edge correction's σ: √(optical_blur_px² + σ_d²), σ_d the darkness' own smoothing.
 double EdgeCorrectionSigma(const SilhouetteOptions& options);
 
+// The darkness D behind an edge as the correction uses it: at least T + 0.02 (x_T is finite)
+// and at most edge_darkness_cap.
+double EdgeCorrectionDarkness(double darkness, const SilhouetteOptions& options);
+
 class BackgroundModel {
  public:
   BackgroundModel() = default;

@@ -114,9 +114,7 @@ TEST(FrameFitter, SmearOffsetsExplainTheExposuresShiftOfMovingEdges) {
   const auto backgrounds = ins.Backgrounds(so);
   fitting::FrameFitter fitter(ins.rig, ins.preset.morphology, fitting::FrameFitterOptions());
   fitting::OutlineSmear smear;
-  smear.threshold = so.wing_threshold;
-  smear.sigma_px = fitting::EdgeCorrectionSigma(so);
-  smear.darkness_cap = so.edge_darkness_cap;
+  smear.silhouette = so;
   const double exposure_frames = ins.imaging.shutter_s * ins.fps;
   double plain = 0, offset = 0, largest = 0;
   int n = 0;
