@@ -254,6 +254,7 @@ struct AeroOptions {
   int samples_per_cycle = 0;  // 0: the preset's (QS: 200/400/800)
   std::string coefficients = "auto";  // QS: "auto", "dickinson", "low-re", or a JSON file
   bool include_body = true;
+  std::string plate_model = "sharp";  // NS: how the wings are immersed, "sharp" or "slab"
 };
 
 class AeroBackend {

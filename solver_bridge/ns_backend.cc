@@ -57,6 +57,7 @@ NsOptions NsPresetOptions(const AeroOptions& o) {
   if (o.cycles > 0) n.cycles = o.cycles;
   if (o.samples_per_cycle > 0) n.samples_per_cycle = o.samples_per_cycle;
   n.include_body = o.include_body;
+  n.plate_model = o.plate_model;
   return n;
 }
 
@@ -234,6 +235,7 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
   so.adaptive_dt = true;
   so.cfl_target = o.cfl;
   so.divergence_limit = std::max(50.0, 20 * umax);
+  so.plate_model = ns::ParsePlateModel(o.plate_model);
   ns::Solver solver(grid, so);
   for (int w = 0; w < 2; ++w)
     solver.AddPlate(WingName(w), [fill, w](double tstar, ns::PlateMesh& m) { fill(w, tstar, m); });

@@ -37,6 +37,7 @@ struct NsOptions {
   // wings' downward jet must recirculate).
   bool outflow_below = true;
   int span_cells = 0, chord_cells = 0;  // wing mesh; 0: ~ 2 triangles per h
+  std::string plate_model = "sharp";    // ns::ParsePlateModel: sharp or slab (plate.h)
 };
 
 // The preset's grid: quick h = c̄/3, ratio 1.3, 3 cycles (a smoke run: under-resolved, see the

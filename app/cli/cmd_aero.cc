@@ -38,6 +38,7 @@ struct AeroOpts {
   int cycles = 0;
   double rho = 1.184;
   double nu = 0;
+  std::string plate_model = "sharp";
   bool no_plots = false, no_body = false, force = false, quiet = false;
   // ns: each counterfactual is a full NS run, so they run only when asked for explicitly.
   bool hovering_given = false, steady_given = false;
@@ -113,6 +114,7 @@ void Run(const AeroOpts& o) {
   aopt.cycles = o.cycles;
   aopt.coefficients = o.coefficients;
   aopt.include_body = !o.no_body;
+  aopt.plate_model = o.plate_model;
 
   std::printf("case         %s: n = %.1f Hz, Phi = %.1f deg, beta = %.1f deg, J = %.3f\n",
               o.input.c_str(), c.frequency_hz, RadToDeg(c.amplitude_rad), RadToDeg(c.beta_rad),
@@ -270,6 +272,10 @@ void AddAeroCommand(CLI::App& app) {
   cmd->add_option("--coefficients", o->coefficients,
                   "QS force coefficients: auto, dickinson, low-re or a JSON file "
                   "{\"CL\":[l0,l1,l2,l3_deg],\"CD\":[d0,d1,d2,d3_deg]}")
+      ->capture_default_str();
+  cmd->add_option("--plate", o->plate_model,
+                  "ns: wings as zero-thickness surfaces (sharp) or 1.05 h slabs (slab)")
+      ->check(CLI::IsMember({"sharp", "slab"}))
       ->capture_default_str();
   cmd->add_option("--cycles", o->cycles, "wingbeats run (0: the preset's); the last is analysed");
   auto* nh = cmd->add_option("--normal-hovering", o->normal_hovering,

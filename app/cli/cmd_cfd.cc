@@ -262,7 +262,7 @@ void AddCfdCommand(CLI::App& app) {
     double re = 20, alpha = 90, span = 2, grid = 8, far = 4, ratio = 1.2, t_end = 2, t_mean = 1,
            cfl = 0.5, thickness = 0, refine = 1.5;
     bool revolving = false;
-    std::string csv;
+    std::string csv, plate_model = "sharp";
   };
   auto po = std::make_shared<PlateOpts>();
   auto plate_options = [po](CLI::App* c, bool study) {
@@ -276,9 +276,12 @@ void AddCfdCommand(CLI::App& app) {
     c->add_option("--ratio", po->ratio, "maximum cell stretching ratio");
     c->add_option("--t-end", po->t_end, "dimensionless end time");
     c->add_option("--t-mean", po->t_mean, "mean forces from this time to t-end");
-    c->add_option("--cfl", po->cfl, "dt = cfl h (refined with h)");
+    c->add_option("--cfl", po->cfl, "CFL the adaptive time step keeps (dt ~ h)");
     c->add_option("--thickness", po->thickness, "plate thickness in chords");
     c->add_flag("--revolving", po->revolving, "revolve about z (root 0.25 c from the axis)");
+    c->add_option("--plate", po->plate_model,
+                  "plate model: sharp (zero thickness) or slab (1.05 h thick)")
+        ->capture_default_str();
     if (study) c->add_option("--refine", po->refine, "grid refinement ratio between runs");
     else c->add_option("--csv", po->csv, "write the force history (CSV)");
   };
@@ -295,6 +298,7 @@ void AddCfdCommand(CLI::App& app) {
     c.cfl = po->cfl;
     c.thickness = po->thickness;
     c.revolving = po->revolving;
+    c.plate_model = ns::ParsePlateModel(po->plate_model);
     if (!(po->grid >= 2)) throw Error("cfd plate: --grid must be at least 2");
     c.h = 1.0 / po->grid;
     return c;

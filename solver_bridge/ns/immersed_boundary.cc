@@ -2,7 +2,10 @@
 #include "solver_bridge/ns/immersed_boundary.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+
+#include "solver_bridge/ns/plate.h"
 
 namespace wingbeat::ns {
 
@@ -98,6 +101,7 @@ void ImmersedBoundary::Classify(const Grid& grid,
         hbox = std::max(hbox, ax.dx(i));
     }
     body.SetGridScale(hbox);
+    if (body.IsPlate() && static_cast<const PlateBody&>(body).Sharp()) continue;  // below
     body.Bounds(&blo, &bhi);
     // Owned index range overlapping the body's bounding box plus two cells.
     std::array<PetscInt, 3> a{}, e{};
@@ -191,6 +195,7 @@ void ImmersedBoundary::Classify(const Grid& grid,
           }
     }
   }
+  AddSharpPlateRows(grid, bodies);
   // Several bodies: one row per point. An inside mark wins over forcing marks, and a closed
   // body's inside mark over a plate's (a wing root reaching into the thorax moves with the
   // thorax: no fluid there, and the union's imposed velocity stays closer to divergence-free).
@@ -251,6 +256,165 @@ void ImmersedBoundary::Classify(const Grid& grid,
       v.resize(out);
     }
   }
+}
+
+void ImmersedBoundary::AddSharpPlateRows(const Grid& grid,
+                                         const std::vector<std::shared_ptr<Body>>& bodies) {
+  std::vector<int> sharp;
+  for (size_t b = 0; b < bodies.size(); ++b)
+    if (bodies[b]->IsPlate() && static_cast<const PlateBody&>(*bodies[b]).Sharp())
+      sharp.push_back(int(b));
+  if (sharp.empty()) return;
+  const auto lo = grid.lo(), m = grid.m();
+  // Owned index box of each sharp plate (its bounds plus two cells).
+  std::vector<std::array<PetscInt, 6>> box(sharp.size());
+  for (size_t p = 0; p < sharp.size(); ++p) {
+    Eigen::Vector3d blo, bhi;
+    bodies[size_t(sharp[p])]->Bounds(&blo, &bhi);
+    for (int d = 0; d < 3; ++d) {
+      const Axis& ax = grid.axis(d);
+      box[p][d] = std::max<PetscInt>(lo[d], ax.CellOf(blo[d]) - 2);
+      box[p][3 + d] = std::min<PetscInt>(lo[d] + m[d], ax.CellOf(bhi[d]) + 3);
+    }
+  }
+  auto in_box = [&box](size_t p, PetscInt i, PetscInt j, PetscInt k) {
+    const auto& B = box[p];
+    return i >= B[0] && i < B[3] && j >= B[1] && j < B[4] && k >= B[2] && k < B[5];
+  };
+  struct Hit {
+    PlateCrossing x;
+    int plate = -1;  // index into `sharp`
+  };
+  for (int c = 0; c < 3; ++c)
+    for (size_t p = 0; p < sharp.size(); ++p) {
+      const auto& B = box[p];
+      for (PetscInt k = B[2]; k < B[5]; ++k)
+        for (PetscInt j = B[1]; j < B[4]; ++j)
+          for (PetscInt i = B[0]; i < B[3]; ++i) {
+            const PetscInt idx[3] = {i, j, k};
+            if (grid.IsBoundaryFace(c, idx[c])) continue;
+            bool seen = false;  // a point in several plates' boxes is built once, by the first
+            for (size_t r = 0; r < p && !seen; ++r) seen = in_box(r, i, j, k);
+            if (seen) continue;
+            const Eigen::Vector3d x = grid.Position(c, i, j, k);
+            Eigen::Vector3d nbx[6];
+            for (int d = 0; d < 3; ++d)
+              for (int s = 0; s < 2; ++s) {
+                PetscInt id[3] = {i, j, k};
+                id[d] += s ? 1 : -1;
+                nbx[2 * d + s] = grid.Position(c, int(id[0]), int(id[1]), int(id[2]));
+              }
+            // The nearest crossing of each segment over all sharp plates near the point.
+            Hit hit[6];
+            bool any = false;
+            for (size_t r = 0; r < sharp.size(); ++r) {
+              if (!in_box(r, i, j, k)) continue;
+              PlateCrossing pc[6];
+              if (!static_cast<const PlateBody&>(*bodies[size_t(sharp[r])]).Crossings(x, nbx, pc))
+                continue;
+              for (int g = 0; g < 6; ++g)
+                if (pc[g].t < hit[g].x.t) hit[g] = Hit{pc[g], int(r)};
+              any = true;
+            }
+            if (!any) continue;
+            // Per line d: one crossing -> interpolate from the far neighbour; crossings on both
+            // sides -> the linear interpolation between them. Each line's weight |n_d| goes to
+            // the plate(s) it crosses (for the per-plate split of the forcing).
+            struct Share {
+              int plate = -1;
+              double w = 0, wu = 0;  // sum of line weights, and of weight x u_b
+            };
+            Share share[6];
+            int n_share = 0;
+            auto add_share = [&](int plate, double w, double u) {
+              int s = 0;
+              while (s < n_share && share[s].plate != plate) ++s;
+              if (s == n_share) share[n_share++].plate = plate;
+              share[s].w += w;
+              share[s].wu += w * u;
+            };
+            double wsum = 0, value = 0, nearest = 1e300;
+            int n = 0;
+            IbPoint q;
+            q.i = i, q.j = j, q.k = k;
+            auto ub_of = [&](const Hit& h) {
+              return static_cast<const PlateBody&>(*bodies[size_t(sharp[size_t(h.plate)])])
+                  .VelocityOn(h.x.tri, h.x.bary)[c];
+            };
+            // A cut face: the plate passes between the point and one of the two pressure
+            // nodes it separates (t < 1/2 along its own axis c; the cell centre is the
+            // midpoint of the face-to-face segment). Its flux is a flux through the plate, so
+            // u = u_b there (an interpolation from one side would pass the fluid's relative
+            // velocity alpha (u_o - u_b) through the plate), and the Poisson operator does
+            // not couple its two cells (poisson.h), so the projection leaves it alone.
+            const bool cut0 = hit[2 * c].plate >= 0 && hit[2 * c].x.t < 0.5;
+            const bool cut1 = hit[2 * c + 1].plate >= 0 && hit[2 * c + 1].x.t < 0.5;
+            for (int d = 0; d < 3; ++d) {
+              if ((cut0 || cut1) && d != c) continue;
+              const Hit &h0 = hit[2 * d], &h1 = hit[2 * d + 1];
+              const bool c0 = h0.plate >= 0, c1 = h1.plate >= 0;
+              if (!c0 && !c1) continue;
+              const Hit& hn = (c0 && (!c1 || h0.x.t * (nbx[2 * d] - x).norm() <=
+                                                 h1.x.t * (nbx[2 * d + 1] - x).norm()))
+                                  ? h0 : h1;
+              const double w = std::max(std::abs(hn.x.normal[d]), 1e-3);
+              wsum += w;
+              if ((c0 && c1) || (d == c && (cut0 || cut1))) {
+                if (!(c0 && c1)) {  // one cut: the crossing's velocity
+                  const Hit& h = c0 ? h0 : h1;
+                  const double ub = ub_of(h);
+                  value += w * ub;
+                  add_share(h.plate, w, ub);
+                  nearest = std::min(nearest, h.x.t * (nbx[2 * d + (c0 ? 0 : 1)] - x).norm());
+                  continue;
+                }
+                const double a0 = h0.x.t * (nbx[2 * d] - x).norm();
+                const double a1 = h1.x.t * (nbx[2 * d + 1] - x).norm();
+                const double f0 = a0 + a1 > 0 ? a1 / (a0 + a1) : 0.5;  // weight of crossing 0
+                const double u0 = ub_of(h0), u1 = ub_of(h1);
+                value += w * (f0 * u0 + (1 - f0) * u1);
+                add_share(h0.plate, w * f0, u0);
+                add_share(h1.plate, w * (1 - f0), u1);
+                nearest = std::min({nearest, a0, a1});
+                continue;
+              }
+              const int si = c0 ? 0 : 1, so = 1 - si;  // crossed / far neighbour
+              const Hit& h = c0 ? h0 : h1;
+              const double a = h.x.t * (nbx[2 * d + si] - x).norm();
+              const double h_o = (nbx[2 * d + so] - x).norm();
+              const double alpha = a / (a + h_o);
+              const double ub = ub_of(h);
+              q.coef[n] = w * alpha;
+              q.dir[n] = static_cast<signed char>(2 * d + so);
+              ++n;
+              value += w * (1 - alpha) * ub;
+              add_share(h.plate, w, ub);
+              nearest = std::min(nearest, a);
+            }
+            q.n = n;
+            for (int t = 0; t < n; ++t) q.coef[t] /= wsum;
+            q.value = value / wsum;
+            q.phi = nearest;
+            q.cut = cut0 || cut1;
+            // Owner: the plate with the largest share; a second plate gets its share as w2
+            // (a third, three plates within a cell, is folded into the owner's).
+            int first = 0, second = -1;
+            double total = 0;
+            for (int t = 0; t < n_share; ++t) {
+              total += share[t].w;
+              if (share[t].w > share[first].w) second = first, first = t;
+              else if (t != first && (second < 0 || share[t].w > share[second].w)) second = t;
+            }
+            q.body = sharp[size_t(share[first].plate)];
+            q.ub = share[first].wu / share[first].w;
+            if (second >= 0 && share[second].w > 0) {
+              q.body2 = sharp[size_t(share[second].plate)];
+              q.w2 = share[second].w / total;
+              q.ub2 = share[second].wu / share[second].w;
+            }
+            points_[c].push_back(q);
+          }
+    }
 }
 
 }  // namespace wingbeat::ns

@@ -9,6 +9,8 @@
 //   alpha_d = a / (a + h_o); the lines are averaged with weights |n_d|.
 // That is second order in h, keeps the 7-point stencil and needs no Lagrangian markers. The
 // surface markers of a body are used only to integrate surface stresses (forces.h).
+// Zero-thickness ("sharp") plates use the same row with the crossing of a grid segment with
+// the plate's mesh in place of the level set's zero (plate.h).
 
 #include <memory>
 #include <string>
@@ -84,8 +86,8 @@ class Body {
   virtual Eigen::Vector3d Momentum() const { return shape_->Volume() * state_.velocity; }
   // Called before each classification with the largest cell width around the body.
   virtual void SetGridScale(double) {}
-  // Thin plate (PlateBody): solid only by its clamped immersed thickness, so where it reaches
-  // into a closed body the closed body's velocity is imposed (ImmersedBoundary::Classify).
+  // Thin plate (PlateBody): where it reaches into a closed body the closed body's velocity is
+  // imposed (ImmersedBoundary::Classify).
   virtual bool IsPlate() const { return false; }
 
  protected:
@@ -117,6 +119,10 @@ struct IbPoint {
   int body2 = -1;
   double w2 = 0;
   double ub2 = 0;
+  // A face whose two pressure nodes a zero-thickness plate separates (plate.h): its flux is
+  // the plate's, so the projection leaves it alone and the Poisson operator does not couple
+  // its two cells (PoissonSolver::SetCutFaces).
+  bool cut = false;
 };
 
 class ImmersedBoundary {
@@ -127,6 +133,9 @@ class ImmersedBoundary {
   long Count() const { return long(points_[0].size() + points_[1].size() + points_[2].size()); }
 
  private:
+  // Forcing rows next to zero-thickness plates (PlateModel::kSharp), all such plates at once.
+  void AddSharpPlateRows(const Grid& grid, const std::vector<std::shared_ptr<Body>>& bodies);
+
   std::vector<IbPoint> points_[3];
 };
 

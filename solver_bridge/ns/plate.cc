@@ -1,4 +1,4 @@
-// Thin plates as immersed bodies: level set = distance to the triangle mesh - T_eff/2.
+// Thin plates: zero-thickness crossings (sharp) or the level set d - T_eff/2 (slab).
 #include "solver_bridge/ns/plate.h"
 
 #include <algorithm>
@@ -9,6 +9,16 @@
 #include "core/error.h"
 
 namespace wingbeat::ns {
+
+PlateModel ParsePlateModel(const std::string& name) {
+  if (name == "sharp") return PlateModel::kSharp;
+  if (name == "slab") return PlateModel::kSlab;
+  throw MakeError("cfd: unknown plate model '", name, "' (expected sharp or slab)");
+}
+
+const char* PlateModelName(PlateModel model) {
+  return model == PlateModel::kSharp ? "sharp" : "slab";
+}
 
 PlateMesh RectangularPlate(double chord, double span, int nc, int ns, double thickness) {
   if (!(chord > 0) || !(span > 0) || nc < 1 || ns < 1)
@@ -217,6 +227,77 @@ double PlateBody::Phi(const Eigen::Vector3d& x) const {
   return Distance(x, &tri, &w) - 0.5 * t_eff_;
 }
 
+bool PlateBody::Crossings(const Eigen::Vector3d& x, const Eigen::Vector3d nb[6],
+                          PlateCrossing out[6]) const {
+  if (bins_dirty_) const_cast<PlateBody*>(this)->BuildBins();
+  double reach = 0;
+  for (int s = 0; s < 6; ++s) {
+    out[s] = PlateCrossing();
+    reach = std::max(reach, (nb[s] - x).cwiseAbs().maxCoeff());
+  }
+  int a[3], b[3];
+  for (int d = 0; d < 3; ++d) {
+    a[d] = int(std::floor((x[d] - reach - bin_lo_[d]) / bin_w_));
+    b[d] = int(std::floor((x[d] + reach - bin_lo_[d]) / bin_w_));
+    if (b[d] < 0 || a[d] >= bin_n_[d]) return false;
+    a[d] = std::max(a[d], 0);
+    b[d] = std::min(b[d], bin_n_[d] - 1);
+  }
+  bool any = false;
+  for (int k = a[2]; k <= b[2]; ++k)
+    for (int j = a[1]; j <= b[1]; ++j)
+      for (int i = a[0]; i <= b[0]; ++i) {
+        const size_t q = (size_t(k) * bin_n_[1] + size_t(j)) * bin_n_[0] + size_t(i);
+        for (int s = bin_start_[q]; s < bin_start_[q + 1]; ++s) {
+          const int t = bin_tris_[size_t(s)];
+          const auto& T = mesh_.triangles[size_t(t)];
+          const Eigen::Vector3d &A = mesh_.vertices[size_t(T[0])],
+                                &B = mesh_.vertices[size_t(T[1])],
+                                &C = mesh_.vertices[size_t(T[2])];
+          const Eigen::Vector3d e1 = B - A, e2 = C - A, cr = e1.cross(e2);
+          const double cn = cr.norm();
+          if (!(cn > 0)) continue;
+          const Eigen::Vector3d n = cr / cn;
+          // No segment reaches a triangle whose plane is farther than the longest segment.
+          const double dist = n.dot(x - A);
+          if (std::abs(dist) > reach) continue;
+          for (int g = 0; g < 6; ++g) {
+            // Moller-Trumbore: x + t (nb - x) = A + u e1 + v e2.
+            const Eigen::Vector3d dir = nb[g] - x;
+            const Eigen::Vector3d pv = dir.cross(e2);
+            const double det = e1.dot(pv);
+            if (std::abs(det) <= 1e-12 * cn * dir.norm()) continue;  // segment in the plane
+            const double inv = 1.0 / det;
+            const Eigen::Vector3d sv = x - A;
+            const double u = sv.dot(pv) * inv;
+            constexpr double kEps = 1e-9;  // a segment through a shared edge hits one side
+            if (u < -kEps || u > 1 + kEps) continue;
+            const Eigen::Vector3d qv = sv.cross(e1);
+            const double v = dir.dot(qv) * inv;
+            if (v < -kEps || u + v > 1 + kEps) continue;
+            double tt = e2.dot(qv) * inv;
+            if (tt < -1e-12 || tt >= 1) continue;
+            tt = std::max(tt, 0.0);
+            if (tt < out[g].t) {
+              const double uc = std::clamp(u, 0.0, 1.0), vc = std::clamp(v, 0.0, 1.0 - uc);
+              out[g].t = tt;
+              out[g].tri = t;
+              out[g].bary = Eigen::Vector3d(1 - uc - vc, uc, vc);
+              out[g].normal = n;
+              any = true;
+            }
+          }
+        }
+      }
+  return any;
+}
+
+Eigen::Vector3d PlateBody::VelocityOn(int tri, const Eigen::Vector3d& w) const {
+  const auto& T = mesh_.triangles[size_t(tri)];
+  return w[0] * mesh_.velocities[size_t(T[0])] + w[1] * mesh_.velocities[size_t(T[1])] +
+         w[2] * mesh_.velocities[size_t(T[2])];
+}
+
 Eigen::Vector3d PlateBody::Velocity(const Eigen::Vector3d& x) const {
   int tri;
   Eigen::Vector3d w;
@@ -243,13 +324,15 @@ double PlateBody::Area() const {
 }
 
 Eigen::Vector3d PlateBody::Momentum() const {
-  // int u_b dV over the solid slab: area x T_eff x mean vertex velocity per triangle.
+  // int u_b dV over the solid: area x thickness x mean vertex velocity per triangle (the
+  // slab's thickness is T_eff; a sharp plate has only its physical thickness).
+  const double thickness = Sharp() ? mesh_.thickness : t_eff_;
   Eigen::Vector3d p = Eigen::Vector3d::Zero();
   for (const auto& T : mesh_.triangles) {
     const Eigen::Vector3d &A = mesh_.vertices[size_t(T[0])], &B = mesh_.vertices[size_t(T[1])],
                           &C = mesh_.vertices[size_t(T[2])];
     const double area = 0.5 * (B - A).cross(C - A).norm();
-    p += area * t_eff_ / 3.0 *
+    p += area * thickness / 3.0 *
          (mesh_.velocities[size_t(T[0])] + mesh_.velocities[size_t(T[1])] +
           mesh_.velocities[size_t(T[2])]);
   }
@@ -257,8 +340,10 @@ Eigen::Vector3d PlateBody::Momentum() const {
 }
 
 SurfaceMesh PlateBody::Surface(double spacing) const {
-  // Both faces of the slab: each triangle split into k^2 congruent sub-triangles (k from the
-  // marker spacing); a marker at each sub-triangle centroid, offset +-T_eff/2 along the normal.
+  // Both faces: each triangle split into k^2 congruent sub-triangles (k from the marker
+  // spacing); a marker at each sub-triangle centroid, offset along +-n to the slab's faces
+  // (+-T_eff/2) or, for a sharp plate, on the mid-surface itself (its two faces).
+  const double offset = Sharp() ? 0.0 : 0.5 * t_eff_;
   SurfaceMesh s;
   for (const auto& T : mesh_.triangles) {
     const Eigen::Vector3d &A = mesh_.vertices[size_t(T[0])], &B = mesh_.vertices[size_t(T[1])],
@@ -277,7 +362,7 @@ SurfaceMesh PlateBody::Surface(double spacing) const {
                                   v * mesh_.velocities[size_t(T[2])];
       for (int side = 0; side < 2; ++side) {
         const Eigen::Vector3d ns = side ? Eigen::Vector3d(-n) : n;
-        s.points.push_back(x + 0.5 * t_eff_ * ns);
+        s.points.push_back(x + offset * ns);
         s.normals.push_back(ns);
         s.areas.push_back(sub);
         s.velocities.push_back(vel);

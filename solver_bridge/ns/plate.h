@@ -16,30 +16,44 @@
 // fluid). A bad mesh from the callback (sizes, indices, NaN, negative thickness) throws
 // wingbeat::Error naming the plate, the time and the field.
 //
-// Method: the plate is an immersed closed body whose level set is
+// Two representations (PlateModel, SolverOptions::plate_model):
+//
+// kSharp (default): a zero-thickness mid-surface; no grid point is "inside" it, so its
+// immersed thickness does not scale with h and the flow goes round its edges where the mesh
+// ends. Crossings come from segment-triangle intersections of each velocity point's six grid
+// segments to its neighbours (x_s at distance a, u_b(x_s) barycentric, n the triangle normal).
+//   cut face (a crossing on its own axis c nearer than the cell centre, t < 1/2: the plate
+//   separates the face's two pressure nodes):   u_c = u_b,c(x_s).
+//   Its flux is a flux through the plate, so the projection leaves it alone and the Poisson
+//   operator does not couple its two cells (PoissonSolver::SetCutFaces): no flow leaks
+//   through the plate and the pressure may jump across it.
+//   other crossed points, per crossed line d, from the point's own side (u_o the neighbour
+//   away from the crossing, h_o its distance):   u - alpha u_o = (1 - alpha) u_b,
+//   alpha = a / (a + h_o); crossings on both sides of a line (two plates closer than a cell
+//   at the clap) give the linear interpolation of the two u_b; lines averaged with |n_d|.
+// The rows of all sharp plates are built together: a row's lines can belong to two plates,
+// and its forcing is split by the lines' weights. The solid momentum is that of the physical
+// thickness (0 for a wing).
+//
+// kSlab (the model before session 9): an immersed closed body with the level set
 //   phi(x) = d(x) - T_eff / 2,   d = unsigned distance to the mid-surface triangle mesh,
 //   T_eff = max(thickness, 1.05 h)   (h: the largest cell width around the plate),
-// so a plate thinner than a cell still has a solid point on every grid line that crosses it
-// (the forcing of immersed_boundary.h then blocks the flow; slivers are no-slip). The body
-// velocity at x is the barycentric interpolation of the vertex velocities on the triangle
-// nearest to x. Distance queries use a uniform bin grid of width r_c = T_eff/2 + 3 h (at least
-// 1/64 of the mesh extent) over the
-// mesh, so a query costs O(triangles near x). Two plates closer than a cell (clap) overlap
-// in the level-set union: a point inside either is solid and is shared by the two plates with
-// depth weights (a tie, on the midplane of mirror-symmetric wings, half each: the per-plate
-// forces of mirror-image plates mirror each other); the solver does not fail. Where a plate
-// reaches into a closed body (wing root in the thorax) the closed body's velocity is imposed. The bins are rebuilt whenever the mesh moves.
+// so every grid line that crosses the plate has a solid point; the body velocity at x is the
+// barycentric interpolation on the nearest triangle. Two plates closer than a cell overlap in
+// the level-set union; a point inside both is shared with depth weights (ties half each).
+// It behaves as a one-cell slab: forces converge to the thin plate's only as h -> 0 (first
+// order in T_eff), and its interior rows are projected like fluid, so a pressure jump drives a
+// flux through it (benchmarks/RESULTS.md, session 9).
+//
+// Both: distance and crossing queries use a uniform bin grid of width T_eff/2 + 3 h (at least
+// 1/64 of the mesh extent), rebuilt whenever the mesh moves. Where a plate reaches into a
+// closed body (wing root in the thorax) the closed body's velocity is imposed.
 // Forces: total from the momentum balance of the direct forcing (as for closed bodies);
-// pressure from probes on both sides of the mid-surface (markers on the two faces at
-// +-T_eff/2, normals +-n), i.e. the pressure jump integrated over the plate; viscous = total -
-// pressure; moment and power from the forcing, M = sum (x - x_ref) x f_b, P = -sum f_b . u_b
-// (f_b: the force the fluid exerts on the body through each immersed-boundary row).
-// Accuracy (benchmarks/RESULTS.md): total, moment and power converge under refinement (Re 20,
-// alpha 45: < 1 % change of C_D on the last of three grids at 12-21 cells per chord); the
-// pressure/viscous split is qualitative on such grids (the probes sit 2.3-3.3 h off the
-// mid-surface; the normal plate shows only 55-70 % pressure drag where ~100 % is expected).
-// T_eff makes a plate thinner than a cell behave as a ~1-cell slab: forces converge to the
-// thin-plate values only as h -> 0 (first order in T_eff).
+// moment and power from the forcing, M = sum (x - x_ref) x f_b, P = -sum f_b . u_b (f_b: the
+// fluid's force on the body through each row); pressure from probes on both sides (markers on
+// the mid-surface for a sharp plate, on the slab's faces +-T_eff/2 otherwise), viscous =
+// total - pressure. The split is qualitative (probes 1.8-2.8 h out); the total, moment and
+// power are the reliable numbers. Accuracy: benchmarks/RESULTS.md.
 
 #include <functional>
 #include <memory>
@@ -58,6 +72,19 @@ struct PlateMesh {
   double thickness = 0;                               // physical thickness (0: zero-thickness)
 };
 using PlateCallback = std::function<void(double t, PlateMesh&)>;
+
+enum class PlateModel { kSharp, kSlab };
+// "sharp" / "slab"; throws wingbeat::Error naming the bad value.
+PlateModel ParsePlateModel(const std::string& name);
+const char* PlateModelName(PlateModel model);
+
+// The nearest crossing of a grid segment x0 -> x1 with a plate: x_s = x0 + t (x1 - x0).
+struct PlateCrossing {
+  double t = 2;  // in [0, 1) when found
+  int tri = -1;
+  Eigen::Vector3d bary = Eigen::Vector3d::Zero();
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // unit normal of the crossed triangle
+};
 
 // Flat rectangular plate in its own frame: chord along X in [-chord/2, chord/2], span along Y
 // in [0, span] (root at the origin), normal Z; nc x ns quads split into two triangles each.
@@ -81,6 +108,16 @@ class PlateBody : public Body {
   Eigen::Vector3d Momentum() const override;
   void SetGridScale(double h) override;
   bool IsPlate() const override { return true; }
+  PlateModel model() const { return model_; }
+  void set_model(PlateModel model) { model_ = model; }
+  bool Sharp() const { return model_ == PlateModel::kSharp; }
+
+  // For each of the six segments x -> nb[s] the nearest crossing with t in [0, 1) (t = 2 when
+  // none); returns whether any segment crosses. Triangles come from the bins around x.
+  bool Crossings(const Eigen::Vector3d& x, const Eigen::Vector3d nb[6],
+                 PlateCrossing out[6]) const;
+  // Vertex velocities interpolated at barycentric weights on a triangle.
+  Eigen::Vector3d VelocityOn(int tri, const Eigen::Vector3d& bary) const;
 
   const PlateMesh& mesh() const { return mesh_; }
   double EffectiveThickness() const { return t_eff_; }
@@ -93,6 +130,7 @@ class PlateBody : public Body {
   void BuildBins();
 
   PlateCallback callback_;
+  PlateModel model_ = PlateModel::kSharp;
   PlateMesh mesh_;
   double time_ = 0, h_ = 0, t_eff_ = 0, cutoff_ = 0;
   Eigen::Vector3d lo_ = Eigen::Vector3d::Zero(), hi_ = Eigen::Vector3d::Zero();

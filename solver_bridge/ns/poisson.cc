@@ -155,8 +155,52 @@ PoissonSolver::PoissonSolver(const Grid& g) : grid_(g) {
   NS_CHECK(KSPSetUp(ksp_));
 }
 
+void PoissonSolver::SetCutFaces(const std::vector<std::array<PetscInt, 4>>& faces) {
+  long changed_local = faces != cut_ ? 1 : 0, changed = 0;
+  MPI_Allreduce(&changed_local, &changed, 1, MPI_LONG, MPI_MAX, grid_.comm());
+  if (!changed) return;
+  cut_ = faces;
+  long n_local = long(faces.size()), n = 0;
+  MPI_Allreduce(&n_local, &n, 1, MPI_LONG, MPI_SUM, grid_.comm());
+  PC pc;
+  NS_CHECK(KSPGetPC(ksp_, &pc));
+  if (n == 0) {
+    NS_CHECK(KSPSetOperators(ksp_, P_, P_));
+    NS_CHECK(PCSetReusePreconditioner(pc, PETSC_TRUE));
+    return;
+  }
+  if (!Pcut_) {
+    NS_CHECK(MatDuplicate(P_, MAT_COPY_VALUES, &Pcut_));
+    NS_CHECK(MatSetNullSpace(Pcut_, null_));
+  } else {
+    NS_CHECK(MatCopy(P_, Pcut_, SAME_NONZERO_PATTERN));
+  }
+  // Face c of cell L = (i, j, k) between L and R = L + e_c: remove (1 - kCutCoupling) of its
+  // coefficient a = A / dxc from both rows (symmetric, row sums stay zero).
+  for (const auto& f : faces) {
+    const int c = int(f[0]);
+    const PetscInt idx[3] = {f[1], f[2], f[3]};
+    const Axis& ax = grid_.axis(c);
+    const int id = int(idx[c]);
+    const double V = grid_.CellVolume(f[1], f[2], f[3]);
+    const double a = (1 - kCutCoupling) * V / ax.dx(id) / ax.dxc(id);
+    MatStencil L, R;
+    L.i = f[1], L.j = f[2], L.k = f[3], L.c = 0;
+    R = L;
+    (c == 0 ? R.i : c == 1 ? R.j : R.k) += 1;
+    MatStencil rows[2] = {L, R};
+    const double v[4] = {-a, a, a, -a};
+    NS_CHECK(MatSetValuesStencil(Pcut_, 2, rows, 2, rows, v, ADD_VALUES));
+  }
+  NS_CHECK(MatAssemblyBegin(Pcut_, MAT_FINAL_ASSEMBLY));
+  NS_CHECK(MatAssemblyEnd(Pcut_, MAT_FINAL_ASSEMBLY));
+  NS_CHECK(KSPSetOperators(ksp_, Pcut_, P_));
+  NS_CHECK(PCSetReusePreconditioner(pc, PETSC_TRUE));
+}
+
 PoissonSolver::~PoissonSolver() {
   KSPDestroy(&ksp_);
+  MatDestroy(&Pcut_);
   MatNullSpaceDestroy(&null_);
   MatDestroy(&P_);
 }

@@ -10,6 +10,9 @@
 // Richardson/SOR sweep per level; the previous phi is the initial guess. All options take the
 // prefix "p_".
 
+#include <array>
+#include <vector>
+
 #include "solver_bridge/ns/grid.h"
 
 namespace wingbeat::ns {
@@ -27,12 +30,20 @@ class PoissonSolver {
   PoissonSolver& operator=(const PoissonSolver&) = delete;
   // Solves P phi = rhs (rhs made compatible first). Returns iterations.
   int Solve(Vec rhs, Vec phi);
+  // Faces (component c, owned index) across which the operator does not couple its two cells
+  // (zero-thickness plates, ImmersedBoundary): their coefficient is scaled by kCutCoupling.
+  // The multigrid preconditioner stays that of the uncut operator. An empty list restores P.
+  void SetCutFaces(const std::vector<std::array<PetscInt, 4>>& faces);
+  // The remaining coupling of a cut face: not zero, so that a cell every face of which is cut
+  // (two plates enclosing it at the clap) leaves the operator with only the constant null space.
+  static constexpr double kCutCoupling = 1e-6;
   KSP ksp() const { return ksp_; }
   std::string Describe() const;
 
  private:
   const Grid& grid_;
-  Mat P_ = nullptr;
+  Mat P_ = nullptr, Pcut_ = nullptr;
+  std::vector<std::array<PetscInt, 4>> cut_;
   MatNullSpace null_ = nullptr;
   KSP ksp_ = nullptr;
 };

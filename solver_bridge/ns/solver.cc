@@ -61,6 +61,7 @@ void Solver::AddBody(std::shared_ptr<Body> body) {
 
 std::shared_ptr<PlateBody> Solver::AddPlate(std::string name, PlateCallback callback) {
   auto plate = std::make_shared<PlateBody>(std::move(name), std::move(callback));
+  plate->set_model(opt_.plate_model);
   AddBody(plate);
   return plate;
 }
@@ -224,6 +225,28 @@ void Solver::ExtendPressureIntoSolids() {
   }
 }
 
+// A cut face (a zero-thickness plate between its two pressure nodes) carries the plate's
+// flux: the operator couples its cells by only kCutCoupling, so its projection is scaled the
+// same way (the projected field is then discretely divergence-free with the cut operator).
+void Solver::UndoProjectionAtCutFaces(double dt) {
+  VecArray ap(phil_, true);
+  const PetscScalar* phi = ap.data();
+  const View gv = grid_.GhostView(nullptr);
+  const auto gm = grid_.ghost_m();
+  const PetscInt st[3] = {1, gm[0], gm[0] * gm[1]};
+  for (int c = 0; c < 3; ++c) {
+    VecArray au(u_[c]);
+    const View ov = grid_.OwnedView(au.data());
+    for (const IbPoint& q : ib_.points(c)) {
+      if (!q.cut) continue;
+      const PetscInt idx[3] = {q.i, q.j, q.k};
+      const PetscInt p = gv.Index(q.i, q.j, q.k);
+      ov(q.i, q.j, q.k) += (1 - PoissonSolver::kCutCoupling) * dt * (phi[p + st[c]] - phi[p]) /
+                           grid_.axis(c).dxc(int(idx[c]));
+    }
+  }
+}
+
 void Solver::Reassemble() {
   const double t0 = MPI_Wtime();
   momentum_.Assemble(dt_, opt_.re, ib_);
@@ -263,6 +286,13 @@ const StepRecord& Solver::Step() {
     ib_dirty_ = true;
   }
   if (ib_dirty_ || dt != assembled_dt_) Reassemble();
+  if (ib_dirty_) {
+    std::vector<std::array<PetscInt, 4>> cut;
+    for (int c = 0; c < 3; ++c)
+      for (const IbPoint& q : ib_.points(c))
+        if (q.cut) cut.push_back({c, q.i, q.j, q.k});
+    poisson_.SetCutFaces(cut);
+  }
   ib_dirty_ = false;
 
   double t0 = MPI_Wtime();
@@ -342,6 +372,7 @@ const StepRecord& Solver::Step() {
   NS_CHECK(DMGlobalToLocalEnd(grid_.da(), phi_, INSERT_VALUES, phil_));
   FillPressureGhosts(grid_, phil_);
   Project(grid_, phil_, dt, u_);
+  UndoProjectionAtCutFaces(dt);
   NS_CHECK(VecAXPY(p_, 1.0, phi_));
   ExtendPressureIntoSolids();
   timings_.poisson += MPI_Wtime() - t0;

@@ -36,6 +36,7 @@ struct SolverOptions {
   double divergence_limit = 1e3;  // max |u| / U above which the run stops as diverged
   double probe_spacing = 0;    // surface marker spacing; 0 = the finest cell width
   Eigen::Vector3d moment_reference = Eigen::Vector3d::Zero();
+  PlateModel plate_model = PlateModel::kSharp;  // how AddPlate immerses a plate (plate.h)
   std::string checkpoint_path;  // write every checkpoint_every steps when non-empty
   int checkpoint_every = 0;
 };
@@ -81,6 +82,7 @@ class Solver {
   Vec velocity(int c) const { return u_[c]; }
   Vec pressure() const { return p_; }
   const std::vector<std::shared_ptr<Body>>& bodies() const { return bodies_; }
+  const ImmersedBoundary& immersed_boundary() const { return ib_; }
   std::string PoissonDescription() const { return poisson_.Describe(); }
 
   // Discrete L2 (volume-weighted RMS) and max errors of the velocity against u_exact(x, t).
@@ -108,6 +110,7 @@ class Solver {
   void SetBoundaryFaces(double dt);
   void Reassemble();
   void ExtendPressureIntoSolids();
+  void UndoProjectionAtCutFaces(double dt);
 
   const Grid& grid_;
   SolverOptions opt_;

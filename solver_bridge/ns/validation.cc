@@ -187,8 +187,12 @@ PlateResult PlateRun(MPI_Comm comm, const PlateCase& c, const Progress& progress
   Grid grid(comm, axes, bc);
   SolverOptions o;
   o.re = c.re;
+  // Adaptive dt near CFL = cfl (dt ~ h: space and time are refined together). A fixed
+  // dt = cfl h does not do: the impulsive start's flow round a sharp edge grows as h^-1/2.
   o.dt = c.cfl * c.h;
-  o.cfl_max = 3 * c.cfl;
+  o.adaptive_dt = true;
+  o.cfl_target = c.cfl;
+  o.plate_model = c.plate_model;
   SetCheckpointing(c.files, &o);
   Solver s(grid, o);
   // Leading edge (body X = +c/2) raised by alpha: R_y(-alpha) X = (cos a, 0, sin a).
@@ -212,22 +216,23 @@ PlateResult PlateRun(MPI_Comm comm, const PlateCase& c, const Progress& progress
   RunWithFiles(s, c.files, c.t_end, progress, c.t_mean);
   PlateResult r;
   const double q = 0.5 * c.span;  // 1/2 rho U^2 S
-  int nmean = 0;
+  double nmean = 0;  // time-weighted means (the step is adaptive)
   for (const StepRecord& h : s.history()) {
     r.time.push_back(h.time);
     r.forces.push_back(h.forces[0]);
     if (h.time >= c.t_mean - 1e-9) {
-      r.mean_force += h.forces[0].total;
+      const double w = h.dt;
+      r.mean_force += w * h.forces[0].total;
       // Undo the motion's turn since t = 0 (identity when translating).
       const Eigen::Quaterniond turn = motion->At(h.time).pose.rotation * pose0.rotation.conjugate();
-      r.mean_force_moving += turn.conjugate() * h.forces[0].total;
-      r.mean_pressure += h.forces[0].pressure;
-      r.mean_power += h.forces[0].power;
-      r.mean_power_surface += h.forces[0].power_surface;
-      ++nmean;
+      r.mean_force_moving += w * (turn.conjugate() * h.forces[0].total);
+      r.mean_pressure += w * h.forces[0].pressure;
+      r.mean_power += w * h.forces[0].power;
+      r.mean_power_surface += w * h.forces[0].power_surface;
+      nmean += w;
     }
   }
-  if (nmean == 0) throw MakeError("cfd plate: no steps in the averaging window [", c.t_mean, ", ",
+  if (!(nmean > 0)) throw MakeError("cfd plate: no steps in the averaging window [", c.t_mean, ", ",
                                   c.t_end, "]");
   r.mean_force /= nmean;
   r.mean_force_moving /= nmean;

@@ -19,6 +19,7 @@
 
 #include "core/progress.h"
 #include "solver_bridge/ns/forces.h"
+#include "solver_bridge/ns/plate.h"
 
 namespace wingbeat::ns {
 
@@ -76,6 +77,7 @@ struct PlateCase {
   double alpha_deg = 90;   // angle of attack
   double span = 2;         // chord 1
   double thickness = 0;
+  PlateModel plate_model = PlateModel::kSharp;
   bool revolving = false;
   double root = 0.25;      // revolving: axis to plate root (chords)
   double h = 1.0 / 8;      // near-field cell width (chords)
@@ -83,7 +85,7 @@ struct PlateCase {
   double ratio = 1.2;      // maximum stretching ratio
   double t_end = 2;
   double t_mean = 1;       // mean forces over [t_mean, t_end]
-  double cfl = 0.5;        // dt = cfl h (dt ~ h: the study refines space and time together)
+  double cfl = 0.5;        // adaptive dt keeps CFL ~ cfl (dt ~ h: space and time refined together)
   // Revolving: angular speed about -z that gives U = 1 at r_ref = root + 0.75 span.
   double Omega() const { return 1.0 / (root + 0.75 * span); }
   RunFiles files;
