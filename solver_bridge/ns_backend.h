@@ -46,8 +46,9 @@ struct NsOptions {
 NsOptions NsPresetOptions(const AeroOptions& o);
 
 // Cells per mean chord below which the grid is too coarse for Re (warning): ≥ 3 cells across
-// the boundary layer δ ≈ 5 c̄/√Re gives c̄/h ≥ 0.6 √Re; and ≥ 8 so that the plate's immersed
-// thickness 1.05 h stays ≤ 13 % of the chord (the plate study converges from c/6–c/8 on).
+// the boundary layer δ ≈ 5 c̄/√Re gives c̄/h ≥ 0.6 √Re; and ≥ 8 because on the sample the
+// wings' mean vertical force still changes 7 % from c̄/6 to c̄/10 with the sharp plates (power
+// 1 %; benchmarks/RESULTS.md, session 9).
 double NsMinCellsPerChord(double reynolds);
 
 struct NsRunInfo {

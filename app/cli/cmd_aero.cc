@@ -141,10 +141,12 @@ void Run(const AeroOpts& o) {
   if (ns) {
     std::string cyc;
     for (double v : ns_info.cycle_vertical_uN) cyc += (cyc.empty() ? "" : ", ") + std::to_string(v);
-    std::printf("ns grid      %s\n             h = c/%.1f, far field %.0f c, dt = %.4g-%.4g c/U "
+    std::printf("ns grid      %s\n             h = c/%.1f, far field %.0f c, wings as %s plates, "
+                "dt = %.4g-%.4g c/U "
                 "(%d steps, ~%d per cycle), max CFL %.2f\n             mean vertical force of "
                 "the wings per cycle: %s uN (last-cycle change %.2f%%)%s\n\n",
-                ns_info.grid.c_str(), ns_info.cells_per_chord, ns_info.far, ns_info.dt_min,
+                ns_info.grid.c_str(), ns_info.cells_per_chord, ns_info.far, o.plate_model.c_str(),
+                ns_info.dt_min,
                 ns_info.dt_max, ns_info.steps, ns_info.steps_per_cycle, ns_info.max_cfl, cyc.c_str(),
                 100 * ns_info.vertical_change,
                 skip_cf ? "\n             counterfactuals not given are skipped (pass "

@@ -1,6 +1,7 @@
 #pragma once
 // A one-line terminal progress bar driven by wingbeat::Progress callbacks.
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <string>
@@ -26,7 +27,7 @@ class ProgressBar {
     if (done < total && now - last_ < std::chrono::milliseconds(100)) return;
     last_ = now;
     const int width = 30;
-    const double f = total > 0 ? static_cast<double>(done) / total : 0.0;
+    const double f = total > 0 ? std::clamp(static_cast<double>(done) / total, 0.0, 1.0) : 0.0;
     const int filled = static_cast<int>(f * width);
     std::fprintf(stderr, "\r%-18s [%s%s] %3d%% (%ld/%ld)", stage.c_str(),
                  std::string(filled, '#').c_str(), std::string(width - filled, '.').c_str(),

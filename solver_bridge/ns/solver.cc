@@ -462,7 +462,8 @@ void Solver::Run(double t_end, const Progress& progress) {
   while (t_ + 0.5 * dt_ < t_end) {
     if (progress.StopRequested()) break;
     Step();
-    progress.Report(++done, std::max(total, done), "cfd");
+    ++done;  // not inside the call: the order its arguments are evaluated in is unspecified
+    progress.Report(done, std::max(total, done), "cfd");
   }
 }
 
