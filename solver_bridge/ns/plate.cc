@@ -187,15 +187,14 @@ void PlateBody::BuildBins() {
   bins_dirty_ = false;
 }
 
-double PlateBody::Distance(const Eigen::Vector3d& x, int* tri, Eigen::Vector3d* bary) const {
+template <class F>
+bool PlateBody::ForEachTriangleNear(const Eigen::Vector3d& x, double reach, F&& f) const {
   if (bins_dirty_) const_cast<PlateBody*>(this)->BuildBins();
-  *tri = -1;
-  double best2 = cutoff_ * cutoff_;
   int a[3], b[3];
   for (int d = 0; d < 3; ++d) {
-    a[d] = int(std::floor((x[d] - cutoff_ - bin_lo_[d]) / bin_w_));
-    b[d] = int(std::floor((x[d] + cutoff_ - bin_lo_[d]) / bin_w_));
-    if (b[d] < 0 || a[d] >= bin_n_[d]) return cutoff_;
+    a[d] = int(std::floor((x[d] - reach - bin_lo_[d]) / bin_w_));
+    b[d] = int(std::floor((x[d] + reach - bin_lo_[d]) / bin_w_));
+    if (b[d] < 0 || a[d] >= bin_n_[d]) return false;
     a[d] = std::max(a[d], 0);
     b[d] = std::min(b[d], bin_n_[d] - 1);
   }
@@ -206,18 +205,27 @@ double PlateBody::Distance(const Eigen::Vector3d& x, int* tri, Eigen::Vector3d* 
         for (int s = bin_start_[q]; s < bin_start_[q + 1]; ++s) {
           const int t = bin_tris_[size_t(s)];
           const auto& T = mesh_.triangles[size_t(t)];
-          const Eigen::Vector3d &A = mesh_.vertices[size_t(T[0])],
-                                &B = mesh_.vertices[size_t(T[1])],
-                                &C = mesh_.vertices[size_t(T[2])];
-          const Eigen::Vector3d w = ClosestBarycentric(x, A, B, C);
-          const double d2 = (w[0] * A + w[1] * B + w[2] * C - x).squaredNorm();
-          if (d2 < best2) {
-            best2 = d2;
-            *tri = t;
-            *bary = w;
-          }
+          f(t, mesh_.vertices[size_t(T[0])], mesh_.vertices[size_t(T[1])],
+            mesh_.vertices[size_t(T[2])]);
         }
       }
+  return true;
+}
+
+double PlateBody::Distance(const Eigen::Vector3d& x, int* tri, Eigen::Vector3d* bary) const {
+  if (bins_dirty_) const_cast<PlateBody*>(this)->BuildBins();  // sets cutoff_
+  *tri = -1;
+  double best2 = cutoff_ * cutoff_;
+  ForEachTriangleNear(x, cutoff_, [&](int t, const Eigen::Vector3d& A, const Eigen::Vector3d& B,
+                                      const Eigen::Vector3d& C) {
+    const Eigen::Vector3d w = ClosestBarycentric(x, A, B, C);
+    const double d2 = (w[0] * A + w[1] * B + w[2] * C - x).squaredNorm();
+    if (d2 < best2) {
+      best2 = d2;
+      *tri = t;
+      *bary = w;
+    }
+  });
   return *tri < 0 ? cutoff_ : std::sqrt(best2);
 }
 
@@ -229,66 +237,47 @@ double PlateBody::Phi(const Eigen::Vector3d& x) const {
 
 bool PlateBody::Crossings(const Eigen::Vector3d& x, const Eigen::Vector3d nb[6],
                           PlateCrossing out[6]) const {
-  if (bins_dirty_) const_cast<PlateBody*>(this)->BuildBins();
   double reach = 0;
   for (int s = 0; s < 6; ++s) {
     out[s] = PlateCrossing();
     reach = std::max(reach, (nb[s] - x).cwiseAbs().maxCoeff());
   }
-  int a[3], b[3];
-  for (int d = 0; d < 3; ++d) {
-    a[d] = int(std::floor((x[d] - reach - bin_lo_[d]) / bin_w_));
-    b[d] = int(std::floor((x[d] + reach - bin_lo_[d]) / bin_w_));
-    if (b[d] < 0 || a[d] >= bin_n_[d]) return false;
-    a[d] = std::max(a[d], 0);
-    b[d] = std::min(b[d], bin_n_[d] - 1);
-  }
   bool any = false;
-  for (int k = a[2]; k <= b[2]; ++k)
-    for (int j = a[1]; j <= b[1]; ++j)
-      for (int i = a[0]; i <= b[0]; ++i) {
-        const size_t q = (size_t(k) * bin_n_[1] + size_t(j)) * bin_n_[0] + size_t(i);
-        for (int s = bin_start_[q]; s < bin_start_[q + 1]; ++s) {
-          const int t = bin_tris_[size_t(s)];
-          const auto& T = mesh_.triangles[size_t(t)];
-          const Eigen::Vector3d &A = mesh_.vertices[size_t(T[0])],
-                                &B = mesh_.vertices[size_t(T[1])],
-                                &C = mesh_.vertices[size_t(T[2])];
-          const Eigen::Vector3d e1 = B - A, e2 = C - A, cr = e1.cross(e2);
-          const double cn = cr.norm();
-          if (!(cn > 0)) continue;
-          const Eigen::Vector3d n = cr / cn;
-          // No segment reaches a triangle whose plane is farther than the longest segment.
-          const double dist = n.dot(x - A);
-          if (std::abs(dist) > reach) continue;
-          for (int g = 0; g < 6; ++g) {
-            // Moller-Trumbore: x + t (nb - x) = A + u e1 + v e2.
-            const Eigen::Vector3d dir = nb[g] - x;
-            const Eigen::Vector3d pv = dir.cross(e2);
-            const double det = e1.dot(pv);
-            if (std::abs(det) <= 1e-12 * cn * dir.norm()) continue;  // segment in the plane
-            const double inv = 1.0 / det;
-            const Eigen::Vector3d sv = x - A;
-            const double u = sv.dot(pv) * inv;
-            constexpr double kEps = 1e-9;  // a segment through a shared edge hits one side
-            if (u < -kEps || u > 1 + kEps) continue;
-            const Eigen::Vector3d qv = sv.cross(e1);
-            const double v = dir.dot(qv) * inv;
-            if (v < -kEps || u + v > 1 + kEps) continue;
-            double tt = e2.dot(qv) * inv;
-            if (tt < -1e-12 || tt >= 1) continue;
-            tt = std::max(tt, 0.0);
-            if (tt < out[g].t) {
-              const double uc = std::clamp(u, 0.0, 1.0), vc = std::clamp(v, 0.0, 1.0 - uc);
-              out[g].t = tt;
-              out[g].tri = t;
-              out[g].bary = Eigen::Vector3d(1 - uc - vc, uc, vc);
-              out[g].normal = n;
-              any = true;
-            }
-          }
-        }
+  ForEachTriangleNear(x, reach, [&](int t, const Eigen::Vector3d& A, const Eigen::Vector3d& B,
+                                    const Eigen::Vector3d& C) {
+    const Eigen::Vector3d e1 = B - A, e2 = C - A, cr = e1.cross(e2);
+    const double cn = cr.norm();
+    if (!(cn > 0)) return;
+    const Eigen::Vector3d n = cr / cn;
+    // No segment reaches a triangle whose plane is farther than the longest segment.
+    if (std::abs(n.dot(x - A)) > reach) return;
+    for (int g = 0; g < 6; ++g) {
+      // Moller-Trumbore: x + t (nb - x) = A + u e1 + v e2.
+      const Eigen::Vector3d dir = nb[g] - x;
+      const Eigen::Vector3d pv = dir.cross(e2);
+      const double det = e1.dot(pv);
+      if (std::abs(det) <= 1e-12 * cn * dir.norm()) continue;  // segment in the plane
+      const double inv = 1.0 / det;
+      const Eigen::Vector3d sv = x - A;
+      const double u = sv.dot(pv) * inv;
+      constexpr double kEps = 1e-9;  // a segment through a shared edge hits one side
+      if (u < -kEps || u > 1 + kEps) continue;
+      const Eigen::Vector3d qv = sv.cross(e1);
+      const double v = dir.dot(qv) * inv;
+      if (v < -kEps || u + v > 1 + kEps) continue;
+      double tt = e2.dot(qv) * inv;
+      if (tt < -1e-12 || tt >= 1) continue;
+      tt = std::max(tt, 0.0);
+      if (tt < out[g].t) {
+        const double uc = std::clamp(u, 0.0, 1.0), vc = std::clamp(v, 0.0, 1.0 - uc);
+        out[g].t = tt;
+        out[g].tri = t;
+        out[g].bary = Eigen::Vector3d(1 - uc - vc, uc, vc);
+        out[g].normal = n;
+        any = true;
       }
+    }
+  });
   return any;
 }
 

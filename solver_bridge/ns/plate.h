@@ -128,6 +128,10 @@ class PlateBody : public Body {
 
  private:
   void BuildBins();
+  // Calls f(t, A, B, C) for the triangles binned within `reach` of x (a triangle spanning
+  // several bins more than once); false when x is farther than that from every bin.
+  template <class F>
+  bool ForEachTriangleNear(const Eigen::Vector3d& x, double reach, F&& f) const;
 
   PlateCallback callback_;
   PlateModel model_ = PlateModel::kSharp;

@@ -122,38 +122,11 @@ double AcceleratingSurfaceForce(const PlateMesh& surface, PlateModel model, doub
   return -sum / n;
 }
 
-// Force on a disk (radius 0.5) accelerating broadside from rest, x = t^2 / 2, at Re 1000, in a
-// closed box +-4: the mean F_x over t in [t0, t1] (pressure only: shear is tangential).
+// Force on a disk (radius 0.5) accelerating broadside from rest (pressure only: the shear is
+// tangential).
 double AcceleratingDiskForce(PlateModel model, double h, double t0, double t1) {
-  std::array<Axis, 3> axes;
-  for (int d = 0; d < 3; ++d)
-    axes[d] = Axis::Stretched(-4, 4, -0.75, 0.75, h, 1.25, 8);
-  std::array<std::array<BoundaryCondition, 2>, 3> bc;
-  Grid grid(PETSC_COMM_WORLD, axes, bc);
-  SolverOptions o;
-  o.re = 1000;
-  o.dt = 0.02;
-  o.cfl_max = 2;
-  o.plate_model = model;
-  Solver s(grid, o);
-  const PlateMesh disk = Disk(0.5, std::max(4, int(std::ceil(1 / h))));
-  s.AddPlate("disk", [disk](double t, PlateMesh& m) {
-    m = disk;
-    for (size_t v = 0; v < m.vertices.size(); ++v) {
-      m.vertices[v].x() += 0.5 * t * t;
-      m.velocities[v] = Eigen::Vector3d(t, 0, 0);
-    }
-  });
-  double sum = 0;
-  int n = 0;
-  while (s.time() < t1 - 1e-9) {
-    const StepRecord& r = s.Step();
-    if (r.time > t0 + 1e-9) sum += r.forces[0].total.x(), ++n;
-    if (std::getenv("DISK_TRACE"))
-      std::printf("  t %.3f F %.4f Fp %.4f\n", r.time, -r.forces[0].total.x(),
-                  -r.forces[0].pressure.x());
-  }
-  return -sum / n;  // the fluid's force on the disk opposes the acceleration
+  return AcceleratingSurfaceForce(Disk(0.5, std::max(4, int(std::ceil(1 / h)))), model, h, t0,
+                                  t1);
 }
 
 // A closed triangulated sphere (icosahedron subdivided `levels` times, radius r).
