@@ -82,7 +82,6 @@ class Solver {
   Vec velocity(int c) const { return u_[c]; }
   Vec pressure() const { return p_; }
   const std::vector<std::shared_ptr<Body>>& bodies() const { return bodies_; }
-  const ImmersedBoundary& immersed_boundary() const { return ib_; }
   std::string PoissonDescription() const { return poisson_.Describe(); }
 
   // Discrete L2 (volume-weighted RMS) and max errors of the velocity against u_exact(x, t).

@@ -1,7 +1,6 @@
 // Zero-thickness ("sharp") plates (plate.h, PlateModel::kSharp): segment crossings, no flux
 // through the plate, the tangential (Stokes) layer against its analytic solution.
 #include <cmath>
-#include <cstdlib>
 #include <map>
 
 #include <gtest/gtest.h>
@@ -97,26 +96,10 @@ double AcceleratingSurfaceForce(const PlateMesh& surface, PlateModel model, doub
       m.velocities[v] = Eigen::Vector3d(t, 0, 0);
     }
   });
-  double sum = 0, m_prev = 0;
+  double sum = 0;
   int n = 0;
   while (s.time() < t1 - 1e-9) {
     const StepRecord& r = s.Step();
-    // x momentum of the plate's forced rows (diagnostic)
-    double mrow = 0;
-    {
-      VecArray a(s.velocity(0), true);
-      const View v = grid.OwnedView(a.data());
-      for (const IbPoint& q : s.immersed_boundary().points(0)) {
-        double V = 1;
-        const PetscInt idx[3] = {q.i, q.j, q.k};
-        for (int d = 0; d < 3; ++d) V *= grid.CvWidth(0, d, int(idx[d]));
-        mrow += V * v(q.i, q.j, q.k);
-      }
-    }
-    if (std::getenv("DISK_TRACE"))
-      std::printf("  t %.3f F %.4f Fp %.4f dM_rows/dt %.4f\n", r.time, -r.forces[0].total.x(),
-                  -r.forces[0].pressure.x(), (mrow - m_prev) / r.dt);
-    m_prev = mrow;
     if (r.time > t0 + 1e-9) sum += r.forces[0].total.x(), ++n;
   }
   return -sum / n;
