@@ -96,6 +96,13 @@ struct AeroCase {
   double weight_estimate_uN = 0;
   KinematicsFn kinematics;
   std::vector<std::string> warnings;  // e.g. gaps bridged, spline kinematics not periodic
+  // Contact at the clap, in mean chords (< 0: none). Measured or modelled wings (rigid plates
+  // with one bending mode) pass through each other at the clap where real wings are pressed
+  // together; the sample's truth crosses the midplane by up to 0.14 c̄ over t/T 0.42–0.54.
+  // WingSurface flattens each wing's points that would lie nearer the body's midplane
+  // (x_b z_b, through the hinge line's midpoint) than half this gap onto that distance, on
+  // its own side; the velocity (a difference of positions) follows. WingPoint is not changed.
+  double clap_gap_c = 0.01;
 
   double Period() const { return 1.0 / frequency_hz; }
   KinematicState At(double t) const;  // throws when `kinematics` is empty
@@ -108,8 +115,12 @@ struct AeroCase {
   Eigen::Vector3d WingPoint(Side side, double t, double xi_mm, double eta_mm) const;
   Eigen::Vector3d WingPointVelocity(Side side, double t, double xi_mm, double eta_mm) const;
   // The wing's mid-surface as a triangle mesh with bending applied: `span` × `chord` cells on
-  // the planform (ξ uniform, η uniform between the planform's edges at each ξ).
+  // the planform (ξ uniform, η uniform between the planform's edges at each ξ), with the
+  // clap's contact (clap_gap_c).
   SurfaceMeshL WingSurface(Side side, double t, int span = 20, int chord = 8) const;
+  // How far the wing's surface (`span` × `chord` mesh, no contact) reaches past the body's
+  // midplane onto the other wing's side at time t, mm (0 when it does not).
+  double WingCrossingDepthMm(Side side, double t, int span = 20, int chord = 8) const;
   // The body's ellipsoids in L at time t.
   std::vector<EllipsoidL> BodyEllipsoids(double t) const;
 
@@ -255,6 +266,9 @@ struct AeroOptions {
   std::string coefficients = "auto";  // QS: "auto", "dickinson", "low-re", or a JSON file
   bool include_body = true;
   std::string plate_model = "sharp";  // NS: how the wings are immersed, "sharp" or "slab"
+  double cells_per_chord = 0;  // NS: > 0 overrides the preset's near-field c̄/h (grid studies)
+  double stretch_ratio = 0;    // NS: >= 1 overrides the preset's maximum cell growth
+  double cfl = 0;              // NS: > 0 overrides the adaptive step's CFL (0.5)
 };
 
 class AeroBackend {

@@ -92,9 +92,18 @@ SurfaceMeshL AeroCase::WingSurface(Side side, double t, int span, int chord) con
   const double R = wing_length_mm;
   const double h = 1e-5 * Period();
   const KinematicState s0 = At(t), sm = At(t - h), sp = At(t + h);
+  // The clap's contact: at least half the gap from the midplane, on the wing's own side.
+  const double half_gap = 0.5 * clap_gap_c * mean_chord_mm;
+  const double own_side = side == Side::kRight ? 1.0 : -1.0;  // y_b of the right hinge > 0
   auto point = [&](const KinematicState& s, double xi, double eta) {
-    return WingSurfacePoint<double>(WingBaseAt(side, s), WingAxesAt(side, s), xi, eta, R,
-                                    s.Wing(side).dm);
+    Eigen::Vector3d x = WingSurfacePoint<double>(WingBaseAt(side, s), WingAxesAt(side, s), xi,
+                                                 eta, R, s.Wing(side).dm);
+    if (clap_gap_c >= 0) {
+      const Eigen::Vector3d n = own_side * s.body.lab_from_body.col(1);
+      const double d = n.dot(x - s.body.position_mm);
+      if (d < half_gap) x += (half_gap - d) * n;
+    }
+    return x;
   };
   SurfaceMeshL m;
   double last_lo = 0, last_hi = 0;
@@ -122,6 +131,18 @@ SurfaceMeshL AeroCase::WingSurface(Side side, double t, int span, int chord) con
       m.triangles.push_back({b, c, d});
     }
   return m;
+}
+
+double AeroCase::WingCrossingDepthMm(Side side, double t, int span, int chord) const {
+  AeroCase free = *this;
+  free.clap_gap_c = -1;
+  const SurfaceMeshL m = free.WingSurface(side, t, span, chord);
+  const KinematicState s = At(t);
+  const Eigen::Vector3d n = (side == Side::kRight ? 1.0 : -1.0) * s.body.lab_from_body.col(1);
+  double depth = 0;
+  for (const Eigen::Vector3d& x : m.points_mm)
+    depth = std::max(depth, -n.dot(x - s.body.position_mm));
+  return depth;
 }
 
 std::vector<EllipsoidL> AeroCase::BodyEllipsoids(double t) const {

@@ -56,6 +56,9 @@ NsOptions NsPresetOptions(const AeroOptions& o) {
   }
   if (o.cycles > 0) n.cycles = o.cycles;
   if (o.samples_per_cycle > 0) n.samples_per_cycle = o.samples_per_cycle;
+  if (o.cells_per_chord > 0) n.h = 1.0 / o.cells_per_chord;
+  if (o.stretch_ratio >= 1) n.ratio = o.stretch_ratio;
+  if (o.cfl > 0) n.cfl = o.cfl;
   n.include_body = o.include_body;
   n.plate_model = o.plate_model;
   return n;
@@ -167,6 +170,28 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
         umax = std::max(umax, probe.velocities[k].norm());
       }
     }
+  // The wings' closest approach over the cycle (the clap): the smallest vertex-to-vertex
+  // distance of the two meshes at 200 instants (a gap below h is not resolved by the grid);
+  // and how far the surfaces would have crossed the midplane without the clap's contact.
+  double gap_min = 1e300, gap_t = 0, cross_max = 0, cross_t0 = -1, cross_t1 = -1;
+  {
+    ns::PlateMesh right, left;
+    for (int i = 0; i < 200; ++i) {
+      const double depth = std::max(c.WingCrossingDepthMm(Side::kRight, T * i / 200, span_n, chord_n),
+                                    c.WingCrossingDepthMm(Side::kLeft, T * i / 200, span_n, chord_n)) / L;
+      if (depth > 0) {
+        cross_max = std::max(cross_max, depth);
+        if (cross_t0 < 0) cross_t0 = i / 200.0;
+        cross_t1 = i / 200.0;
+      }
+      fill(0, Tstar * i / 200, right);
+      fill(1, Tstar * i / 200, left);
+      double d2 = 1e300;
+      for (const Eigen::Vector3d& a : right.vertices)
+        for (const Eigen::Vector3d& b : left.vertices) d2 = std::min(d2, (a - b).squaredNorm());
+      if (std::sqrt(d2) < gap_min) gap_min = std::sqrt(d2), gap_t = i / 200.0;
+    }
+  }
   std::vector<EllipsoidL> ells;
   if (with_body) ells = c.BodyEllipsoids(0);
   for (EllipsoidL& e : ells) {  // into solver coordinates (S R S is a proper rotation)
@@ -224,7 +249,7 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
     std::snprintf(buf, sizeof buf,
                   "ns grid: %.1f cells per mean chord is too coarse for Re = %.1f (needs >= %.0f: "
                   "3 cells across the boundary layer 5 c/sqrt(Re), and the wings' force still "
-                  "changes ~7%% from c/6 to c/10); forces are indicative only, use a finer preset",
+                  "changes ~4%% from c/6 to c/8); forces are indicative only, use a finer preset",
                   cells_per_chord, c.reynolds, NsMinCellsPerChord(c.reynolds));
     r.warnings.push_back(buf);
   }
@@ -414,6 +439,10 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
   info.force_unit_uN = Fu;
   info.power_unit_uW = Pu;
   info.max_cfl = max_cfl;
+  info.wing_gap_min = gap_min;
+  info.wing_gap_t_over_T = gap_t;
+  info.wing_crossing_max = cross_max;
+  info.wing_crossing_t_over_T = {cross_t0, cross_t1};
   if (info_out) *info_out = info;
   return r;
 }

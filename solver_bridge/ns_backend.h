@@ -17,6 +17,7 @@
 // beyond it on every side. Adaptive time step (CFL ~ `cfl`); the forces of the analysed
 // wingbeat are interpolated linearly between steps onto `samples_per_cycle` uniform t/T.
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -47,8 +48,8 @@ NsOptions NsPresetOptions(const AeroOptions& o);
 
 // Cells per mean chord below which the grid is too coarse for Re (warning): ≥ 3 cells across
 // the boundary layer δ ≈ 5 c̄/√Re gives c̄/h ≥ 0.6 √Re; and ≥ 8 because on the sample the
-// wings' mean vertical force still changes 7 % from c̄/6 to c̄/10 with the sharp plates (power
-// 1 %; benchmarks/RESULTS.md, session 9).
+// wings' mean vertical force still changes 3.6 % from c̄/6 to c̄/8 with the sharp plates and
+// the clap's contact (power 0.3 %; benchmarks/RESULTS.md, session 10).
 double NsMinCellsPerChord(double reynolds);
 
 struct NsRunInfo {
@@ -63,6 +64,13 @@ struct NsRunInfo {
   // (ρU²c̄³ units) and half the pressure range (ρU²); the body's mean vertical force per cycle.
   std::vector<double> cycle_end_kinetic_energy, cycle_end_pressure_spread, cycle_body_vertical_uN;
   double max_cfl = 0;
+  // The wings' closest approach over the cycle (c̄; the clap) and its t/T: a gap below h is
+  // not resolved, and the forces of the clap converge slowly with h (benchmarks/RESULTS.md).
+  double wing_gap_min = 0, wing_gap_t_over_T = 0;
+  // How far the wings' surfaces would cross the body's midplane without the clap's contact
+  // (AeroCase::clap_gap_c), c̄, and the first and last t/T at which they would (−1: never).
+  double wing_crossing_max = 0;
+  std::array<double, 2> wing_crossing_t_over_T{-1, -1};
 };
 
 // Initialises PETSc for this process unless something already has (finalised at exit); throws

@@ -36,6 +36,8 @@ struct AeroOpts {
   std::string normal_hovering = "35,45,55";
   std::string steady_instants = "0.09,0.12,0.15,0.18";
   int cycles = 0;
+  double cells_per_chord = 0, stretch = 0, cfl = 0;
+  double clap_gap = AeroCase{}.clap_gap_c;
   double rho = 1.184;
   double nu = 0;
   std::string plate_model = "sharp";
@@ -101,6 +103,7 @@ void Run(const AeroOpts& o) {
   copt.include_body_translation = !o.no_body;
   AeroCase c = CaseFromAnalysis(analysis, copt);
   c.origin = o.input;
+  c.clap_gap_c = o.clap_gap;
   CheckReynolds(c, backend->Name(), preset, o.coefficients, &c.warnings);
 
   const fs::path out = o.output.empty() ? fs::path(o.input).parent_path() / "aero" : fs::path(o.output);
@@ -115,6 +118,9 @@ void Run(const AeroOpts& o) {
   aopt.coefficients = o.coefficients;
   aopt.include_body = !o.no_body;
   aopt.plate_model = o.plate_model;
+  aopt.cells_per_chord = o.cells_per_chord;
+  aopt.stretch_ratio = o.stretch;
+  aopt.cfl = o.cfl;
 
   std::printf("case         %s: n = %.1f Hz, Phi = %.1f deg, beta = %.1f deg, J = %.3f\n",
               o.input.c_str(), c.frequency_hz, RadToDeg(c.amplitude_rad), RadToDeg(c.beta_rad),
@@ -139,16 +145,28 @@ void Run(const AeroOpts& o) {
               r.backend.c_str(), PresetName(preset), r.coefficients.c_str(), r.cycles_run,
               r.cycle_change, r.seconds);
   if (ns) {
+    std::string crossing;
+    if (ns_info.wing_crossing_max > 0) {
+      char buf[256];
+      std::snprintf(buf, sizeof buf,
+                    "\n             clap contact: the wing surfaces would cross the midplane by "
+                    "up to %.3f c (t/T %.3f-%.3f); held %.3f c apart",
+                    ns_info.wing_crossing_max, ns_info.wing_crossing_t_over_T[0],
+                    ns_info.wing_crossing_t_over_T[1], c.clap_gap_c);
+      crossing = buf;
+    }
     std::string cyc;
     for (double v : ns_info.cycle_vertical_uN) cyc += (cyc.empty() ? "" : ", ") + std::to_string(v);
     std::printf("ns grid      %s\n             h = c/%.1f, far field %.0f c, wings as %s plates, "
                 "dt = %.4g-%.4g c/U "
                 "(%d steps, ~%d per cycle), max CFL %.2f\n             mean vertical force of "
-                "the wings per cycle: %s uN (last-cycle change %.2f%%)%s\n\n",
+                "the wings per cycle: %s uN (last-cycle change %.2f%%)\n             wings' "
+                "closest approach %.3f c = %.2f h at t/T = %.3f%s%s\n\n",
                 ns_info.grid.c_str(), ns_info.cells_per_chord, ns_info.far, o.plate_model.c_str(),
                 ns_info.dt_min,
                 ns_info.dt_max, ns_info.steps, ns_info.steps_per_cycle, ns_info.max_cfl, cyc.c_str(),
-                100 * ns_info.vertical_change,
+                100 * ns_info.vertical_change, ns_info.wing_gap_min,
+                ns_info.wing_gap_min / ns_info.h, ns_info.wing_gap_t_over_T, crossing.c_str(),
                 skip_cf ? "\n             counterfactuals not given are skipped (pass "
                           "--normal-hovering / --steady-at to run them with NS)" : "");
   }
@@ -178,7 +196,12 @@ void Run(const AeroOpts& o) {
                {"steps_per_cycle", ns_info.steps_per_cycle}, {"h_c", ns_info.h},
                {"dt_min_c_over_U", ns_info.dt_min}, {"dt_max_c_over_U", ns_info.dt_max}, {"far_c", ns_info.far}, {"max_cfl", ns_info.max_cfl},
                {"cycle_vertical_uN", ns_info.cycle_vertical_uN},
-               {"vertical_change", ns_info.vertical_change}};
+               {"vertical_change", ns_info.vertical_change},
+               {"wing_gap_min_c", ns_info.wing_gap_min},
+               {"wing_gap_t_over_T", ns_info.wing_gap_t_over_T},
+               {"clap_gap_c", c.clap_gap_c},
+               {"wing_crossing_without_contact_c", ns_info.wing_crossing_max},
+               {"wing_crossing_t_over_T", ns_info.wing_crossing_t_over_T}};
   // §6: normal hovering with the same Φ, n, Re.
   std::vector<AeroResult> hover;
   if (!alphas.empty()) {
@@ -278,6 +301,19 @@ void AddAeroCommand(CLI::App& app) {
   cmd->add_option("--plate", o->plate_model,
                   "ns: wings as zero-thickness surfaces (sharp) or 1.05 h slabs (slab)")
       ->check(CLI::IsMember({"sharp", "slab"}))
+      ->capture_default_str();
+  cmd->add_option("--cells-per-chord", o->cells_per_chord,
+                  "ns: near-field cells per mean chord instead of the preset's (grid studies)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--stretch", o->stretch,
+                  "ns: maximum growth of the stretched far-field cells instead of the preset's")
+      ->check(CLI::Range(1.0, 2.0));
+  cmd->add_option("--cfl", o->cfl, "ns: CFL number the adaptive time step keeps instead of 0.5")
+      ->check(CLI::Range(0.01, 1.0));
+  cmd->add_option("--clap-gap", o->clap_gap,
+                  "ns: the wings' surfaces are held this far apart (mean chords) where they would "
+                  "pass through each other at the clap; negative: no contact")
+      ->check(CLI::Range(-1.0, 0.5))
       ->capture_default_str();
   cmd->add_option("--cycles", o->cycles, "wingbeats run (0: the preset's); the last is analysed");
   auto* nh = cmd->add_option("--normal-hovering", o->normal_hovering,

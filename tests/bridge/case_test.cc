@@ -91,6 +91,56 @@ TEST(AeroCase, WingMeshCarriesTheBendingAndItsVelocity) {
   }
 }
 
+// The sample's truth (rigid plates with one bending mode) passes the wings through each other
+// at the clap; the case's meshes hold them apart as real wings pressed together are.
+TEST(AeroCase, WingMeshesDoNotCrossAtTheClap) {
+  const AeroCase& c = SampleCase();
+  const double T = c.Period(), cbar = c.mean_chord_mm;
+  ASSERT_GT(c.clap_gap_c, 0);
+  double deepest = 0, t_deepest = 0;
+  for (int i = 0; i < 100; ++i) {
+    const double d = c.WingCrossingDepthMm(Side::kRight, T * i / 100, 20, 8);
+    if (d > deepest) deepest = d, t_deepest = i / 100.0;
+  }
+  // Without contact the surfaces would cross by ≈ 0.14 c̄ during the clap (t/T ≈ 0.42–0.54),
+  // and not at all during the rowing.
+  EXPECT_GT(deepest, 0.1 * cbar);
+  EXPECT_GT(t_deepest, 0.35);
+  EXPECT_LT(t_deepest, 0.6);
+  EXPECT_EQ(c.WingCrossingDepthMm(Side::kRight, 0.1 * T, 20, 8), 0.0);
+  const double t = t_deepest * T;
+  const KinematicState s = c.At(t);
+  const Eigen::Vector3d n = s.body.lab_from_body.col(1);  // toward the right wing
+  for (Side side : {Side::kRight, Side::kLeft}) {
+    const double own = side == Side::kRight ? 1 : -1;
+    const SurfaceMeshL m = c.WingSurface(side, t, 20, 8);
+    int flattened = 0;
+    for (size_t k = 0; k < m.points_mm.size(); ++k) {
+      const double d = own * n.dot(m.points_mm[k] - s.body.position_mm);
+      EXPECT_GE(d, 0.5 * c.clap_gap_c * cbar - 1e-12);
+      if (d < 0.5 * c.clap_gap_c * cbar + 1e-9) {
+        ++flattened;
+        // Pressed onto the midplane: it moves along it, with the body.
+        EXPECT_NEAR(n.dot(m.velocities_mm_s[k] - s.body.velocity_mm_s), 0,
+                    1e-4 * m.velocities_mm_s[k].norm() + 1e-6);
+      } else {
+        // Elsewhere the surface is the wing's own (bent) plate.
+        const Eigen::Vector3d x =
+            c.WingPoint(side, t, m.xi_eta_mm[k].x(), m.xi_eta_mm[k].y());
+        EXPECT_LT((m.points_mm[k] - x).norm(), 1e-12);
+      }
+    }
+    EXPECT_GT(flattened, 5);
+  }
+  // Off: the free surfaces, crossing.
+  AeroCase free = c;
+  free.clap_gap_c = -1;
+  const SurfaceMeshL r = free.WingSurface(Side::kRight, t, 20, 8);
+  double lowest = 1e300;
+  for (const Eigen::Vector3d& x : r.points_mm) lowest = std::min(lowest, n.dot(x - s.body.position_mm));
+  EXPECT_NEAR(-lowest, deepest, 1e-9);
+}
+
 TEST(AeroCase, PhasesComeFromTheKinematics) {
   const AeroCase& c = SampleCase();
   const std::vector<Phase> p = FindPhases(c);

@@ -113,6 +113,13 @@ TEST(NsBackend, SampleRunsWithFiniteMirrorSymmetricForcesAndUnitsScaleWithRho) {
   double vs = 0;
   for (const Phase& p : r.phases) vs += p.vertical_share;
   EXPECT_NEAR(vs, 1.0, 1e-9);
+  // The clap: without contact the sample's surfaces would cross the midplane by ≈ 0.14 c̄
+  // during t/T 0.42–0.54; with it the mirror-image wings' closest points are the gap apart.
+  EXPECT_GT(info.wing_crossing_max, 0.1);
+  EXPECT_LT(info.wing_crossing_max, 0.2);
+  EXPECT_GT(info.wing_crossing_t_over_T[0], 0.35);
+  EXPECT_LT(info.wing_crossing_t_over_T[1], 0.6);
+  EXPECT_NEAR(info.wing_gap_min, c.clap_gap_c, 1e-6);
   // The coarse grid is flagged.
   bool warned = false;
   for (const auto& w : r.warnings) warned |= w.find("cells per mean chord") != std::string::npos;
@@ -205,6 +212,13 @@ TEST(NsBackend, PresetsAndTheCellsPerChordThreshold) {
   EXPECT_LT(NsPresetOptions(a).h, 1.0 / 8);
   EXPECT_EQ(NsPresetOptions(a).cycles, 7);
   EXPECT_GE(NsPresetOptions(a).far, 20.0);
+  // A grid study's overrides.
+  a.cells_per_chord = 7;
+  a.stretch_ratio = 1.1;
+  a.cfl = 0.3;
+  EXPECT_NEAR(NsPresetOptions(a).h, 1.0 / 7, 1e-12);
+  EXPECT_EQ(NsPresetOptions(a).ratio, 1.1);
+  EXPECT_EQ(NsPresetOptions(a).cfl, 0.3);
   // ≥ 8 cells per chord at low Re; 3 cells across δ ≈ 5 c̄/√Re (0.6 √Re) at high Re.
   EXPECT_DOUBLE_EQ(NsMinCellsPerChord(10), 8.0);
   EXPECT_NEAR(NsMinCellsPerChord(10000), 60.0, 1e-9);
