@@ -85,19 +85,23 @@ Eigen::Vector3d AeroCase::WingPointVelocity(Side side, double t, double xi_mm,
          (2 * h);
 }
 
-SurfaceMeshL AeroCase::WingSurface(Side side, double t, int span, int chord) const {
+namespace {
+
+// AeroCase::WingSurface with the clap's gap `clap_gap_c` (< 0: no contact).
+SurfaceMeshL WingMesh(const AeroCase& c, Side side, double t, int span, int chord,
+                      double clap_gap_c) {
   if (span < 1 || chord < 1)
     throw MakeError("aero: wing mesh needs span, chord >= 1 (got ", span, ", ", chord, ")");
-  const Planform& p = morphology.wing;
-  const double R = wing_length_mm;
-  const double h = 1e-5 * Period();
-  const KinematicState s0 = At(t), sm = At(t - h), sp = At(t + h);
+  const Planform& p = c.morphology.wing;
+  const double R = c.wing_length_mm;
+  const double h = 1e-5 * c.Period();
+  const KinematicState s0 = c.At(t), sm = c.At(t - h), sp = c.At(t + h);
   // The clap's contact: at least half the gap from the midplane, on the wing's own side.
-  const double half_gap = 0.5 * clap_gap_c * mean_chord_mm;
+  const double half_gap = 0.5 * clap_gap_c * c.mean_chord_mm;
   const double own_side = side == Side::kRight ? 1.0 : -1.0;  // y_b of the right hinge > 0
   auto point = [&](const KinematicState& s, double xi, double eta) {
-    Eigen::Vector3d x = WingSurfacePoint<double>(WingBaseAt(side, s), WingAxesAt(side, s), xi,
-                                                 eta, R, s.Wing(side).dm);
+    Eigen::Vector3d x = WingSurfacePoint<double>(c.WingBaseAt(side, s), c.WingAxesAt(side, s),
+                                                 xi, eta, R, s.Wing(side).dm);
     if (clap_gap_c >= 0) {
       const Eigen::Vector3d n = own_side * s.body.lab_from_body.col(1);
       const double d = n.dot(x - s.body.position_mm);
@@ -126,17 +130,21 @@ SurfaceMeshL AeroCase::WingSurface(Side side, double t, int span, int chord) con
   }
   for (int i = 0; i < span; ++i)
     for (int j = 0; j < chord; ++j) {
-      const int a = i * (chord + 1) + j, b = a + 1, c = a + chord + 1, d = c + 1;
-      m.triangles.push_back({a, c, b});
-      m.triangles.push_back({b, c, d});
+      const int a = i * (chord + 1) + j, b = a + 1, e = a + chord + 1, d = e + 1;
+      m.triangles.push_back({a, e, b});
+      m.triangles.push_back({b, e, d});
     }
   return m;
 }
 
+}  // namespace
+
+SurfaceMeshL AeroCase::WingSurface(Side side, double t, int span, int chord) const {
+  return WingMesh(*this, side, t, span, chord, clap_gap_c);
+}
+
 double AeroCase::WingCrossingDepthMm(Side side, double t, int span, int chord) const {
-  AeroCase free = *this;
-  free.clap_gap_c = -1;
-  const SurfaceMeshL m = free.WingSurface(side, t, span, chord);
+  const SurfaceMeshL m = WingMesh(*this, side, t, span, chord, -1);
   const KinematicState s = At(t);
   const Eigen::Vector3d n = (side == Side::kRight ? 1.0 : -1.0) * s.body.lab_from_body.col(1);
   double depth = 0;
