@@ -85,6 +85,9 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
                     "positive (got ", c.reference_velocity_m_s, ", ", c.reference_time_s, ", ",
                     c.reynolds, ")");
   if (!(c.rho_kg_m3 > 0)) throw MakeError(who, ": rho_kg_m3 must be positive, got ", c.rho_kg_m3);
+  if (!(c.clap_gap_c < 0.5))  // NaN fails too; negative is "no contact"
+    throw MakeError(who, ": clap_gap_c must be below 0.5 mean chords (negative: no contact), got ",
+                    c.clap_gap_c);
   if (!(o.h > 0) || !(o.far >= 0) || !(o.ratio >= 1) || !(o.cfl > 0) || !(o.cycles > 0) ||
       !(o.margin >= 0))
     throw MakeError(who, ": options need h > 0, far >= 0, ratio >= 1, cfl > 0, cycles > 0, "

@@ -239,6 +239,9 @@ TEST(NsBackend, BadInputIsAClearError) {
   AeroCase bad = c;
   bad.frequency_hz = 0;
   expect_error(bad, Tiny(), "frequency_hz");
+  bad = c;
+  bad.clap_gap_c = std::nan("");
+  expect_error(bad, Tiny(), "clap_gap_c");
   NsOptions o = Tiny();
   o.h = 0;
   expect_error(c, o, "h > 0");
