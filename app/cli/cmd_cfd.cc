@@ -304,13 +304,15 @@ void AddCfdCommand(CLI::App& app) {
     return c;
   };
   auto print_plate_header = [] {
-    Out("%8s %8s %8s %8s %8s %8s %9s %9s %9s %7s %6s\n", "h(c)", "C_D", "C_L", "C_D,p", "C_L,p",
-        "T_eff", "power", "P_probe", "cells", "steps", "s");
+    Out("%8s %8s %8s %8s %8s %8s %8s %9s %9s %9s %7s %6s\n", "h(c)", "C_D", "C_L", "C_D,mov",
+        "C_D,p", "C_L,p", "T_eff", "power", "P_probe", "cells", "steps", "s");
   };
   auto print_plate = [](const ns::PlateResult& r, double h) {
-    Out("%8.4f %8.4f %8.4f %8.4f %8.4f %8.4f %9.4f %9.4f %9ld %7d %6.0f\n", h, r.cd, r.cl,
-        r.cd_pressure, r.cl_pressure, r.t_eff, r.mean_power, r.mean_power_surface, r.cells,
-        r.steps, r.seconds);
+    // C_D,mov: the drag in the frame moving with the plate (for a revolving plate C_D is the
+    // lab x component, which turns with it).
+    Out("%8.4f %8.4f %8.4f %8.4f %8.4f %8.4f %8.4f %9.4f %9.4f %9ld %7d %6.0f\n", h, r.cd, r.cl,
+        r.cd_moving, r.cd_pressure, r.cl_pressure, r.t_eff,
+        r.mean_power, r.mean_power_surface, r.cells, r.steps, r.seconds);
   };
   auto* plate = cfd->add_subcommand("plate", "Impulsively started flat plate (translating or "
                                              "revolving): mean force coefficients");

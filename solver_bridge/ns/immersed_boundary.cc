@@ -258,6 +258,34 @@ void ImmersedBoundary::Classify(const Grid& grid,
   }
 }
 
+namespace {
+
+// Whether the onward segment of the far neighbour of point idx (component c) along axis d,
+// on side `side` (1 = +d), crosses a sharp plate other than `plate` (indices into `sharp`):
+// the point then lies in a gap of under two cells between two plates.
+bool OtherPlateBeyond(const Grid& grid, const std::vector<std::shared_ptr<Body>>& bodies,
+                      const std::vector<int>& sharp, int c, const PetscInt idx[3], int d,
+                      int side, int plate) {
+  PetscInt f1[3] = {idx[0], idx[1], idx[2]}, f2[3] = {idx[0], idx[1], idx[2]};
+  f1[d] += side ? 1 : -1;
+  f2[d] += side ? 2 : -2;
+  if (f2[d] < 0 || f2[d] >= grid.n(d)) return false;
+  const Eigen::Vector3d xf = grid.Position(c, int(f1[0]), int(f1[1]), int(f1[2]));
+  Eigen::Vector3d nb[6];
+  for (auto& v : nb) v = xf;  // zero-length segments cross nothing
+  nb[2 * d + side] = grid.Position(c, int(f2[0]), int(f2[1]), int(f2[2]));
+  for (size_t r = 0; r < sharp.size(); ++r) {
+    if (int(r) == plate) continue;
+    PlateCrossing pc[6];
+    if (static_cast<const PlateBody&>(*bodies[size_t(sharp[r])]).Crossings(xf, nb, pc) &&
+        pc[2 * d + side].t < 1)
+      return true;
+  }
+  return false;
+}
+
+}  // namespace
+
 void ImmersedBoundary::AddSharpPlateRows(const Grid& grid,
                                          const std::vector<std::shared_ptr<Body>>& bodies) {
   std::vector<int> sharp;
@@ -304,7 +332,18 @@ void ImmersedBoundary::AddSharpPlateRows(const Grid& grid,
                 id[d] += s ? 1 : -1;
                 nbx[2 * d + s] = grid.Position(c, int(id[0]), int(id[1]), int(id[2]));
               }
-            // The nearest crossing of each segment over all sharp plates near the point.
+            // The nearest crossing of each segment over all sharp plates near the point, if it
+            // is nearer this point than the neighbour (t <= 1/2). A point is forced only by a
+            // plate within half a grid step: forcing every point whose segment crosses (t < 1,
+            // before session 11) closed in the cells next to the plate with forced and cut
+            // faces on all six sides, whose interpolated values no divergence-free field
+            // matches; each projection then moved them off by ~0.1 U, the next step's forcing
+            // put them back, and that exchange (one per step) made forces and power drift
+            // like 1/dt. With t <= 1/2 the face of such a cell that looks away from the plate is
+            // free. The closed triangulated sphere at Re 10 then gives C_D 4.420 / 4.301 /
+            // 4.294 at D/6, D/8, D/12 (White 4.2415); the old rule gave 4.706 / 4.575 / 4.447.
+            // A plate exactly midway (e.g. edge-on in a grid plane) forces both points.
+            constexpr double kHalfStep = 0.5 + 1e-9;
             Hit hit[6];
             bool any = false;
             for (size_t r = 0; r < sharp.size(); ++r) {
@@ -313,7 +352,7 @@ void ImmersedBoundary::AddSharpPlateRows(const Grid& grid,
               if (!static_cast<const PlateBody&>(*bodies[size_t(sharp[r])]).Crossings(x, nbx, pc))
                 continue;
               for (int g = 0; g < 6; ++g)
-                if (pc[g].t < hit[g].x.t) hit[g] = Hit{pc[g], int(r)};
+                if (pc[g].t <= kHalfStep && pc[g].t < hit[g].x.t) hit[g] = Hit{pc[g], int(r)};
               any = true;
             }
             if (!any) continue;
@@ -354,6 +393,16 @@ void ImmersedBoundary::AddSharpPlateRows(const Grid& grid,
               const Hit &h0 = hit[2 * d], &h1 = hit[2 * d + 1];
               const bool c0 = h0.plate >= 0, c1 = h1.plate >= 0;
               if (!c0 && !c1) continue;
+              // A tangential component (d != c) in a gap of under two cells between two
+              // different plates (the wings near the clap) is left free. Interpolated towards
+              // the other plate it would hold the gap's fluid at the plates' tangential
+              // velocity, so the fluid squeezed out as the gap closes could not leave; the
+              // pocket's continuity and the forcing then disagree every step, as above
+              // (the squeeze force between two approaching plates grew 4x per halving of dt).
+              if (d != c && (c0 && c1 ? h0.plate != h1.plate
+                                      : OtherPlateBeyond(grid, bodies, sharp, c, idx, d,
+                                                         c0 ? 1 : 0, c0 ? h0.plate : h1.plate)))
+                continue;
               const Hit& hn = (c0 && (!c1 || h0.x.t * (nbx[2 * d] - x).norm() <=
                                                  h1.x.t * (nbx[2 * d + 1] - x).norm()))
                                   ? h0 : h1;
@@ -391,6 +440,7 @@ void ImmersedBoundary::AddSharpPlateRows(const Grid& grid,
               add_share(h.plate, w, ub);
               nearest = std::min(nearest, a);
             }
+            if (wsum == 0) continue;  // only free gap lines
             q.n = n;
             for (int t = 0; t < n; ++t) q.coef[t] /= wsum;
             q.value = value / wsum;

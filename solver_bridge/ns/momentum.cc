@@ -1,6 +1,8 @@
 // Momentum predictor (AB2 convection + Crank-Nicolson viscous, volume-scaled): see momentum.h.
 #include "solver_bridge/ns/momentum.h"
 
+#include <string>
+
 namespace wingbeat::ns {
 
 namespace {
@@ -169,6 +171,7 @@ MomentumSolver::MomentumSolver(const Grid& grid) : grid_(grid) {
 }
 
 MomentumSolver::~MomentumSolver() {
+  VecDestroy(&guess_);
   for (int c = 0; c < 3; ++c) {
     KSPDestroy(&ksp_[c]);
     MatDestroy(&A_[c]);
@@ -284,9 +287,22 @@ void MomentumSolver::SetIbRhs(int c, const ImmersedBoundary& ib, Vec rhs) const 
 }
 
 int MomentumSolver::Solve(int c, Vec rhs, Vec x) {
+  if (!guess_) NS_CHECK(VecDuplicate(x, &guess_));
+  NS_CHECK(VecCopy(x, guess_));
   NS_CHECK(KSPSolve(ksp_[c], rhs, x));
   KSPConvergedReason reason;
   NS_CHECK(KSPGetConvergedReason(ksp_[c], &reason));
+  KSPType type;
+  NS_CHECK(KSPGetType(ksp_[c], &type));
+  if (reason == KSP_DIVERGED_BREAKDOWN && std::string(type) == KSPBCGS) {
+    // BiCGStab can break down on a rare exact cancellation (seen with two mirror-image plates
+    // in a symmetric grid); the same system is solved again with GMRES from the same guess.
+    NS_CHECK(KSPSetType(ksp_[c], KSPGMRES));
+    NS_CHECK(VecCopy(guess_, x));
+    NS_CHECK(KSPSolve(ksp_[c], rhs, x));
+    NS_CHECK(KSPGetConvergedReason(ksp_[c], &reason));
+    NS_CHECK(KSPSetType(ksp_[c], KSPBCGS));
+  }
   PetscInt its;
   NS_CHECK(KSPGetIterationNumber(ksp_[c], &its));
   if (reason == KSP_DIVERGED_NANORINF)

@@ -63,6 +63,7 @@ class MomentumSolver {
   double dt_ = 0, re_ = 1;
   bool assembled_ = false;
   std::vector<std::array<PetscInt, 3>> previous_ib_[3];  // rows of the last IB (per component)
+  Vec guess_ = nullptr;  // the initial guess, kept for a second solve after a breakdown
 };
 
 }  // namespace wingbeat::ns

@@ -332,6 +332,20 @@ const StepRecord& Solver::Step() {
   t0 = MPI_Wtime();
   constexpr int kPer = 7;  // F(3) M(3) P
   std::vector<double> fl(kPer * nb, 0.0), fg(kPer * nb, 0.0);
+  auto add_row_force = [&](int c, const IbPoint& q, double f_row) {
+    // A point shared by two bodies: the fraction w2 of its forcing goes to body2.
+    for (int part = 0; part < (q.body2 >= 0 ? 2 : 1); ++part) {
+      const double fr = f_row * (part == 0 ? 1 - q.w2 : q.w2);
+      double* acc = &fl[size_t(kPer * (part == 0 ? q.body : q.body2))];
+      acc[c] += fr;
+      Eigen::Vector3d fv = Eigen::Vector3d::Zero();
+      fv[c] = fr;
+      const Eigen::Vector3d mr =
+          (grid_.Position(c, int(q.i), int(q.j), int(q.k)) - opt_.moment_reference).cross(fv);
+      for (int d = 0; d < 3; ++d) acc[3 + d] += mr[d];
+      acc[6] -= fr * (part == 0 ? q.ub : q.ub2);
+    }
+  };
   for (int c = 0; c < 3; ++c) {
     VecArray au(ul_[c], true);
     const View gv = grid_.GhostView(au.data());
@@ -345,22 +359,9 @@ const StepRecord& Solver::Step() {
       double res = r.diag * au.data()[g];
       for (int t = 0; t < 6; ++t)
         if (r.in_matrix[t]) res -= r.nb[t] * au.data()[g + st[t / 2] * ((t % 2) ? 1 : -1)];
-      const double f_row = -(res - rhs_ib[c][s]);
-      // A point shared by two bodies: the fraction w2 of its forcing goes to body2.
-      for (int part = 0; part < (q.body2 >= 0 ? 2 : 1); ++part) {
-        const double fr = f_row * (part == 0 ? 1 - q.w2 : q.w2);
-        double* acc = &fl[size_t(kPer * (part == 0 ? q.body : q.body2))];
-        acc[c] += fr;
-        Eigen::Vector3d fv = Eigen::Vector3d::Zero();
-        fv[c] = fr;
-        const Eigen::Vector3d mr =
-            (grid_.Position(c, int(q.i), int(q.j), int(q.k)) - opt_.moment_reference).cross(fv);
-        for (int d = 0; d < 3; ++d) acc[3 + d] += mr[d];
-        acc[6] -= fr * (part == 0 ? q.ub : q.ub2);
-      }
+      add_row_force(c, q, -(res - rhs_ib[c][s]));
     }
   }
-  MPI_Allreduce(fl.data(), fg.data(), kPer * nb, MPI_DOUBLE, MPI_SUM, grid_.comm());
   timings_.ib += MPI_Wtime() - t0;
 
   // Projection.
@@ -373,9 +374,34 @@ const StepRecord& Solver::Step() {
   FillPressureGhosts(grid_, phil_);
   Project(grid_, phil_, dt, u_);
   UndoProjectionAtCutFaces(dt);
+  {
+    // Every face but a cut one receives the impulse -V G phi dt, and those impulses sum to
+    // zero over a closed domain; a cut face keeps the plate's velocity, so the projection
+    // gives the fluid the net momentum (1 - kCutCoupling) sum_cut V G phi dt: a force of the
+    // plate on the fluid (the pressure increment's jump across it), here added to the rows'.
+    // The body force is then the residual of the whole step's momentum equation at the IB
+    // rows. Left out (before session 11), the revolving plate's C_D went 0.440 / 0.360 /
+    // 0.112 at CFL 0.5 / 0.25 / 0.125 (tests/ns/plate_test.cc).
+    VecArray ap(phil_, true);
+    const PetscScalar* phi = ap.data();
+    const View gv = grid_.GhostView(nullptr);
+    const auto gm = grid_.ghost_m();
+    const PetscInt st[3] = {1, gm[0], gm[0] * gm[1]};
+    for (int c = 0; c < 3; ++c)
+      for (const IbPoint& q : ib_.points(c)) {
+        if (!q.cut) continue;
+        const PetscInt idx[3] = {q.i, q.j, q.k};
+        const PetscInt p = gv.Index(q.i, q.j, q.k);
+        double V = 1;
+        for (int d = 0; d < 3; ++d) V *= grid_.CvWidth(c, d, int(idx[d]));
+        const double g = (phi[p + st[c]] - phi[p]) / grid_.axis(c).dxc(int(idx[c]));
+        add_row_force(c, q, -(1 - PoissonSolver::kCutCoupling) * V * g);
+      }
+  }
   NS_CHECK(VecAXPY(p_, 1.0, phi_));
   ExtendPressureIntoSolids();
   timings_.poisson += MPI_Wtime() - t0;
+  MPI_Allreduce(fl.data(), fg.data(), kPer * nb, MPI_DOUBLE, MPI_SUM, grid_.comm());
 
   t_ = t_new;
   dt_old_ = dt;

@@ -7,7 +7,9 @@
 //   3. projection (poisson.h): P phi = -V div u*/dt, u = u* - dt G phi, p += phi; in solid
 //      cells no fluid row uses, p is re-extended from the fluid each step (else it drifts and
 //      biases the per-body force split where two bodies share a grid line; solver.cc);
-//   4. forces (forces.h), step checks: CFL (adaptive dt or stop), NaN / divergence (stop with
+//   4. forces: on each body the residual of the whole step's momentum equation at its IB rows
+//      (the predictor's forcing plus the projection's impulse at cut faces; surface pressure
+//      from probes, forces.h), step checks: CFL (adaptive dt or stop), NaN / divergence (stop with
 //      a message), progress and stop flag, periodic checkpoints.
 // Bodies: closed rigid shapes (AddBody, immersed_boundary.h) and thin moving plates given by a
 // per-step mesh callback (AddPlate, plate.h), in any combination; one BodyForce per body.

@@ -241,6 +241,7 @@ PlateResult PlateRun(MPI_Comm comm, const PlateCase& c, const Progress& progress
   r.mean_power_surface /= nmean;
   r.cd = -r.mean_force[0] / q;
   r.cl = r.mean_force[2] / q;
+  r.cd_moving = -r.mean_force_moving[0] / q;
   r.cd_pressure = -r.mean_pressure[0] / q;
   r.cl_pressure = r.mean_pressure[2] / q;
   r.t_eff = plate->EffectiveThickness();

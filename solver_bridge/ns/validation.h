@@ -99,6 +99,7 @@ struct PlateResult {
   Eigen::Vector3d mean_force_moving = Eigen::Vector3d::Zero();
   double mean_power = 0, mean_power_surface = 0;
   double cd = 0, cl = 0, cd_pressure = 0, cl_pressure = 0;  // of the means
+  double cd_moving = 0;    // -mean_force_moving.x / (1/2 U^2 S)
   double t_eff = 0;        // effective (clamped) thickness
   double s_momentum = 0, s_poisson = 0, s_ib = 0, s_forces = 0;  // solver timings (wall s)
   long cells = 0;

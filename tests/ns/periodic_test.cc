@@ -287,3 +287,65 @@ TEST(NsPeriodic, ClappingMirrorPlatesHaveMirroredForces) {
 }
 
 }  // namespace wingbeat::ns
+
+namespace wingbeat::ns {
+
+// Two plates (normals along x) approach each other at 0.5 U each from a gap of one chord
+// down to 0.02 c while rising at 0.3 U. The squeeze force between them must not depend on the
+// time step at a fixed grid (h = c/8). Before session 11 the right plate's mean F_x over gaps
+// of 2-4 h went 6.3 / 21.2 / 83.3 at dt = h/4, h/8, h/16, and over gaps of 1-2 h 16 / 32 / 64:
+// the fluid in the gap was held at the plates' tangential velocity and could not be squeezed
+// out (ImmersedBoundary::AddSharpPlateRows). Now 2.31 / 2.43 / 2.48 and 2.19 / 2.19 / 2.19.
+struct SqueezeMeans {
+  double wide = 0, narrow = 0;  // mean F_x of the right plate over gaps of 2-4 h and 1-2 h
+};
+SqueezeMeans Squeeze(double dt_over_h) {
+  const double h = 1.0 / 8;
+  std::array<Axis, 3> axes{Axis::Stretched(-2, 2, -0.75, 0.75, h, 1.3),
+                           Axis::Stretched(-2, 2, -0.75, 0.75, h, 1.3),
+                           Axis::Stretched(-2, 2, -0.75, 0.75, h, 1.3)};
+  std::array<std::array<BoundaryCondition, 2>, 3> bc;
+  Grid grid(PETSC_COMM_WORLD, axes, bc);
+  SolverOptions o;
+  o.re = 20;
+  o.dt = dt_over_h * h;
+  o.cfl_max = 2;
+  Solver s(grid, o);
+  PlateMesh m = RectangularPlate(1, 1, 6, 6);
+  for (auto& v : m.vertices) v = Eigen::Vector3d(0, v.y() - 0.5, v.x());
+  const double x0 = 0.5, speed = 0.5, rise = 0.3;
+  for (int side = 0; side < 2; ++side) {
+    const double sgn = side ? 1 : -1;
+    s.AddPlate(side ? "right" : "left", [m, sgn, x0, speed, rise](double t, PlateMesh& out) {
+      out = m;
+      for (size_t v = 0; v < out.vertices.size(); ++v) {
+        out.vertices[v].x() += sgn * (x0 - speed * t);
+        out.vertices[v].z() += rise * t;
+        out.velocities[v] = Eigen::Vector3d(-sgn * speed, 0, rise);
+      }
+    });
+  }
+  s.Run((x0 - 0.01) / speed);
+  SqueezeMeans r;
+  int n_wide = 0, n_narrow = 0;
+  for (const StepRecord& rec : s.history()) {
+    EXPECT_TRUE(rec.forces[1].total.allFinite());
+    const double gap = 2 * (x0 - speed * rec.time);
+    if (gap <= 4 * h && gap > 2 * h) r.wide += rec.forces[1].total.x(), ++n_wide;
+    if (gap <= 2 * h && gap > h) r.narrow += rec.forces[1].total.x(), ++n_narrow;
+  }
+  r.wide /= n_wide;
+  r.narrow /= n_narrow;
+  return r;
+}
+
+TEST(NsPeriodic, SqueezeForceOfApproachingPlatesDoesNotDriftWithTheStep) {
+  const SqueezeMeans a = Squeeze(0.25), b = Squeeze(0.125);
+  std::printf("squeeze F_x, gap 2-4 h: %.3f -> %.3f; gap 1-2 h: %.3f -> %.3f (dt h/4 -> h/8)\n",
+              a.wide, b.wide, a.narrow, b.narrow);
+  EXPECT_GT(a.wide, 0);  // pushed apart: the gap's fluid resists
+  EXPECT_NEAR(b.wide, a.wide, 0.12 * a.wide);
+  EXPECT_NEAR(b.narrow, a.narrow, 0.12 * a.narrow);
+}
+
+}  // namespace wingbeat::ns

@@ -143,6 +143,29 @@ TEST(NsPlate, RevolvingPlatePowerIsMinusOmegaDotMoment) {
   EXPECT_NEAR(r.mean_power, -omega.dot(mean_m), 0.05 * r.mean_power);
 }
 
+// At a fixed grid the momentum-balance force must converge as the step shrinks, not drift.
+// Before session 11 the revolving plate's C_D went 0.440 / 0.360 / 0.112 and C_L 0.472 /
+// 0.398 / 0.182 at CFL 0.5 / 0.25 / 0.125 (an error ~ 1/dt) while the pressure probes stayed
+// within 2.5 %: the projection's impulse at cut faces was left out of the force, and the
+// forcing of points up to a whole step from the plate closed in cells that no divergence-free
+// field fits (Solver::Step, ImmersedBoundary::AddSharpPlateRows). Now: C_D in the moving
+// frame 1.888 / 1.896 / 1.864, C_L 0.715 / 0.698 / 0.727, power 0.861 / 0.872 / 0.863.
+TEST(NsPlate, RevolvingPlateForceDoesNotDriftWithTheTimeStep) {
+  PlateCase c = Coarse(45, true);
+  c.t_end = 1.2;
+  c.t_mean = 0.6;
+  c.cfl = 0.5;
+  const PlateResult coarse = PlateRun(PETSC_COMM_WORLD, c);
+  c.cfl = 0.125;
+  const PlateResult fine = PlateRun(PETSC_COMM_WORLD, c);
+  std::printf("CFL 0.5 -> 0.125: C_D,mov %.4f -> %.4f, C_L %.4f -> %.4f, P %.4f -> %.4f\n",
+              coarse.cd_moving, fine.cd_moving, coarse.cl, fine.cl, coarse.mean_power,
+              fine.mean_power);
+  EXPECT_NEAR(fine.cd_moving, coarse.cd_moving, 0.04 * coarse.cd_moving);
+  EXPECT_NEAR(fine.cl, coarse.cl, 0.04 * coarse.cl);
+  EXPECT_NEAR(fine.mean_power, coarse.mean_power, 0.04 * coarse.mean_power);
+}
+
 // Two grids (h = c/6, c/8, dt ~ h): mean drag and lift of the 45 deg plate change by less than
 // the coarse-grid tolerance; the three-grid study (< 3 % on the last refinement) is
 // `wingbeat cfd plate-study` (benchmarks/RESULTS.md).

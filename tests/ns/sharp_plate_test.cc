@@ -249,16 +249,17 @@ TEST(NsSharpPlate, DISABLED_AcceleratingDiskHasThePotentialFlowAddedMass) {
 
 // A sphere given as a closed zero-thickness surface has the drag of the sphere: the pressure
 // jump and shear that the sharp plate's rows carry are the sphere's surface stresses. Ground
-// truth: White's (1991) correlation, C_D 4.2415 at Re 10, and the closed-body immersed
-// boundary on the same grid. Measured at D/6, far field 5 D, t = 5: 4.569 (surface, +7.7 %)
-// and 4.677 (body, +10.3 %); at D/8 and D/12 (far field 8 D, t = 8, the disabled test below)
-// 4.505 / 4.551 and 4.408 / 4.433.
+// truth: White's (1991) correlation, C_D 4.2415 at Re 10. Measured at D/6, far field 5 D,
+// t = 5: 4.420 (+4.2 %), where the closed-body immersed boundary on the same grid gives 4.677
+// (+10.3 %, its forcing points lie up to a cell outside the surface); at D/8 and D/12 (far
+// field 8 D, t = 8, the disabled test below) 4.301 / 4.551 and 4.294 / 4.433. Before session
+// 11 the surface gave 4.569 at D/6 (and 4.706 with only the force accounting fixed).
 TEST(NsSharpPlate, ClosedSurfaceHasTheSpheresDrag) {
   const double surface = SphereDragCoefficient(true, 10, 1.0 / 6, 5, 5);
   const double body = SphereDragCoefficient(false, 10, 1.0 / 6, 5, 5);
   std::printf("h = D/6: C_D surface %.4f, closed body %.4f (White 4.2415)\n", surface, body);
-  EXPECT_NEAR(surface, body, 0.03 * body);
-  EXPECT_NEAR(surface, 4.2415, 0.10 * 4.2415);
+  EXPECT_NEAR(surface, 4.2415, 0.05 * 4.2415);
+  EXPECT_NEAR(body, 4.2415, 0.12 * 4.2415);
 }
 
 // A closed surface accelerating from rest must also accelerate the fluid it encloses:
