@@ -252,7 +252,7 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
     std::snprintf(buf, sizeof buf,
                   "ns grid: %.1f cells per mean chord is too coarse for Re = %.1f (needs >= %.0f: "
                   "3 cells across the boundary layer 5 c/sqrt(Re), and the wings' force still "
-                  "changes ~4%% from c/6 to c/8); forces are indicative only, use a finer preset",
+                  "changes ~3%% from c/6 to c/8); forces are indicative only, use a finer preset",
                   cells_per_chord, c.reynolds, NsMinCellsPerChord(c.reynolds));
     r.warnings.push_back(buf);
   }
