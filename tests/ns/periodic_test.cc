@@ -237,6 +237,24 @@ TEST(NsPeriodic, DISABLED_Experiment) {
 
 namespace wingbeat::ns {
 
+// Two unit plates in planes x = -/+(x0 - speed t) ("left", "right"; normals along x, chord
+// along z) approaching each other while both rise at `rise`.
+void AddApproachingPlates(Solver& s, double x0, double speed, double rise) {
+  PlateMesh m = RectangularPlate(1, 1, 6, 6);
+  for (auto& v : m.vertices) v = Eigen::Vector3d(0, v.y() - 0.5, v.x());
+  for (int side = 0; side < 2; ++side) {
+    const double sgn = side ? 1 : -1;
+    s.AddPlate(side ? "right" : "left", [m, sgn, x0, speed, rise](double t, PlateMesh& out) {
+      out = m;
+      for (size_t v = 0; v < out.vertices.size(); ++v) {
+        out.vertices[v].x() += sgn * (x0 - speed * t);
+        out.vertices[v].z() += rise * t;
+        out.velocities[v] = Eigen::Vector3d(-sgn * speed, 0, rise);
+      }
+    });
+  }
+}
+
 // Clap: two mirror-image plates (normals along x, mirror plane x = 0, which is a u-face of the
 // symmetric grid) approach each other at 0.5 U each while rising at 0.3 U, until they overlap
 // (gap h/3, inside T_eff = 1.05 h). Their forces must mirror each other every step:
@@ -253,20 +271,8 @@ TEST(NsPeriodic, ClappingMirrorPlatesHaveMirroredForces) {
   o.dt = 0.25 * h;
   o.cfl_max = 2;
   Solver s(grid, o);
-  PlateMesh m = RectangularPlate(1, 1, 6, 6);
-  for (auto& v : m.vertices) v = Eigen::Vector3d(0, v.y() - 0.5, v.x());
-  const double x0 = 0.15, speed = 0.5, rise = 0.3;
-  for (int side = 0; side < 2; ++side) {
-    const double sgn = side ? 1 : -1;
-    s.AddPlate(side ? "right" : "left", [m, sgn, x0, speed, rise](double t, PlateMesh& out) {
-      out = m;
-      for (size_t v = 0; v < out.vertices.size(); ++v) {
-        out.vertices[v].x() += sgn * (x0 - speed * t);
-        out.vertices[v].z() += rise * t;
-        out.velocities[v] = Eigen::Vector3d(-sgn * speed, 0, rise);
-      }
-    });
-  }
+  const double x0 = 0.15, speed = 0.5;
+  AddApproachingPlates(s, x0, speed, 0.3);
   const double t_end = (x0 - h / 6) / speed;
   s.Run(t_end);
   double fmax = 0, err = 0, err_overlap = 0;
@@ -311,20 +317,8 @@ SqueezeMeans Squeeze(double dt_over_h) {
   o.dt = dt_over_h * h;
   o.cfl_max = 2;
   Solver s(grid, o);
-  PlateMesh m = RectangularPlate(1, 1, 6, 6);
-  for (auto& v : m.vertices) v = Eigen::Vector3d(0, v.y() - 0.5, v.x());
-  const double x0 = 0.5, speed = 0.5, rise = 0.3;
-  for (int side = 0; side < 2; ++side) {
-    const double sgn = side ? 1 : -1;
-    s.AddPlate(side ? "right" : "left", [m, sgn, x0, speed, rise](double t, PlateMesh& out) {
-      out = m;
-      for (size_t v = 0; v < out.vertices.size(); ++v) {
-        out.vertices[v].x() += sgn * (x0 - speed * t);
-        out.vertices[v].z() += rise * t;
-        out.velocities[v] = Eigen::Vector3d(-sgn * speed, 0, rise);
-      }
-    });
-  }
+  const double x0 = 0.5, speed = 0.5;
+  AddApproachingPlates(s, x0, speed, 0.3);
   s.Run((x0 - 0.01) / speed);
   SqueezeMeans r;
   int n_wide = 0, n_narrow = 0;
