@@ -228,7 +228,8 @@ void Solver::ExtendPressureIntoSolids() {
 // A cut face (a zero-thickness plate between its two pressure nodes) carries the plate's
 // flux: the operator couples its cells by only kCutCoupling, so its projection is scaled the
 // same way (the projected field is then discretely divergence-free with the cut operator).
-void Solver::UndoProjectionAtCutFaces(double dt) {
+void Solver::UndoProjectionAtCutFaces(
+    double dt, const std::function<void(int, const IbPoint&, double)>& on_face) {
   VecArray ap(phil_, true);
   const PetscScalar* phi = ap.data();
   const View gv = grid_.GhostView(nullptr);
@@ -241,8 +242,9 @@ void Solver::UndoProjectionAtCutFaces(double dt) {
       if (!q.cut) continue;
       const PetscInt idx[3] = {q.i, q.j, q.k};
       const PetscInt p = gv.Index(q.i, q.j, q.k);
-      ov(q.i, q.j, q.k) += (1 - PoissonSolver::kCutCoupling) * dt * (phi[p + st[c]] - phi[p]) /
-                           grid_.axis(c).dxc(int(idx[c]));
+      const double grad_phi = (phi[p + st[c]] - phi[p]) / grid_.axis(c).dxc(int(idx[c]));
+      ov(q.i, q.j, q.k) += (1 - PoissonSolver::kCutCoupling) * dt * grad_phi;
+      on_face(c, q, grad_phi);
     }
   }
 }
@@ -373,31 +375,19 @@ const StepRecord& Solver::Step() {
   NS_CHECK(DMGlobalToLocalEnd(grid_.da(), phi_, INSERT_VALUES, phil_));
   FillPressureGhosts(grid_, phil_);
   Project(grid_, phil_, dt, u_);
-  UndoProjectionAtCutFaces(dt);
-  {
-    // Every face but a cut one receives the impulse -V G phi dt, and those impulses sum to
-    // zero over a closed domain; a cut face keeps the plate's velocity, so the projection
-    // gives the fluid the net momentum (1 - kCutCoupling) sum_cut V G phi dt: a force of the
-    // plate on the fluid (the pressure increment's jump across it), here added to the rows'.
-    // The body force is then the residual of the whole step's momentum equation at the IB
-    // rows. Left out (before session 11), the revolving plate's C_D went 0.440 / 0.360 /
-    // 0.112 at CFL 0.5 / 0.25 / 0.125 (tests/ns/plate_test.cc).
-    VecArray ap(phil_, true);
-    const PetscScalar* phi = ap.data();
-    const View gv = grid_.GhostView(nullptr);
-    const auto gm = grid_.ghost_m();
-    const PetscInt st[3] = {1, gm[0], gm[0] * gm[1]};
-    for (int c = 0; c < 3; ++c)
-      for (const IbPoint& q : ib_.points(c)) {
-        if (!q.cut) continue;
-        const PetscInt idx[3] = {q.i, q.j, q.k};
-        const PetscInt p = gv.Index(q.i, q.j, q.k);
-        double V = 1;
-        for (int d = 0; d < 3; ++d) V *= grid_.CvWidth(c, d, int(idx[d]));
-        const double g = (phi[p + st[c]] - phi[p]) / grid_.axis(c).dxc(int(idx[c]));
-        add_row_force(c, q, -(1 - PoissonSolver::kCutCoupling) * V * g);
-      }
-  }
+  // Every face but a cut one receives the impulse -V G phi dt, and those impulses sum to zero
+  // over a closed domain; a cut face keeps the plate's velocity, so the projection gives the
+  // fluid the net momentum (1 - kCutCoupling) sum_cut V G phi dt: a force of the plate on the
+  // fluid (the pressure increment's jump across it), here added to the rows'. The body force
+  // is then the residual of the whole step's momentum equation at the IB rows. Left out
+  // (before session 11), the revolving plate's C_D went 0.440 / 0.360 / 0.112 at CFL 0.5 /
+  // 0.25 / 0.125 (tests/ns/plate_test.cc).
+  UndoProjectionAtCutFaces(dt, [&](int c, const IbPoint& q, double grad_phi) {
+    const PetscInt idx[3] = {q.i, q.j, q.k};
+    double V = 1;
+    for (int d = 0; d < 3; ++d) V *= grid_.CvWidth(c, d, int(idx[d]));
+    add_row_force(c, q, -(1 - PoissonSolver::kCutCoupling) * V * grad_phi);
+  });
   NS_CHECK(VecAXPY(p_, 1.0, phi_));
   ExtendPressureIntoSolids();
   timings_.poisson += MPI_Wtime() - t0;

@@ -111,7 +111,9 @@ class Solver {
   void SetBoundaryFaces(double dt);
   void Reassemble();
   void ExtendPressureIntoSolids();
-  void UndoProjectionAtCutFaces(double dt);
+  // Restores the cut faces' velocity after the projection; on_face(c, point, G phi) per face.
+  void UndoProjectionAtCutFaces(double dt,
+                                const std::function<void(int, const IbPoint&, double)>& on_face);
 
   const Grid& grid_;
   SolverOptions opt_;
