@@ -237,6 +237,28 @@ TEST(NsPeriodic, DISABLED_Experiment) {
 
 namespace wingbeat::ns {
 
+// The closed box (±2, cells of kH = c/8 in ±0.75, stretching 1.3) and Re 20 solver at a
+// fixed step dt that the approaching-plates cases run in.
+struct ClapBox {
+  static constexpr double kH = 1.0 / 8;
+  static std::array<Axis, 3> Axes() {
+    const Axis a = Axis::Stretched(-2, 2, -0.75, 0.75, kH, 1.3);
+    return {a, a, a};
+  }
+  static SolverOptions Options(double dt) {
+    SolverOptions o;
+    o.re = 20;
+    o.dt = dt;
+    o.cfl_max = 2;
+    return o;
+  }
+  explicit ClapBox(double dt)
+      : grid(PETSC_COMM_WORLD, Axes(), std::array<std::array<BoundaryCondition, 2>, 3>{}),
+        solver(grid, Options(dt)) {}
+  Grid grid;
+  Solver solver;
+};
+
 // Two unit plates in planes x = -/+(x0 - speed t) ("left", "right"; normals along x, chord
 // along z) approaching each other while both rise at `rise`.
 void AddApproachingPlates(Solver& s, double x0, double speed, double rise) {
@@ -260,17 +282,9 @@ void AddApproachingPlates(Solver& s, double x0, double speed, double rise) {
 // (gap h/3, inside T_eff = 1.05 h). Their forces must mirror each other every step:
 // F_x,left = -F_x,right and F_y, F_z, power equal.
 TEST(NsPeriodic, ClappingMirrorPlatesHaveMirroredForces) {
-  const double h = 1.0 / 8;
-  std::array<Axis, 3> axes{Axis::Stretched(-2, 2, -0.75, 0.75, h, 1.3),
-                           Axis::Stretched(-2, 2, -0.75, 0.75, h, 1.3),
-                           Axis::Stretched(-2, 2, -0.75, 0.75, h, 1.3)};
-  std::array<std::array<BoundaryCondition, 2>, 3> bc;
-  Grid grid(PETSC_COMM_WORLD, axes, bc);
-  SolverOptions o;
-  o.re = 20;
-  o.dt = 0.25 * h;
-  o.cfl_max = 2;
-  Solver s(grid, o);
+  const double h = ClapBox::kH;
+  ClapBox box(0.25 * h);
+  Solver& s = box.solver;
   const double x0 = 0.15, speed = 0.5;
   AddApproachingPlates(s, x0, speed, 0.3);
   const double t_end = (x0 - h / 6) / speed;
@@ -306,17 +320,9 @@ struct SqueezeMeans {
   double wide = 0, narrow = 0;  // mean F_x of the right plate over gaps of 2-4 h and 1-2 h
 };
 SqueezeMeans Squeeze(double dt_over_h) {
-  const double h = 1.0 / 8;
-  std::array<Axis, 3> axes{Axis::Stretched(-2, 2, -0.75, 0.75, h, 1.3),
-                           Axis::Stretched(-2, 2, -0.75, 0.75, h, 1.3),
-                           Axis::Stretched(-2, 2, -0.75, 0.75, h, 1.3)};
-  std::array<std::array<BoundaryCondition, 2>, 3> bc;
-  Grid grid(PETSC_COMM_WORLD, axes, bc);
-  SolverOptions o;
-  o.re = 20;
-  o.dt = dt_over_h * h;
-  o.cfl_max = 2;
-  Solver s(grid, o);
+  const double h = ClapBox::kH;
+  ClapBox box(dt_over_h * h);
+  Solver& s = box.solver;
   const double x0 = 0.5, speed = 0.5;
   AddApproachingPlates(s, x0, speed, 0.3);
   s.Run((x0 - 0.01) / speed);
