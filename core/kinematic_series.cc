@@ -61,7 +61,14 @@ nlohmann::json KinematicSeries::ToJson() const {
            {"translation_mm", Vec3ToJson(f.world_from_body.translation)},
            {"yaw_deg", RadToDeg(a.yaw)},
            {"body_angle_deg", RadToDeg(a.body_angle)},
-           {"roll_deg", RadToDeg(a.roll)}}},
+           {"roll_deg", RadToDeg(a.roll)},
+           {"sd",
+            {{"x_mm", NumberOrNull(f.body_sd.translation_mm.x())},
+             {"y_mm", NumberOrNull(f.body_sd.translation_mm.y())},
+             {"z_mm", NumberOrNull(f.body_sd.translation_mm.z())},
+             {"yaw_deg", NumberOrNull(RadToDeg(f.body_sd.yaw))},
+             {"body_angle_deg", NumberOrNull(RadToDeg(f.body_sd.body_angle))},
+             {"roll_deg", NumberOrNull(RadToDeg(f.body_sd.roll))}}}}},
          {"wings", wings},
          {"cost", NumberOrNull(f.cost)},
          {"overlap_per_view", overlap}});
@@ -104,6 +111,15 @@ KinematicSeries KinematicSeries::FromJson(const nlohmann::json& j, const std::st
     const auto& body = RequireField(fj, "body", fo);
     f.world_from_body.rotation = RequireQuaternion(body, "rotation_wxyz", fo + ".body");
     f.world_from_body.translation = RequireVector3(body, "translation_mm", fo + ".body");
+    if (body.contains("sd")) {
+      const auto& sd = body.at("sd");
+      const std::string so = fo + ".body.sd";
+      f.body_sd.translation_mm = {NumberOrNan(sd, "x_mm", so), NumberOrNan(sd, "y_mm", so),
+                                  NumberOrNan(sd, "z_mm", so)};
+      f.body_sd.yaw = DegToRad(NumberOrNan(sd, "yaw_deg", so));
+      f.body_sd.body_angle = DegToRad(NumberOrNan(sd, "body_angle_deg", so));
+      f.body_sd.roll = DegToRad(NumberOrNan(sd, "roll_deg", so));
+    }
     const auto& wings = RequireField(fj, "wings", fo);
     for (Side side : {Side::kRight, Side::kLeft}) {
       const auto& wj = RequireField(wings, SideName(side), fo + ".wings");

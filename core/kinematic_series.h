@@ -27,12 +27,20 @@ struct WingFrame {
   double sd_phi = NAN, sd_theta = NAN, sd_psi = NAN, sd_d_max_mm = NAN;
 };
 
+// One-σ uncertainties of the body pose from the fit's covariance (the outline's evidence
+// alone); NaN when unknown. Angles as BodyAnglesFromPose (rad).
+struct BodyUncertainty {
+  Eigen::Vector3d translation_mm = Eigen::Vector3d::Constant(NAN);
+  double yaw = NAN, body_angle = NAN, roll = NAN;
+};
+
 struct FrameKinematics {
   int frame = 0;     // synchronized frame index
   double time_s = 0;
   bool valid = false;   // the body pose is trustworthy
   std::string flag;     // why not (e.g. "out_of_view", "not_converged"); empty when fine
   Rigid3d world_from_body;
+  BodyUncertainty body_sd;
   WingFrame wings[2];   // [0] right, [1] left
   double cost = NAN;    // final cost of the fit
   std::vector<double> overlap_per_view;  // IoU model vs silhouette, per camera

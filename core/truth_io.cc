@@ -68,6 +68,8 @@ KinematicSeries SyntheticTruthFromJson(const nlohmann::json& j, const std::strin
     const auto& pose = RequireField(fj, "world_from_body", fo);
     f.world_from_body.rotation = RequireQuaternion(pose, "rotation_wxyz", fo + ".world_from_body");
     f.world_from_body.translation = RequireVector3(pose, "translation_mm", fo + ".world_from_body");
+    f.body_sd.translation_mm.setZero();  // exact
+    f.body_sd.yaw = f.body_sd.body_angle = f.body_sd.roll = 0;
     const auto& wings = RequireField(fj, "wings", fo);
     for (Side side : {Side::kRight, Side::kLeft}) {
       const std::string wo = fo + ".wings." + SideName(side);

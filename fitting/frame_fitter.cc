@@ -222,6 +222,44 @@ void WingCovariance(ceres::Problem* problem, const ceres::Solver::Summary& summa
   }
 }
 
+// What the images alone say of the body pose: Σ = s² (JᵀJ)⁻¹ over the contour residuals (the
+// priors toward the prediction and, in the temporal refinement, toward the neighbours are left
+// out, so a pose the outline does not pin shows as uncertain), s² = 2 cost / (N − 6). J is in
+// the quaternion manifold's tangent δ (a world-frame rotation by 2δ, as in WingCovariance)
+// and the translation (mm). NaN when N ≤ 6 or JᵀJ is singular.
+Eigen::Matrix<double, 6, 6> BodyCovariance(ceres::Problem* problem,
+                                           const std::vector<ceres::ResidualBlockId>& blocks,
+                                           double* body_q, double* body_t) {
+  Eigen::Matrix<double, 6, 6> nan = Eigen::Matrix<double, 6, 6>::Constant(NAN);
+  if (blocks.empty()) return nan;
+  ceres::Problem::EvaluateOptions eval;
+  eval.residual_blocks = blocks;
+  eval.parameter_blocks = {body_q, body_t};
+  double cost = 0;
+  std::vector<double> residuals;
+  ceres::CRSMatrix jac;
+  if (!problem->Evaluate(eval, &cost, &residuals, nullptr, &jac)) return nan;
+  const int n = jac.num_rows;
+  if (n <= 6 || jac.num_cols != 6) return nan;
+  Eigen::Matrix<double, 6, 6> jtj = Eigen::Matrix<double, 6, 6>::Zero();
+  for (int r = 0; r < n; ++r) {
+    Eigen::Matrix<double, 6, 1> row = Eigen::Matrix<double, 6, 1>::Zero();
+    for (int k = jac.rows[size_t(r)]; k < jac.rows[size_t(r) + 1]; ++k)
+      row[jac.cols[size_t(k)]] = jac.values[size_t(k)];
+    jtj += row * row.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(jtj);
+  if (eig.info() != Eigen::Success || !(eig.eigenvalues()(0) > 1e-12 * eig.eigenvalues()(5)))
+    return nan;
+  const double s2 = 2 * cost / (n - 6);
+  Eigen::Matrix<double, 6, 6> cov = s2 * eig.eigenvectors() *
+                                    eig.eigenvalues().cwiseInverse().asDiagonal() *
+                                    eig.eigenvectors().transpose();
+  cov.topRows<3>() *= 2;  // δ → world rotation vector ω = 2δ
+  cov.leftCols<3>() *= 2;
+  return cov;
+}
+
 }  // namespace
 
 std::string FrameFitter::PrepareFields(const std::vector<Silhouette>& views,
@@ -278,6 +316,7 @@ void FrameFitter::BodyStage(const std::vector<Silhouette>& views,
     problem.AddParameterBlock(body_q, 4, new ceres::EigenQuaternionManifold);
     problem.AddParameterBlock(body_t, 3);
     int residuals = 0;
+    std::vector<ceres::ResidualBlockId> contour_blocks;
     for (size_t c = 0; c < views.size(); ++c) {
       const Camera& cam = rig_.cameras[c];
       const cv::Rect2f inner = inner_roi(c);
@@ -300,9 +339,9 @@ void FrameFitter::BodyStage(const std::vector<Silhouette>& views,
         auto* cost = new BodyContourCost(cam, *body_fields[c], el, std::move(angles), helper,
                                          options_.robust_px);
         const int n = cost->NumResiduals();
-        problem.AddResidualBlock(
+        contour_blocks.push_back(problem.AddResidualBlock(
             new ceres::AutoDiffCostFunction<BodyContourCost, ceres::DYNAMIC, 4, 3>(cost, n),
-            nullptr, body_q, body_t);
+            nullptr, body_q, body_t));
         residuals += n;
       }
     }
@@ -321,6 +360,8 @@ void FrameFitter::BodyStage(const std::vector<Silhouette>& views,
     result->body_cost = summary.final_cost;
     result->residuals = residuals;
     if (summary.termination_type == ceres::FAILURE) break;
+    if (pass == options_.outer_passes - 1)
+      result->body_covariance = BodyCovariance(&problem, contour_blocks, body_q, body_t);
   }
 }
 
@@ -546,6 +587,26 @@ void SetStandardDeviations(const FrameFitResult& fit, double beta, const Eigen::
   const double h = 1e-6;  // rad
   FrameKinematics base;
   fit.parameters.ToFrame(beta, up, &base);
+  if (fit.body_covariance.allFinite()) {
+    BodyUncertainty& sd = frame->body_sd;
+    for (int d = 0; d < 3; ++d)
+      sd.translation_mm[d] = std::sqrt(std::max(fit.body_covariance(3 + d, 3 + d), 0.0));
+    const Eigen::Matrix3d world_from_body = fit.parameters.WorldFromBody().RotationMatrix();
+    const BodyAngles<double> a0 = BodyAnglesFromPose<double>(world_from_body, up);
+    Eigen::Matrix3d jac;  // ∂(yaw, body angle, roll) / ∂ω
+    for (int i = 0; i < 3; ++i) {
+      const Eigen::Matrix3d turned =
+          Eigen::AngleAxisd(h, Eigen::Vector3d::Unit(i)).toRotationMatrix() * world_from_body;
+      const BodyAngles<double> a = BodyAnglesFromPose<double>(turned, up);
+      jac(0, i) = std::remainder(a.yaw - a0.yaw, 2 * kPi) / h;
+      jac(1, i) = (a.body_angle - a0.body_angle) / h;
+      jac(2, i) = std::remainder(a.roll - a0.roll, 2 * kPi) / h;
+    }
+    const Eigen::Matrix3d angles = jac * fit.body_covariance.topLeftCorner<3, 3>() * jac.transpose();
+    sd.yaw = std::sqrt(std::max(angles(0, 0), 0.0));
+    sd.body_angle = std::sqrt(std::max(angles(1, 1), 0.0));
+    sd.roll = std::sqrt(std::max(angles(2, 2), 0.0));
+  }
   for (int w = 0; w < 2; ++w) {
     WingFrame& out = frame->wings[w];
     const double var_d = fit.bend_variance[w];

@@ -114,14 +114,19 @@ struct FrameFitResult {
   std::array<Eigen::Matrix3d, 2> wing_rotation_covariance{
       Eigen::Matrix3d::Constant(NAN), Eigen::Matrix3d::Constant(NAN)};
   std::array<double, 2> bend_variance{NAN, NAN};
+  // The body pose's covariance from its outline alone (no priors; BodyCovariance in
+  // frame_fitter.cc): world-frame rotation vector (rad) then translation (mm). NaN when the
+  // outline does not determine it. With --roll-from-wings the roll's row is still the outline's.
+  Eigen::Matrix<double, 6, 6> body_covariance = Eigen::Matrix<double, 6, 6>::Constant(NAN);
 };
 
 // The fit's IoU averaged over the views (0 when none was computed).
 double MeanOverlap(const FrameFitResult& r);
 
-// One-σ uncertainties of the stored angles (φ, θ, ψ relative to `beta`) and d_m from a fit's
-// covariance, by first-order propagation through the angle conversion (numeric Jacobian):
-// Σ_angles = J Σ_ω Jᵀ. Leaves NaN where the covariance is unknown.
+// One-σ uncertainties of the stored angles (φ, θ, ψ relative to `beta`) and d_m, and of the
+// body's position and yaw / body angle / roll, from a fit's covariance, by first-order
+// propagation through the angle conversion (numeric Jacobian): Σ_angles = J Σ_ω Jᵀ. Leaves NaN
+// where the covariance is unknown.
 void SetStandardDeviations(const FrameFitResult& fit, double beta, const Eigen::Vector3d& up,
                            FrameKinematics* frame);
 

@@ -6,6 +6,7 @@
 // Tolerances are today's measured accuracy at 416 × 320 px with a margin; on the sample they
 // are at issue 4's targets (φ, θ ≤ 1°, ψ ≤ 2°, d_m/R ≤ 0.01 RMS) or tighter.
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -75,9 +76,36 @@ std::string FitAndCheck(const fs::path& recording, const std::string& extra, con
     }
   }
   EXPECT_GE(with_sd, 0.9 * valid);
+  // The body's, from its outline alone: the long axis is well seen, the roll about it barely
+  // (the ellipsoids' cross-sections are nearly round). Sample: median σ 0.30° body angle,
+  // 1.7° roll, 2.5 µm position against an RMS position error of 2.1 µm.
+  std::vector<double> sd_roll, sd_angle, sd_position_um;
+  for (const auto& f : fit.frames) {
+    const BodyUncertainty& b = f.body_sd;
+    if (!f.valid || !std::isfinite(b.roll) || !std::isfinite(b.body_angle) ||
+        !b.translation_mm.allFinite())
+      continue;
+    sd_roll.push_back(b.roll);
+    sd_angle.push_back(b.body_angle);
+    sd_position_um.push_back(1000 * b.translation_mm.norm());
+  }
+  EXPECT_GE(sd_roll.size(), 0.9 * valid);
+  auto median = [](std::vector<double> v) -> double {
+    if (v.empty()) return NAN;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  const double roll_sd = median(sd_roll), angle_sd = median(sd_angle),
+               position_sd_um = median(sd_position_um);
+  std::printf("body one-sigma (median): position %.2f um, body angle %.2f deg, roll %.2f deg\n",
+              position_sd_um, RadToDeg(angle_sd), RadToDeg(roll_sd));
+  EXPECT_GT(roll_sd, 2 * angle_sd);
   const fitting::FitAccuracy a =
       fitting::CompareWithTruth(fit, LoadSyntheticTruth(truth_dir / "truth.json"));
   std::printf("%s\n", a.Table().c_str());
+  // The position's σ is the size of its error: neither an order too small nor too large.
+  EXPECT_GT(a.rms_body_position_um, 0.25 * position_sd_um);
+  EXPECT_LT(a.rms_body_position_um, 4 * position_sd_um);
   EXPECT_GE(a.frames_compared, min_compared);  // the rest flagged
   EXPECT_LT(a.rms_phi_deg, tol.phi_deg);
   EXPECT_LT(a.rms_theta_deg, tol.theta_deg);
