@@ -429,12 +429,14 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
     problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
     problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     ceres::Problem problem(problem_options);
+    std::vector<ceres::ResidualBlockId> roll_prior;
     if (fit_roll) {
       problem.AddParameterBlock(&roll, 1);
       const double zero = 0;
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<VectorPriorCost<1>, 1, 1>(
-                                   new VectorPriorCost<1>(&zero, DegToRad(options_.roll_from_wings_deg))),
-                               nullptr, &roll);
+      roll_prior.push_back(problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<VectorPriorCost<1>, 1, 1>(
+              new VectorPriorCost<1>(&zero, DegToRad(options_.roll_from_wings_deg))),
+          nullptr, &roll));
     }
     for (int w = 0; w < 2; ++w) {
       problem.AddParameterBlock(p.wing_rotation[w].data(), 4, new ceres::EigenQuaternionManifold);
@@ -560,12 +562,20 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
     if (summary.termination_type == ceres::FAILURE) break;
     if (pass == options_.outer_passes - 1) {
       WingCovariance(&problem, summary, residuals, &result);
+      // The roll's prior belongs to both wings (they set the roll together): half to each.
+      double roll_cost = 0;
+      if (!roll_prior.empty()) {
+        ceres::Problem::EvaluateOptions eval;
+        eval.residual_blocks = roll_prior;
+        if (!problem.Evaluate(eval, &roll_cost, nullptr, nullptr, nullptr)) roll_cost = NAN;
+      }
       for (int w = 0; w < 2; ++w) {
         ceres::Problem::EvaluateOptions eval;
         eval.residual_blocks = wing_blocks[w];
         eval.apply_loss_function = true;
         double cost = 0;
-        if (problem.Evaluate(eval, &cost, nullptr, nullptr, nullptr)) result.wing_cost[w] = cost;
+        if (problem.Evaluate(eval, &cost, nullptr, nullptr, nullptr))
+          result.wing_cost[w] = cost + 0.5 * roll_cost;
       }
     }
   }

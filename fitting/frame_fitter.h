@@ -65,14 +65,19 @@ struct FrameFitterOptions {
   double prior_bend_over_r = 0.05;
   double max_bend_over_r = 0.3;
   // > 0: the body's roll about its long axis is fitted with the wings (stage 2), through the
-  // hinges they hang from, with this σ toward the body stage's roll; 0 (default): the body
-  // stage's roll is kept. The body's outline barely shows roll, and what it shows is biased
-  // (a rig turned 40°, rendered without noise or blur: roll 3.6° off; with 10° here: 0.6°).
-  // The wings place the hinges only as well as the wing model matches the image: the
-  // marginal hairs the model lacks bias it as much (benchmarks/RESULTS.md, session 12).
-  double roll_from_wings_deg = 0;
-  // ... except where the wing tips are nearer each other than this (fraction of R).
-  double roll_min_tip_distance_over_r = 0.4;
+  // hinges they hang from, with this σ toward the body stage's roll; 0: the body stage's roll
+  // is kept. The body's outline barely shows roll (σ ≈ 1.7–2.2° per frame from its residuals)
+  // and what it shows is biased (a rig turned 40°, rendered without noise or blur: roll 3.6°
+  // off; with 10° here: 0.6°). The wings place the hinges only as well as the wing model
+  // matches the image: the marginal hairs the model lacks bias them as much (sample, 10°:
+  // roll 3.9°), so the default 1° lets them correct the outline by about a degree a frame,
+  // which holds the roll where the outline alone lets it wander (heavy sequence with less
+  // noise: ±15° within a wingbeat, then the wings lost; benchmarks/RESULTS.md, session 13).
+  double roll_from_wings_deg = 1;
+  // ... where the wing tips are at least this far apart (fraction of R). Nearer, the wings
+  // approach or leave the clap, their outlines merge and the roll they set flipped them there
+  // (heavy: 18 frames > 10° at 0.4 R, none at 1.0 R).
+  double roll_min_tip_distance_over_r = 1.0;
   int max_iterations = 30;
   // Ceres stops when the cost changes by less than this fraction. 1e-5 instead of 1e-7: the
   // sample fits 1.3× faster with the same accuracy (1e-4 lost 0.2° of φ at 896 × 488;
@@ -99,8 +104,8 @@ struct FrameFitResult {
   ModelParameters parameters;
   double cost = 0;              // final Ceres cost of the wings (½ Σ ρ)
   double body_cost = 0;         // ... of the body
-  // Each wing's share of `cost` (its own terms and priors; the edge term goes to the wing its
-  // pixel was assigned to). The wings interact only through the visibility decided between
+  // Each wing's share of `cost` (its own terms and priors, half the roll's prior when the wings
+  // set the roll; the edge term goes to the wing its pixel was assigned to). The wings interact only through the visibility decided between
   // passes, so a start that helps one wing can be judged on that wing alone.
   std::array<double, 2> wing_cost{NAN, NAN};
   int residuals = 0;

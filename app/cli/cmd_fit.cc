@@ -36,7 +36,8 @@ void AddFitCommand(CLI::App& app) {
     std::optional<int> first, end;
     double beta = 0, redetect = 0, optical_blur = 0.8;
     std::string edge_correction = "refinement";
-    std::string roll_from_wings = "refinement";
+    std::string roll_from_wings = "all";
+    double roll_from_wings_sigma = 1;
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("recording", o->recording, "recording.json")->required();
@@ -70,13 +71,19 @@ void AddFitCommand(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 20.0));
   cmd->add_option("--roll-from-wings", o->roll_from_wings,
-                  "where the body's roll is fitted with the wings (through their hinges) instead "
-                  "of from its outline alone: off, refinement (the temporal refinement only) or "
-                  "all (the passes too: removes the outline's roll bias where the wing model matches "
-                  "the images, but the marginal hairs it lacks bias it as much; "
+                  "where the body's roll is fitted with the wings (through their hinges) as well "
+                  "as from its outline: off, refinement (the temporal refinement only) or all (the "
+                  "passes too, within --roll-from-wings-sigma of the outline's roll; "
                   "benchmarks/RESULTS.md)")
       ->capture_default_str()
       ->check(CLI::IsMember({"off", "refinement", "all"}));
+  cmd->add_option("--roll-from-wings-sigma", o->roll_from_wings_sigma,
+                  "with --roll-from-wings all: how far (1 sigma, deg) the wings may move each "
+                  "frame's roll off the outline's in the passes (larger removes more of the "
+                  "outline's bias where the wing model matches the images; the marginal hairs it "
+                  "lacks bias it then)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.01, 90.0));
   cmd->add_flag("--one-way", o->one_way,
                 "forward only: skip the backward pass and merge (about 2x faster; --fast "
                 "implies it)");
@@ -128,7 +135,7 @@ void AddFitCommand(CLI::App& app) {
     options.silhouette.optical_blur_px = o->optical_blur;
     options.silhouette.edge_correction = o->edge_correction == "all";
     options.temporal_edge_correction = o->edge_correction != "off";
-    if (o->roll_from_wings == "all") options.frame.roll_from_wings_deg = 10;
+    options.frame.roll_from_wings_deg = o->roll_from_wings == "all" ? o->roll_from_wings_sigma : 0;
     if (o->roll_from_wings == "off") options.temporal_roll_from_wings_deg = 0;
 
     FrameKinematics initial;

@@ -226,14 +226,16 @@ TEST(FitCli, FastModeTracksTheSampleRecording) {
 
 // A second sequence: normal hovering (horizontal stroke plane), rendered here, 40 frames from
 // 0.2 T before the foremost position, started by the automatic first-frame search (no guess).
-// Measured: φ 0.51°, θ 0.89°, ψ 1.04°, d_m/R 0.0090 (issue 4's targets; before the temporal
-// refinement 0.53°, 0.91°, 1.32°, 0.0099).
+// It must meet all of issue 4's targets, the body's roll included. Measured: φ 0.37°, θ 0.40°,
+// ψ 0.94°, d_m/R 0.0063, body 3.0 µm, axis 0.29°, roll 0.35° (session 12, the roll from the
+// outline in the passes: 0.41°, 0.47°, 1.14°, 0.0064, roll 1.13°).
 TEST(FitCli, TracksANormalHoveringSequenceWithoutAGuess) {
   test::ScratchDir dir("fithover");
   const fs::path rec = dir.path() / "hover";
   ASSERT_TRUE(Synthesize(rec, "--preset hover"));
   const std::string out =
-      FitAndCheck(rec / "recording.json", "", dir.path() / "fits.json", 36, {0.8, 1.2, 1.6, 0.012}, "");
+      FitAndCheck(rec / "recording.json", "", dir.path() / "fits.json", 36,
+                  {1.0, 1.0, 2.0, 0.01, 5.0, 1.0, 1.0}, "");
   EXPECT_NE(out.find("automatic first frame"), std::string::npos) << out;
 }
 
@@ -304,7 +306,8 @@ TEST(FitCli, RollFromTheWingsRemovesTheOutlinesBiasOnAHairlessTurnedRig) {
   }();
   EXPECT_GT(off.rms_body_roll_deg, 2.5);  // the outline's bias this test is about
   const fs::path out = dir.path() / "all" / "fits.json";
-  FitAndCheck(rec / "recording.json", "--wingbeats 0 --roll-from-wings all", out, 56,
+  FitAndCheck(rec / "recording.json",
+              "--wingbeats 0 --roll-from-wings all --roll-from-wings-sigma 10", out, 56,
               {0.8, 0.5, 2.0, 0.01, 2.5, 1.0, 1.0});
   const fitting::FitAccuracy all = fitting::CompareWithTruth(
       KinematicSeries::Load(out), LoadSyntheticTruth(rec / "truth" / "truth.json"));
