@@ -165,7 +165,12 @@ void KinematicSeries::SaveCsv(const std::filesystem::path& path) const {
   for (const char* side : {"right", "left"})
     out << "," << side << "_valid," << side << "_phi_deg," << side << "_theta_deg," << side
         << "_psi_deg," << side << "_dm_over_R";
-  out << ",cost\n";
+  // One-σ uncertainties after the cost, so the columns before keep their places.
+  out << ",cost,sd_x_mm,sd_y_mm,sd_z_mm,sd_yaw_deg,sd_body_angle_deg,sd_roll_deg";
+  for (const char* side : {"right", "left"})
+    out << "," << side << "_sd_phi_deg," << side << "_sd_theta_deg," << side << "_sd_psi_deg,"
+        << side << "_sd_dm_over_R";
+  out << "\n";
   auto num = [&](double v) {
     if (std::isfinite(v)) out << v; else out << "NaN";
   };
@@ -187,6 +192,23 @@ void KinematicSeries::SaveCsv(const std::filesystem::path& path) const {
     }
     out << ",";
     num(f.cost);
+    for (int k = 0; k < 3; ++k) {
+      out << ",";
+      num(f.body_sd.translation_mm[k]);
+    }
+    for (double a : {f.body_sd.yaw, f.body_sd.body_angle, f.body_sd.roll}) {
+      out << ",";
+      num(RadToDeg(a));
+    }
+    for (Side s : {Side::kRight, Side::kLeft}) {
+      const WingFrame& w = f.Wing(s);
+      for (double a : {w.sd_phi, w.sd_theta, w.sd_psi}) {
+        out << ",";
+        num(RadToDeg(a));
+      }
+      out << ",";
+      num(w.sd_d_max_mm / wing_length_mm);
+    }
     out << "\n";
   }
   WriteTextFileAtomically(path, out.str());

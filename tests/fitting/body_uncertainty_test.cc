@@ -3,6 +3,12 @@
 // translation's variances are the position's; they survive fits.json (null where unknown).
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -86,6 +92,31 @@ TEST(BodyUncertainty, SurvivesTheResultsFile) {
   EXPECT_NEAR(RadToDeg(b.roll), 1.7, 1e-9);
   EXPECT_TRUE(std::isnan(back.frames[1].body_sd.roll));
   EXPECT_TRUE(std::isnan(back.frames[1].body_sd.translation_mm.y()));
+
+  // fits.csv: the σ columns after the cost, NaN where unknown.
+  const std::filesystem::path csv =
+      std::filesystem::temp_directory_path() / ("wingbeat_body_sd_" + std::to_string(::getpid()) + ".csv");
+  s.SaveCsv(csv);
+  std::ifstream in(csv);
+  std::string header, row0, row1;
+  std::getline(in, header);
+  std::getline(in, row0);
+  std::getline(in, row1);
+  std::filesystem::remove(csv);
+  auto column = [](const std::string& line, int index) {
+    std::stringstream ss(line);
+    std::string cell;
+    for (int k = 0; k <= index && std::getline(ss, cell, ','); ++k) {
+    }
+    return cell;
+  };
+  int roll_col = -1, k = 0;
+  std::stringstream hs(header);
+  for (std::string name; std::getline(hs, name, ','); ++k)
+    if (name == "sd_roll_deg") roll_col = k;
+  ASSERT_GE(roll_col, 0) << header;
+  EXPECT_NEAR(std::stod(column(row0, roll_col)), 1.7, 1e-9);
+  EXPECT_EQ(column(row1, roll_col), "NaN");
 }
 
 }  // namespace
