@@ -236,9 +236,8 @@ Eigen::Matrix<double, 6, 6> BodyCovariance(ceres::Problem* problem,
   eval.residual_blocks = blocks;
   eval.parameter_blocks = {body_q, body_t};
   double cost = 0;
-  std::vector<double> residuals;
   ceres::CRSMatrix jac;
-  if (!problem->Evaluate(eval, &cost, &residuals, nullptr, &jac)) return nan;
+  if (!problem->Evaluate(eval, &cost, nullptr, nullptr, &jac)) return nan;
   const int n = jac.num_rows;
   if (n <= 6 || jac.num_cols != 6) return nan;
   Eigen::Matrix<double, 6, 6> jtj = Eigen::Matrix<double, 6, 6>::Zero();
