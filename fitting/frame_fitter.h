@@ -105,8 +105,9 @@ struct FrameFitResult {
   double cost = 0;              // final Ceres cost of the wings (½ Σ ρ)
   double body_cost = 0;         // ... of the body
   // Each wing's share of `cost` (its own terms and priors, half the roll's prior when the wings
-  // set the roll; the edge term goes to the wing its pixel was assigned to). The wings interact only through the visibility decided between
-  // passes, so a start that helps one wing can be judged on that wing alone.
+  // set the roll; the edge term goes to the wing its pixel was assigned to). The wings interact
+  // only through the visibility decided between passes and, where they set it, the body's
+  // roll, so a start that helps one wing is judged on that wing and the combination refitted.
   std::array<double, 2> wing_cost{NAN, NAN};
   int residuals = 0;
   int iterations = 0;
