@@ -33,7 +33,12 @@ $WB export "$OUT/analysis/kinematics.json" --format cfd --dt 2e-5 -o "$OUT/expor
 $WB export "$OUT/analysis/kinematics.json" --format dltdv --calibration sample_frames/calibration.json \
   -o "$OUT/export" --force
 echo
-echo "== wingbeat aero: forces and power, Table 1 (quasi-steady; --backend ns runs the bundled CFD)"
+echo "== wingbeat aero: forces and power, Table 1, quasi-steady model with its counterfactuals (seconds)"
 $WB aero "$OUT/analysis/kinematics.json" --preset quick -o "$OUT/aero" --force
+echo
+echo "== wingbeat aero --backend ns: the bundled Navier-Stokes solver, quick preset (about 1.5 min)"
+# Three wingbeats from rest, the last analysed; prints the quasi-steady row beside it and the
+# ratio. The quick grid (c/3) is under-resolved and says so; --preset standard is the converged one.
+$WB aero "$OUT/analysis/kinematics.json" --backend ns --preset quick -o "$OUT/aero_ns" --force
 echo
 echo "outputs in $OUT/"

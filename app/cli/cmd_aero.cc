@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -53,7 +54,7 @@ struct AeroOpts {
   double rho = 1.184;
   double nu = 0;
   std::string plate_model = "sharp";
-  bool no_plots = false, no_body = false, force = false, quiet = false;
+  bool no_plots = false, no_body = false, force = false, quiet = false, no_qs_comparison = false;
   // ns: each counterfactual is a full NS run, so they run only when asked for explicitly.
   bool hovering_given = false, steady_given = false;
 };
@@ -189,6 +190,16 @@ void Run(const AeroOpts& o) {
                           "--normal-hovering / --steady-at to run them with NS)" : "");
   }
   std::fputs(r.TableText().c_str(), stdout);
+  // The comparison of the two backends on the same kinematics: the quasi-steady model
+  // takes seconds, so an NS run reports it beside its own row, and the ratio.
+  std::optional<AeroResult> qs;
+  if (ns && !o.no_qs_comparison) {
+    AeroOptions qopt = aopt;
+    qopt.cycles = 0;
+    qs = MakeAeroBackend("quasi-steady")->Run(c, qopt, Progress());
+    const std::string row = qs->TableText();
+    std::fputs(row.substr(row.find('\n') + 1).c_str(), stdout);
+  }
   const double carried = r.table.F_w_uN - r.table.D_b_uN;
   std::printf("\nweight estimate (seed eq. 4.1) %.3f uN; F_w - D_b = %.3f uN (%.0f%% of it); "
               "specific power %.2f W/N (seed 2.43)\n",
@@ -201,6 +212,11 @@ void Run(const AeroOpts& o) {
               r.wings[1].power_uW, r.wings_sum.added_mass_uN.z());
   std::printf("parts        pressure %.4f uN, viscous %.4f uN (vertical, both wings)\n\n",
               r.wings_sum.pressure_uN.z(), r.wings_sum.viscous_uN.z());
+  if (qs)
+    std::printf("qs / ns      vertical force %.3f, power %.3f (coefficients %s)\n\n",
+                r.table.vertical_uN != 0 ? qs->table.vertical_uN / r.table.vertical_uN : 0.0,
+                r.table.P_m_uW != 0 ? qs->table.P_m_uW / r.table.P_m_uW : 0.0,
+                qs->coefficients.c_str());
   std::printf("%-12s %7s %7s %10s %10s %11s %9s\n", "phase", "t0/T", "t1/T", "F_v share",
               "P share", "F_v mean uN", "P mean uW");
   for (const Phase& p : r.phases)
@@ -220,6 +236,13 @@ void Run(const AeroOpts& o) {
                {"clap_gap_c", c.clap_gap_c},
                {"wing_crossing_without_contact_c", ns_info.wing_crossing_max},
                {"wing_crossing_t_over_T", ns_info.wing_crossing_t_over_T}};
+  if (qs)
+    j["quasi_steady_comparison"] = {
+        {"coefficients", qs->coefficients},
+        {"table1", qs->ToJson()["table1"]},
+        {"vertical_ratio_qs_over_ns",
+         r.table.vertical_uN != 0 ? qs->table.vertical_uN / r.table.vertical_uN : 0.0},
+        {"power_ratio_qs_over_ns", r.table.P_m_uW != 0 ? qs->table.P_m_uW / r.table.P_m_uW : 0.0}};
   // §6: normal hovering with the same Φ, n, Re.
   std::vector<AeroResult> hover;
   if (!alphas.empty()) {
@@ -385,6 +408,8 @@ void AddAeroCommand(CLI::App& app) {
   cmd->add_option("-o,--output", o->output, "output folder (default: <input folder>/aero)");
   cmd->add_flag("--no-body", o->no_body, "leave out the body (and its translation)");
   cmd->add_flag("--no-plots", o->no_plots, "skip the plots");
+  cmd->add_flag("--no-qs-comparison", o->no_qs_comparison,
+                "ns: do not also run the quasi-steady model on the same case");
   cmd->add_flag("--quiet", o->quiet, "no progress bar");
   cmd->add_flag("--force", o->force, "overwrite existing outputs");
   cmd->callback([o, nh, sa] {

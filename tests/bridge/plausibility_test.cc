@@ -124,5 +124,51 @@ TEST(AeroCli, AnalyseThenAeroPrintsTheTableRow) {
   EXPECT_NE(res.output.find("--preset"), std::string::npos) << res.output;
 }
 
+// An NS run reports the quasi-steady model on the same case beside its own row: the same
+// numbers as a quasi-steady run of that kinematics, and their ratio.
+TEST(AeroCli, NsRunReportsTheQuasiSteadyComparison) {
+  test::ScratchDir tmp("aero_cli_qs");
+  const auto dir = test::SourceDir() / "sample_frames";
+  const std::string an = (tmp / "an").string();
+  auto res = test::RunCli("analyse '" + (dir / "truth" / "truth.json").string() +
+                          "' --recording '" + (dir / "recording.json").string() + "' -o '" + an +
+                          "'");
+  ASSERT_EQ(res.exit_code, 0) << res.output;
+  const std::string ns_out = (tmp / "ns").string(), qs_out = (tmp / "qs").string();
+  // A grid of 1.5 cells per chord: seconds, and enough for the bookkeeping checked here.
+  res = test::RunCli("aero '" + an + "/kinematics.json' --backend ns --cycles 1 "
+                     "--cells-per-chord 1.5 --no-plots --quiet -o '" + ns_out + "'");
+  ASSERT_EQ(res.exit_code, 0) << res.output;
+  EXPECT_NE(res.output.find("recorded (qs)"), std::string::npos) << res.output;
+  EXPECT_NE(res.output.find("qs / ns"), std::string::npos) << res.output;
+  res = test::RunCli("aero '" + an + "/kinematics.json' --no-plots --quiet "
+                     "--normal-hovering none --steady-at none -o '" + qs_out + "'");
+  ASSERT_EQ(res.exit_code, 0) << res.output;
+  const nlohmann::json jn = nlohmann::json::parse(std::ifstream(tmp / "ns" / "aero.json"));
+  const nlohmann::json jq = nlohmann::json::parse(std::ifstream(tmp / "qs" / "aero.json"));
+  ASSERT_EQ(jn.at("backend"), "ns");
+  const nlohmann::json& cmp = jn.at("quasi_steady_comparison");
+  for (const char* k : {"F_w_uN", "F_wh_uN", "D_b_uN", "P_m_uW", "vertical_uN"})
+    EXPECT_NEAR(cmp.at("table1").at(k).get<double>(), jq.at("table1").at(k).get<double>(),
+                1e-9)
+        << k;
+  const double ns_v = jn.at("table1").at("vertical_uN").get<double>();
+  const double ns_p = jn.at("table1").at("P_m_uW").get<double>();
+  ASSERT_GT(ns_v, 0);
+  EXPECT_NEAR(cmp.at("vertical_ratio_qs_over_ns").get<double>(),
+              jq.at("table1").at("vertical_uN").get<double>() / ns_v, 1e-9);
+  EXPECT_NEAR(cmp.at("power_ratio_qs_over_ns").get<double>(),
+              jq.at("table1").at("P_m_uW").get<double>() / ns_p, 1e-9);
+  EXPECT_EQ(cmp.at("coefficients"), jq.at("coefficients"));
+  // --no-qs-comparison leaves it out.
+  res = test::RunCli("aero '" + an + "/kinematics.json' --backend ns --cycles 1 "
+                     "--cells-per-chord 1.5 --no-plots --no-qs-comparison --quiet --force -o '" +
+                     ns_out + "'");
+  ASSERT_EQ(res.exit_code, 0) << res.output;
+  EXPECT_EQ(res.output.find("qs / ns"), std::string::npos) << res.output;
+  EXPECT_FALSE(nlohmann::json::parse(std::ifstream(tmp / "ns" / "aero.json"))
+                   .contains("quasi_steady_comparison"));
+}
+
 }  // namespace
 }  // namespace wingbeat::aero
