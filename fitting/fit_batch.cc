@@ -92,17 +92,24 @@ void FitBatchOptions::Check() const {
         temporal_body_rotation_deg > 0 && temporal_body_translation_mm > 0 &&
         temporal_roll_from_wings_deg >= 0))
     throw MakeError("fit: the temporal refinement's scales must be positive");
+  if (!(body_rotation_damping >= 0 && body_rotation_damping <= 1))
+    throw MakeError("fit: body_rotation_damping must be in [0, 1], got ", body_rotation_damping);
+  if (!(wingbeat_consistency_deg >= 0))
+    throw MakeError("fit: wingbeat_consistency_deg must be ≥ 0 (0: off), got ", wingbeat_consistency_deg);
+  if (!(wingbeat_overlap_tolerance >= 0 && ambiguity_cost_ratio >= 1))
+    throw MakeError("fit: wingbeat_overlap_tolerance must be ≥ 0 and ambiguity_cost_ratio ≥ 1");
   auto_init.Check();
 }
 
 ModelParameters PredictNext(const ModelParameters& last, const ModelParameters* before_last,
-                            double damping) {
+                            double damping, double body_rotation_damping) {
   if (!before_last) return last;
   ModelParameters p = last;
   auto store = [](const Eigen::Quaterniond& q, std::array<double, 4>* out) {
     *out = {q.x(), q.y(), q.z(), q.w()};
   };
-  auto extrapolate = [&](const std::array<double, 4>& a, const std::array<double, 4>& b) {
+  auto extrapolate = [](const std::array<double, 4>& a, const std::array<double, 4>& b,
+                        double damping) {
     const Eigen::Quaterniond qa = Quat(a), qb = Quat(b);
     // q and −q are the same rotation: take the step the short way round, or a sign flip
     // between two fits would extrapolate a near-full turn.
@@ -112,12 +119,19 @@ ModelParameters PredictNext(const ModelParameters& last, const ModelParameters* 
     step.angle() *= damping;
     return Eigen::Quaterniond(step) * qa;
   };
-  store(extrapolate(last.body_rotation, before_last->body_rotation), &p.body_rotation);
+  // The body's rotation is not extrapolated by default: it turns by a fraction of a degree a
+  // frame (the body angle's oscillation with the wingbeat) while the outline shows its roll
+  // only to σ ≈ 2° a frame, so the difference of two fits is their noise, and a constant-
+  // velocity step doubles it. Carried on, the roll wandered ±15° within a wingbeat and the
+  // wings were lost (heavy rig with less noise: 60 frames flagged; RESULTS.md, session 14).
+  store(extrapolate(last.body_rotation, before_last->body_rotation, body_rotation_damping),
+        &p.body_rotation);
   for (int k = 0; k < 3; ++k)
     p.body_translation[k] +=
         damping * (last.body_translation[k] - before_last->body_translation[k]);
   for (int w = 0; w < 2; ++w) {
-    store(extrapolate(last.wing_rotation[w], before_last->wing_rotation[w]), &p.wing_rotation[w]);
+    store(extrapolate(last.wing_rotation[w], before_last->wing_rotation[w], damping),
+          &p.wing_rotation[w]);
     p.wing_bend[w] += damping * (last.wing_bend[w] - before_last->wing_bend[w]);
   }
   return p;
@@ -405,7 +419,7 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
 
   std::vector<ModelParameters> history;  // valid fits, newest last
   std::deque<double> recent_overlap;  // mean over the views, of the last valid frames
-  redetections_ = recoveries_ = 0;
+  redetections_ = recoveries_ = reconciled_frames_ = ambiguous_frames_ = 0;
   int start = first;
   if (options_.resume && std::filesystem::exists(output)) {
     series = KinematicSeries::Load(output);
@@ -428,7 +442,8 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
     const ModelParameters predicted =
         history.empty() ? start_params
                         : PredictNext(history.back(),
-                                      history.size() > 1 ? &history[history.size() - 2] : nullptr);
+                                      history.size() > 1 ? &history[history.size() - 2] : nullptr,
+                                      0.9, options_.body_rotation_damping);
     const std::vector<Silhouette> views = Silhouettes(k, &predicted);
     const ModelParameters* periodic = nullptr;
     ModelParameters then;
@@ -517,10 +532,14 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
     series.Save(output);  // the forward pass, should the backward one be interrupted
     TrackBackwardAndMerge(&series, period_frames, up, progress);
   }
+  if (options_.wingbeat_consistency_deg > 0 && !progress.StopRequested())
+    ReconcileWingbeats(&series, period_frames, up, /*flag_ambiguous=*/false, progress);
   if (options_.temporal_sweeps > 0 && !progress.StopRequested()) {
     series.Save(output);
     RefineTemporally(&series, period_frames, up, progress);
   }
+  if (options_.wingbeat_consistency_deg > 0 && !progress.StopRequested())
+    ReconcileWingbeats(&series, period_frames, up, /*flag_ambiguous=*/true, progress);
   series.Save(output);
   std::filesystem::path csv = output;
   csv.replace_extension(".csv");
@@ -559,7 +578,8 @@ void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_fram
     if (progress.StopRequested()) return;  // the forward series stands
     const int k = frames[i].frame;
     const ModelParameters predicted =
-        PredictNext(history.back(), history.size() > 1 ? &history[history.size() - 2] : nullptr);
+        PredictNext(history.back(), history.size() > 1 ? &history[history.size() - 2] : nullptr,
+                    0.9, options_.body_rotation_damping);
     const ModelParameters* periodic = nullptr;  // one wingbeat ahead, from this pass
     if (period > 0 && options_.periodic_start && i + period < n &&
         frames[i + period].frame == k + period && back[i + period])
@@ -743,6 +763,159 @@ void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_fram
         if (std::isfinite(psi_ref[w])) f.wings[w].psi = UnwrapNear(f.wings[w].psi, psi_ref[w]);
         psi_ref[w] = f.wings[w].psi;
       }
+    }
+  }
+}
+
+bool WingbeatConsensus(const std::vector<FrameKinematics>& frames, int i, double period_frames,
+                       FrameKinematics* consensus, int* wingbeats) {
+  const int n = static_cast<int>(frames.size());
+  *consensus = frames[i];
+  if (wingbeats) *wingbeats = 0;
+  if (!(period_frames > 4) || !frames[i].valid) return false;
+  // Linear between valid consecutive frames a, a + 1.
+  auto pair_at = [&](double x, int* a, double* t) {
+    *a = static_cast<int>(std::floor(x));
+    *t = x - *a;
+    return *a >= 0 && *a + 1 < n && frames[*a].valid && frames[*a + 1].valid &&
+           frames[*a + 1].frame == frames[*a].frame + 1;
+  };
+  // The same phase of another wingbeat near x0: the shift within ±2 frames (quarter steps)
+  // that best matches both wings' φ over ±4 frames around i. Each wingbeat is searched from
+  // the last one found, so the period's error does not add up.
+  auto mismatch = [&](double x) {
+    double sum = 0;
+    int used = 0;
+    for (int d = -4; d <= 4; ++d) {
+      if (i + d < 0 || i + d >= n || !frames[i + d].valid ||
+          frames[i + d].frame != frames[i].frame + d)
+        continue;
+      int a;
+      double t;
+      if (!pair_at(x + d, &a, &t)) continue;
+      for (int w = 0; w < 2; ++w) {
+        const double e = (1 - t) * frames[a].wings[w].phi + t * frames[a + 1].wings[w].phi -
+                         frames[i + d].wings[w].phi;
+        sum += e * e;
+        ++used;
+      }
+    }
+    return used >= 8 ? sum / used : std::numeric_limits<double>::infinity();
+  };
+  auto align = [&](double x0, double* found) {
+    double best = std::numeric_limits<double>::infinity();
+    for (double x = x0 - 2; x <= x0 + 2 + 1e-9; x += 0.25) {
+      const double m = mismatch(x);
+      if (m < best) {
+        best = m;
+        *found = x;
+      }
+    }
+    if (!std::isfinite(best)) return false;
+    // The parabola through the best step and its neighbours, to a fraction of a step.
+    const double lo = mismatch(*found - 0.25), hi = mismatch(*found + 0.25);
+    const double curvature = lo + hi - 2 * best;
+    if (std::isfinite(lo) && std::isfinite(hi) && curvature > 0)
+      *found += std::clamp(0.125 * (lo - hi) / curvature, -0.25, 0.25);
+    return true;
+  };
+  std::vector<double> phases;
+  for (int dir : {-1, 1}) {
+    double x = i;
+    for (double found = 0; align(x + dir * period_frames, &found); x = found) phases.push_back(found);
+  }
+  if (phases.size() < 3) return false;
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  for (int w = 0; w < 2; ++w) {
+    std::vector<double> phi, theta, psi, dm;
+    for (double x : phases) {
+      int a;
+      double t;
+      pair_at(x, &a, &t);
+      const WingFrame &wa = frames[a].wings[w], &wb = frames[a + 1].wings[w];
+      phi.push_back((1 - t) * wa.phi + t * wb.phi);
+      theta.push_back((1 - t) * wa.theta + t * wb.theta);
+      const double psi_a = UnwrapNear(wa.psi, frames[i].wings[w].psi);
+      psi.push_back((1 - t) * psi_a + t * UnwrapNear(wb.psi, psi_a));
+      dm.push_back((1 - t) * wa.d_max_mm + t * wb.d_max_mm);
+    }
+    WingFrame& c = consensus->wings[w];
+    c.phi = median(phi);
+    c.theta = median(theta);
+    c.psi = median(psi);
+    c.d_max_mm = median(dm);
+  }
+  if (wingbeats) *wingbeats = static_cast<int>(phases.size());
+  return true;
+}
+
+double WingbeatDeviationDeg(const FrameKinematics& f, const FrameKinematics& consensus) {
+  double dev = 0;
+  for (int w = 0; w < 2; ++w) {
+    const WingFrame &a = f.wings[w], &b = consensus.wings[w];
+    dev = std::max({dev, std::abs(a.phi - b.phi), std::abs(a.theta - b.theta),
+                    std::abs(UnwrapNear(a.psi, b.psi) - b.psi)});
+  }
+  return RadToDeg(dev);
+}
+
+void FitBatch::ReconcileWingbeats(KinematicSeries* series, double period_frames,
+                                  const Eigen::Vector3d& up, bool flag_ambiguous,
+                                  const Progress& progress) {
+  std::vector<FrameKinematics>& frames = series->frames;
+  const double beta = series->beta_ref;
+  const double threshold = options_.wingbeat_consistency_deg;
+  // The period from the passes, else (the right wing's φ too broken to count wingbeats) from
+  // the periodogram of what was fitted: the alignment absorbs its error.
+  if (!(period_frames > 4)) {
+    std::vector<double> t, phi;
+    for (const auto& f : frames) {
+      t.push_back(f.time_s);
+      phi.push_back(f.valid ? f.wings[0].phi : NAN);
+    }
+    try {
+      const WingbeatOptions wo;
+      period_frames = series->frame_rate_hz /
+                      DominantFrequency(t, phi, wo.min_frequency_hz, wo.max_frequency_hz);
+    } catch (const Error&) {
+      return;  // too little of φ to find a frequency
+    }
+  }
+  for (size_t i = 0; i < frames.size(); ++i) {
+    if (progress.StopRequested()) return;
+    FrameKinematics& f = frames[i];
+    FrameKinematics consensus;
+    if (!WingbeatConsensus(frames, static_cast<int>(i), period_frames, &consensus) ||
+        WingbeatDeviationDeg(f, consensus) <= threshold)
+      continue;
+    const ModelParameters own = ModelParameters::FromFrame(f, beta, up);
+    const ModelParameters alt = ModelParameters::FromFrame(consensus, beta, up);
+    const std::vector<Silhouette> wide = Silhouettes(f.frame, nullptr);
+    FrameFitResult r_own, r_alt;
+#pragma omp parallel sections num_threads(std::min(2, options_.threads))
+    {
+#pragma omp section
+      r_own = fitter_.Fit(wide, own, &own);
+#pragma omp section
+      r_alt = fitter_.Fit(wide, alt, &alt);
+    }
+    if (!r_alt.flag.empty()) continue;
+    if (r_alt.cost < r_own.cost &&
+        MeanOverlap(r_alt) >= MeanOverlap(r_own) - options_.wingbeat_overlap_tolerance) {
+      const double psi_ref[2] = {consensus.wings[0].psi, consensus.wings[1].psi};
+      StoreFit(r_alt, beta, up, psi_ref, &f);
+      ++reconciled_frames_;
+    } else if (flag_ambiguous && WingsApart(r_alt.parameters, own, threshold) &&
+               r_alt.cost < options_.ambiguity_cost_ratio * r_own.cost) {
+      // Both explain the images: the one the other wingbeats agree with costs a little more.
+      // The frame keeps its own fit, marked, rather than a silent choice between branches.
+      f.flag = "ambiguous";
+      f.valid = false;
+      for (auto& w : f.wings) w.valid = false;
+      ++ambiguous_frames_;
     }
   }
 }

@@ -40,6 +40,8 @@ struct FitBatchOptions {
   // Also start from the wings of one wingbeat ago (period from the wingbeats fitted so far).
   // Sample (180 frames, 416 × 320): φ/ψ RMS 1.10°/3.19° without, 0.95°/2.78° with.
   bool periodic_start = true;
+  // The motion prediction's damping of the body's rotation (PredictNext; 0: held).
+  double body_rotation_damping = 0;
   // Also refit once from each wing's best start (by that wing's own cost) when they differ.
   // Off: it helps the sample (0.92°/2.71° with the periodic start) and keeps the right wing
   // of a 40°-turned rig through the stroke reversals, but in hovering it picks wings laid
@@ -71,6 +73,15 @@ struct FitBatchOptions {
   // 33° to 15° (benchmarks/RESULTS.md). `wingbeat fit --redetect 0.05`.
   double redetect_overlap_drop = 0;
   bool recover_bad_guess = true;
+  // Consistency with the other wingbeats (FitBatch::ReconcileWingbeats; 0: off). Where the
+  // tracker takes a wrong branch for a few frames (both wings turned 60–85° about their spans
+  // at the clap of a blurred, turned and tilted rig, unflagged) the other wingbeats at that
+  // phase mostly did not. Measured (session 14, benchmarks/RESULTS.md): on four heavy-rig
+  // sequences the frames over 10° go from 18 to 5 (with the body's rotation held in the
+  // prediction); the sample and hover are unchanged (no frame deviates).
+  double wingbeat_consistency_deg = 8;
+  double wingbeat_overlap_tolerance = 0.005;
+  double ambiguity_cost_ratio = 2;
   // Temporal refinement after the passes: Gauss–Seidel sweeps over the joint problem
   //   E = Σ_i E_i(x_i) + Σ_j ‖Δ³x_j‖² / σ²
   // (E_i frame i's image cost, Δ³ the third difference over consecutive valid frames, σ per
@@ -160,6 +171,20 @@ class FitBatch {
   // Frames the temporal refinement refitted (temporal_sweeps > 0).
   int refined_frames() const { return refined_frames_; }
   int recoveries() const { return recoveries_; }
+  // Frames whose wings ReconcileWingbeats replaced, and those it flagged "ambiguous".
+  int reconciled_frames() const { return reconciled_frames_; }
+  int ambiguous_frames() const { return ambiguous_frames_; }
+
+  // Each valid frame whose wings deviate from the same phase of the other wingbeats
+  // (WingbeatConsensus) by more than wingbeat_consistency_deg is refitted from that consensus
+  // on its whole dark region, beside a refit of its own. The consensus's fit replaces the
+  // frame where it costs less and explains as much of the silhouettes (overlap within
+  // wingbeat_overlap_tolerance: the cost alone prefers a wing hidden behind the body); with
+  // `flag_ambiguous`, a frame where it is a distinct solution costing less than
+  // ambiguity_cost_ratio × its own is flagged "ambiguous" (kept, not valid). Run() calls it
+  // after the merge (replacing only) and after the temporal refinement (both).
+  void ReconcileWingbeats(KinematicSeries* series, double period_frames, const Eigen::Vector3d& up,
+                          bool flag_ambiguous, const Progress& progress = {});
 
   // The silhouettes of synchronized frame k, each around the predicted model's projection.
   std::vector<Silhouette> Silhouettes(int k, const ModelParameters* predicted,
@@ -190,6 +215,7 @@ class FitBatch {
   int bit_depth_check_ = 0;
   std::vector<std::string> notes_;
   int redetections_ = 0, recoveries_ = 0, merged_frames_ = 0, refined_frames_ = 0;
+  int reconciled_frames_ = 0, ambiguous_frames_ = 0;
 };
 
 // Reads an initial guess: a kinematics file's first frame (fits.json / a truth file in the
@@ -219,8 +245,19 @@ ModelParameters MirroredWing(const ModelParameters& p, int to, double beta,
 std::vector<double> WingbeatMean(const std::vector<double>& y, const std::vector<int>& run_start,
                                  const std::vector<int>& run_length, int h);
 
-// Constant-velocity prediction from the two latest fits (damped), in parameter space.
+// The wings of frames[i] as the other wingbeats have them at the same phase: each wingbeat's
+// phase found within ±2 frames of the last one's ± period_frames by matching both wings' φ
+// over ±4 frames, the angles (and d_m) interpolated there, and the median of each over them.
+// The body stays frames[i]'s. False where fewer than three other wingbeats are found;
+// `wingbeats` (optional) says how many were.
+bool WingbeatConsensus(const std::vector<FrameKinematics>& frames, int i, double period_frames,
+                       FrameKinematics* consensus, int* wingbeats = nullptr);
+// The largest difference of φ, θ or ψ (either wing, degrees) between two frames.
+double WingbeatDeviationDeg(const FrameKinematics& f, const FrameKinematics& consensus);
+
+// Constant-velocity prediction from the two latest fits (damped), in parameter space; the
+// body's rotation by its own damping, 0 by default: held (fit_batch.cc says why).
 ModelParameters PredictNext(const ModelParameters& last, const ModelParameters* before_last,
-                            double damping = 0.9);
+                            double damping = 0.9, double body_rotation_damping = 0);
 
 }  // namespace wingbeat::fitting

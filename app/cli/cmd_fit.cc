@@ -35,6 +35,7 @@ void AddFitCommand(CLI::App& app) {
     bool fast = false, one_way = false;
     std::optional<int> first, end;
     double beta = 0, redetect = 0, optical_blur = 0.8;
+    double wingbeat_consistency = fitting::FitBatchOptions{}.wingbeat_consistency_deg;
     std::string edge_correction = "refinement";
     std::string roll_from_wings = "all";
     double roll_from_wings_sigma = 1;
@@ -59,6 +60,11 @@ void AddFitCommand(CLI::App& app) {
   cmd->add_option("--redetect", o->redetect,
                   "search the wings afresh where the mean overlap drops by more than this below "
                   "its recent best (e.g. 0.03; slow, for hard camera angles; 0: off)")
+      ->capture_default_str();
+  cmd->add_option("--wingbeat-consistency", o->wingbeat_consistency,
+                  "refit frames whose wings differ by more than this (deg) from the same phase of "
+                  "the other wingbeats; flag them 'ambiguous' where both fit about equally (0: off)")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   cmd->add_option("--edge-correction", o->edge_correction,
                   "where the membranes' thresholded edges are corrected for blur and the "
@@ -127,6 +133,8 @@ void AddFitCommand(CLI::App& app) {
     options.threads = o->threads;
     if (o->fast) options.confident_cost_ratio = 1.3;
     options.redetect_overlap_drop = o->redetect;
+    // Forward only (--one-way, --fast) it still runs: it needs no second pass.
+    options.wingbeat_consistency_deg = o->wingbeat_consistency;
     // Both ways by default: the backward pass keeps wings the forward one loses (a turned rig)
     // and improves the sample (φ 0.97° → 0.87°, ψ 2.84° → 2.39° RMS) for twice the time.
     options.bidirectional = !o->one_way && !o->fast;
@@ -196,6 +204,10 @@ void AddFitCommand(CLI::App& app) {
       std::printf("temporal refinement: %d frames refitted\n", batch.refined_frames());
     if (options.bidirectional)
       std::printf("backward pass: %d frames changed in the merge\n", batch.merged_frames());
+    if (batch.reconciled_frames() > 0 || batch.ambiguous_frames() > 0)
+      std::printf("consistency with the other wingbeats: %d frames refitted from them, %d "
+                  "flagged ambiguous\n",
+                  batch.reconciled_frames(), batch.ambiguous_frames());
     if (batch.redetections() > 0)
       std::printf("wings searched afresh in %d frames (a view's overlap dropped), %d recovered\n",
                   batch.redetections(), batch.recoveries());

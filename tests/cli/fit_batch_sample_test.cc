@@ -59,5 +59,43 @@ TEST(FitBatchSample, RefinementHidesOutlinePointsInsideTheOtherWing) {
   EXPECT_LT(hidden.rms_dm_over_r, 0.0105);
 }
 
+// ReconcileWingbeats on the sample's truth with two frames corrupted the way the tracker goes
+// wrong (a wing turned far about its span, a wing's stroke angle off): each is refitted from
+// the other wingbeats' consensus on its own silhouettes and comes back to the truth; every
+// other frame agrees with its consensus and is left alone.
+TEST(FitBatchSample, ReconcileWingbeatsRefitsFramesThatLeftTheOtherWingbeats) {
+  const fs::path dir = test::SourceDir() / "sample_frames";
+  Recording recording = Recording::Open(dir / "recording.json");
+  const RecordingManifest& m = recording.Manifest();
+  const KinematicSeries truth = LoadSyntheticTruth(dir / "truth" / "truth.json");
+  const Eigen::Vector3d up = -m.gravity_W.normalized();
+  fitting::FitBatchOptions o;
+  fitting::FitBatch batch(&recording, CameraRig::Load(dir / "truth" / "cameras_true.json"),
+                          Morphology::Load(m.Resolve(m.morphology)), o);
+  KinematicSeries series = truth;
+  series.source = "fit";
+  for (auto& f : series.frames) f.cost = 0;
+  const int a = 66, b = 125;  // t/T 0.18 (rowing) and 0.31 (the end of the back sweep)
+  series.frames[a].wings[0].psi += DegToRad(60);
+  series.frames[b].wings[1].phi -= DegToRad(25);
+  series.frames[b].wings[1].psi -= DegToRad(35);
+  // Period unknown (0): the periodogram of the series gives it.
+  batch.ReconcileWingbeats(&series, 0, up, /*flag_ambiguous=*/true);
+  EXPECT_EQ(batch.reconciled_frames(), 2);
+  EXPECT_EQ(batch.ambiguous_frames(), 0);
+  const fitting::FitAccuracy acc = fitting::CompareWithTruth(series, truth);
+  for (const auto& e : acc.frames) {
+    double worst = 0;
+    for (const auto& w : e.wings)
+      worst = std::max({worst, std::abs(w[0]), std::abs(w[1]), std::abs(w[2])});
+    if (e.frame == a || e.frame == b) {
+      EXPECT_LT(worst, 4.0) << "frame " << e.frame;
+    } else {
+      EXPECT_LT(worst, 1e-6) << "frame " << e.frame << " changed";
+    }
+  }
+  EXPECT_EQ(acc.frames_flagged, 0);
+}
+
 }  // namespace
 }  // namespace wingbeat

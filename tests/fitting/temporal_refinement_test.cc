@@ -9,7 +9,9 @@
 
 #include <gtest/gtest.h>
 
+#include "core/truth_io.h"
 #include "fitting/fit_batch.h"
+#include "tests/test_support.h"
 
 namespace wingbeat {
 namespace {
@@ -110,6 +112,56 @@ TEST(TemporalRefinement, WingbeatMeanRemovesThePeriodicErrorAndKeepsTheRamp) {
   EXPECT_NEAR(g[0], mean_without_3, 1e-12);  // shifted to the run's start: samples 0…10
   EXPECT_NEAR(g[3], mean_without_3, 1e-12);  // a NaN sample takes the mean
   EXPECT_TRUE(std::isnan(g[2 * period + h]));  // nothing finite in its window
+}
+
+// The sample's truth (six and a half wingbeats at 10 000 fps, 27.7 frames each): the same
+// phase of the other wingbeats reproduces every frame's wings, through the period's error
+// (it is found by matching φ, not by counting frames), and a corrupted frame stands out by
+// its corruption while its consensus stays the truth's.
+TEST(WingbeatConsensus, TheOtherWingbeatsReproduceAPeriodicSeriesAndExposeACorruptedFrame) {
+  const KinematicSeries truth =
+      LoadSyntheticTruth(test::SourceDir() / "sample_frames" / "truth" / "truth.json");
+  const std::vector<FrameKinematics>& frames = truth.frames;
+  const double period = truth.frame_rate_hz / 361.0;  // the preset's frequency
+  ASSERT_GT(frames.size(), 170u);
+  double worst = 0, sum2 = 0;
+  int n = 0;
+  for (int i = 0; i < static_cast<int>(frames.size()); ++i) {
+    FrameKinematics c;
+    int beats = 0;
+    // 4 % off the period: the alignment finds each wingbeat anyway.
+    if (!fitting::WingbeatConsensus(frames, i, 1.04 * period, &c, &beats)) continue;
+    EXPECT_GE(beats, 5) << "frame " << i;
+    const double dev = fitting::WingbeatDeviationDeg(frames[i], c);
+    worst = std::max(worst, dev);
+    sum2 += dev * dev;
+    ++n;
+  }
+  EXPECT_EQ(n, static_cast<int>(frames.size()));
+  // Linear interpolation between frames where ψ turns fastest (the fling) costs a little.
+  EXPECT_LT(worst, 2.0);
+  EXPECT_LT(std::sqrt(sum2 / n), 0.8);  // measured 0.63° RMS, worst 1.27°
+
+  std::vector<FrameKinematics> corrupted = frames;
+  const int k = 66;  // t/T ≈ 0.18, the rowing
+  corrupted[k].wings[0].psi += DegToRad(60);
+  corrupted[k].wings[1].phi -= DegToRad(25);
+  FrameKinematics c;
+  ASSERT_TRUE(fitting::WingbeatConsensus(corrupted, k, period, &c));
+  EXPECT_NEAR(fitting::WingbeatDeviationDeg(corrupted[k], c), 60, 3);
+  EXPECT_LT(fitting::WingbeatDeviationDeg(frames[k], c), 3);
+  // The body is the frame's own.
+  EXPECT_EQ(c.world_from_body.translation, corrupted[k].world_from_body.translation);
+  // One wingbeat later, the corrupted frame is one of the others: outvoted.
+  ASSERT_TRUE(fitting::WingbeatConsensus(corrupted, k + 28, period, &c));
+  EXPECT_LT(fitting::WingbeatDeviationDeg(frames[k + 28], c), 3);
+
+  // Fewer than three other wingbeats: no consensus.
+  const std::vector<FrameKinematics> short_run(frames.begin(), frames.begin() + 80);
+  EXPECT_FALSE(fitting::WingbeatConsensus(short_run, 40, period, &c));
+  // Nor for an invalid frame.
+  corrupted[k].valid = false;
+  EXPECT_FALSE(fitting::WingbeatConsensus(corrupted, k, period, &c));
 }
 
 }  // namespace
