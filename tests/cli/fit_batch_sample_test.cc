@@ -20,8 +20,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fitting::FitAccuracy FitSample(const fitting::FitBatchOptions& options, const fs::path& output) {
-  const fs::path dir = test::SourceDir() / "sample_frames";
+fitting::FitAccuracy FitSample(const fitting::FitBatchOptions& options, const fs::path& output,
+                               const fs::path& dir = test::SourceDir() / "sample_frames") {
   Recording recording = Recording::Open(dir / "recording.json");
   const RecordingManifest& m = recording.Manifest();
   const KinematicSeries truth = LoadSyntheticTruth(dir / "truth" / "truth.json");
@@ -95,6 +95,40 @@ TEST(FitBatchSample, ReconcileWingbeatsRefitsFramesThatLeftTheOtherWingbeats) {
     }
   }
   EXPECT_EQ(acc.frames_flagged, 0);
+}
+
+// The heavy rig (blur 1.3 px, 40 µs exposure, turned 40° and tilted 12°) with the sample's
+// noise: a sequence the tracker lost with the body's rotation extrapolated like the wings'
+// (the roll's frame-to-frame noise, doubled by the step, swung it ±15° within a wingbeat and
+// the wings followed; session 13: 60 of 180 frames flagged, 17 more over 10°). Holding the
+// body's rotation in the prediction keeps it, and the check against the other wingbeats flags
+// what is left ambiguous. Measured (session 14): old prediction 60 flagged, φ 7.9° RMS; now
+// 2 flagged, φ / θ / ψ 1.02 / 0.86 / 3.11°, 2 frames over 10° (10.7°, 13.4°: the right
+// wing's ψ at the clap).
+TEST(FitBatchSample, HoldingTheBodysRotationKeepsTheWingsOnABlurredTurnedRig) {
+  test::ScratchDir dir("fitbatch_heavy_low_noise");
+  const fs::path rec = dir.path() / "rec";
+  ASSERT_EQ(test::RunCli("synth " + rec.string() +
+                         " --noise 0.35 --blur 1.3 --shutter-us 40 --rig-turn 40 --rig-tilt 12"
+                         " --start-phase -0.2 --size 416x320 --frames 180 --seed 1"
+                         " --no-calibration --png-compression 1 -q")
+                .exit_code,
+            0);
+  fitting::FitBatchOptions o;
+  o.wingbeats = 6;
+  o.bidirectional = true;
+  o.temporal_sweeps = 4;
+  ASSERT_EQ(o.body_rotation_damping, 0);  // the default
+  const fitting::FitAccuracy held = FitSample(o, dir.path() / "held.json", rec);
+  EXPECT_LE(held.frames_flagged, 6);
+  EXPECT_LE(held.frames_over_10deg, 4);
+  EXPECT_LT(held.rms_phi_deg, 1.3);
+  EXPECT_LT(held.rms_theta_deg, 1.2);
+  EXPECT_LT(held.rms_psi_deg, 4.0);
+  o.body_rotation_damping = 0.9;  // as the wings
+  const fitting::FitAccuracy extrapolated = FitSample(o, dir.path() / "extrapolated.json", rec);
+  EXPECT_GT(extrapolated.frames_flagged + extrapolated.frames_over_10deg,
+            held.frames_flagged + held.frames_over_10deg + 20);
 }
 
 }  // namespace
