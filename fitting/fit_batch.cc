@@ -821,8 +821,13 @@ bool WingbeatConsensus(const std::vector<FrameKinematics>& frames, int i, double
   };
   std::vector<double> phases;
   for (int dir : {-1, 1}) {
-    double x = i;
-    for (double found = 0; align(x + dir * period_frames, &found); x = found) phases.push_back(found);
+    // A wingbeat with a gap (flagged frames) at this phase is stepped over.
+    for (double x = i + dir * period_frames, found = 0; x > -3 && x < n + 2;
+         x += dir * period_frames) {
+      if (!align(x, &found)) continue;
+      phases.push_back(found);
+      x = found;
+    }
   }
   if (phases.size() < 3) return false;
   auto median = [](std::vector<double> v) {

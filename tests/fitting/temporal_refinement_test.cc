@@ -156,6 +156,17 @@ TEST(WingbeatConsensus, TheOtherWingbeatsReproduceAPeriodicSeriesAndExposeACorru
   ASSERT_TRUE(fitting::WingbeatConsensus(corrupted, k + 28, period, &c));
   EXPECT_LT(fitting::WingbeatDeviationDeg(frames[k + 28], c), 3);
 
+  // A gap at this phase one wingbeat on (flagged frames) is stepped over: the wingbeats
+  // beyond it still count.
+  {
+    std::vector<FrameKinematics> gappy = frames;
+    for (int j = k + 28 - 6; j <= k + 28 + 6; ++j) gappy[j].valid = false;
+    int all = 0, with_gap = 0;
+    ASSERT_TRUE(fitting::WingbeatConsensus(frames, k, period, &c, &all));
+    ASSERT_TRUE(fitting::WingbeatConsensus(gappy, k, period, &c, &with_gap));
+    EXPECT_EQ(with_gap, all - 1);
+    EXPECT_LT(fitting::WingbeatDeviationDeg(frames[k], c), 2);
+  }
   // Fewer than three other wingbeats: no consensus.
   const std::vector<FrameKinematics> short_run(frames.begin(), frames.begin() + 80);
   EXPECT_FALSE(fitting::WingbeatConsensus(short_run, 40, period, &c));
