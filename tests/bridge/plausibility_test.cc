@@ -49,13 +49,17 @@ TEST(AeroPlausibility, SampleAgainstTheSeedsBands) {
   EXPECT_LT(r.cycle_change, 1e-3);
 }
 
+// `wingbeat analyse` of the sample's truth into `out`.
+test::CommandResult AnalyseSampleTruth(const std::string& out) {
+  const auto dir = test::SourceDir() / "sample_frames";
+  return test::RunCli("analyse '" + (dir / "truth" / "truth.json").string() + "' --recording '" +
+                      (dir / "recording.json").string() + "' -o '" + out + "'");
+}
+
 TEST(AeroCli, AnalyseThenAeroPrintsTheTableRow) {
   test::ScratchDir tmp("aero_cli");
-  const auto dir = test::SourceDir() / "sample_frames";
   const std::string an = (tmp / "an").string();
-  auto res = test::RunCli("analyse '" + (dir / "truth" / "truth.json").string() +
-                          "' --recording '" + (dir / "recording.json").string() + "' -o '" + an +
-                          "'");
+  auto res = AnalyseSampleTruth(an);
   ASSERT_EQ(res.exit_code, 0) << res.output;
   const std::string out = (tmp / "aero").string();
   res = test::RunCli("aero '" + an + "/kinematics.json' --preset quick --quiet -o '" + out + "'");
@@ -128,11 +132,8 @@ TEST(AeroCli, AnalyseThenAeroPrintsTheTableRow) {
 // numbers as a quasi-steady run of that kinematics, and their ratio.
 TEST(AeroCli, NsRunReportsTheQuasiSteadyComparison) {
   test::ScratchDir tmp("aero_cli_qs");
-  const auto dir = test::SourceDir() / "sample_frames";
   const std::string an = (tmp / "an").string();
-  auto res = test::RunCli("analyse '" + (dir / "truth" / "truth.json").string() +
-                          "' --recording '" + (dir / "recording.json").string() + "' -o '" + an +
-                          "'");
+  auto res = AnalyseSampleTruth(an);
   ASSERT_EQ(res.exit_code, 0) << res.output;
   const std::string ns_out = (tmp / "ns").string(), qs_out = (tmp / "qs").string();
   // A grid of 1.5 cells per chord: seconds, and enough for the bookkeeping checked here.
