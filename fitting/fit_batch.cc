@@ -821,9 +821,12 @@ bool WingbeatConsensus(const std::vector<FrameKinematics>& frames, int i, double
   };
   std::vector<double> phases;
   for (int dir : {-1, 1}) {
-    // A wingbeat with a gap (flagged frames) at this phase is stepped over.
-    for (double x = i + dir * period_frames, found = 0; x > -3 && x < n + 2;
-         x += dir * period_frames) {
+    // A wingbeat with a gap (flagged frames) at this phase is stepped over. Six wingbeats each
+    // way at most: the neighbours are what the frame should resemble (an insect's wingbeats
+    // drift over a long recording), and the work per frame stays bounded.
+    int steps = 0;
+    for (double x = i + dir * period_frames, found = 0; x > -3 && x < n + 2 && steps < 6;
+         x += dir * period_frames, ++steps) {
       if (!align(x, &found)) continue;
       phases.push_back(found);
       x = found;

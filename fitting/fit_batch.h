@@ -246,8 +246,9 @@ std::vector<double> WingbeatMean(const std::vector<double>& y, const std::vector
                                  const std::vector<int>& run_length, int h);
 
 // The wings of frames[i] as the other wingbeats have them at the same phase: each wingbeat's
-// phase found within ±2 frames of the last one's ± period_frames by matching both wings' φ
-// over ±4 frames, the angles (and d_m) interpolated there, and the median of each over them.
+// phase (up to six each way) found within ±2 frames of the last one's ± period_frames by
+// matching both wings' φ over ±4 frames, the angles (and d_m) interpolated there, and the
+// median of each over them.
 // The body stays frames[i]'s. False where fewer than three other wingbeats are found;
 // `wingbeats` (optional) says how many were.
 bool WingbeatConsensus(const std::vector<FrameKinematics>& frames, int i, double period_frames,

@@ -167,6 +167,19 @@ TEST(WingbeatConsensus, TheOtherWingbeatsReproduceAPeriodicSeriesAndExposeACorru
     EXPECT_EQ(with_gap, all - 1);
     EXPECT_LT(fitting::WingbeatDeviationDeg(frames[k], c), 2);
   }
+  // A long record: six wingbeats each way at most. The truth's first 166 frames (six
+  // wingbeats of 27.7) repeated three times, so its wingbeats continue across the joins.
+  {
+    std::vector<FrameKinematics> long_run;
+    for (int copy = 0; copy < 3; ++copy)
+      for (int j = 0; j < 166; ++j) {
+        long_run.push_back(frames[j]);
+        long_run.back().frame = copy * 166 + j;
+      }
+    int beats = 0;
+    ASSERT_TRUE(fitting::WingbeatConsensus(long_run, 250, period, &c, &beats));
+    EXPECT_EQ(beats, 12);
+  }
   // Fewer than three other wingbeats: no consensus.
   const std::vector<FrameKinematics> short_run(frames.begin(), frames.begin() + 80);
   EXPECT_FALSE(fitting::WingbeatConsensus(short_run, 40, period, &c));
