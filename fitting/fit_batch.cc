@@ -216,6 +216,16 @@ std::vector<Silhouette> FitBatch::Silhouettes(int k, const ModelParameters* pred
 }
 
 namespace {
+// The right wing's φ over the frames (NaN where a frame is not valid): what wingbeats and the
+// wingbeat frequency are found from.
+void RightWingPhi(const std::vector<FrameKinematics>& frames, std::vector<double>* t,
+                  std::vector<double>* phi) {
+  for (const auto& f : frames) {
+    t->push_back(f.time_s);
+    phi->push_back(f.valid ? f.wings[0].phi : NAN);
+  }
+}
+
 // A fit into the stored form: angles at β (ψ unwrapped near `psi_ref` when given), the
 // covariance's standard deviations, the flag and validity, cost and overlaps.
 void StoreFit(const FrameFitResult& r, double beta, const Eigen::Vector3d& up,
@@ -508,10 +518,7 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
     // period for the periodic start).
     if ((k - first) % 10 == 9) {
       std::vector<double> t, phi;
-      for (const auto& fr : series.frames) {
-        t.push_back(fr.time_s);
-        phi.push_back(fr.valid ? fr.wings[0].phi : NAN);
-      }
+      RightWingPhi(series.frames, &t, &phi);
       try {
         const auto beats = SegmentWingbeats(t, phi);
         if (!beats.empty()) {
@@ -880,10 +887,7 @@ void FitBatch::ReconcileWingbeats(KinematicSeries* series, double period_frames,
   // the periodogram of what was fitted: the alignment absorbs its error.
   if (!(period_frames > 4)) {
     std::vector<double> t, phi;
-    for (const auto& f : frames) {
-      t.push_back(f.time_s);
-      phi.push_back(f.valid ? f.wings[0].phi : NAN);
-    }
+    RightWingPhi(frames, &t, &phi);
     try {
       const WingbeatOptions wo;
       period_frames = series->frame_rate_hz /
