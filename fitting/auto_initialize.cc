@@ -270,9 +270,20 @@ std::array<std::vector<Eigen::Matrix3d>, 2> SearchWingOrientations(
   return kept;
 }
 
-AutoInitResult AutoInitialize(const FrameFitter& fitter, const std::vector<Silhouette>& views,
-                              const Eigen::Vector3d& up, const AutoInitOptions& options) {
+AutoInitResult AutoInitialize(const FrameFitter& tracking_fitter,
+                              const std::vector<Silhouette>& views, const Eigen::Vector3d& up,
+                              const AutoInitOptions& options) {
   options.Check();
+  // The search fits its rough starts (roll 0, the axis from the blobs) as the tracker did
+  // before session 15: the body on its threshold's boundary, contour points up to 3 px inside
+  // another ellipsoid kept. The tracker's exact visibility and located edges
+  // (FrameFitterOptions) are for the last fraction of a pixel and the roll; from the search's
+  // starts the 0 px margin lost the sample's frame 50 (mean overlap 0.59 instead of 0.75) and
+  // frame 45 dropped from 0.72 to 0.69. The batch fits the frame again from the result.
+  FrameFitterOptions search_options = tracking_fitter.options();
+  search_options.body_edge_from_darkness = false;
+  search_options.hidden_margin_px = 3;
+  const FrameFitter fitter(tracking_fitter.rig(), tracking_fitter.morphology(), search_options);
   const CameraRig& rig = fitter.rig();
   const Morphology& morph = fitter.morphology();
   if (views.size() != rig.cameras.size())

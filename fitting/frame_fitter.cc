@@ -1,5 +1,6 @@
 #include "fitting/frame_fitter.h"
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 
@@ -300,6 +301,81 @@ FrameFitResult FrameFitter::FitBody(const std::vector<Silhouette>& views,
   return result;
 }
 
+BodyEdge LocateBodyEdge(const Silhouette& view, const ImageField& body_sdf,
+                        const Eigen::Vector2d& px, const Eigen::Vector2d& normal,
+                        double body_threshold) {
+  BodyEdge edge;
+  const cv::Mat& d = view.darkness;
+  const Eigen::Vector2d tangent(-normal.y(), normal.x());
+  // The darkness along the normal, averaged over three parallel lines 1 px apart (noise).
+  auto darkness_at = [&](double s) {
+    double sum = 0;
+    int n = 0;
+    for (int l = -1; l <= 1; ++l) {
+      const Eigen::Vector2d q = px + s * normal + double(l) * tangent;
+      const double x = q.x() - view.roi.x, y = q.y() - view.roi.y;
+      const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+      if (x0 < 0 || y0 < 0 || x0 + 1 >= d.cols || y0 + 1 >= d.rows) continue;
+      const double fx = x - x0, fy = y - y0;
+      sum += (1 - fy) * ((1 - fx) * d.at<float>(y0, x0) + fx * d.at<float>(y0, x0 + 1)) +
+             fy * ((1 - fx) * d.at<float>(y0 + 1, x0) + fx * d.at<float>(y0 + 1, x0 + 1));
+      ++n;
+    }
+    return n ? sum / n : NAN;
+  };
+  constexpr double kStep = 0.25;   // px between profile samples
+  constexpr double kReach = 7;     // the profile spans ±kReach
+  constexpr double kSearch = 4;    // the edge is looked for within ±kSearch of px
+  constexpr double kSide = 2.5;    // the darkness on either side, this far from the edge
+  constexpr double kMinContrast = 0.3;  // inside − outside; and inside > threshold + 0.1
+  const int n = static_cast<int>(2 * kReach / kStep) + 1;
+  std::vector<double> v(n);
+  for (int i = 0; i < n; ++i) {
+    v[i] = darkness_at(-kReach + i * kStep);
+    if (!std::isfinite(v[i])) return edge;  // at the roi's border: kFar, the plain residual
+  }
+  bool above = false, below = false;
+  int steepest = -1;
+  double steepest_drop = 0;  // v(s + 0.5) − v(s − 0.5), most negative
+  for (int i = 2; i + 2 < n; ++i) {
+    if (std::abs(-kReach + i * kStep) > kSearch) continue;
+    above |= v[i] > body_threshold;
+    below |= v[i] < body_threshold;
+    const double drop = v[i + 2] - v[i - 2];
+    if (drop < steepest_drop) {
+      steepest_drop = drop;
+      steepest = i;
+    }
+  }
+  if (!below) {
+    // Dark all along: deep inside the body (the model is far off: kFar), or the edge lies
+    // against something nearly as dark (the other wing doubled over a membrane, a leg, a vein),
+    // where the threshold's boundary is not the body's.
+    const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+    if (*hi - *lo > 0.15) edge.kind = BodyEdge::kHidden;
+    return edge;
+  }
+  if (!above || steepest < 0) return edge;  // no body near px: kFar
+  double s_edge = -kReach + steepest * kStep;
+  if (steepest >= 3 && steepest + 3 < n) {  // parabola through the three drops around it
+    const double before = v[steepest + 1] - v[steepest - 3], after = v[steepest + 3] - v[steepest - 1];
+    const double curvature = before - 2 * steepest_drop + after;
+    if (curvature > 0) s_edge += std::clamp(0.5 * (before - after) / curvature, -0.5, 0.5) * kStep;
+  }
+  edge.darkness_inside = darkness_at(s_edge - kSide);
+  edge.darkness_outside = darkness_at(s_edge + kSide);
+  if (!(edge.darkness_inside - edge.darkness_outside > kMinContrast &&
+        edge.darkness_inside > body_threshold + 0.1)) {
+    edge.kind = BodyEdge::kHidden;
+    return edge;
+  }
+  edge.kind = BodyEdge::kFound;
+  edge.distance_px = s_edge;
+  const Eigen::Vector2d at = px + s_edge * normal;
+  edge.sdf = body_sdf.At(at.x(), at.y());
+  return edge;
+}
+
 void FrameFitter::BodyStage(const std::vector<Silhouette>& views,
                             const std::vector<std::unique_ptr<ImageField>>& body_fields,
                             const ModelParameters* prior, FrameFitResult* result) const {
@@ -309,6 +385,10 @@ void FrameFitter::BodyStage(const std::vector<Silhouette>& views,
   double* body_q = p.body_rotation.data();
   double* body_t = p.body_translation.data();
   for (int pass = 0; pass < options_.outer_passes; ++pass) {
+    // The located edges from the second pass on: the first brings a rough start (the automatic
+    // search's, a far-off guess) near the body on the threshold's boundary, whose basin is wide.
+    const bool locate_edges =
+        options_.body_edge_from_darkness && (pass > 0 || options_.outer_passes == 1);
     ceres::Problem::Options problem_options;
     problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
     ceres::Problem problem(problem_options);
@@ -325,18 +405,35 @@ void FrameFitter::BodyStage(const std::vector<Silhouette>& views,
         const Eigen::Vector3d helper = HelperAxis(p, el, cam);
         const EllipsoidContour<double> contour(body_q, body_t, el, cam.CenterInWorld(), helper);
         std::vector<double> angles;  // the exposed contour points: one block (body_contour_cost.h)
+        std::vector<double> offsets;
+        const Eigen::Vector2d centre_px = cam.Project(p.WorldFromBody() * el.center_b);
         for (int k = 0; k < options_.body_contour_points; ++k) {
           const double angle = 2 * kPi * (k + 0.5) / options_.body_contour_points;
-          const cv::Point2f px = ToPoint(cam.Project(contour.Point(angle)));
+          const Eigen::Vector2d pxd = cam.Project(contour.Point(angle));
+          const cv::Point2f px = ToPoint(pxd);
           if (!inner.contains(px)) continue;
           bool hidden = false;
           for (size_t o = 0; o < pm.body_parts.size() && !hidden; ++o)
             hidden = o != e && Hidden(pm.body_parts[o], px, options_.hidden_margin_px);
-          if (!hidden) angles.push_back(angle);
+          if (hidden) continue;
+          double offset = 0;  // the plain threshold's boundary unless the edge is found
+          if (locate_edges) {
+            const Eigen::Vector2d t = cam.Project(contour.Point(angle + 0.01)) -
+                                      cam.Project(contour.Point(angle - 0.01));
+            Eigen::Vector2d normal(t.y(), -t.x());
+            normal.normalize();
+            if (normal.dot(pxd - centre_px) < 0) normal = -normal;
+            const BodyEdge edge = LocateBodyEdge(views[c], *body_fields[c], pxd, normal,
+                                                 views[c].body_threshold);
+            if (edge.kind == BodyEdge::kHidden) continue;
+            if (edge.kind == BodyEdge::kFound) offset = edge.sdf;
+          }
+          angles.push_back(angle);
+          offsets.push_back(offset);
         }
         if (angles.empty()) continue;
         auto* cost = new BodyContourCost(cam, *body_fields[c], el, std::move(angles), helper,
-                                         options_.robust_px);
+                                         options_.robust_px, std::move(offsets));
         const int n = cost->NumResiduals();
         contour_blocks.push_back(problem.AddResidualBlock(
             new ceres::AutoDiffCostFunction<BodyContourCost, ceres::DYNAMIC, 4, 3>(cost, n),

@@ -42,11 +42,15 @@ struct FrameFitterOptions {
   int edge_step_px = 3;             // subsampling of the observed edge
   double edge_max_distance_px = 25; // farther edge pixels are clutter (legs), not a wing
   // A body contour point deeper than this inside another ellipsoid is hidden, and a wing's
-  // outline point deeper than `wing_hidden_margin_px` inside the other wing. The wings' margin
-  // allows for the other wing's own error where the two lie over each other (the clap): at 0
-  // the passes lost both wings at the clap of the heavy sequence (ψ −30°…−45°). The temporal
-  // refinement, whose prior holds the wings there, uses 0 (FitBatchOptions).
-  double hidden_margin_px = 3;
+  // outline point deeper than `wing_hidden_margin_px` inside the other wing. The body's parts
+  // move as one, so the others' outlines are exact at the linearisation point and the margin
+  // is 0: a point just inside the head or abdomen lies inside the union's mask, and at 3 px
+  // those points pulled the body's roll by −3° to −7° on turned rigs (benchmarks/RESULTS.md,
+  // session 15). The wings' margin allows for the other wing's own error where the two lie
+  // over each other (the clap): at 0 the passes lost both wings at the clap of the heavy
+  // sequence (ψ −30°…−45°). The temporal refinement, whose prior holds the wings there, uses 0
+  // (FitBatchOptions).
+  double hidden_margin_px = 0;
   double wing_hidden_margin_px = 3;
   // Outline points nearer the base than this fraction of R are left out (the stalk).
   double outline_min_span = 0;
@@ -55,6 +59,12 @@ struct FrameFitterOptions {
   // pulled d_m toward 0 at the rear reversal, and wings slid behind the body on a turned rig
   // (sample d_m/R 0.0227 → 0.0166, ψ 2.41° → 2.05°; rig turned 40°, 84 frames: φ 62° → 7°).
   double body_hidden_margin_px = 0.5;
+  // The body's contour points are fitted to its edge as the darkness shows it, not to the
+  // threshold's boundary (LocateBodyEdge): a blurred edge crosses body_threshold 0.6–1 px inside
+  // the body against the bright background but outside it beside a membrane, so which sides a
+  // wing lay beside set the body's position and roll (benchmarks/RESULTS.md, session 15).
+  // From the second outer pass on (the first brings a rough start near on the threshold's).
+  bool body_edge_from_darkness = true;
   double collision_weight = 20;     // wing inside a body ellipsoid (normalised depth)
   double collision_min_span = 0.35; // only wing samples beyond this fraction of R collide
   // Priors toward the motion prediction (1 σ). Weak: they only matter where the images say
@@ -67,8 +77,10 @@ struct FrameFitterOptions {
   // > 0: the body's roll about its long axis is fitted with the wings (stage 2), through the
   // hinges they hang from, with this σ toward the body stage's roll; 0: the body stage's roll
   // is kept. The body's outline barely shows roll (σ ≈ 1.7–2.2° per frame from its residuals)
-  // and what it shows is biased (a rig turned 40°, rendered without noise or blur: roll 3.6°
-  // off; with 10° here: 0.6°). The wings place the hinges only as well as the wing model
+  // and what it showed was biased (a rig turned 40°, rendered without noise or blur: roll 3.6°
+  // off; with 10° here: 0.6°; since session 15's located edges the outline alone gets 0.5°
+  // there, and its mean error on the heavy rig went −6.7° → −1.4°). The wings place the hinges
+  // only as well as the wing model
   // matches the image: the marginal hairs the model lacks bias them as much (sample, 10°:
   // roll 3.9°), so the default 1° lets them correct the outline by about a degree a frame,
   // which holds the roll where the outline alone lets it wander (heavy sequence with less
@@ -152,6 +164,26 @@ struct OutlineSmear {
 // (0 without it).
 double OutlineSmearOffset(const OutlineSmear& smear, const Silhouette& view, const cv::Point2f& px,
                           const cv::Point2f& tangent, const Eigen::Vector2d& displacement);
+
+// The body's edge near a contour point: along the outward normal through `px` (full-image
+// pixels), the steepest fall of the frame's darkness within 4 px, located to a fraction of a
+// sample. The steepest fall of a blurred step is the step itself whatever the blur and
+// whatever lies outside (background, a membrane); the threshold's crossing is not.
+//   kFound   the edge: `sdf` is the body SDF there (the contour cost's r = SDF(π(X)) − sdf),
+//            `distance_px` its distance from px along the normal;
+//   kFar     no body boundary within reach of px (the model is far off): the plain SDF;
+//   kHidden  the body's edge lies against something nearly as dark (a doubled membrane, a
+//            leg, a vein: contrast < 0.3, or no crossing of the threshold), where no edge can
+//            be seen: the point is left out.
+struct BodyEdge {
+  enum Kind { kFar, kFound, kHidden } kind = kFar;
+  double sdf = 0;
+  double distance_px = 0;
+  double darkness_inside = NAN, darkness_outside = NAN;  // 2.5 px either side of the edge
+};
+BodyEdge LocateBodyEdge(const Silhouette& view, const ImageField& body_sdf,
+                        const Eigen::Vector2d& px, const Eigen::Vector2d& normal,
+                        double body_threshold);
 
 class FrameFitter {
  public:

@@ -255,6 +255,7 @@ Silhouette MakeSilhouette(const cv::Mat& frame, const BackgroundModel& backgroun
   // Smooth first so single noisy pixels don't make mask speckle.
   cv::Mat smoothed;
   cv::GaussianBlur(s.darkness, smoothed, cv::Size(0, 0), kDarknessSmoothingPx);
+  s.body_threshold = options.body_threshold;
   s.body_mask = smoothed > options.body_threshold;
   s.wing_mask = smoothed > options.wing_threshold;
   s.dark_pixels = cv::countNonZero(s.wing_mask);

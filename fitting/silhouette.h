@@ -97,6 +97,7 @@ struct Silhouette {
   cv::Mat edge_darkness;
   cv::Mat body_mask, wing_mask;  // CV_8U, 255 inside
   double light_gain = 1;
+  double body_threshold = 0.7;   // what body_mask was thresholded at (SilhouetteOptions)
   int dark_pixels = 0;           // pixels in the wing mask (0: the camera sees nothing)
 };
 

@@ -1,13 +1,15 @@
 #pragma once
-// Exposed points of a body ellipsoid's occluding contour must lie on the boundary of the
-// opaque (body) region; one block per ellipsoid and view, the Huber loss folded into each
-// residual (as in wing_view_cost.h):
+// Exposed points of a body ellipsoid's occluding contour must lie on the edge of the opaque
+// (body) region; one block per ellipsoid and view, the Huber loss folded into each residual
+// (as in wing_view_cost.h):
 //
-//   r_k = h( SDF_body,c( π_c( X_k(world_from_body) ) ) )      [px]
+//   r_k = h( SDF_body,c( π_c( X_k(world_from_body) ) ) − o_k )      [px]
 //
 // X_k the point at angle a_k of the ellipsoid's contour circle as seen from camera c's centre
-// (EllipsoidContour, set up once per evaluation). Legs and antennae are dark but not
-// modelled: the robust loss keeps their edges from pulling the body.
+// (EllipsoidContour, set up once per evaluation); o_k the SDF's value on the edge the darkness
+// shows near the point (LocateBodyEdge, fixed for the solve; 0: the threshold's boundary).
+// Legs and antennae are dark but not modelled: the robust loss keeps their edges from pulling
+// the body.
 
 #include <vector>
 
@@ -23,9 +25,11 @@ namespace wingbeat::fitting {
 
 struct BodyContourCost {
   BodyContourCost(const Camera& camera, const ImageField& sdf, const Ellipsoid& ellipsoid,
-                  std::vector<double> angles, const Eigen::Vector3d& helper_axis, double huber_px)
+                  std::vector<double> angles, const Eigen::Vector3d& helper_axis, double huber_px,
+                  std::vector<double> offsets = {})
       : camera(camera), sdf(sdf), ellipsoid(ellipsoid), center_W(camera.CenterInWorld()),
-        angles(std::move(angles)), helper_axis(helper_axis), huber_px(huber_px),
+        angles(std::move(angles)), offsets(std::move(offsets)), helper_axis(helper_axis),
+        huber_px(huber_px),
         cam_from_world_r(camera.cam_from_world.RotationMatrix()),
         cam_from_world_t(camera.cam_from_world.translation) {}
 
@@ -40,7 +44,8 @@ struct BodyContourCost {
     const Vec3<T> t = cam_from_world_t.cast<T>();
     for (size_t k = 0; k < angles.size(); ++k) {
       const Vec2<T> px = ProjectCameraPoint(intrinsics, Vec3<T>(r * contour.Point(angles[k]) + t));
-      residual[k] = HuberResidual(sdf.At(px.x(), px.y()), huber_px);
+      const double o = offsets.empty() ? 0.0 : offsets[k];
+      residual[k] = HuberResidual(sdf.At(px.x(), px.y()) - T(o), huber_px);
     }
     return true;
   }
@@ -50,6 +55,7 @@ struct BodyContourCost {
   const Ellipsoid& ellipsoid;
   Eigen::Vector3d center_W;
   std::vector<double> angles;
+  std::vector<double> offsets;  // o_k (px), one per angle; empty: all 0
   Eigen::Vector3d helper_axis;
   double huber_px;
   Eigen::Matrix3d cam_from_world_r;

@@ -100,12 +100,13 @@ TEST(FitBatchSample, ReconcileWingbeatsRefitsFramesThatLeftTheOtherWingbeats) {
 // The heavy rig (blur 1.3 px, 40 µs exposure, turned 40° and tilted 12°) with the sample's
 // noise: a sequence the tracker lost with the body's rotation extrapolated like the wings'
 // (the roll's frame-to-frame noise, doubled by the step, swung it ±15° within a wingbeat and
-// the wings followed; session 13: 60 of 180 frames flagged, 17 more over 10°). Holding the
-// body's rotation in the prediction keeps it, and the check against the other wingbeats flags
-// what is left ambiguous. Measured (session 14): old prediction 60 flagged, φ 7.9° RMS; now
-// 2 flagged, φ / θ / ψ 1.02 / 0.86 / 3.11°, 2 frames over 10° (10.7°, 13.4°: the right
-// wing's ψ at the clap).
-TEST(FitBatchSample, HoldingTheBodysRotationKeepsTheWingsOnABlurredTurnedRig) {
+// the wings followed; session 13: 60 of 180 frames flagged, 17 more over 10°). Session 14 held
+// the body's rotation in the prediction (held: 2 flagged, φ / θ / ψ 1.02 / 0.86 / 3.11°, 2
+// frames over 10°; extrapolated: 63 flagged, φ 7.9°). Session 15 fits the body's outline to
+// its located edges (frame_fitter.h): its roll is 0.7° off instead of 4.1°, steady enough that
+// extrapolating would no longer lose the wings (2 flagged, none over 10°); held (the default):
+// none flagged, none over 10°, φ / θ / ψ 0.91 / 0.75 / 2.73°, d_m/R 0.0176, body 1.0 µm.
+TEST(FitBatchSample, TracksTheBlurredTurnedRigTheOldPredictionLost) {
   test::ScratchDir dir("fitbatch_heavy_low_noise");
   const fs::path rec = dir.path() / "rec";
   ASSERT_EQ(test::RunCli("synth " + rec.string() +
@@ -120,15 +121,14 @@ TEST(FitBatchSample, HoldingTheBodysRotationKeepsTheWingsOnABlurredTurnedRig) {
   o.temporal_sweeps = 4;
   ASSERT_EQ(o.body_rotation_damping, 0);  // the default
   const fitting::FitAccuracy held = FitSample(o, dir.path() / "held.json", rec);
-  EXPECT_LE(held.frames_flagged, 6);
-  EXPECT_LE(held.frames_over_10deg, 4);
-  EXPECT_LT(held.rms_phi_deg, 1.3);
-  EXPECT_LT(held.rms_theta_deg, 1.2);
-  EXPECT_LT(held.rms_psi_deg, 4.0);
-  o.body_rotation_damping = 0.9;  // as the wings
-  const fitting::FitAccuracy extrapolated = FitSample(o, dir.path() / "extrapolated.json", rec);
-  EXPECT_GT(extrapolated.frames_flagged + extrapolated.frames_over_10deg,
-            held.frames_flagged + held.frames_over_10deg + 20);
+  EXPECT_LE(held.frames_flagged, 3);
+  EXPECT_LE(held.frames_over_10deg, 2);
+  EXPECT_LT(held.rms_phi_deg, 1.2);
+  EXPECT_LT(held.rms_theta_deg, 1.0);
+  EXPECT_LT(held.rms_psi_deg, 3.5);
+  EXPECT_LT(held.rms_dm_over_r, 0.025);
+  EXPECT_LT(held.rms_body_position_um, 1.5);  // issue 4: 5 µm
+  EXPECT_LT(held.rms_body_roll_deg, 1.2);     // issue 4: 1°; 4.1° in session 14
 }
 
 }  // namespace

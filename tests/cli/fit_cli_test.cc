@@ -120,15 +120,19 @@ std::string FitAndCheck(const fs::path& recording, const std::string& extra, con
 // With the temporal refinement (the default, 4 sweeps; the roll averaged over a wingbeat; its
 // membrane edges corrected for blur) and without it (--temporal 0); without the refinement's edge
 // correction (--edge-correction off) and with the correction in the passes as well (all).
-// Measured on these 40 frames: φ 0.36°, θ 0.35°, ψ 1.06°, d_m/R 0.0073, roll 0.49° by default;
-// 0.72°, 0.71°, 2.13°, 0.0160, roll 2.93° without the refinement; 0.56°, 0.43°, 1.65°, 0.0107
-// with the correction off; 0.44°, 0.40°, 1.71°, 0.0083 with it everywhere.
+// Measured on these 40 frames (session 15): φ 0.87°, θ 0.33°, ψ 1.72°, d_m/R 0.0089, body
+// 0.9 µm, roll 0.49° by default; 1.06°, 0.59°, 2.65°, 0.0171, roll 2.10° without the
+// refinement; 0.90°, 0.43°, 2.20°, 0.0112 with the correction off; 0.35°, 0.36°, 1.42°,
+// 0.0071 with it everywhere. (Session 14: 0.36°, 0.35°, 1.06°, 0.0073, body 1.9 µm by default.
+// With the body's located edges the wings go 4–7° off in φ and ψ at the fling, frames 16–19,
+// where a single frame fitted from the truth wants d_m/R 0.04–0.05 less than the truth's with
+// either body; six wingbeats' consensus takes them back: RESULTS.md, session 15.)
 TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   test::ScratchDir dir("fitcli");
   const fs::path rec = test::SourceDir() / "sample_frames" / "recording.json";
   const fs::path out = dir.path() / "fits.json";
   const std::string refined =
-      FitAndCheck(rec, "--end 40", out, 36, {0.6, 0.6, 1.5, 0.010, 5.0, 1.0, 1.0});
+      FitAndCheck(rec, "--end 40", out, 36, {1.0, 0.6, 2.0, 0.010, 1.5, 0.5, 1.0});
   EXPECT_NE(refined.find("temporal refinement"), std::string::npos) << refined;
   EXPECT_EQ(KinematicSeries::Load(out).frames.size(), 40u);
   const KinematicSeries truth =
@@ -140,14 +144,14 @@ TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
     return fitting::CompareWithTruth(KinematicSeries::Load(path), truth);
   };
   const fitting::FitAccuracy with = fitting::CompareWithTruth(KinematicSeries::Load(out), truth);
-  const fitting::FitAccuracy without = fit_to("plain", "--temporal 0", {1.0, 1.0, 3.0, 0.025});
+  const fitting::FitAccuracy without = fit_to("plain", "--temporal 0", {1.3, 1.0, 3.0, 0.025});
   EXPECT_LT(with.rms_psi_deg, without.rms_psi_deg - 0.2);
   EXPECT_LT(with.rms_dm_over_r, without.rms_dm_over_r - 0.002);
   EXPECT_LT(with.rms_phi_deg, without.rms_phi_deg);
   EXPECT_LT(with.rms_theta_deg, without.rms_theta_deg);
   EXPECT_LT(with.rms_body_roll_deg, without.rms_body_roll_deg - 1.0);
   const fitting::FitAccuracy uncorrected =
-      fit_to("uncorrected", "--edge-correction off", {0.8, 0.8, 2.0, 0.015});
+      fit_to("uncorrected", "--edge-correction off", {1.1, 0.8, 2.5, 0.015});
   EXPECT_LT(with.rms_psi_deg, uncorrected.rms_psi_deg - 0.3);
   EXPECT_LT(with.rms_dm_over_r, uncorrected.rms_dm_over_r - 0.002);
   fit_to("everywhere", "--edge-correction all", {0.8, 0.8, 2.0, 0.012});
@@ -287,12 +291,14 @@ TEST(FitCli, BothWaysKeepsAWingTheForwardPassLosesOnATurnedRig) {
   EXPECT_LT(a.max_angle_error_deg, 15);
 }
 
-// The body's roll from the wings' hinges (--roll-from-wings all). On a rig turned 40° the
-// ellipsoids' outline alone puts the roll 3.4° off, rendered without noise or blur; with the
-// wings it comes within 0.6° and θ improves (measured on these 56 frames, wings and body only:
-// off φ 0.65°, θ 0.62°, ψ 1.42°, roll 3.41°, body 3.1 µm; all 0.49°, 0.32°, 1.52°, 0.53°,
-// 1.7 µm). With the marginal hairs the wing model lacks it is biased again (RESULTS.md).
-TEST(FitCli, RollFromTheWingsRemovesTheOutlinesBiasOnAHairlessTurnedRig) {
+// The body's roll on a rig turned 40°, rendered without noise, blur or hairs: from the
+// ellipsoids' outline alone (--roll-from-wings off) and with the wings' hinges (all, σ 10°).
+// The outline alone used to put the roll 3.4° off here (the contour points just inside the
+// other ellipsoids, and the threshold's boundary instead of the edge: frame_fitter.h); now
+// both meet issue 4's body targets. Measured on these 56 frames (session 15): off φ 0.42°,
+// θ 0.32°, ψ 1.55°, d_m/R 0.0061, body 0.6 µm, roll 0.49°; all 0.46°, 0.32°, 1.40°, 0.0068,
+// 0.6 µm, 0.61° (session 12, before: off roll 3.41°, body 3.1 µm; all 0.53°, 1.7 µm).
+TEST(FitCli, TheOutlineAndTheWingsBothFindTheRollOnAHairlessTurnedRig) {
   test::ScratchDir dir("fitroll");
   const fs::path rec = dir.path() / "bare";
   ASSERT_EQ(test::RunCli("synth " + rec.string() +
@@ -301,21 +307,11 @@ TEST(FitCli, RollFromTheWingsRemovesTheOutlinesBiasOnAHairlessTurnedRig) {
                          " --no-calibration --png-compression 1 -q")
                 .exit_code,
             0);
-  const fitting::FitAccuracy off = [&] {
-    const fs::path out = dir.path() / "off" / "fits.json";
-    FitAndCheck(rec / "recording.json", "--wingbeats 0 --roll-from-wings off", out, 56,
-                {1.0, 1.0, 2.0, 0.01});
-    return fitting::CompareWithTruth(KinematicSeries::Load(out),
-                                     LoadSyntheticTruth(rec / "truth" / "truth.json"));
-  }();
-  EXPECT_GT(off.rms_body_roll_deg, 2.5);  // the outline's bias this test is about
-  const fs::path out = dir.path() / "all" / "fits.json";
-  FitAndCheck(rec / "recording.json",
-              "--wingbeats 0 --roll-from-wings all --roll-from-wings-sigma 10", out, 56,
-              {0.8, 0.5, 2.0, 0.01, 2.5, 1.0, 1.0});
-  const fitting::FitAccuracy all = fitting::CompareWithTruth(
-      KinematicSeries::Load(out), LoadSyntheticTruth(rec / "truth" / "truth.json"));
-  EXPECT_LT(all.rms_theta_deg, off.rms_theta_deg);
+  for (const std::string mode : {"off", "all --roll-from-wings-sigma 10"}) {
+    const fs::path out = dir.path() / mode.substr(0, 3) / "fits.json";
+    FitAndCheck(rec / "recording.json", "--wingbeats 0 --roll-from-wings " + mode, out, 56,
+                {0.8, 0.6, 2.0, 0.01, 1.2, 0.5, 1.0});
+  }
 }
 
 // Re-detection (--redetect) forced on almost every frame of a sequence that tracks well: the

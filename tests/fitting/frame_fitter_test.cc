@@ -4,11 +4,13 @@
 #include "fitting/frame_fitter.h"
 
 #include <cmath>
+#include <cstdio>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "fitting/cost_functions/image_field.h"
 #include "tests/fitting/fitting_fixture.h"
 
 namespace wingbeat {
@@ -160,6 +162,170 @@ TEST(FrameFitter, SmearOffsetsExplainTheExposuresShiftOfMovingEdges) {
               largest, plain, offset);
   EXPECT_GT(largest, 5.0);
   EXPECT_LT(offset, 0.95 * plain);
+}
+
+// A body edge against the background and against a membrane, drawn exactly (8× supersampled,
+// then blurred σ 1.3 px): the disk (D 0.95, radius 12 px) has a membrane (D 0.4) beside its
+// right half. The threshold's boundary (D > 0.7) lies ≈ 0.8 px inside the disk on the left
+// and outside it on the right; the located edge is the disk's on both sides, to 0.2 px (each
+// point: the profile's 0.25 px samples and the curvature).
+TEST(LocateBodyEdge, FindsTheEdgeWhateverLiesBesideItAndLeavesOutADarkNeighbour) {
+  const int n = 120, k = 8;
+  const double cx = 50.3, cy = 60.6, radius = 12;
+  cv::Mat fine(n * k, n * k, CV_32F);
+  for (int y = 0; y < n * k; ++y)
+    for (int x = 0; x < n * k; ++x) {
+      const double u = (x + 0.5) / k - 0.5, v = (y + 0.5) / k - 0.5;  // pixel-centre coordinates
+      const bool body = std::hypot(u - cx, v - cy) < radius;
+      const bool membrane = u > cx && std::abs(v - cy) < 30;
+      // A dark neighbour (a leg, D 0.85) touching the disk's top.
+      const bool leg = std::abs(u - cx) < 2 && v < cy - radius + 0.5 && v > cy - radius - 12;
+      const double d_body = body ? 0.95 : 0, d_other = leg ? 0.85 : (membrane ? 0.4 : 0);
+      fine.at<float>(y, x) = static_cast<float>(1 - (1 - d_body) * (1 - d_other));
+    }
+  cv::Mat darkness;
+  cv::resize(fine, darkness, cv::Size(n, n), 0, 0, cv::INTER_AREA);
+  cv::GaussianBlur(darkness, darkness, cv::Size(0, 0), 1.3);
+  const cv::Mat frame = 1.0 - darkness;
+  fitting::SilhouetteOptions so;
+  const auto background =
+      fitting::BackgroundModel::Estimate(std::vector<cv::Mat>(3, cv::Mat(n, n, CV_32F, cv::Scalar(1.0))), so);
+  const fitting::Silhouette view = fitting::MakeSilhouette(frame, background, so);
+  const fitting::ImageField sdf(view.body_sdf, view.roi);
+  double plain_left = 0, plain_right = 0, mean_residual = 0;
+  int n_left = 0, n_right = 0, n_found = 0;
+  for (int i = 0; i < 36; ++i) {
+    const double a = 2 * kPi * (i + 0.5) / 36;
+    const Eigen::Vector2d normal(std::cos(a), std::sin(a));
+    if (normal.y() < -0.9) continue;  // the leg, below
+    const Eigen::Vector2d on_edge = Eigen::Vector2d(cx, cy) + radius * normal;
+    // Start 1.5 px off the edge, as a linearisation point would be.
+    for (double start : {-1.5, 1.5}) {
+      const Eigen::Vector2d px = on_edge + start * normal;
+      const fitting::BodyEdge edge = fitting::LocateBodyEdge(view, sdf, px, normal, so.body_threshold);
+      ASSERT_EQ(edge.kind, fitting::BodyEdge::kFound) << a;
+      EXPECT_NEAR(edge.distance_px, -start, 0.2) << a << " " << start;
+      // The cost's residual at the true edge, SDF − o.
+      const double residual = sdf.At(on_edge.x(), on_edge.y()) - edge.sdf;
+      EXPECT_NEAR(residual, 0.0, 0.2) << a << " " << start;
+      mean_residual += residual;
+      ++n_found;
+    }
+    if (std::abs(normal.y()) > 0.5) continue;
+    (normal.x() < 0 ? plain_left : plain_right) += sdf.At(on_edge.x(), on_edge.y());
+    ++(normal.x() < 0 ? n_left : n_right);
+  }
+  // A blurred convex edge falls steepest σ²/2R ≈ 0.07 px inside it.
+  EXPECT_NEAR(mean_residual / n_found, 0.07, 0.07);
+  plain_left /= n_left;
+  plain_right /= n_right;
+  // What the threshold alone gives: the true edge outside its boundary on the background side,
+  // inside it beside the membrane.
+  EXPECT_GT(plain_left, 0.6);
+  EXPECT_LT(plain_right, 0.2);
+  EXPECT_GT(plain_left - plain_right, 0.5);
+  // Beneath the leg the threshold's boundary runs up the leg: no edge is seen there.
+  const Eigen::Vector2d up(0, -1);
+  const fitting::BodyEdge hidden = fitting::LocateBodyEdge(
+      view, sdf, Eigen::Vector2d(cx, cy - radius), up, so.body_threshold);
+  EXPECT_EQ(hidden.kind, fitting::BodyEdge::kHidden);
+  // Far from any body: the plain SDF.
+  const fitting::BodyEdge far = fitting::LocateBodyEdge(
+      view, sdf, Eigen::Vector2d(cx - radius - 9, cy), Eigen::Vector2d(-1, 0), so.body_threshold);
+  EXPECT_EQ(far.kind, fitting::BodyEdge::kFar);
+}
+
+// On rendered frames, at the true pose: the body's exposed contour points (the fitter's
+// visibility, 24 per ellipsoid and view) lie on the located edge, against the background and
+// beside a membrane alike, where the threshold's boundary is off by +0.6 px and the other way.
+// The renderer's heavy blur (1.3 px) on a rig turned 40°: the threshold's crossing moves with
+// the blur, the located edge does not. Points just inside another part are hidden: they lie
+// inside the union's mask.
+TEST(LocateBodyEdge, TheBodysContourLiesOnTheLocatedEdgeOnRenderedFrames) {
+  test::RenderedInsect ins("encarsia", 416, 320);
+  ins.imaging.blur_sigma_px = 1.3;
+  synth::RigOptions turned;
+  turned.width = 416;
+  turned.height = 320;
+  turned.turn_deg = 40;
+  ins.rig = synth::PresetRig(turned);
+  fitting::SilhouetteOptions so;
+  const auto backgrounds = ins.Backgrounds(so);
+  fitting::FrameFitter fitter(ins.rig, ins.preset.morphology, fitting::FrameFitterOptions());
+  double located_clear = 0, located_beside = 0, plain_clear = 0, plain_beside = 0, junction = 0;
+  int n_clear = 0, n_beside = 0, n_hidden = 0, n_all = 0, n_junction = 0;
+  const auto& ellipsoids = ins.preset.morphology.body.ellipsoids;
+  for (int frame : {2, 9, 15, 21}) {
+    const fitting::ModelParameters p = ins.Truth(frame);
+    const auto images = ins.Render(frame);
+    for (int c = 0; c < 3; ++c) {
+      const Camera& cam = ins.rig.cameras[c];
+      const fitting::Silhouette view =
+          fitting::MakeSilhouette(images[c], backgrounds[c], so, fitter.RoiFor(p, c));
+      const fitting::ImageField sdf(view.body_sdf, view.roi);
+      const fitting::ProjectedModel pm = fitter.Project(p, c);
+      for (size_t e = 0; e < ellipsoids.size(); ++e) {
+        const Eigen::Vector3d helper = p.WorldFromBody().RotationMatrix().col(0);
+        const fitting::EllipsoidContour<double> contour(p.body_rotation.data(),
+                                                        p.body_translation.data(), ellipsoids[e],
+                                                        cam.CenterInWorld(), helper);
+        const Eigen::Vector2d centre = cam.Project(p.WorldFromBody() * ellipsoids[e].center_b);
+        for (int k = 0; k < 24; ++k) {
+          const double a = 2 * kPi * (k + 0.5) / 24;
+          const Eigen::Vector2d px = cam.Project(contour.Point(a));
+          double depth = -1e9;  // how far inside another part (px)
+          for (size_t o = 0; o < pm.body_parts.size(); ++o)
+            if (o != e)
+              depth = std::max(depth, cv::pointPolygonTest(pm.body_parts[o], cv::Point2f(px.x(), px.y()), true));
+          if (depth > 0) {  // hidden (FrameFitterOptions::hidden_margin_px 0)
+            if (depth <= 3) {  // ... which a 3 px margin kept
+              junction += sdf.At(px.x(), px.y());
+              ++n_junction;
+            }
+            continue;
+          }
+          const Eigen::Vector2d t = cam.Project(contour.Point(a + 0.01)) - cam.Project(contour.Point(a - 0.01));
+          Eigen::Vector2d normal(t.y(), -t.x());
+          normal.normalize();
+          if (normal.dot(px - centre) < 0) normal = -normal;
+          const fitting::BodyEdge edge = fitting::LocateBodyEdge(view, sdf, px, normal, so.body_threshold);
+          ++n_all;
+          if (edge.kind == fitting::BodyEdge::kHidden) ++n_hidden;
+          if (edge.kind != fitting::BodyEdge::kFound) continue;
+          const double plain = sdf.At(px.x(), px.y()), located = plain - edge.sdf;
+          if (edge.darkness_outside < 0.08) {
+            plain_clear += plain;
+            located_clear += located;
+            ++n_clear;
+          } else if (edge.darkness_outside > 0.25) {
+            plain_beside += plain;
+            located_beside += located;
+            ++n_beside;
+          }
+        }
+      }
+    }
+  }
+  ASSERT_GT(n_clear, 200);
+  ASSERT_GT(n_beside, 30);
+  located_clear /= n_clear;
+  located_beside /= n_beside;
+  plain_clear /= n_clear;
+  plain_beside /= n_beside;
+  std::printf("mean residual at the truth (px): background beside %.3f (threshold %.3f, %d points), "
+              "membrane beside %.3f (threshold %.3f, %d); %d of %d left out as hidden\n",
+              located_clear, plain_clear, n_clear, located_beside, plain_beside, n_beside,
+              n_hidden, n_all);
+  EXPECT_NEAR(located_clear, 0.0, 0.15);
+  EXPECT_NEAR(located_beside, 0.0, 0.3);
+  EXPECT_GT(plain_clear, 0.6);             // 0.63 σ inside, σ ≈ 1.3–1.5 px
+  EXPECT_GT(plain_clear - plain_beside, 0.5);
+  EXPECT_LT(n_hidden, n_all / 5);
+  // Contour points just inside another part lie inside the union's mask, not on its edge.
+  ASSERT_GT(n_junction, 10);
+  std::printf("%d points up to 3 px inside another part: mean SDF %.2f px\n", n_junction,
+              junction / n_junction);
+  EXPECT_LT(junction / n_junction, -1.0);
 }
 
 }  // namespace
