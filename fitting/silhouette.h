@@ -20,7 +20,8 @@
 namespace wingbeat::fitting {
 
 struct SilhouetteOptions {
-  double body_threshold = 0.7;   // opaque body ≈ 0.8–0.95; two membranes over each other < 0.7
+  double body_threshold = 0.7;   // opaque body ≈ 0.9–0.95; two membranes over each other
+                                 // mostly < 0.7, but 0.8–0.9 seen obliquely (RESULTS, session 15)
   double wing_threshold = 0.2;   // membranes (transmit 50–70 %) ≈ 0.3–0.5; the hair brim, part
                                  // of the model planform (seed §2.2), ≈ 0.2–0.3 face-on
   // Where a blurred edge crosses the threshold depends on the darkness D behind it: for a
