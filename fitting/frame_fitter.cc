@@ -406,6 +406,8 @@ void FrameFitter::BodyStage(const std::vector<Silhouette>& views,
         const EllipsoidContour<double> contour(body_q, body_t, el, cam.CenterInWorld(), helper);
         std::vector<double> angles;  // the exposed contour points: one block (body_contour_cost.h)
         std::vector<double> offsets;
+        std::vector<double> plain;   // all of them, for the plain residuals
+        int pale = 0;  // hidden because the body's side is not opaque
         const Eigen::Vector2d centre_px = cam.Project(p.WorldFromBody() * el.center_b);
         for (int k = 0; k < options_.body_contour_points; ++k) {
           const double angle = 2 * kPi * (k + 0.5) / options_.body_contour_points;
@@ -416,6 +418,7 @@ void FrameFitter::BodyStage(const std::vector<Silhouette>& views,
           for (size_t o = 0; o < pm.body_parts.size() && !hidden; ++o)
             hidden = o != e && Hidden(pm.body_parts[o], px, options_.hidden_margin_px);
           if (hidden) continue;
+          plain.push_back(angle);
           double offset = 0;  // the plain threshold's boundary unless the edge is found
           if (locate_edges) {
             const Eigen::Vector2d t = cam.Project(contour.Point(angle + 0.01)) -
@@ -425,11 +428,21 @@ void FrameFitter::BodyStage(const std::vector<Silhouette>& views,
             if (normal.dot(pxd - centre_px) < 0) normal = -normal;
             const BodyEdge edge = LocateBodyEdge(views[c], *body_fields[c], pxd, normal,
                                                  views[c].body_threshold);
-            if (edge.kind == BodyEdge::kHidden) continue;
+            if (edge.kind == BodyEdge::kHidden) {
+              pale += edge.darkness_inside <= views[c].body_threshold + 0.1;
+              continue;
+            }
             if (edge.kind == BodyEdge::kFound) offset = edge.sdf;
           }
           angles.push_back(angle);
           offsets.push_back(offset);
+        }
+        // A body paler than opaque (threshold + 0.1) along most of its outline in this view
+        // (its lighting, a translucent abdomen): no edge to trust, the threshold's boundary as
+        // before. (Edges hidden by a dark neighbour stay left out.)
+        if (2 * pale > static_cast<int>(plain.size())) {
+          angles = plain;
+          offsets.assign(plain.size(), 0.0);
         }
         if (angles.empty()) continue;
         auto* cost = new BodyContourCost(cam, *body_fields[c], el, std::move(angles), helper,

@@ -63,7 +63,8 @@ struct FrameFitterOptions {
   // threshold's boundary (LocateBodyEdge): a blurred edge crosses body_threshold 0.6–1 px inside
   // the body against the bright background but outside it beside a membrane, so which sides a
   // wing lay beside set the body's position and roll (benchmarks/RESULTS.md, session 15).
-  // From the second outer pass on (the first brings a rough start near on the threshold's).
+  // From the second outer pass on (the first brings a rough start near on the threshold's);
+  // a body paler than opaque in a view keeps the threshold's boundary there.
   bool body_edge_from_darkness = true;
   double collision_weight = 20;     // wing inside a body ellipsoid (normalised depth)
   double collision_min_span = 0.35; // only wing samples beyond this fraction of R collide

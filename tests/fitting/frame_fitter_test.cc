@@ -52,6 +52,43 @@ TEST(FrameFitter, RecoversBodyPoseFromPerturbedStart) {
   }
 }
 
+// A paler body than the located edges call opaque (transmittance 0.25: darkness 0.75, under
+// the body threshold + 0.1): its edges are "hidden", and the body stage falls back to the
+// threshold's boundary instead of losing its residuals: nearly the fit with the located edges
+// off. (A body this pale is fitted ≈ 19 µm off either way: its blurred darkness barely crosses
+// the threshold.)
+TEST(FrameFitter, APaleBodyFallsBackToTheThresholdsBoundary) {
+  test::RenderedInsect ins("encarsia");
+  ins.preset.appearance.body_transmittance = 0.25;
+  fitting::SilhouetteOptions so;
+  const auto backgrounds = ins.Backgrounds(so);
+  fitting::FrameFitterOptions plain_options;
+  plain_options.body_edge_from_darkness = false;
+  const fitting::FrameFitter located(ins.rig, ins.preset.morphology, fitting::FrameFitterOptions()),
+      plain(ins.rig, ins.preset.morphology, plain_options);
+  for (int frame : {2, 30}) {
+    const fitting::ModelParameters truth = ins.Truth(frame);
+    FrameKinematics f;
+    truth.ToFrame(ins.Beta(), ins.Up(), &f);
+    f.world_from_body.translation += Eigen::Vector3d(0.01, -0.008, 0.005);
+    const fitting::ModelParameters start = fitting::ModelParameters::FromFrame(f, ins.Beta(), ins.Up());
+    const auto views = ins.Render(frame);
+    std::vector<fitting::Silhouette> sil;
+    for (int c = 0; c < 3; ++c)
+      sil.push_back(fitting::MakeSilhouette(views[c], backgrounds[c], so, located.RoiFor(truth, c)));
+    const fitting::FrameFitResult a = located.FitBody(sil, start, nullptr),
+                                  b = plain.FitBody(sil, start, nullptr);
+    // Nearly all the contour points kept (those beside a dark neighbour are left out).
+    EXPECT_GT(a.residuals, 0.8 * b.residuals) << "frame " << frame;
+    EXPECT_GT(a.residuals, 100) << "frame " << frame;
+    const Eigen::Vector3d ta = a.parameters.WorldFromBody().translation,
+                          tb = b.parameters.WorldFromBody().translation;
+    // Where a membrane lies over the pale body it is opaque enough for its edge to be located:
+    // 4.1–4.4 µm apart (without the fall-back the located fit lost its residuals: 57–87 µm).
+    EXPECT_LT((ta - tb).norm(), 0.01) << "frame " << frame;
+  }
+}
+
 // The per-wing costs the batch's per-wing choice compares: every wing term belongs to one wing,
 // so they add up to the total; a wing turned away from its silhouette raises its own cost far
 // more than the other's.
