@@ -125,7 +125,7 @@ std::string FitAndCheck(const fs::path& recording, const std::string& extra, con
 // refinement; 0.90°, 0.43°, 2.20°, 0.0112 with the correction off; 0.35°, 0.36°, 1.42°,
 // 0.0071 with it everywhere. (Session 14: 0.36°, 0.35°, 1.06°, 0.0073, body 1.9 µm by default.
 // With the body's located edges the wings go 4–7° off in φ and ψ at the fling, frames 16–19,
-// where a single frame fitted from the truth wants d_m/R 0.04–0.05 less than the truth's with
+// where a single frame fitted from the truth wants d_m/R 0.03–0.05 less than the truth's with
 // either body; six wingbeats' consensus takes them back: RESULTS.md, session 15.)
 TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   test::ScratchDir dir("fitcli");
