@@ -38,6 +38,7 @@ void AddFitCommand(CLI::App& app) {
     double wingbeat_consistency = fitting::FitBatchOptions{}.wingbeat_consistency_deg;
     std::string edge_correction = "refinement";
     std::string roll_from_wings = "all";
+    std::string body_edges = "located";
     double roll_from_wings_sigma = 1;
   };
   auto o = std::make_shared<Opts>();
@@ -76,6 +77,13 @@ void AddFitCommand(CLI::App& app) {
                   "the lens' blur (Gaussian sigma, px) that --edge-correction assumes")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 20.0));
+  cmd->add_option("--body-edges", o->body_edges,
+                  "what the body's outline is fitted to: located (the steepest fall of the "
+                  "darkness near each contour point, whatever the blur and whatever lies beside "
+                  "it) or threshold (the body mask's boundary, which moves with both; "
+                  "benchmarks/RESULTS.md, session 15)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"located", "threshold"}));
   cmd->add_option("--roll-from-wings", o->roll_from_wings,
                   "where the body's roll is fitted with the wings (through their hinges) as well "
                   "as from its outline: off, refinement (the temporal refinement only) or all (the "
@@ -143,6 +151,7 @@ void AddFitCommand(CLI::App& app) {
     options.silhouette.optical_blur_px = o->optical_blur;
     options.silhouette.edge_correction = o->edge_correction == "all";
     options.temporal_edge_correction = o->edge_correction != "off";
+    options.frame.body_edge_from_darkness = o->body_edges == "located";
     options.frame.roll_from_wings_deg = o->roll_from_wings == "all" ? o->roll_from_wings_sigma : 0;
     if (o->roll_from_wings == "off") options.temporal_roll_from_wings_deg = 0;
 

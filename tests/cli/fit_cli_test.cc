@@ -314,6 +314,29 @@ TEST(FitCli, TheOutlineAndTheWingsBothFindTheRollOnAHairlessTurnedRig) {
   }
 }
 
+// --body-edges: the body's outline fitted to its located edges (the default) or to the body
+// mask's boundary (threshold, as before session 15). The sample's first 20 frames, forward
+// only, without the refinement, from the truth: located 1.5 µm and roll 1.34°, threshold
+// 3.5 µm and 3.17° (the mask's boundary lies ≈ 0.7 px inside the body against the background
+// and outside it beside a membrane).
+TEST(FitCli, BodyEdgesLocatedFitTheBodyBetterThanTheThreshold) {
+  test::ScratchDir dir("fitbodyedges");
+  const fs::path rec = test::SourceDir() / "sample_frames" / "recording.json";
+  const KinematicSeries truth =
+      LoadSyntheticTruth(test::SourceDir() / "sample_frames" / "truth" / "truth.json");
+  auto fit = [&](const std::string& mode) {
+    const fs::path out = dir.path() / mode / "fits.json";
+    FitAndCheck(rec, "--end 20 --one-way --temporal 0 --body-edges " + mode, out, 19,
+                {2.5, 1.5, 6.0, 0.04});
+    return fitting::CompareWithTruth(KinematicSeries::Load(out), truth);
+  };
+  const fitting::FitAccuracy located = fit("located"), threshold = fit("threshold");
+  EXPECT_LT(located.rms_body_position_um, 0.6 * threshold.rms_body_position_um);
+  EXPECT_LT(located.rms_body_roll_deg, threshold.rms_body_roll_deg - 1.0);
+  EXPECT_LT(located.rms_body_angle_deg, threshold.rms_body_angle_deg);
+  EXPECT_NE(test::RunCli("fit " + rec.string() + " --body-edges sharp").exit_code, 0);
+}
+
 // Re-detection (--redetect) forced on almost every frame of a sequence that tracks well: the
 // fresh searches compete with the tracked fit and must not pull it off a branch (12 frames of
 // the sample; measured φ 0.70°, θ 0.91°, ψ 3.49°, d_m/R 0.022; without re-detection 0.65°,
