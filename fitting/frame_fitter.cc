@@ -327,7 +327,8 @@ BodyEdge LocateBodyEdge(const Silhouette& view, const ImageField& body_sdf,
   constexpr double kReach = 7;     // the profile spans ±kReach
   constexpr double kSearch = 4;    // the edge is looked for within ±kSearch of px
   constexpr double kSide = 2.5;    // the darkness on either side, this far from the edge
-  constexpr double kMinContrast = 0.3;  // inside − outside; and inside > threshold + 0.1
+  constexpr double kMinContrast = 0.3;  // inside − outside
+  constexpr double kOpaque = 0.1;       // the inside is opaque above threshold + this
   const int n = static_cast<int>(2 * kReach / kStep) + 1;
   std::vector<double> v(n);
   for (int i = 0; i < n; ++i) {
@@ -364,8 +365,11 @@ BodyEdge LocateBodyEdge(const Silhouette& view, const ImageField& body_sdf,
   }
   edge.darkness_inside = darkness_at(s_edge - kSide);
   edge.darkness_outside = darkness_at(s_edge + kSide);
-  if (!(edge.darkness_inside - edge.darkness_outside > kMinContrast &&
-        edge.darkness_inside > body_threshold + 0.1)) {
+  if (!(edge.darkness_inside > body_threshold + kOpaque)) {
+    edge.kind = BodyEdge::kPale;
+    return edge;
+  }
+  if (!(edge.darkness_inside - edge.darkness_outside > kMinContrast)) {
     edge.kind = BodyEdge::kHidden;
     return edge;
   }
@@ -407,7 +411,7 @@ void FrameFitter::BodyStage(const std::vector<Silhouette>& views,
         std::vector<double> angles;  // the exposed contour points: one block (body_contour_cost.h)
         std::vector<double> offsets;
         std::vector<double> plain;   // all of them, for the plain residuals
-        int pale = 0;  // hidden because the body's side is not opaque
+        int pale = 0;
         const Eigen::Vector2d centre_px = cam.Project(p.WorldFromBody() * el.center_b);
         for (int k = 0; k < options_.body_contour_points; ++k) {
           const double angle = 2 * kPi * (k + 0.5) / options_.body_contour_points;
@@ -428,18 +432,16 @@ void FrameFitter::BodyStage(const std::vector<Silhouette>& views,
             if (normal.dot(pxd - centre_px) < 0) normal = -normal;
             const BodyEdge edge = LocateBodyEdge(views[c], *body_fields[c], pxd, normal,
                                                  views[c].body_threshold);
-            if (edge.kind == BodyEdge::kHidden) {
-              pale += edge.darkness_inside <= views[c].body_threshold + 0.1;
-              continue;
-            }
+            pale += edge.kind == BodyEdge::kPale;
+            if (edge.kind == BodyEdge::kHidden || edge.kind == BodyEdge::kPale) continue;
             if (edge.kind == BodyEdge::kFound) offset = edge.sdf;
           }
           angles.push_back(angle);
           offsets.push_back(offset);
         }
-        // A body paler than opaque (threshold + 0.1) along most of its outline in this view
-        // (its lighting, a translucent abdomen): no edge to trust, the threshold's boundary as
-        // before. (Edges hidden by a dark neighbour stay left out.)
+        // A body paler than opaque along most of its outline in this view (its lighting, a
+        // translucent abdomen): no edge to trust, the threshold's boundary as before. (Edges
+        // hidden by a dark neighbour stay left out.)
         if (2 * pale > static_cast<int>(plain.size())) {
           angles = plain;
           offsets.assign(plain.size(), 0.0);

@@ -175,9 +175,11 @@ double OutlineSmearOffset(const OutlineSmear& smear, const Silhouette& view, con
 //   kFar     no body boundary within reach of px (the model is far off): the plain SDF;
 //   kHidden  the body's edge lies against something nearly as dark (a doubled membrane, a
 //            leg, a vein: contrast < 0.3, or no crossing of the threshold), where no edge can
-//            be seen: the point is left out.
+//            be seen: the point is left out;
+//   kPale    the body's side of the edge is not opaque (darkness ≤ threshold + 0.1): left out,
+//            and where most of a view's outline is, the view keeps the threshold's boundary.
 struct BodyEdge {
-  enum Kind { kFar, kFound, kHidden } kind = kFar;
+  enum Kind { kFar, kFound, kHidden, kPale } kind = kFar;
   double sdf = 0;
   double distance_px = 0;
   double darkness_inside = NAN, darkness_outside = NAN;  // 2.5 px either side of the edge

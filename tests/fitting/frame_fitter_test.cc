@@ -327,7 +327,7 @@ TEST(LocateBodyEdge, TheBodysContourLiesOnTheLocatedEdgeOnRenderedFrames) {
           if (normal.dot(px - centre) < 0) normal = -normal;
           const fitting::BodyEdge edge = fitting::LocateBodyEdge(view, sdf, px, normal, so.body_threshold);
           ++n_all;
-          if (edge.kind == fitting::BodyEdge::kHidden) ++n_hidden;
+          if (edge.kind == fitting::BodyEdge::kHidden || edge.kind == fitting::BodyEdge::kPale) ++n_hidden;
           if (edge.kind != fitting::BodyEdge::kFound) continue;
           const double plain = sdf.At(px.x(), px.y()), located = plain - edge.sdf;
           if (edge.darkness_outside < 0.08) {
