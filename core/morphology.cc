@@ -229,17 +229,34 @@ Morphology Morphology::FromJson(const nlohmann::json& j, const std::string& orig
   Morphology m;
   m.name = j.value("name", std::string());
   const auto& wing = RequireField(j, "wing", origin);
-  const auto& outline = RequireField(wing, "planform_xi_eta_mm", origin + ": wing");
-  if (!outline.is_array())
-    throw MakeError(origin, ": wing.planform_xi_eta_mm must be an array of [ξ, η] pairs");
-  std::vector<Eigen::Vector2d> pts;
-  for (size_t i = 0; i < outline.size(); ++i) {
-    const auto& p = outline[i];
-    if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number())
-      throw MakeError(origin, ": wing.planform_xi_eta_mm[", i, "] must be [ξ, η] numbers");
-    pts.emplace_back(p[0].get<double>(), p[1].get<double>());
+  auto read_outline = [&](const nlohmann::json& outline, const std::string& field) {
+    if (!outline.is_array())
+      throw MakeError(origin, ": wing.", field, " must be an array of [ξ, η] pairs");
+    std::vector<Eigen::Vector2d> pts;
+    for (size_t i = 0; i < outline.size(); ++i) {
+      const auto& p = outline[i];
+      if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number())
+        throw MakeError(origin, ": wing.", field, "[", i, "] must be [ξ, η] numbers");
+      pts.emplace_back(p[0].get<double>(), p[1].get<double>());
+    }
+    return Planform(std::move(pts), origin + ": wing." + field);
+  };
+  m.wing = read_outline(RequireField(wing, "planform_xi_eta_mm", origin + ": wing"),
+                        "planform_xi_eta_mm");
+  if (wing.contains("membrane_xi_eta_mm")) {
+    m.membrane = read_outline(wing.at("membrane_xi_eta_mm"), "membrane_xi_eta_mm");
+    // The membrane lies within the planform (the brim of hairs surrounds it).
+    const double r = m.wing.WingLength();
+    for (size_t i = 0; i < m.membrane.outline().size(); ++i) {
+      const Eigen::Vector2d& q = m.membrane.outline()[i];
+      double lo, hi;
+      const double tol = 1e-6 * r;
+      if (!m.wing.ChordAt(std::clamp(q.x(), tol, r - tol), &lo, &hi) || q.y() < lo - tol ||
+          q.y() > hi + tol)
+        throw MakeError(origin, ": wing.membrane_xi_eta_mm[", i, "] = (", q.x(), ", ", q.y(),
+                        ") lies outside the planform");
+    }
   }
-  m.wing = Planform(std::move(pts), origin + ": wing.planform_xi_eta_mm");
 
   const auto& body = RequireField(j, "body", origin);
   const std::string bo = origin + ": body";
@@ -266,6 +283,19 @@ Morphology Morphology::FromJson(const nlohmann::json& j, const std::string& orig
 nlohmann::json Morphology::ToJson() const {
   nlohmann::json outline = nlohmann::json::array();
   for (const auto& p : wing.outline()) outline.push_back(nlohmann::json::array({p.x(), p.y()}));
+  nlohmann::json wing_json = {{"planform_xi_eta_mm", outline},
+                               {"derived",
+                                {{"R_mm", wing.WingLength()},
+                                 {"S_mm2", wing.Area()},
+                                 {"mean_chord_mm", wing.MeanChord()},
+                                 {"r2_mm", wing.RadiusOfGyration()},
+                                 {"r2_over_R", wing.RadiusOfGyration() / wing.WingLength()}}}};
+  if (HasMembrane()) {
+    nlohmann::json membrane_outline = nlohmann::json::array();
+    for (const auto& p : membrane.outline())
+      membrane_outline.push_back(nlohmann::json::array({p.x(), p.y()}));
+    wing_json["membrane_xi_eta_mm"] = membrane_outline;
+  }
   nlohmann::json ellipsoids = nlohmann::json::array();
   for (const auto& e : body.ellipsoids)
     ellipsoids.push_back({{"name", e.name},
@@ -276,14 +306,7 @@ nlohmann::json Morphology::ToJson() const {
           {"conventions", kConventionsVersion},
           {"units", "mm"},
           {"name", name},
-          {"wing",
-           {{"planform_xi_eta_mm", outline},
-            {"derived",
-             {{"R_mm", wing.WingLength()},
-              {"S_mm2", wing.Area()},
-              {"mean_chord_mm", wing.MeanChord()},
-              {"r2_mm", wing.RadiusOfGyration()},
-              {"r2_over_R", wing.RadiusOfGyration() / wing.WingLength()}}}}},
+          {"wing", wing_json},
           {"body",
            {{"head_b", Vec3ToJson(body.head_b)},
             {"abdomen_tip_b", Vec3ToJson(body.abdomen_tip_b)},

@@ -87,7 +87,13 @@ struct BodyMorphology {
 struct Morphology {
   std::string name;
   Planform wing;  // right wing; the left is its mirror
+  // The membrane alone, inside the brim of marginal hairs (the seed's Figure 2a), when it was
+  // measured; empty otherwise. `wing` is the whole planform, hair tips included (seed §2.2):
+  // the model's shape. The membrane's edge is what shows where a wing lies over the other.
+  Planform membrane;
   BodyMorphology body;
+
+  bool HasMembrane() const { return !membrane.outline().empty(); }
 
   static Morphology FromJson(const nlohmann::json& j, const std::string& origin);
   nlohmann::json ToJson() const;

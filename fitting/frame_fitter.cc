@@ -19,6 +19,11 @@ namespace wingbeat::fitting {
 namespace {
 
 constexpr int kProjectedContourPoints = 32;
+// Two membranes over one: the darkness rises by 0.1–0.3 (benchmarks/RESULTS.md, session 15);
+// a step below this is noise, a vein or the other wing's hairs.
+constexpr double kMinMembraneStep = 0.05;
+// A membrane (D 0.3–0.7) against its own hair brim (≈ 0.1–0.25) and the background beyond.
+constexpr double kMinMembraneEdge = 0.1;
 
 // The sphere-frame axis least aligned with the direction to the camera: a stable basis for the
 // contour circle (EllipsoidContourPoint).
@@ -86,6 +91,8 @@ FrameFitter::FrameFitter(const CameraRig& rig, const Morphology& morphology,
     double lo, hi;
     leading_.push_back(morphology_.wing.ChordAt(s.x(), &lo, &hi) && s.y() < 0.5 * (lo + hi));
   }
+  if (morphology_.HasMembrane())
+    membrane_points_ = MembraneEdgePoints(morphology_.membrane, samples_.outline);
 }
 
 ProjectedModel FrameFitter::Project(const ModelParameters& p, int view) const {
@@ -120,6 +127,8 @@ ProjectedModel FrameFitter::Project(const ModelParameters& p, int view) const {
       m.wings[w].push_back(px);
       if (leading_[&s - samples_.outline.data()]) m.leading_edges[w].push_back(px);
     }
+    for (const auto& s : membrane_points_)
+      m.membranes[w].push_back(ToPoint(cam.Project(world(s.x(), s.y()))));
     m.wing_bases[w] = ToPoint(cam.Project(world(0, 0)));
     m.wing_tips[w] = ToPoint(cam.Project(world(r, 0)));
   }
@@ -301,28 +310,146 @@ FrameFitResult FrameFitter::FitBody(const std::vector<Silhouette>& views,
   return result;
 }
 
+namespace {
+// The darkness at px + s·normal, averaged over three lines parallel to the normal 1 px apart
+// (noise), bilinear; NaN outside the view's roi.
+double DarknessAcross(const Silhouette& view, const Eigen::Vector2d& px,
+                      const Eigen::Vector2d& normal, double s) {
+  const cv::Mat& d = view.darkness;
+  const Eigen::Vector2d tangent(-normal.y(), normal.x());
+  double sum = 0;
+  int n = 0;
+  for (int l = -1; l <= 1; ++l) {
+    const Eigen::Vector2d q = px + s * normal + double(l) * tangent;
+    const double x = q.x() - view.roi.x, y = q.y() - view.roi.y;
+    const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+    if (x0 < 0 || y0 < 0 || x0 + 1 >= d.cols || y0 + 1 >= d.rows) continue;
+    const double fx = x - x0, fy = y - y0;
+    sum += (1 - fy) * ((1 - fx) * d.at<float>(y0, x0) + fx * d.at<float>(y0, x0 + 1)) +
+           fy * ((1 - fx) * d.at<float>(y0 + 1, x0) + fx * d.at<float>(y0 + 1, x0 + 1));
+    ++n;
+  }
+  return n ? sum / n : NAN;
+}
+
+// The sample (in the profile's 0.25 px steps) refined by a parabola through the drops around
+// the steepest one.
+double RefineSteepest(const std::vector<double>& v, int steepest, double steepest_drop,
+                      double step) {
+  if (steepest < 3 || steepest + 3 >= static_cast<int>(v.size())) return 0;
+  const double before = v[steepest + 1] - v[steepest - 3], after = v[steepest + 3] - v[steepest - 1];
+  const double curvature = before - 2 * steepest_drop + after;
+  return curvature > 0 ? std::clamp(0.5 * (before - after) / curvature, -0.5, 0.5) * step : 0;
+}
+}  // namespace
+
+MembraneStep LocateMembraneStep(const Silhouette& view, const Eigen::Vector2d& px,
+                                const Eigen::Vector2d& normal, double min_step) {
+  MembraneStep out;
+  constexpr double kStep = 0.25, kSearch = 4, kSide = 2;
+  const int n = static_cast<int>(2 * (kSearch + 0.5) / kStep) + 1;
+  std::vector<double> v(n);
+  for (int i = 0; i < n; ++i) {
+    v[i] = DarknessAcross(view, px, normal, -(kSearch + 0.5) + i * kStep);
+    if (!std::isfinite(v[i])) return out;
+  }
+  int steepest = -1;
+  double steepest_drop = 0;  // v(s + 0.5) − v(s − 0.5), most negative
+  for (int i = 2; i + 2 < n; ++i) {
+    const double drop = v[i + 2] - v[i - 2];
+    if (drop < steepest_drop) {
+      steepest_drop = drop;
+      steepest = i;
+    }
+  }
+  if (steepest < 0) return out;
+  const double s =
+      -(kSearch + 0.5) + steepest * kStep + RefineSteepest(v, steepest, steepest_drop, kStep);
+  out.step = DarknessAcross(view, px, normal, s - kSide) - DarknessAcross(view, px, normal, s + kSide);
+  if (!(out.step >= min_step)) return out;
+  out.found = true;
+  out.distance_px = s;
+  return out;
+}
+
+MembraneStep LocateMembraneEdge(const Silhouette& view, const Eigen::Vector2d& px,
+                                const Eigen::Vector2d& normal, double brim_px, double min_step) {
+  MembraneStep out;
+  static constexpr double kSample = 0.5, kSearch = 4, kShift = 0.25;
+  const double sigma = std::hypot(view.optical_blur_px, 0.3);  // the lens and the pixel
+  const bool brim = brim_px >= 0.5;
+  // The profile from inside the membrane to beyond the brim's tips.
+  std::vector<double> u, d;
+  for (double s = -kSearch - 3; s <= kSearch + std::max(brim_px, 0.0) + 3 + 1e-9; s += kSample) {
+    const double v = DarknessAcross(view, px, normal, s);
+    if (!std::isfinite(v)) return out;
+    u.push_back(s);
+    d.push_back(v);
+  }
+  const int n = static_cast<int>(u.size());
+  auto phi = [&](double z) { return 0.5 * std::erfc(-z / (sigma * std::sqrt(2.0))); };
+  // u_i − s is a whole number q of shift steps (u on a 0.5 px grid, s on a 0.25 px one): Φ(q)
+  // and Φ(q − b) tabulated once per call instead of once per sample and shift.
+  static_assert(kSample == 2 * kShift);
+  const int q_lo = static_cast<int>(std::lround((u.front() - kSearch) / kShift));
+  const int q_hi = static_cast<int>(std::lround((u.back() + kSearch) / kShift));
+  std::vector<double> phi_edge(q_hi - q_lo + 1), phi_tips(q_hi - q_lo + 1);
+  for (int q = q_lo; q <= q_hi; ++q) {
+    phi_edge[q - q_lo] = phi(q * kShift);
+    phi_tips[q - q_lo] = brim ? phi(q * kShift - brim_px) : 0.0;
+  }
+  // Least squares of D(u) = D_0 + D_m (1 − Φ(u − s)) + D_h (Φ(u − s) − Φ(u − s − b)) for the
+  // edge's shift s on a grid, the three darknesses linear.
+  struct Fit {
+    double sse = INFINITY;
+    Eigen::Vector3d coef = Eigen::Vector3d::Zero();
+  };
+  std::vector<Eigen::Vector3d> rows(n);
+  auto fit_at = [&](int j) {  // s = −kSearch + j kShift
+    Fit f;
+    Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d atd = Eigen::Vector3d::Zero();
+    for (int i = 0; i < n; ++i) {
+      const int q = static_cast<int>(std::lround((u[i] + kSearch) / kShift)) - j - q_lo;
+      const double c = phi_edge[q];
+      rows[i] = Eigen::Vector3d(1, 1 - c, brim ? c - phi_tips[q] : 0);
+      ata += rows[i] * rows[i].transpose();
+      atd += rows[i] * d[i];
+    }
+    if (!brim) ata(2, 2) = 1;
+    f.coef = ata.ldlt().solve(atd);
+    f.sse = 0;
+    for (int i = 0; i < n; ++i) f.sse += std::pow(rows[i].dot(f.coef) - d[i], 2);
+    return f;
+  };
+  const int m = static_cast<int>(2 * kSearch / kShift) + 1;
+  std::vector<Fit> fits(m);
+  int best = 0;
+  for (int j = 0; j < m; ++j) {
+    fits[j] = fit_at(j);
+    if (fits[j].sse < fits[best].sse) best = j;
+  }
+  double shift = -kSearch + best * kShift;
+  if (best > 0 && best + 1 < m) {  // parabola through the three around the least
+    const double a = fits[best - 1].sse, b = fits[best].sse, c = fits[best + 1].sse;
+    if (a + c - 2 * b > 0) shift += std::clamp(0.5 * (a - c) / (a + c - 2 * b), -0.5, 0.5) * kShift;
+  } else {
+    return out;  // at the search's end: the edge lies farther off
+  }
+  const Eigen::Vector3d& coef = fits[best].coef;
+  out.step = coef(1) - (brim ? coef(2) : 0.0);
+  out.brim_darkness = brim ? coef(2) : NAN;
+  if (!(out.step >= min_step) || !(coef(1) >= min_step)) return out;
+  out.found = true;
+  out.distance_px = shift;
+  return out;
+}
+
 BodyEdge LocateBodyEdge(const Silhouette& view, const ImageField& body_sdf,
                         const Eigen::Vector2d& px, const Eigen::Vector2d& normal,
                         double body_threshold) {
   BodyEdge edge;
-  const cv::Mat& d = view.darkness;
-  const Eigen::Vector2d tangent(-normal.y(), normal.x());
-  // The darkness along the normal, averaged over three parallel lines 1 px apart (noise).
-  auto darkness_at = [&](double s) {
-    double sum = 0;
-    int n = 0;
-    for (int l = -1; l <= 1; ++l) {
-      const Eigen::Vector2d q = px + s * normal + double(l) * tangent;
-      const double x = q.x() - view.roi.x, y = q.y() - view.roi.y;
-      const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-      if (x0 < 0 || y0 < 0 || x0 + 1 >= d.cols || y0 + 1 >= d.rows) continue;
-      const double fx = x - x0, fy = y - y0;
-      sum += (1 - fy) * ((1 - fx) * d.at<float>(y0, x0) + fx * d.at<float>(y0, x0 + 1)) +
-             fy * ((1 - fx) * d.at<float>(y0 + 1, x0) + fx * d.at<float>(y0 + 1, x0 + 1));
-      ++n;
-    }
-    return n ? sum / n : NAN;
-  };
+  auto darkness_at = [&](double s) { return DarknessAcross(view, px, normal, s); };
   constexpr double kStep = 0.25;   // px between profile samples
   constexpr double kReach = 7;     // the profile spans ±kReach
   constexpr double kSearch = 4;    // the edge is looked for within ±kSearch of px
@@ -357,12 +484,7 @@ BodyEdge LocateBodyEdge(const Silhouette& view, const ImageField& body_sdf,
     return edge;
   }
   if (!above || steepest < 0) return edge;  // no body near px: kFar
-  double s_edge = -kReach + steepest * kStep;
-  if (steepest >= 3 && steepest + 3 < n) {  // parabola through the three drops around it
-    const double before = v[steepest + 1] - v[steepest - 3], after = v[steepest + 3] - v[steepest - 1];
-    const double curvature = before - 2 * steepest_drop + after;
-    if (curvature > 0) s_edge += std::clamp(0.5 * (before - after) / curvature, -0.5, 0.5) * kStep;
-  }
+  const double s_edge = -kReach + steepest * kStep + RefineSteepest(v, steepest, steepest_drop, kStep);
   edge.darkness_inside = darkness_at(s_edge - kSide);
   edge.darkness_outside = darkness_at(s_edge + kSide);
   if (!(edge.darkness_inside > body_threshold + kOpaque)) {
@@ -493,15 +615,60 @@ double OutlineSmearOffset(const OutlineSmear& smear, const Silhouette& view, con
          ThresholdCrossingOffset(so.wing_threshold, d, sigma);
 }
 
-bool FrameFitter::RollFromWings(const ModelParameters& p) const {
-  if (!(options_.roll_from_wings_deg > 0)) return false;
-  // Where the wings lie against each other (the clap) their outlines merge and do not tell
-  // one hinge from the other: the roll stays the body stage's there.
+double FrameFitter::TipDistanceOverR(const ModelParameters& p) const {
   const Rigid3d body = p.WorldFromBody();
   const double r = morphology_.wing.WingLength();
   const Eigen::Vector3d tip_right = body * morphology_.body.right_hinge_b + r * p.WorldFromWing(0).col(1),
                         tip_left = body * morphology_.body.left_hinge_b + r * p.WorldFromWing(1).col(1);
-  return (tip_right - tip_left).norm() >= options_.roll_min_tip_distance_over_r * r;
+  return (tip_right - tip_left).norm() / r;
+}
+
+bool FrameFitter::RollFromWings(const ModelParameters& p) const {
+  if (!(options_.roll_from_wings_deg > 0)) return false;
+  // Where the wings lie against each other (the clap) their outlines merge and do not tell
+  // one hinge from the other: the roll stays the body stage's there.
+  return TipDistanceOverR(p) >= options_.roll_min_tip_distance_over_r;
+}
+
+bool FrameFitter::MembraneStepSample(const ProjectedModel& pm, const Silhouette& view, int w,
+                                     size_t k, WingViewCost::Sample* sample) const {
+  // The search spans ±4 px and the step is read 2 px either side: no body, and no edge of the
+  // other wing, within that reach.
+  constexpr double kClear = 6.5;
+  if (pm.membranes[w].empty() || pm.membranes[1 - w].empty()) return false;
+  const auto& m = pm.membranes[w];
+  const size_t n = m.size();
+  const cv::Point2f at = m[k];
+  for (const auto& part : pm.body_parts)
+    if (cv::pointPolygonTest(part, at, true) > -kClear) return false;
+  const bool over_other = cv::pointPolygonTest(pm.membranes[1 - w], at, true) >= kClear;
+  if (!over_other && cv::pointPolygonTest(pm.wings[1 - w], at, true) > -kClear) return false;
+  const cv::Point2f t = m[(k + 1) % n] - m[(k + n - 1) % n];
+  const double len = std::hypot(t.x, t.y);
+  if (!(len > 0.5)) return false;  // edge-on here: no direction to look along
+  Eigen::Vector2d normal(t.y / len, -t.x / len);
+  const Eigen::Vector2d x(at.x, at.y);
+  auto depth = [&](double s) {
+    const Eigen::Vector2d q = x + s * normal;
+    return cv::pointPolygonTest(m, cv::Point2f(float(q.x()), float(q.y())), true);
+  };
+  if (depth(1.5) > depth(-1.5)) normal = -normal;  // outward: out of this wing's membrane
+  // A sliver (the wing nearly edge-on): its other side's edge lies within the search.
+  if (depth(-3) < 1.5) return false;
+  // The brim's projected width here: its tips are the outline's sample.
+  const double brim_px =
+      std::max(0.0, normal.dot(Eigen::Vector2d(pm.wings[w][k].x, pm.wings[w][k].y) - x));
+  const MembraneStep step = over_other
+                                 ? LocateMembraneStep(view, x, normal, kMinMembraneStep)
+                                 : LocateMembraneEdge(view, x, normal, brim_px, kMinMembraneEdge);
+  if (!step.found) return false;
+  sample->xi = membrane_points_[k].x();
+  sample->eta = membrane_points_[k].y();
+  sample->step = true;
+  sample->target = x + step.distance_px * normal;
+  sample->normal = normal;
+  sample->step_weight = options_.membrane_step_weight;
+  return true;
 }
 
 FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
@@ -535,6 +702,10 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
     const std::array<Eigen::Vector3d, 2> levers = {axis_W.cross(bases[0] - centroid_W),
                                                    axis_W.cross(bases[1] - centroid_W)};
     const bool fit_roll = RollFromWings(p);
+    const double tips = TipDistanceOverR(p);
+    const bool tips_apart = tips >= options_.membrane_steps_min_tip_distance_over_r;
+    const bool exposed_edges = options_.membrane_edges && pass >= 1 &&
+                               tips >= options_.membrane_edges_min_tip_distance_over_r;
     double roll = 0;
     ceres::Problem::Options problem_options;
     problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
@@ -569,6 +740,7 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
         double* bend = &p.wing_bend[w];
         // The exposed outline samples and all interior samples: one block (wing_view_cost.h).
         std::vector<WingViewCost::Sample> samples;
+        const bool with_steps = options_.membrane_step_weight > 0 && !pm.membranes[w].empty();
         const auto& outline_px = pm.wings[w];
         const size_t n_outline = outline_px.size();
         const bool smeared = smear && c < smear->per_view.size() &&
@@ -578,9 +750,21 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
           const cv::Point2f px = outline_px[k];
           if (!inner.contains(px)) continue;
           if (samples_.outline[k].x() < options_.outline_min_span * r) continue;
-          bool hidden = Hidden(pm.wings[1 - w], px, options_.wing_hidden_margin_px);
+          const bool behind_wing = Hidden(pm.wings[1 - w], px, options_.wing_hidden_margin_px);
+          bool hidden = behind_wing;
           for (const auto& part : pm.body_parts)
             hidden = hidden || Hidden(part, px, options_.body_hidden_margin_px);
+          // Behind the other wing, the membrane's edge where it shows through; exposed, the
+          // membrane's edge in place of the mask's boundary inside the hair brim (from the
+          // second pass: the first brings the outline near).
+          if (with_steps && ((behind_wing && tips_apart) || (!hidden && exposed_edges))) {
+            WingViewCost::Sample step;
+            if (MembraneStepSample(pm, views[c], w, k, &step)) {
+              samples.push_back(step);
+              ++result.membrane_steps;
+              continue;
+            }
+          }
           if (hidden) continue;
           const double offset =
               smeared ? OutlineSmearOffset(*smear, views[c], px,

@@ -4,7 +4,14 @@
 //
 //   body:  E_b = Σ_c Σ_exposed contour pts ρ(SDF_body,c)² + prior
 //   wings: E_w = Σ_c [ Σ_exposed outline pts ρ(SDF_wing,c)² + Σ_interior pts ρ(w·max(0, SDF+m))²
+//                     + Σ_membrane edge pts ρ(n·(π(membrane pt) − located edge))²
 //                     + Σ_membrane edge px ρ(w·dist(edge, nearest wing segment))² ] + priors
+//
+// The membrane-edge points (with Morphology::membrane) replace an outline point where the
+// membrane's edge can be located: through the other wing's membrane where the wing lies over
+// it, and, from the second pass on, where it is exposed (the hair brim beyond it is pale, and
+// the mask's boundary inside it moves with the blur), the latter not at the clap (tips under
+// 0.6 R apart).
 //
 // "Exposed" is decided at the linearisation point (an outline point behind the body or the
 // other wing in that view says nothing about where the boundary is), and re-decided between
@@ -20,6 +27,7 @@
 
 #include "calib/camera.h"
 #include "core/morphology.h"
+#include "fitting/cost_functions/wing_view_cost.h"
 #include "fitting/insect_model.h"
 #include "fitting/silhouette.h"
 
@@ -66,6 +74,27 @@ struct FrameFitterOptions {
   // From the second outer pass on (the first brings a rough start near on the threshold's);
   // a body paler than opaque in a view keeps the threshold's boundary there.
   bool body_edge_from_darkness = true;
+  // Where a wing lies over the other (the fling, the clap) its outline there is hidden, but the
+  // edge of its membrane shows through the other membrane as a step in darkness (≈ 0.1–0.3:
+  // two membranes are darker than one). With the membrane's outline in the morphology, each
+  // hidden outline sample's membrane point is fitted to the step located along its normal
+  // (LocateMembraneStep), with this weight; 0 leaves them out.
+  double membrane_step_weight = 1;
+  // ... and, from the second outer pass on, each exposed outline sample's membrane point is
+  // fitted to the membrane's edge located there instead of the outline to the wing mask's
+  // boundary: the brim of hairs (D ≈ 0.1–0.25, near the wing threshold) is only partly inside
+  // the mask, the more so the more it is blurred, and it is longest at the trailing edge, so
+  // the mask's boundary turned the wing about its span (ψ −3.7° in the rowing, heavy rig).
+  bool membrane_edges = true;
+  // Where the wing tips are nearer each other than these (fraction of R), the steps seen
+  // through the other wing, and the exposed edges, are left out (the outline keeps the mask's
+  // boundary). The clap is where the branch choice is thin: over ten sequences the exposed
+  // edges everywhere lost a heavy rig's wings at the clap (32 frames over 10°), gated at 1.0 R
+  // or with the steps also gated at 0.6 R a validation rig's left wing went 10–15° off there
+  // in every wingbeat; these values gave 5 frames over 10° in all (the mask's boundary alone:
+  // 9; benchmarks/RESULTS.md, session 16).
+  double membrane_steps_min_tip_distance_over_r = 0;
+  double membrane_edges_min_tip_distance_over_r = 0.6;
   double collision_weight = 20;     // wing inside a body ellipsoid (normalised depth)
   double collision_min_span = 0.35; // only wing samples beyond this fraction of R collide
   // Priors toward the motion prediction (1 σ). Weak: they only matter where the images say
@@ -107,6 +136,8 @@ struct FrameFitterOptions {
 struct ProjectedModel {
   std::vector<std::vector<cv::Point2f>> body_parts;  // convex outline per ellipsoid
   std::array<std::vector<cv::Point2f>, 2> wings;     // outline polygon per wing (right, left)
+  // The membranes' edges (Morphology::membrane), one point per outline point; empty without.
+  std::array<std::vector<cv::Point2f>, 2> membranes;
   std::array<cv::Point2f, 2> wing_bases, wing_tips;
   std::array<std::vector<cv::Point2f>, 2> leading_edges;  // outline points on the LE half
   cv::Point2f head, abdomen_tip;
@@ -123,6 +154,7 @@ struct FrameFitResult {
   // roll, so a start that helps one wing is judged on that wing and the combination refitted.
   std::array<double, 2> wing_cost{NAN, NAN};
   int residuals = 0;
+  int membrane_steps = 0;       // membrane-step residuals among them, over the passes
   int iterations = 0;
   bool converged = false;
   std::vector<double> overlap;  // IoU model vs wing mask, per view
@@ -188,6 +220,34 @@ BodyEdge LocateBodyEdge(const Silhouette& view, const ImageField& body_sdf,
                         const Eigen::Vector2d& px, const Eigen::Vector2d& normal,
                         double body_threshold);
 
+// A membrane's edge located in a frame's darkness (LocateMembraneStep, LocateMembraneEdge).
+struct MembraneStep {
+  bool found = false;
+  double distance_px = 0;      // from px along the normal
+  double step = NAN;           // the darkness' step across the edge (D_m − D_h below)
+  double brim_darkness = NAN;  // D_h (LocateMembraneEdge)
+};
+
+// The edge of a wing's membrane lying over another membrane, near `px` (full-image pixels):
+// along the outward normal `normal`, the steepest fall of the darkness within 4 px, where the
+// darkness falls by at least `min_step` from 2 px inside to 2 px outside (two membranes are
+// darker than one). What lies beyond the brim there is the other wing's own detail, so the
+// profile is kept short. `found` false: no such step (the point is left out).
+MembraneStep LocateMembraneStep(const Silhouette& view, const Eigen::Vector2d& px,
+                                const Eigen::Vector2d& normal, double min_step);
+
+// The edge of an exposed wing's membrane near `px` (full-image pixels), looked for along its outward
+// normal `normal` within ±4 px, with its brim of hairs `brim_px` wide beyond it (0: none): the
+// profile of the darkness across it is fitted by least squares with
+//   D(u) = D_0 + D_m (1 − Φ((u − s)/σ)) + D_h (Φ((u − s)/σ) − Φ((u − s − b)/σ)),
+// σ the lens' blur (Silhouette::optical_blur_px), over the edge's shift s and the darknesses
+// D_0 (what lies beyond: the background, or the other wing's membrane where this one lies over
+// it), D_m (the membrane) and D_h (the brim). The brim is only partly dark (D ≈ 0.1–0.25), so
+// where a threshold crosses it moves with the blur; the membrane's edge does not. `found`
+// false: no edge within reach, or a step D_m − D_h below `min_step` (the point is left out).
+MembraneStep LocateMembraneEdge(const Silhouette& view, const Eigen::Vector2d& px,
+                                const Eigen::Vector2d& normal, double brim_px, double min_step);
+
 class FrameFitter {
  public:
   FrameFitter(const CameraRig& rig, const Morphology& morphology, FrameFitterOptions options);
@@ -204,12 +264,21 @@ class FrameFitter {
   // Whether stage 2 fits the body's roll with the wings at `p` (roll_from_wings_deg > 0 and
   // the wing tips apart: roll_min_tip_distance_over_r).
   bool RollFromWings(const ModelParameters& p) const;
+  // The distance between the wing tips over R.
+  double TipDistanceOverR(const ModelParameters& p) const;
 
   ProjectedModel Project(const ModelParameters& p, int view) const;
   // IoU of the filled model and the silhouette's wing mask inside the silhouette's roi.
   double Overlap(const ProjectedModel& model, const Silhouette& view) const;
   // The region of interest of each view for a predicted model.
   cv::Rect RoiFor(const ModelParameters& p, int view) const;
+
+  // The membrane-step sample (wing_view_cost.h) of outline sample k of wing w hidden in this
+  // view behind the other wing: its membrane point, where the other wing's membrane lies all
+  // around it and no body is near, fitted to the step located along its outward normal
+  // (`target`, `normal`). False where there is no membrane or no step to locate.
+  bool MembraneStepSample(const ProjectedModel& pm, const Silhouette& view, int w, size_t k,
+                          WingViewCost::Sample* sample) const;
 
   const CameraRig& rig() const { return rig_; }
   const Morphology& morphology() const { return morphology_; }
@@ -230,6 +299,7 @@ class FrameFitter {
   Morphology morphology_;
   FrameFitterOptions options_;
   PlanformSamples samples_;
+  std::vector<Eigen::Vector2d> membrane_points_;  // per outline sample (empty: no membrane)
   std::vector<bool> leading_;  // outline samples on the leading-edge half of the chord
 };
 

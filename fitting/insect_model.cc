@@ -1,5 +1,6 @@
 #include "fitting/insect_model.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace wingbeat::fitting {
@@ -88,6 +89,28 @@ PlanformSamples SamplePlanform(const Planform& planform, int outline_points, int
       s.interior.emplace_back(xi, lo + (hi - lo) * (j + 0.5) / chord_stations);
   }
   return s;
+}
+
+std::vector<Eigen::Vector2d> MembraneEdgePoints(const Planform& membrane,
+                                                const std::vector<Eigen::Vector2d>& outline) {
+  const auto& poly = membrane.outline();
+  std::vector<Eigen::Vector2d> out;
+  out.reserve(outline.size());
+  for (const Eigen::Vector2d& x : outline) {
+    Eigen::Vector2d best = x;
+    double best_d2 = INFINITY;
+    for (size_t i = 0; i < poly.size(); ++i) {
+      const Eigen::Vector2d a = poly[i], d = poly[(i + 1) % poly.size()] - a;
+      const double t = std::clamp((x - a).dot(d) / std::max(d.squaredNorm(), 1e-18), 0.0, 1.0);
+      const Eigen::Vector2d q = a + t * d;
+      if ((q - x).squaredNorm() < best_d2) {
+        best_d2 = (q - x).squaredNorm();
+        best = q;
+      }
+    }
+    out.push_back(best);
+  }
+  return out;
 }
 
 }  // namespace wingbeat::fitting

@@ -111,4 +111,9 @@ struct PlanformSamples {
 PlanformSamples SamplePlanform(const Planform& planform, int outline_points, int span_stations,
                                int chord_stations);
 
+// For each outline sample, the nearest point of the membrane's outline (Morphology::membrane):
+// where that sample's part of the membrane ends inside the brim of hairs.
+std::vector<Eigen::Vector2d> MembraneEdgePoints(const Planform& membrane,
+                                                const std::vector<Eigen::Vector2d>& outline);
+
 }  // namespace wingbeat::fitting

@@ -256,6 +256,7 @@ Silhouette MakeSilhouette(const cv::Mat& frame, const BackgroundModel& backgroun
   cv::Mat smoothed;
   cv::GaussianBlur(s.darkness, smoothed, cv::Size(0, 0), kDarknessSmoothingPx);
   s.body_threshold = options.body_threshold;
+  s.optical_blur_px = options.optical_blur_px;
   s.body_mask = smoothed > options.body_threshold;
   s.wing_mask = smoothed > options.wing_threshold;
   s.dark_pixels = cv::countNonZero(s.wing_mask);

@@ -99,6 +99,7 @@ struct Silhouette {
   cv::Mat body_mask, wing_mask;  // CV_8U, 255 inside
   double light_gain = 1;
   double body_threshold = 0.7;   // what body_mask was thresholded at (SilhouetteOptions)
+  double optical_blur_px = 0.8;  // the lens' blur the options assume (SilhouetteOptions)
   int dark_pixels = 0;           // pixels in the wing mask (0: the camera sees nothing)
 };
 

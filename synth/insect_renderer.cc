@@ -104,7 +104,9 @@ Eigen::Vector2d HairDirection(const InsectAppearance& ap, const Eigen::Vector2d&
 
 // The membrane inside a planform that includes the hair brim: each outline vertex moved back
 // along its hair by the hair's length (ramped in over 0.1 R beyond the hairless stalk).
-Planform MembraneInside(const Planform& planform, const InsectAppearance& ap) {
+}  // namespace
+
+Planform MembranePlanform(const Planform& planform, const InsectAppearance& ap) {
   const auto& o = planform.outline();
   const int n = static_cast<int>(o.size());
   const double r = planform.WingLength();
@@ -119,8 +121,6 @@ Planform MembraneInside(const Planform& planform, const InsectAppearance& ap) {
   return Planform(inner, "membrane inside the hair brim");
 }
 
-}  // namespace
-
 InsectRenderer::InsectRenderer(Morphology morphology, InsectAppearance appearance,
                                ImagingOptions imaging)
     : morphology_(std::move(morphology)),
@@ -134,7 +134,7 @@ InsectRenderer::InsectRenderer(Morphology morphology, InsectAppearance appearanc
   // model wing (§2.2: "the hairs that line the wing are modeled as an extension of the
   // membranous wing"). With hairs drawn, the membrane is that planform inset along each
   // hair's direction by the hair's length, so the hair tips reach the planform's outline.
-  const Planform membrane = appearance_.draw_hairs ? MembraneInside(morphology_.wing, appearance_)
+  const Planform membrane = appearance_.draw_hairs ? MembranePlanform(morphology_.wing, appearance_)
                                                    : morphology_.wing;
   const Planform& wing = membrane;
   // Span stations: every outline vertex ξ plus a uniform grid. Because bending depends on ξ

@@ -58,6 +58,11 @@ struct InsectAppearance {
   nlohmann::json ToJson() const;
 };
 
+// The membrane inside a planform that includes the brim of marginal hairs (what the renderer
+// draws as membrane when it draws the hairs): each outline vertex moved back along its hair by
+// the hair's length, ramped in over 0.1 R beyond the hairless stalk.
+Planform MembranePlanform(const Planform& planform, const InsectAppearance& appearance);
+
 class InsectRenderer {
  public:
   InsectRenderer(Morphology morphology, InsectAppearance appearance, ImagingOptions imaging);

@@ -138,7 +138,14 @@ void WriteSynthRecording(const std::filesystem::path& dir, const SynthRecordingO
   fs::create_directories(dir / "truth");
   for (const Camera& c : scene.rig.cameras) fs::create_directories(dir / c.name);
 
-  morph.Save(dir / "morphology.json");
+  {
+    // What a user measures from the cut-off wing: the planform (hair tips) and, where the
+    // hairs are drawn, the membrane inside their brim.
+    Morphology measured = morph;
+    if (scene.preset.appearance.draw_hairs && scene.preset.appearance.draw_wings)
+      measured.membrane = MembranePlanform(morph.wing, scene.preset.appearance);
+    measured.Save(dir / "morphology.json");
+  }
   scene.rig.Save(dir / "truth" / "cameras_true.json");
 
   RecordingManifest manifest;

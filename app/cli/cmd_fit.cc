@@ -39,6 +39,7 @@ void AddFitCommand(CLI::App& app) {
     std::string edge_correction = "refinement";
     std::string roll_from_wings = "all";
     std::string body_edges = "located";
+    std::string membrane_steps = "on";
     double roll_from_wings_sigma = 1;
   };
   auto o = std::make_shared<Opts>();
@@ -84,6 +85,13 @@ void AddFitCommand(CLI::App& app) {
                   "benchmarks/RESULTS.md, session 15)")
       ->capture_default_str()
       ->check(CLI::IsMember({"located", "threshold"}));
+  cmd->add_option("--membrane-steps", o->membrane_steps,
+                  "where each wing's membrane edge (wing.membrane_xi_eta_mm in the morphology; "
+                  "docs/formats.md) is fitted to the edge the darkness shows: on (everywhere "
+                  "it can be located, in place of the wing mask's boundary inside the hair "
+                  "brim), hidden (only where the wing lies over the other) or off")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"on", "hidden", "off"}));
   cmd->add_option("--roll-from-wings", o->roll_from_wings,
                   "where the body's roll is fitted with the wings (through their hinges) as well "
                   "as from its outline: off, refinement (the temporal refinement only) or all (the "
@@ -152,6 +160,8 @@ void AddFitCommand(CLI::App& app) {
     options.silhouette.edge_correction = o->edge_correction == "all";
     options.temporal_edge_correction = o->edge_correction != "off";
     options.frame.body_edge_from_darkness = o->body_edges == "located";
+    if (o->membrane_steps == "off") options.frame.membrane_step_weight = 0;
+    options.frame.membrane_edges = o->membrane_steps == "on";
     options.frame.roll_from_wings_deg = o->roll_from_wings == "all" ? o->roll_from_wings_sigma : 0;
     if (o->roll_from_wings == "off") options.temporal_roll_from_wings_deg = 0;
 

@@ -12,6 +12,9 @@
 //         o_k: where the exposure's smear moves the thresholded edge, 0 without it)
 //         (SDF_wing,c: signed distance to the wing-mask boundary of camera c, negative inside)
 //   e_k = w · max(0, SDF_wing,c( π_c(p(ξ_k, η_k)) ) + m)  interior sample (m: a small margin)
+//   e_k = w_s · n_k · (π_c(p(ξ_k, η_k)) − x_k)              membrane step: a point of the
+//         membrane's edge where it lies over the other wing's membrane, to the darkness step
+//         x_k located there along the outward normal n_k (frame_fitter.h, LocateMembraneStep)
 //   p(ξ, η) = base + ξ e_r + η e_c + d(ξ) e_w             (insect_model.h)
 //   base = base_W + δ l_W                                  (with the roll parameter δ)
 //
@@ -50,6 +53,9 @@ struct WingViewCost {
     double xi = 0, eta = 0;
     bool interior = false;
     double offset_px = 0;  // o_k (outline samples)
+    bool step = false;     // a membrane step: x_k, n_k (full-image pixels), its weight w_s
+    Eigen::Vector2d target = Eigen::Vector2d::Zero(), normal = Eigen::Vector2d::Zero();
+    double step_weight = 1;
   };
 
   WingViewCost(const Camera& camera, const ImageField& sdf, const Eigen::Vector3d& base_W,
@@ -89,6 +95,12 @@ struct WingViewCost {
       const Vec3<T> p_cam = base_cam + T(s.xi) * axes_cam.col(1) + T(s.eta) * axes_cam.col(0) +
                             T(sign) * d * axes_cam.col(2);
       const Vec2<T> px = ProjectCameraPoint(intrinsics, p_cam);
+      if (s.step) {
+        const T e = T(s.step_weight) * (T(s.normal.x()) * (px.x() - T(s.target.x())) +
+                                        T(s.normal.y()) * (px.y() - T(s.target.y())));
+        residual[k] = HuberResidual(e, huber_px);
+        continue;
+      }
       T e = sdf.At(px.x(), px.y()) + T(s.offset_px);
       if (s.interior) {
         e += T(interior_margin_px);

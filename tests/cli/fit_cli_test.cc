@@ -15,7 +15,9 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
+#include "core/json_io.h"
 #include "core/kinematic_series.h"
 #include "core/truth_io.h"
 #include "fitting/accuracy.h"
@@ -120,13 +122,13 @@ std::string FitAndCheck(const fs::path& recording, const std::string& extra, con
 // With the temporal refinement (the default, 4 sweeps; the roll averaged over a wingbeat; its
 // membrane edges corrected for blur) and without it (--temporal 0); without the refinement's edge
 // correction (--edge-correction off) and with the correction in the passes as well (all).
-// Measured on these 40 frames (session 15): φ 0.87°, θ 0.33°, ψ 1.72°, d_m/R 0.0089, body
-// 0.9 µm, roll 0.49° by default; 1.06°, 0.59°, 2.65°, 0.0171, roll 2.10° without the
-// refinement; 0.90°, 0.43°, 2.20°, 0.0112 with the correction off; 0.35°, 0.36°, 1.42°,
-// 0.0071 with it everywhere. (Session 14: 0.36°, 0.35°, 1.06°, 0.0073, body 1.9 µm by default.
-// With the body's located edges the wings go 4–7° off in φ and ψ at the fling, frames 16–19,
-// where a single frame fitted from the truth wants d_m/R 0.03–0.05 less than the truth's with
-// either body; six wingbeats' consensus takes them back: RESULTS.md, session 15.)
+// Measured on these 40 frames (session 16, the membrane's edges fitted: frame_fitter.h): φ
+// 0.38°, θ 0.40°, ψ 1.66°, d_m/R 0.0069, body 0.9 µm, roll 0.52° by default; 0.73°, 0.58°,
+// 2.61°, 0.0136, roll 2.37° without the refinement; 0.70°, 0.36°, 1.98°, 0.0079 with the
+// correction off; 0.35°, 0.38°, 1.35°, 0.0065 with it everywhere. (Session 15, the mask's
+// boundary inside the hair brim: 0.87°, 0.33°, 1.72°, 0.0089 by default, the wings 4–7° off at
+// the fling, frames 16–19; the correction off 0.90°, 0.43°, 2.20°, 0.0112. The correction
+// acts on the outline's mask residuals, of which the membrane's edges leave fewer.)
 TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   test::ScratchDir dir("fitcli");
   const fs::path rec = test::SourceDir() / "sample_frames" / "recording.json";
@@ -152,8 +154,8 @@ TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   EXPECT_LT(with.rms_body_roll_deg, without.rms_body_roll_deg - 1.0);
   const fitting::FitAccuracy uncorrected =
       fit_to("uncorrected", "--edge-correction off", {1.1, 0.8, 2.5, 0.015});
-  EXPECT_LT(with.rms_psi_deg, uncorrected.rms_psi_deg - 0.3);
-  EXPECT_LT(with.rms_dm_over_r, uncorrected.rms_dm_over_r - 0.002);
+  EXPECT_LT(with.rms_psi_deg, uncorrected.rms_psi_deg - 0.2);
+  EXPECT_LT(with.rms_dm_over_r, uncorrected.rms_dm_over_r);
   fit_to("everywhere", "--edge-correction all", {0.8, 0.8, 2.0, 0.012});
 }
 
@@ -335,6 +337,60 @@ TEST(FitCli, BodyEdgesLocatedFitTheBodyBetterThanTheThreshold) {
   EXPECT_LT(located.rms_body_roll_deg, threshold.rms_body_roll_deg - 1.0);
   EXPECT_LT(located.rms_body_angle_deg, threshold.rms_body_angle_deg);
   EXPECT_NE(test::RunCli("fit " + rec.string() + " --body-edges sharp").exit_code, 0);
+}
+
+// --membrane-steps: the membrane's edges (wing.membrane_xi_eta_mm, which synth writes for the
+// hair brim it draws) fitted where they can be located, or only the wing mask's boundary
+// (off, as before session 16). Two wingbeats of the blurred, turned rig (blur 1.3 px, 40 µs):
+// the brim, pale and longest at the trailing edge, shrinks in the mask with the blur, which
+// turned the wings about their span in the rowing. Measured: on φ / θ / ψ 0.73 / 0.77 / 2.11°,
+// d_m/R 0.0166, mean ψ error over t/T < 0.12 −2.70°; off −3.64° there (and on these 56 frames
+// it lost the wings after the clap: ψ 24.9°, the tracker's chaotic branch choice, RESULTS.md).
+// A morphology without a membrane fits exactly as off.
+TEST(FitCli, MembraneEdgesTurnTheWingsLessThanTheMasksBoundary) {
+  test::ScratchDir dir("fitmembrane");
+  const fs::path rec = dir.path() / "rec";
+  ASSERT_TRUE(Synthesize(rec, "--blur 1.3 --shutter-us 40 --rig-turn 40 --rig-tilt 12 --seed 1", 56));
+  const KinematicSeries truth = LoadSyntheticTruth(rec / "truth" / "truth.json");
+  const nlohmann::json truth_json = ReadJsonFile(rec / "truth" / "truth.json");
+  auto rowing_psi = [&](const fitting::FitAccuracy& acc) {
+    double sum = 0;
+    int n = 0;
+    for (const auto& e : acc.frames) {
+      const double t = std::fmod(truth_json.at("frames").at(e.frame).at("t_over_T").get<double>(), 1.0);
+      if (t >= 0.12) continue;
+      sum += e.wings[0][2] + e.wings[1][2];
+      n += 2;
+    }
+    EXPECT_GT(n, 8);
+    return sum / std::max(n, 1);
+  };
+  auto run = [&](const std::string& tag, const std::string& mode) {
+    const fs::path out = dir.path() / tag / "fits.json";
+    const test::CommandResult res = test::RunCli(
+        "fit " + (rec / "recording.json").string() + " --calibration " +
+        (rec / "truth" / "cameras_true.json").string() + " -q --membrane-steps " + mode +
+        " -o " + out.string());
+    EXPECT_EQ(res.exit_code, 0) << res.output;
+    return fitting::CompareWithTruth(KinematicSeries::Load(out), truth);
+  };
+  const fs::path on_path = dir.path() / "on" / "fits.json";
+  FitAndCheck(rec / "recording.json", "--membrane-steps on", on_path, 50,
+              {1.0, 1.0, 2.6, 0.02, 1.5, 0.5, 1.0}, "");
+  const fitting::FitAccuracy on = fitting::CompareWithTruth(KinematicSeries::Load(on_path), truth);
+  const fitting::FitAccuracy off = run("off", "off");
+  const double rowing_on = rowing_psi(on), rowing_off = rowing_psi(off);
+  std::printf("mean ψ error over t/T < 0.12: on %.2f°, off %.2f°\n", rowing_on, rowing_off);
+  EXPECT_LT(std::abs(rowing_on), 3.0);
+  EXPECT_LT(rowing_off, rowing_on - 0.6);
+  // Without the membrane in the morphology there is nothing to fit: off's result exactly.
+  nlohmann::json morphology = ReadJsonFile(rec / "morphology.json");
+  ASSERT_TRUE(morphology["wing"].contains("membrane_xi_eta_mm"));
+  morphology["wing"].erase("membrane_xi_eta_mm");
+  WriteJsonFile(rec / "morphology.json", morphology);
+  const fitting::FitAccuracy bare = run("bare", "on");
+  EXPECT_EQ(bare.rms_psi_deg, off.rms_psi_deg);
+  EXPECT_EQ(bare.rms_dm_over_r, off.rms_dm_over_r);
 }
 
 // Re-detection (--redetect) forced on almost every frame of a sequence that tracks well: the

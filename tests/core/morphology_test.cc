@@ -164,6 +164,29 @@ TEST(Morphology, JsonRoundTrip) {
   EXPECT_LT((back.body.ellipsoids[0].semi_axes - Eigen::Vector3d(0.15, 0.1, 0.1)).norm(), 1e-15);
 }
 
+// The membrane inside the hair brim is optional; when given it is kept, and one reaching
+// beyond the planform (the hairs' tips) is an error naming the vertex.
+TEST(Morphology, MembraneOutlineIsOptionalAndMustLieInsideThePlanform) {
+  ScratchDir dir("morph_membrane");
+  EXPECT_FALSE(Morphology::FromJson(ValidMorphologyJson(), "m.json").HasMembrane());
+  auto j = ValidMorphologyJson();
+  j["wing"]["membrane_xi_eta_mm"] = {{0, 0.02}, {0.55, 0.02}, {0.55, 0.15}, {0, 0.15}};
+  const Morphology m = Morphology::FromJson(j, "m.json");
+  ASSERT_TRUE(m.HasMembrane());
+  EXPECT_NEAR(m.membrane.Area(), 0.55 * 0.13, 1e-12);
+  m.Save(dir / "m.json");
+  const Morphology back = Morphology::Load(dir / "m.json");
+  ASSERT_TRUE(back.HasMembrane());
+  EXPECT_NEAR(back.membrane.Area(), m.membrane.Area(), 1e-15);
+  j["wing"]["membrane_xi_eta_mm"][2] = {0.55, 0.25};  // past the trailing edge (η 0.2)
+  try {
+    Morphology::FromJson(j, "m.json");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("membrane_xi_eta_mm[2]"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Morphology, RejectsBodyInconsistentWithFrameDefinition) {
   auto j = ValidMorphologyJson();
   j["body"]["left_hinge_b"] = {0.0, -0.105, 0.01};  // hinge line tilted out of the x_b–y_b plane

@@ -365,5 +365,129 @@ TEST(LocateBodyEdge, TheBodysContourLiesOnTheLocatedEdgeOnRenderedFrames) {
   EXPECT_LT(junction / n_junction, -1.0);
 }
 
+// A membrane (a disk, D 0.4) lying over another (a half-plane, D 0.4 face-on or 0.7 seen
+// obliquely), blurred 1.3 px: the disk's edge inside the other membrane is a step of 0.24 or
+// 0.12 in darkness, located within 0.2 px from starts 1.5 px off. Inside the other membrane
+// away from the disk's edge there is no step.
+TEST(LocateMembraneStep, FindsTheEdgeOfAMembraneLyingOverAnother) {
+  const int n = 120, k = 8;
+  const double cx = 70.3, cy = 60.6, radius = 20;
+  for (double other : {0.4, 0.7}) {
+    cv::Mat fine(n * k, n * k, CV_32F);
+    for (int y = 0; y < n * k; ++y)
+      for (int x = 0; x < n * k; ++x) {
+        const double u = (x + 0.5) / k - 0.5, v = (y + 0.5) / k - 0.5;
+        const double d_disk = std::hypot(u - cx, v - cy) < radius ? 0.4 : 0;
+        const double d_plane = u > 30 ? other : 0;
+        fine.at<float>(y, x) = static_cast<float>(1 - (1 - d_disk) * (1 - d_plane));
+      }
+    cv::Mat darkness;
+    cv::resize(fine, darkness, cv::Size(n, n), 0, 0, cv::INTER_AREA);
+    cv::GaussianBlur(darkness, darkness, cv::Size(0, 0), 1.3);
+    fitting::SilhouetteOptions so;
+    const auto background = fitting::BackgroundModel::Estimate(
+        std::vector<cv::Mat>(3, cv::Mat(n, n, CV_32F, cv::Scalar(1.0))), so);
+    const fitting::Silhouette view = fitting::MakeSilhouette(1.0 - darkness, background, so);
+    double worst = 0;
+    for (int i = 0; i < 24; ++i) {
+      const double a = 2 * kPi * (i + 0.5) / 24;
+      const Eigen::Vector2d normal(std::cos(a), std::sin(a));
+      const Eigen::Vector2d on_edge = Eigen::Vector2d(cx, cy) + radius * normal;
+      for (double start : {-1.5, 1.5}) {
+        const fitting::MembraneStep step =
+            fitting::LocateMembraneStep(view, on_edge + start * normal, normal, 0.05);
+        ASSERT_TRUE(step.found) << other << " " << a << " " << start;
+        worst = std::max(worst, std::abs(step.distance_px + start));
+        EXPECT_NEAR(step.step, 1 - (1 - other) * 0.6 - other, 0.06) << other << " " << a;
+      }
+    }
+    std::printf("other membrane D %.1f: worst located edge %.3f px off\n", other, worst);
+    EXPECT_LT(worst, 0.2) << other;
+    // Inside the disk over the plane, and inside the plane alone: uniform, no step.
+    EXPECT_FALSE(fitting::LocateMembraneStep(view, Eigen::Vector2d(cx, cy), Eigen::Vector2d(1, 0), 0.05).found);
+    EXPECT_FALSE(fitting::LocateMembraneStep(view, Eigen::Vector2d(40, 10), Eigen::Vector2d(0, 1), 0.05).found);
+  }
+}
+
+// On rendered frames of the E. formosa preset with its hair brim, at the true pose: where a
+// wing's outline lies behind the other wing (the clap and fling), its membrane's edge
+// (Morphology::membrane) lies on the step the fitter locates (measured: mean −0.22 px), and
+// the hair brim's tips (the planform's outline, what the model's outline is) lie 3–9 px
+// outside it. Where the wing is exposed, the membrane's edge lies on the edge the profile fit
+// locates (−0.21 / 0.00 / +0.14 px at the leading edge, the trailing edge and the tip), where
+// the mask's boundary lies −0.12 / +0.34 / +0.55 px off the brim's tips.
+TEST(LocateMembraneStep, AHiddenMembranesEdgeLiesOnTheLocatedStepOnRenderedFrames) {
+  test::RenderedInsect ins("encarsia", 416, 320);
+  Morphology measured = ins.preset.morphology;
+  measured.membrane = synth::MembranePlanform(measured.wing, ins.preset.appearance);
+  fitting::SilhouetteOptions so;
+  const auto backgrounds = ins.Backgrounds(so);
+  fitting::FrameFitter fitter(ins.rig, measured, fitting::FrameFitterOptions());
+  double sum = 0, sum_abs = 0, tips_sum = 0;
+  int found = 0, tried = 0;
+  double exposed_sum[3] = {0, 0, 0}, exposed_abs[3] = {0, 0, 0}, plain_sum[3] = {0, 0, 0};
+  int exposed_n[3] = {0, 0, 0};
+  for (int frame = 10; frame < 24; frame += 2) {
+    const fitting::ModelParameters p = ins.Truth(frame);
+    const auto images = ins.Render(frame);
+    for (int c = 0; c < 3; ++c) {
+      const fitting::Silhouette view =
+          fitting::MakeSilhouette(images[c], backgrounds[c], so, fitter.RoiFor(p, c));
+      const fitting::ProjectedModel pm = fitter.Project(p, c);
+      const fitting::ImageField wing_sdf(view.wing_sdf, view.roi);
+      for (int w = 0; w < 2; ++w)
+        for (size_t k = 0; k < pm.wings[w].size(); ++k) {
+          if (cv::pointPolygonTest(pm.wings[1 - w], pm.wings[w][k], true) < 3) {
+            fitting::WingViewCost::Sample s;
+            if (!fitter.MembraneStepSample(pm, view, w, k, &s)) continue;
+            const Eigen::Vector2d at(pm.membranes[w][k].x, pm.membranes[w][k].y);
+            const double e = s.normal.dot(at - s.target);
+            const Eigen::Vector2d& xi_eta = fitter.samples().outline[k];
+            const double r = measured.wing.WingLength();
+            const int g = xi_eta.x() > 0.9 * r ? 2 : (xi_eta.y() < 0.02 ? 0 : 1);
+            exposed_sum[g] += e;
+            exposed_abs[g] += std::abs(e);
+            plain_sum[g] += wing_sdf.At(double(pm.wings[w][k].x), double(pm.wings[w][k].y));
+            ++exposed_n[g];
+            continue;
+          }
+          ++tried;
+          fitting::WingViewCost::Sample s;
+          if (!fitter.MembraneStepSample(pm, view, w, k, &s)) continue;
+          const Eigen::Vector2d at(pm.membranes[w][k].x, pm.membranes[w][k].y);
+          const double e = s.normal.dot(at - s.target);  // the residual at the truth
+          sum += e;
+          sum_abs += std::abs(e);
+          tips_sum += s.normal.dot(Eigen::Vector2d(pm.wings[w][k].x, pm.wings[w][k].y) - at);
+          ++found;
+        }
+    }
+  }
+  std::printf("%d of %d hidden outline points with a located step; residual at the truth mean "
+              "%.3f px, mean |e| %.3f px; hair tips %.2f px outside the membrane's edge\n",
+              found, tried, sum / found, sum_abs / found, tips_sum / found);
+  // Exposed (clear of the other wing and the body): the membrane's edge located by the
+  // profile fit, against the wing mask's SDF at the hair tips (what the outline term fits to
+  // zero), on the leading edge, the trailing edge and the tip (beyond 0.9 R).
+  const char* names[3] = {"leading edge", "trailing edge", "tip"};
+  for (int g = 0; g < 3; ++g) {
+    ASSERT_GT(exposed_n[g], 40) << names[g];
+    exposed_sum[g] /= exposed_n[g];
+    plain_sum[g] /= exposed_n[g];
+    std::printf("exposed %s: %d points, membrane edge residual mean %.3f px (|e| %.3f); the "
+                "mask's SDF at the hair tips %.3f px\n",
+                names[g], exposed_n[g], exposed_sum[g], exposed_abs[g] / exposed_n[g], plain_sum[g]);
+    EXPECT_NEAR(exposed_sum[g], 0.0, 0.3) << names[g];
+  }
+  // The brim is longest at the trailing edge and the tip, and shrinks in the mask there the
+  // most: the outline term turned the wing about its span. The membrane's edge does not.
+  EXPECT_GT(plain_sum[1] - plain_sum[0], 0.3);
+  EXPECT_LT(std::abs(exposed_sum[1] - exposed_sum[0]), plain_sum[1] - plain_sum[0] - 0.15);
+  ASSERT_GT(found, 30);
+  EXPECT_NEAR(sum / found, 0.0, 0.3);
+  EXPECT_LT(sum_abs / found, 0.6);
+  EXPECT_GT(tips_sum / found, 2.0);
+}
+
 }  // namespace
 }  // namespace wingbeat
