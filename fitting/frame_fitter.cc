@@ -111,6 +111,7 @@ ProjectedModel FrameFitter::Project(const ModelParameters& p, int view) const {
     std::vector<cv::Point2f> hull;
     cv::convexHull(pts, hull);
     m.body_parts.push_back(hull);
+    m.body_part_boxes.push_back(cv::boundingRect(hull));
   }
   const double r = morphology_.wing.WingLength();
   for (Side side : {Side::kRight, Side::kLeft}) {
@@ -404,30 +405,59 @@ MembraneStep LocateMembraneEdge(const Silhouette& view, const Eigen::Vector2d& p
     double sse = INFINITY;
     Eigen::Vector3d coef = Eigen::Vector3d::Zero();
   };
-  std::vector<Eigen::Vector3d> rows(n);
+  std::vector<int> q0(n);  // u_i's index in shift steps, less q_lo
+  double dtd = 0;
+  for (int i = 0; i < n; ++i) {
+    q0[i] = static_cast<int>(std::lround((u[i] + kSearch) / kShift)) - q_lo;
+    dtd += d[i] * d[i];
+  }
+  // One pass: the normal equations, and the residual from them, Σr² = dᵀd − coefᵀ Aᵀd.
+  double sum_d = 0;
+  for (int i = 0; i < n; ++i) sum_d += d[i];
   auto fit_at = [&](int j) {  // s = −kSearch + j kShift
     Fit f;
-    Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d atd = Eigen::Vector3d::Zero();
+    // The rows are (1, a_i, b_i): the sums of their products, by hand (an Eigen rank update
+    // of a 3 × 3 was a tenth of a fit's time).
+    double sa = 0, sb = 0, saa = 0, sab = 0, sbb = 0, sad = 0, sbd = 0;
     for (int i = 0; i < n; ++i) {
-      const int q = static_cast<int>(std::lround((u[i] + kSearch) / kShift)) - j - q_lo;
-      const double c = phi_edge[q];
-      rows[i] = Eigen::Vector3d(1, 1 - c, brim ? c - phi_tips[q] : 0);
-      ata += rows[i] * rows[i].transpose();
-      atd += rows[i] * d[i];
+      const int q = q0[i] - j;
+      const double a = 1 - phi_edge[q], b = brim ? phi_edge[q] - phi_tips[q] : 0.0;
+      sa += a;
+      sb += b;
+      saa += a * a;
+      sab += a * b;
+      sbb += b * b;
+      sad += a * d[i];
+      sbd += b * d[i];
     }
-    if (!brim) ata(2, 2) = 1;
+    Eigen::Matrix3d ata;
+    ata << n, sa, sb, sa, saa, sab, sb, sab, brim ? sbb : 1.0;
+    const Eigen::Vector3d atd(sum_d, sad, sbd);
     f.coef = ata.ldlt().solve(atd);
-    f.sse = 0;
-    for (int i = 0; i < n; ++i) f.sse += std::pow(rows[i].dot(f.coef) - d[i], 2);
+    f.sse = dtd - f.coef.dot(atd);
     return f;
   };
+  // The residual is smooth in s (σ ≥ the grid): every other shift first, then the two beside
+  // the least of those.
   const int m = static_cast<int>(2 * kSearch / kShift) + 1;
   std::vector<Fit> fits(m);
+  std::vector<bool> done(m, false);
+  auto fit = [&](int j) -> const Fit& {
+    if (!done[j]) {
+      fits[j] = fit_at(j);
+      done[j] = true;
+    }
+    return fits[j];
+  };
   int best = 0;
-  for (int j = 0; j < m; ++j) {
-    fits[j] = fit_at(j);
-    if (fits[j].sse < fits[best].sse) best = j;
+  for (int j = 0; j < m; j += 2)
+    if (fit(j).sse < fit(best).sse) best = j;
+  const int coarse = best;
+  for (int j : {coarse - 1, coarse + 1})
+    if (j >= 0 && j < m && fit(j).sse < fit(best).sse) best = j;
+  if (best > 0 && best + 1 < m) {
+    fit(best - 1);
+    fit(best + 1);
   }
   double shift = -kSearch + best * kShift;
   if (best > 0 && best + 1 < m) {  // parabola through the three around the least
@@ -639,8 +669,16 @@ bool FrameFitter::MembraneStepSample(const ProjectedModel& pm, const Silhouette&
   const auto& m = pm.membranes[w];
   const size_t n = m.size();
   const cv::Point2f at = m[k];
-  for (const auto& part : pm.body_parts)
-    if (cv::pointPolygonTest(part, at, true) > -kClear) return false;
+  for (size_t e = 0; e < pm.body_parts.size(); ++e) {
+    // Farther than kClear outside the part's box is farther than that from the part.
+    if (e < pm.body_part_boxes.size()) {
+      const cv::Rect2f& box = pm.body_part_boxes[e];
+      if (at.x < box.x - kClear || at.y < box.y - kClear || at.x > box.x + box.width + kClear ||
+          at.y > box.y + box.height + kClear)
+        continue;
+    }
+    if (cv::pointPolygonTest(pm.body_parts[e], at, true) > -kClear) return false;
+  }
   const bool over_other = cv::pointPolygonTest(pm.membranes[1 - w], at, true) >= kClear;
   if (!over_other && cv::pointPolygonTest(pm.wings[1 - w], at, true) > -kClear) return false;
   const cv::Point2f t = m[(k + 1) % n] - m[(k + n - 1) % n];

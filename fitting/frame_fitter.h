@@ -135,6 +135,7 @@ struct FrameFitterOptions {
 // The model projected into one view: what visibility, overlap and the GUI overlay use.
 struct ProjectedModel {
   std::vector<std::vector<cv::Point2f>> body_parts;  // convex outline per ellipsoid
+  std::vector<cv::Rect2f> body_part_boxes;           // ... and its bounding box
   std::array<std::vector<cv::Point2f>, 2> wings;     // outline polygon per wing (right, left)
   // The membranes' edges (Morphology::membrane), one point per outline point; empty without.
   std::array<std::vector<cv::Point2f>, 2> membranes;

@@ -107,8 +107,8 @@ TEST(FitBatchSample, ReconcileWingbeatsRefitsFramesThatLeftTheOtherWingbeats) {
 // extrapolating would no longer lose the wings (2 flagged, none over 10°); held (the default):
 // none flagged, none over 10°, φ / θ / ψ 0.91 / 0.75 / 2.73°, d_m/R 0.0176, body 1.0 µm.
 // Session 16 fits the membranes' edges inside the hair brim (frame_fitter.h): 0.76 / 0.76 /
-// 2.38°, d_m/R 0.0188, body 0.9 µm, roll 0.60°; 2 frames over 10° (ψ 11–12° at the clap,
-// t/T 0.43–0.45) and 7 frames at the clap flagged ambiguous by the wingbeat consensus
+// 2.42°, d_m/R 0.0182, body 0.9 µm, roll 0.60°; 2 frames over 10° (ψ 11–12° at the clap,
+// t/T 0.43–0.45) and 6 frames at the clap flagged ambiguous by the wingbeat consensus
 // (fit_batch.h), where the image cost's minimum is off with either outline (RESULTS.md).
 TEST(FitBatchSample, TracksTheBlurredTurnedRigTheOldPredictionLost) {
   test::ScratchDir dir("fitbatch_heavy_low_noise");

@@ -123,9 +123,9 @@ std::string FitAndCheck(const fs::path& recording, const std::string& extra, con
 // membrane edges corrected for blur) and without it (--temporal 0); without the refinement's edge
 // correction (--edge-correction off) and with the correction in the passes as well (all).
 // Measured on these 40 frames (session 16, the membrane's edges fitted: frame_fitter.h): φ
-// 0.38°, θ 0.40°, ψ 1.66°, d_m/R 0.0069, body 0.9 µm, roll 0.52° by default; 0.73°, 0.58°,
-// 2.61°, 0.0136, roll 2.37° without the refinement; 0.70°, 0.36°, 1.98°, 0.0079 with the
-// correction off; 0.35°, 0.38°, 1.35°, 0.0065 with it everywhere. (Session 15, the mask's
+// 0.32°, θ 0.35°, ψ 1.06°, d_m/R 0.0067, body 0.9 µm, roll 0.46° by default; 0.67°, 0.51°,
+// 2.11°, 0.0136, roll 1.98° without the refinement; 0.43°, 0.31°, 1.31°, 0.0082 with the
+// correction off; 0.37°, 0.40°, 1.58°, 0.0073 with it everywhere. (Session 15, the mask's
 // boundary inside the hair brim: 0.87°, 0.33°, 1.72°, 0.0089 by default, the wings 4–7° off at
 // the fling, frames 16–19; the correction off 0.90°, 0.43°, 2.20°, 0.0112. The correction
 // acts on the outline's mask residuals, of which the membrane's edges leave fewer.)
@@ -344,7 +344,7 @@ TEST(FitCli, BodyEdgesLocatedFitTheBodyBetterThanTheThreshold) {
 // (off, as before session 16). Two wingbeats of the blurred, turned rig (blur 1.3 px, 40 µs):
 // the brim, pale and longest at the trailing edge, shrinks in the mask with the blur, which
 // turned the wings about their span in the rowing. Measured: on φ / θ / ψ 0.73 / 0.77 / 2.11°,
-// d_m/R 0.0166, mean ψ error over t/T < 0.12 −2.70°; off −3.64° there (and on these 56 frames
+// d_m/R 0.0166, mean ψ error over t/T < 0.12 −2.71°; off −3.64° there (and on these 56 frames
 // it lost the wings after the clap: ψ 24.9°, the tracker's chaotic branch choice, RESULTS.md).
 // A morphology without a membrane fits exactly as off.
 TEST(FitCli, MembraneEdgesTurnTheWingsLessThanTheMasksBoundary) {
