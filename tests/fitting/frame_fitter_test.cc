@@ -414,8 +414,8 @@ TEST(LocateMembraneStep, FindsTheEdgeOfAMembraneLyingOverAnother) {
 // (Morphology::membrane) lies on the step the fitter locates (measured: mean −0.22 px), and
 // the hair brim's tips (the planform's outline, what the model's outline is) lie 3–9 px
 // outside it. Where the wing is exposed, the membrane's edge lies on the edge the profile fit
-// locates (−0.21 / 0.00 / +0.14 px at the leading edge, the trailing edge and the tip), where
-// the mask's boundary lies −0.12 / +0.34 / +0.55 px off the brim's tips.
+// locates (−0.19 / +0.01 / +0.14 px at the leading edge, the trailing edge and the tip), where
+// the mask's boundary lies −0.11 / +0.34 / +0.55 px off the brim's tips.
 TEST(LocateMembraneStep, AHiddenMembranesEdgeLiesOnTheLocatedStepOnRenderedFrames) {
   test::RenderedInsect ins("encarsia", 416, 320);
   Morphology measured = ins.preset.morphology;
