@@ -402,18 +402,17 @@ MembraneStep LocateMembraneEdge(const Silhouette& view, const Eigen::Vector2d& p
   // Least squares of D(u) = D_0 + D_m (1 − Φ(u − s)) + D_h (Φ(u − s) − Φ(u − s − b)) for the
   // edge's shift s on a grid, the three darknesses linear.
   struct Fit {
-    double sse = INFINITY;
+    double sse = 0;
     Eigen::Vector3d coef = Eigen::Vector3d::Zero();
   };
   std::vector<int> q0(n);  // u_i's index in shift steps, less q_lo
-  double dtd = 0;
+  double dtd = 0, sum_d = 0;
   for (int i = 0; i < n; ++i) {
     q0[i] = static_cast<int>(std::lround((u[i] + kSearch) / kShift)) - q_lo;
     dtd += d[i] * d[i];
+    sum_d += d[i];
   }
   // One pass: the normal equations, and the residual from them, Σr² = dᵀd − coefᵀ Aᵀd.
-  double sum_d = 0;
-  for (int i = 0; i < n; ++i) sum_d += d[i];
   auto fit_at = [&](int j) {  // s = −kSearch + j kShift
     Fit f;
     // The rows are (1, a_i, b_i): the sums of their products, by hand (an Eigen rank update
@@ -455,17 +454,11 @@ MembraneStep LocateMembraneEdge(const Silhouette& view, const Eigen::Vector2d& p
   const int coarse = best;
   for (int j : {coarse - 1, coarse + 1})
     if (j >= 0 && j < m && fit(j).sse < fit(best).sse) best = j;
-  if (best > 0 && best + 1 < m) {
-    fit(best - 1);
-    fit(best + 1);
-  }
+  if (best == 0 || best + 1 == m) return out;  // at the search's end: the edge lies farther off
+  // A parabola through the three around the least.
+  const double a = fit(best - 1).sse, b = fit(best).sse, c = fit(best + 1).sse;
   double shift = -kSearch + best * kShift;
-  if (best > 0 && best + 1 < m) {  // parabola through the three around the least
-    const double a = fits[best - 1].sse, b = fits[best].sse, c = fits[best + 1].sse;
-    if (a + c - 2 * b > 0) shift += std::clamp(0.5 * (a - c) / (a + c - 2 * b), -0.5, 0.5) * kShift;
-  } else {
-    return out;  // at the search's end: the edge lies farther off
-  }
+  if (a + c - 2 * b > 0) shift += std::clamp(0.5 * (a - c) / (a + c - 2 * b), -0.5, 0.5) * kShift;
   const Eigen::Vector3d& coef = fits[best].coef;
   out.step = coef(1) - (brim ? coef(2) : 0.0);
   out.brim_darkness = brim ? coef(2) : NAN;
