@@ -461,7 +461,6 @@ MembraneStep LocateMembraneEdge(const Silhouette& view, const Eigen::Vector2d& p
   if (a + c - 2 * b > 0) shift += std::clamp(0.5 * (a - c) / (a + c - 2 * b), -0.5, 0.5) * kShift;
   const Eigen::Vector3d& coef = fits[best].coef;
   out.step = coef(1) - (brim ? coef(2) : 0.0);
-  out.brim_darkness = brim ? coef(2) : NAN;
   if (!(out.step >= min_step) || !(coef(1) >= min_step)) return out;
   out.found = true;
   out.distance_px = shift;
@@ -792,7 +791,6 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
             WingViewCost::Sample step;
             if (MembraneStepSample(pm, views[c], w, k, &step)) {
               samples.push_back(step);
-              ++result.membrane_steps;
               continue;
             }
           }

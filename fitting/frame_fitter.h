@@ -155,7 +155,6 @@ struct FrameFitResult {
   // roll, so a start that helps one wing is judged on that wing and the combination refitted.
   std::array<double, 2> wing_cost{NAN, NAN};
   int residuals = 0;
-  int membrane_steps = 0;       // membrane-step residuals among them, over the passes
   int iterations = 0;
   bool converged = false;
   std::vector<double> overlap;  // IoU model vs wing mask, per view
@@ -226,7 +225,6 @@ struct MembraneStep {
   bool found = false;
   double distance_px = 0;      // from px along the normal
   double step = NAN;           // the darkness' step across the edge (D_m − D_h below)
-  double brim_darkness = NAN;  // D_h (LocateMembraneEdge)
 };
 
 // The edge of a wing's membrane lying over another membrane, near `px` (full-image pixels):
