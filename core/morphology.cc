@@ -158,39 +158,60 @@ void PlanformImageOptions::Check() const {
     throw MakeError("planform image options: base and tip points must differ by ≥ 1 px");
   if (trailing_side < -1 || trailing_side > 1)
     throw MakeError("planform image options: trailing_side must be -1, 0 or +1");
+  if (!(hair_opening_px >= 0) || !std::isfinite(hair_opening_px))
+    throw MakeError("planform image options: hair_opening_px must be ≥ 0 (0: no membrane)");
 }
 
-Planform PlanformFromImage(const std::filesystem::path& image_path,
-                           const PlanformImageOptions& options) {
-  options.Check();
-  const cv::Mat image = cv::imread(image_path.string(), cv::IMREAD_GRAYSCALE);
-  if (image.empty()) throw MakeError(image_path.string(), ": cannot read image");
-  cv::Mat mask;
-  cv::threshold(image, mask, 0, 255,
-                (options.dark_wing_on_bright ? cv::THRESH_BINARY_INV : cv::THRESH_BINARY) |
-                    cv::THRESH_OTSU);
-  // Close small gaps between membrane and hair fringe so the outline is one contour.
-  cv::morphologyEx(mask, mask, cv::MORPH_CLOSE,
-                   cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
+namespace {
+
+// The largest external contour of a binary mask (empty when there is none).
+std::vector<cv::Point> LargestContour(const cv::Mat& mask) {
   std::vector<std::vector<cv::Point>> contours;
   cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-  if (contours.empty()) throw MakeError(image_path.string(), ": no wing found in the image");
-  const auto largest = std::max_element(
-      contours.begin(), contours.end(),
-      [](const auto& a, const auto& b) { return cv::contourArea(a) < cv::contourArea(b); });
-  if (cv::contourArea(*largest) < 100)
-    throw MakeError(image_path.string(), ": the largest dark region is under 100 px; no wing?");
-  std::vector<cv::Point> simplified;
-  cv::approxPolyDP(*largest, simplified, options.simplify_px, true);
+  if (contours.empty()) return {};
+  return *std::max_element(contours.begin(), contours.end(), [](const auto& a, const auto& b) {
+    return cv::contourArea(a) < cv::contourArea(b);
+  });
+}
 
+// An image contour in wing coordinates: ξ along base→tip, η to the `right` of it (px → mm).
+std::vector<Eigen::Vector2d> ContourToWing(const std::vector<cv::Point>& contour,
+                                           const PlanformImageOptions& options) {
+  std::vector<cv::Point> simplified;
+  cv::approxPolyDP(contour, simplified, options.simplify_px, true);
   const Eigen::Vector2d u = (options.tip_px - options.base_px).normalized();
   const Eigen::Vector2d right(-u.y(), u.x());  // right of base→tip with image y pointing down
   std::vector<Eigen::Vector2d> pts;
-  double area_right = 0;
   for (const auto& p : simplified) {
     const Eigen::Vector2d d = Eigen::Vector2d(p.x, p.y) - options.base_px;
     pts.emplace_back(d.dot(u) * options.mm_per_pixel, d.dot(right) * options.mm_per_pixel);
   }
+  return pts;
+}
+
+}  // namespace
+
+WingImageOutlines WingOutlinesFromImage(const std::filesystem::path& image_path,
+                                        const PlanformImageOptions& options) {
+  options.Check();
+  const cv::Mat image = cv::imread(image_path.string(), cv::IMREAD_GRAYSCALE);
+  if (image.empty()) throw MakeError(image_path.string(), ": cannot read image");
+  cv::Mat dark;
+  cv::threshold(image, dark, 0, 255,
+                (options.dark_wing_on_bright ? cv::THRESH_BINARY_INV : cv::THRESH_BINARY) |
+                    cv::THRESH_OTSU);
+  // Close small gaps between membrane and hair fringe so the outline is one contour.
+  cv::Mat mask;
+  cv::morphologyEx(dark, mask, cv::MORPH_CLOSE,
+                   cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
+  const std::vector<cv::Point> outline = LargestContour(mask);
+  if (outline.empty()) throw MakeError(image_path.string(), ": no wing found in the image");
+  const double wing_px2 = cv::contourArea(outline);
+  if (wing_px2 < 100)
+    throw MakeError(image_path.string(), ": the largest dark region is under 100 px; no wing?");
+  std::vector<Eigen::Vector2d> pts = ContourToWing(outline, options);
+
+  double area_right = 0;
   for (size_t i = 0; i < pts.size(); ++i) {
     const auto& a = pts[i];
     const auto& b = pts[(i + 1) % pts.size()];
@@ -204,7 +225,48 @@ Planform PlanformFromImage(const std::filesystem::path& image_path,
   if (side == 0) side = std::abs(area_right) >= 0.5 * total ? 1 : -1;
   if (side < 0)
     for (auto& p : pts) p.y() = -p.y();
-  return Planform(ClipToPositiveXi(pts), image_path.string());
+  WingImageOutlines out;
+  out.planform = Planform(ClipToPositiveXi(pts), image_path.string());
+  if (!(options.hair_opening_px > 0)) return out;
+
+  // The membrane: the dark region opened by a disk wider than a hair (before the closing,
+  // which bridges the hairs into a fringe).
+  const int k = std::max(3, static_cast<int>(std::lround(options.hair_opening_px)) | 1);
+  cv::Mat opened;
+  cv::morphologyEx(dark, opened, cv::MORPH_OPEN,
+                   cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
+  const std::vector<cv::Point> membrane = LargestContour(opened);
+  const double membrane_px2 = membrane.empty() ? 0.0 : cv::contourArea(membrane);
+  if (membrane_px2 < 0.2 * wing_px2)
+    throw MakeError(image_path.string(), ": an opening of ", options.hair_opening_px,
+                    " px leaves ", std::lround(100 * membrane_px2 / wing_px2),
+                    "% of the wing: wider than the membrane; give a width just over a hair's");
+  if (membrane_px2 > 0.995 * wing_px2)
+    throw MakeError(image_path.string(), ": an opening of ", options.hair_opening_px,
+                    " px removes nothing: no brim of hairs that narrow (omit the membrane, or "
+                    "give a width over a hair's)");
+  std::vector<Eigen::Vector2d> mp = ContourToWing(membrane, options);
+  if (side < 0)
+    for (auto& p : mp) p.y() = -p.y();
+  // The opened region lies inside the closed one, but the two contours are simplified
+  // separately: each membrane vertex is held within the planform's chord at its station.
+  const double r = out.planform.WingLength(), tol = 1e-6 * r;
+  std::vector<Eigen::Vector2d> inside;
+  for (const Eigen::Vector2d& q : ClipToPositiveXi(mp)) {
+    const double xi = std::clamp(q.x(), 2 * tol, r - 2 * tol);
+    double lo, hi;
+    if (!out.planform.ChordAt(xi, &lo, &hi)) continue;
+    inside.emplace_back(xi, std::clamp(q.y(), lo + tol, hi - tol));
+  }
+  out.membrane = Planform(inside, image_path.string() + " (membrane)");
+  return out;
+}
+
+Planform PlanformFromImage(const std::filesystem::path& image_path,
+                           const PlanformImageOptions& options) {
+  PlanformImageOptions o = options;
+  o.hair_opening_px = 0;
+  return WingOutlinesFromImage(image_path, o).planform;
 }
 
 // ---------------------------------------------------------------------------------------------

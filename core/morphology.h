@@ -50,10 +50,27 @@ struct PlanformImageOptions {
   int trailing_side = 0;
   bool dark_wing_on_bright = true;  // backlit microscope slide: wing darker than background
   double simplify_px = 0.5;         // Douglas–Peucker tolerance of the contour
+  // > 0: also extract the membrane inside the brim of marginal hairs (Morphology::membrane), as
+  // what survives a morphological opening of the dark region by a disk this wide (px). It must
+  // be wider than a hair and narrower than the membrane's narrowest part (the stalk); the hairs
+  // are thin lines a disk cannot fit in, so the opening removes them and keeps the membrane.
+  double hair_opening_px = 0;
   void Check() const;
 };
+// The whole wing, hair tips included (the seed's model wing, §2.2): the planform.
 Planform PlanformFromImage(const std::filesystem::path& image_path,
                            const PlanformImageOptions& options);
+
+// Both outlines of one image, in the same (ξ, η) frame: the planform and, with
+// `hair_opening_px` > 0, the membrane, every vertex of which lies within the planform (the
+// check Morphology::FromJson makes). An opening that leaves no membrane, or one that removes
+// nothing (no brim at this width), is an error naming the image.
+struct WingImageOutlines {
+  Planform planform;
+  Planform membrane;  // empty without hair_opening_px
+};
+WingImageOutlines WingOutlinesFromImage(const std::filesystem::path& image_path,
+                                        const PlanformImageOptions& options);
 
 // A solid ellipsoid of the body in B: centre, semi-axes and orientation (axes columns in B).
 struct Ellipsoid {

@@ -35,6 +35,7 @@ void AddMorphologyCommand(CLI::App& app) {
     double mm_per_px = 0;
     std::vector<double> base, tip;
     int trailing_side = 0;
+    double hair_opening = 0;
     bool force = false;
   };
   auto o = std::make_shared<Opts>();
@@ -47,6 +48,12 @@ void AddMorphologyCommand(CLI::App& app) {
       ->expected(2);
   cmd->add_option("--trailing-side", o->trailing_side,
                   "trailing edge right (+1) or left (-1) of base->tip; 0 = auto");
+  cmd->add_option("--hair-opening", o->hair_opening,
+                  "with --wing-image: also extract the membrane inside the brim of marginal "
+                  "hairs (wing.membrane_xi_eta_mm, which `fit --membrane-steps` uses), as what a "
+                  "morphological opening by a disk this wide (px) keeps: wider than a hair, "
+                  "narrower than the stalk; 0 = none")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--template", o->templ, "existing morphology.json to take the body from");
   cmd->add_option("-o,--output", o->output, "where to write the new morphology.json");
   cmd->add_flag("--force", o->force, "overwrite an existing output file");
@@ -60,7 +67,13 @@ void AddMorphologyCommand(CLI::App& app) {
     if (std::filesystem::exists(o->output) && !o->force)
       throw MakeError(o->output, ": exists; pass --force to overwrite");
     Morphology m = o->templ.empty() ? Morphology() : Morphology::Load(o->templ);
+    // A template's membrane belongs to its own planform, not the new one.
+    if (m.HasMembrane())
+      std::printf("the template's wing.membrane_xi_eta_mm is not kept (it belongs to its "
+                  "planform)\n");
+    m.membrane = Planform();
     if (!o->csv.empty()) {
+      if (o->hair_opening > 0) throw Error("morphology: --hair-opening needs --wing-image");
       m.wing = Planform::FromCsv(o->csv);
     } else {
       PlanformImageOptions opt;
@@ -70,10 +83,17 @@ void AddMorphologyCommand(CLI::App& app) {
       opt.base_px = {o->base[0], o->base[1]};
       opt.tip_px = {o->tip[0], o->tip[1]};
       opt.trailing_side = o->trailing_side;
-      m.wing = PlanformFromImage(o->image, opt);
+      opt.hair_opening_px = o->hair_opening;
+      WingImageOutlines outlines = WingOutlinesFromImage(o->image, opt);
+      m.wing = std::move(outlines.planform);
+      m.membrane = std::move(outlines.membrane);
     }
     m.Save(o->output);
     PrintMorphology(m);
+    if (m.HasMembrane())
+      std::printf("membrane area      %.4f mm^2 (%.0f%% of the wing; the rest is the brim of "
+                  "hairs)\n",
+                  m.membrane.Area(), 100 * m.membrane.Area() / m.wing.Area());
   });
 }
 

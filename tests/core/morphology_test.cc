@@ -140,6 +140,97 @@ TEST(Planform, FromMicroscopeImageRecoversShapeAndScale) {
   EXPECT_THROW(PlanformFromImage(dir / "nothing.png", opt), Error);
 }
 
+nlohmann::json ValidMorphologyJsonForPlanform(const Planform& p) {
+  nlohmann::json outline = nlohmann::json::array();
+  for (const auto& q : p.outline()) outline.push_back({q.x(), q.y()});
+  return {{"name", "test"},
+          {"wing", {{"planform_xi_eta_mm", outline}}},
+          {"body",
+           {{"head_b", {-0.3, 0, 0.02}},
+            {"abdomen_tip_b", {0.4, 0, 0.02}},
+            {"left_hinge_b", {0, -0.105, 0}},
+            {"right_hinge_b", {0, 0.105, 0}},
+            {"ellipsoids",
+             {{{"name", "thorax"}, {"center_b", {0, 0, -0.05}}, {"semi_axes_mm", {0.15, 0.1, 0.1}}}}}}}};
+}
+
+TEST(Planform, MembraneInsideTheHairBrimFromAMicroscopeImage) {
+  // A membrane (an ellipse, grey 70) with a brim of marginal hairs (dark lines 1 px wide every
+  // 3 px along its edge beyond 0.15 R, 24 µm long) on a bright slide. The planform must take
+  // the hair tips in; the membrane (an opening wider than a hair) must come back as the ellipse.
+  const double R = 0.55, c0 = 0.26, mm_per_px = 0.002, hair_mm = 0.024;
+  const std::vector<Eigen::Vector2d> membrane = EllipticOutline(R, c0, 600);
+  const Eigen::Vector2d base(60, 300), u(1, 0), right(0, 1);  // trailing edge down (η > 0)
+  auto to_px = [&](const Eigen::Vector2d& p) -> Eigen::Vector2d {
+    return base + (p.x() * u + p.y() * right) / mm_per_px;
+  };
+  cv::Mat img(600, 420, CV_8U, cv::Scalar(225));
+  std::vector<cv::Point> poly;
+  for (const auto& p : membrane) {
+    const Eigen::Vector2d px = to_px(p);
+    poly.emplace_back(cvRound(px.x() * 16), cvRound(px.y() * 16));
+  }
+  double along = 0;
+  for (size_t i = 0; i < membrane.size(); ++i) {
+    const Eigen::Vector2d a = membrane[i], b = membrane[(i + 1) % membrane.size()];
+    along += (b - a).norm();
+    if (along < 3 * mm_per_px || a.x() < 0.15 * R) continue;
+    along = 0;
+    const Eigen::Vector2d t = (b - a).normalized();
+    Eigen::Vector2d out(t.y(), -t.x());
+    if (out.dot(a - Eigen::Vector2d(R / 2, c0 / 4)) < 0) out = -out;  // away from the centre
+    const Eigen::Vector2d p0 = to_px(a), p1 = to_px(a + hair_mm * (out + 0.3 * u).normalized());
+    cv::line(img, cv::Point(cvRound(p0.x() * 16), cvRound(p0.y() * 16)),
+             cv::Point(cvRound(p1.x() * 16), cvRound(p1.y() * 16)), cv::Scalar(50), 1,
+             cv::LINE_AA, 4);
+  }
+  cv::fillPoly(img, std::vector<std::vector<cv::Point>>{poly}, cv::Scalar(70), cv::LINE_AA, 4);
+  ScratchDir dir("membrane_img");
+  cv::imwrite((dir / "wing.png").string(), img);
+
+  PlanformImageOptions opt;
+  opt.mm_per_pixel = mm_per_px;
+  opt.base_px = base;
+  opt.tip_px = base + 100 * u;
+  opt.hair_opening_px = 5;  // hairs 1 px wide; the membrane is 130 px across
+  const WingImageOutlines w = WingOutlinesFromImage(dir / "wing.png", opt);
+  const Planform truth(membrane);
+  // The brim adds ≈ 2 × 24 µm of chord over most of the span.
+  EXPECT_GT(w.planform.Area() / truth.Area(), 1.15);  // measured 1.21
+  EXPECT_NEAR(w.planform.WingLength(), R + 0.9 * hair_mm, 0.15 * hair_mm);
+  EXPECT_NEAR(w.membrane.Area() / truth.Area(), 1.0, 0.02);  // measured 1.006
+  EXPECT_NEAR(w.membrane.WingLength(), R, 2 * mm_per_px);
+  double lo, hi, tlo, thi;
+  ASSERT_TRUE(w.membrane.ChordAt(R / 2, &lo, &hi));
+  ASSERT_TRUE(truth.ChordAt(R / 2, &tlo, &thi));
+  EXPECT_NEAR(lo, tlo, 1.5 * mm_per_px);
+  EXPECT_NEAR(hi, thi, 1.5 * mm_per_px);
+  // The same frame as the planform: PlanformFromImage gives it, and the two make a valid
+  // morphology (every membrane vertex inside the planform).
+  EXPECT_EQ(PlanformFromImage(dir / "wing.png", opt).outline(), w.planform.outline());
+  nlohmann::json j = ValidMorphologyJsonForPlanform(w.planform);
+  nlohmann::json m = nlohmann::json::array();
+  for (const auto& p : w.membrane.outline()) m.push_back({p.x(), p.y()});
+  j["wing"]["membrane_xi_eta_mm"] = m;
+  EXPECT_NO_THROW(Morphology::FromJson(j, "test"));
+
+  // An opening wider than the membrane, or one narrower than a hair, says so.
+  opt.hair_opening_px = 151;
+  EXPECT_THROW(WingOutlinesFromImage(dir / "wing.png", opt), Error);
+  opt.hair_opening_px = -1;
+  EXPECT_THROW(WingOutlinesFromImage(dir / "wing.png", opt), Error);
+  cv::Mat bare(600, 420, CV_8U, cv::Scalar(225));
+  cv::fillPoly(bare, std::vector<std::vector<cv::Point>>{poly}, cv::Scalar(70), cv::LINE_AA, 4);
+  cv::imwrite((dir / "bare.png").string(), bare);
+  opt.hair_opening_px = 5;
+  try {
+    WingOutlinesFromImage(dir / "bare.png", opt);
+    FAIL() << "a wing without hairs has no brim to remove";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("removes nothing"), std::string::npos) << e.what();
+  }
+}
+
 nlohmann::json ValidMorphologyJson() {
   return {{"name", "test"},
           {"wing", {{"planform_xi_eta_mm", {{0, 0}, {0.6, 0}, {0.6, 0.2}, {0, 0.2}}}}},
