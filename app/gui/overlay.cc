@@ -37,6 +37,11 @@ void PaintOverlay(QPainter& painter, const fitting::ProjectedModel& model, doubl
     painter.setBrush(fill);
     painter.drawPolygon(Poly(model.wings[w]));
     painter.setBrush(Qt::NoBrush);
+    // The membrane's edge inside the brim of hairs (when the morphology has it): dotted.
+    if (model.membranes[w].size() >= 3) {
+      painter.setPen(QPen(c.lighter(150), 1.0 * px, Qt::DotLine));
+      painter.drawPolygon(Poly(model.membranes[w]));
+    }
     // Leading edge: thick.
     painter.setPen(QPen(c.lighter(130), 3.0 * px, Qt::SolidLine, Qt::RoundCap));
     painter.drawPolyline(Poly(model.leading_edges[w]));

@@ -20,6 +20,7 @@
 #include "app/gui/calibration_view.h"
 #include "app/gui/fit_worker.h"
 #include "app/gui/overlay.h"
+#include <opencv2/imgproc.hpp>
 #include "app/gui/session.h"
 #include "calib/rig_alignment.h"
 #include "core/json_io.h"
@@ -270,6 +271,43 @@ class GuiTest : public QObject {
     for (ViewMode m : {ViewMode::kRaw, ViewMode::kContrast, ViewMode::kBackground, ViewMode::kResidual}) {
       const QImage img = s.ViewImage(0, m);
       QCOMPARE(img.width(), s.rig().cameras[0].width);
+    }
+  }
+
+  // The overlay draws each membrane's edge (the synthetic morphology has one) inside its wing:
+  // every pixel it adds lies within 1.5 px of a wing's planform.
+  void OverlayDrawsTheMembraneInsideTheWing() {
+    Session s;
+    QString error;
+    QVERIFY2(s.Open(manifest_, &error), qPrintable(error));
+    QVERIFY(s.GuessFromTruth(20));
+    const auto models = s.Project(20);
+    for (int c = 0; c < 3; ++c) {
+      const fitting::ProjectedModel& with = models[c];
+      QVERIFY(with.membranes[0].size() >= 3 && with.membranes[1].size() >= 3);
+      fitting::ProjectedModel without = with;
+      without.membranes = {};
+      auto paint = [&](const fitting::ProjectedModel& m) {
+        QImage img(s.rig().cameras[c].width, s.rig().cameras[c].height, QImage::Format_RGB32);
+        img.fill(Qt::white);
+        QPainter p(&img);
+        PaintOverlay(p, m, 1.0);
+        p.end();
+        return img;
+      };
+      const QImage a = paint(with), b = paint(without);
+      int added = 0, outside = 0;
+      for (int y = 0; y < a.height(); ++y)
+        for (int x = 0; x < a.width(); ++x) {
+          if (a.pixel(x, y) == b.pixel(x, y)) continue;
+          ++added;
+          const cv::Point2f q{float(x), float(y)};
+          if (cv::pointPolygonTest(with.wings[0], q, true) < -1.5 &&
+              cv::pointPolygonTest(with.wings[1], q, true) < -1.5)
+            ++outside;
+        }
+      QVERIFY2(added > 20, qPrintable(QString("view %1: %2 pixels drawn").arg(c).arg(added)));
+      QVERIFY2(outside == 0, qPrintable(QString("view %1: %2 of %3 outside the wings").arg(c).arg(outside).arg(added)));
     }
   }
 
