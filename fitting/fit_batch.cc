@@ -82,8 +82,9 @@ void FitBatchOptions::Check() const {
     throw MakeError("fit: confident_cost_ratio must be ≥ 0 (0: off), got ", confident_cost_ratio);
   if (!(redetect_overlap_drop >= 0 && redetect_overlap_drop < 1))
     throw MakeError("fit: redetect_overlap_drop must be in [0, 1) (0: off), got ", redetect_overlap_drop);
-  if (!std::isfinite(temporal_wing_hidden_margin_px))
-    throw MakeError("fit: temporal_wing_hidden_margin_px must be finite");
+  if (!std::isfinite(temporal_wing_hidden_margin_px) ||
+      !std::isfinite(temporal_body_hidden_margin_px))
+    throw MakeError("fit: the temporal refinement's hidden margins must be finite");
   if (!(temporal_outline_min_span >= 0 && temporal_outline_min_span < 0.8))
     throw MakeError("fit: temporal_outline_min_span must be in [0, 0.8), got ",
                     temporal_outline_min_span);
@@ -1072,6 +1073,7 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
     o.roll_from_wings_deg = options_.temporal_roll_from_wings_deg;
     o.wing_hidden_margin_px = options_.temporal_wing_hidden_margin_px;
     o.outline_min_span = options_.temporal_outline_min_span;
+    o.body_hidden_margin_px = options_.temporal_body_hidden_margin_px;
     f = std::make_unique<FrameFitter>(fitter_.rig(), fitter_.morphology(), o);
   }
   // The roll averaged over one wingbeat, from the fits the refinement starts from.

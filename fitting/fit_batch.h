@@ -127,6 +127,13 @@ struct FitBatchOptions {
   //  - with the edge correction, each outline point also allows for how far its edge moved
   //    during the exposure: the shutter time × its image velocity from the neighbours' fits
   //    (OutlineSmear). The recording must state the shutter; 0 turns this off;
+  //  - a wing's outline point within `-temporal_body_hidden_margin_px` px outside a body part
+  //    is hidden as well (the passes: only those inside, FrameFitterOptions::
+  //    body_hidden_margin_px). The body's blurred edge spreads its dark beyond the ellipsoid's
+  //    outline, so near it the mask's boundary is the body's, not the wing's: it pulled d_m
+  //    (measured at 0.3 R, where the wing passes the thorax) and, at the clap, the tips lying
+  //    against the head. In the passes as well it cost the sample's ψ (1.02° → 1.53° at 1.5 px)
+  //    and the roll, which the wings' hinges set there (benchmarks/RESULTS.md, session 17);
   //  - the stalk's outline (ξ < `temporal_outline_min_span` R) is left out. It runs along the
   //    dark leading-edge vein and into the body's shadow: at the truth the mask lies ≈ 1 px
   //    beyond it on the sample and 1.1–1.6 px on the heavy sequence (the tip and most of the
@@ -137,6 +144,7 @@ struct FitBatchOptions {
   // turned 40° ψ 2.73° → 2.13°; heavy, 84 frames, d_m/R 0.0219 → 0.0178. Losses: hover ψ
   // (+0.1°) and heavy's frames > 10° (see RESULTS).
   double temporal_wing_hidden_margin_px = 0;
+  double temporal_body_hidden_margin_px = -2.5;
   bool temporal_edge_correction = true;
   bool temporal_exposure_smear = true;
   double temporal_outline_min_span = 0.25;
