@@ -140,11 +140,9 @@ TEST(Planform, FromMicroscopeImageRecoversShapeAndScale) {
   EXPECT_THROW(PlanformFromImage(dir / "nothing.png", opt), Error);
 }
 
-nlohmann::json ValidMorphologyJsonForPlanform(const Planform& p) {
-  nlohmann::json outline = nlohmann::json::array();
-  for (const auto& q : p.outline()) outline.push_back({q.x(), q.y()});
+nlohmann::json ValidMorphologyJson() {
   return {{"name", "test"},
-          {"wing", {{"planform_xi_eta_mm", outline}}},
+          {"wing", {{"planform_xi_eta_mm", {{0, 0}, {0.6, 0}, {0.6, 0.2}, {0, 0.2}}}}},
           {"body",
            {{"head_b", {-0.3, 0, 0.02}},
             {"abdomen_tip_b", {0.4, 0, 0.02}},
@@ -208,10 +206,14 @@ TEST(Planform, MembraneInsideTheHairBrimFromAMicroscopeImage) {
   // The same frame as the planform: PlanformFromImage gives it, and the two make a valid
   // morphology (every membrane vertex inside the planform).
   EXPECT_EQ(PlanformFromImage(dir / "wing.png", opt).outline(), w.planform.outline());
-  nlohmann::json j = ValidMorphologyJsonForPlanform(w.planform);
-  nlohmann::json m = nlohmann::json::array();
-  for (const auto& p : w.membrane.outline()) m.push_back({p.x(), p.y()});
-  j["wing"]["membrane_xi_eta_mm"] = m;
+  nlohmann::json j = ValidMorphologyJson();
+  auto to_json = [](const Planform& f) {
+    nlohmann::json a = nlohmann::json::array();
+    for (const auto& q : f.outline()) a.push_back({q.x(), q.y()});
+    return a;
+  };
+  j["wing"]["planform_xi_eta_mm"] = to_json(w.planform);
+  j["wing"]["membrane_xi_eta_mm"] = to_json(w.membrane);
   EXPECT_NO_THROW(Morphology::FromJson(j, "test"));
 
   // An opening wider than the membrane, or one narrower than a hair, says so.
@@ -229,18 +231,6 @@ TEST(Planform, MembraneInsideTheHairBrimFromAMicroscopeImage) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("removes nothing"), std::string::npos) << e.what();
   }
-}
-
-nlohmann::json ValidMorphologyJson() {
-  return {{"name", "test"},
-          {"wing", {{"planform_xi_eta_mm", {{0, 0}, {0.6, 0}, {0.6, 0.2}, {0, 0.2}}}}},
-          {"body",
-           {{"head_b", {-0.3, 0, 0.02}},
-            {"abdomen_tip_b", {0.4, 0, 0.02}},
-            {"left_hinge_b", {0, -0.105, 0}},
-            {"right_hinge_b", {0, 0.105, 0}},
-            {"ellipsoids",
-             {{{"name", "thorax"}, {"center_b", {0, 0, -0.05}}, {"semi_axes_mm", {0.15, 0.1, 0.1}}}}}}}};
 }
 
 TEST(Morphology, JsonRoundTrip) {
