@@ -16,11 +16,11 @@
 #include <QTemporaryDir>
 #include <QtTest>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "app/gui/calibration_view.h"
 #include "app/gui/fit_worker.h"
 #include "app/gui/overlay.h"
-#include <opencv2/imgproc.hpp>
 #include "app/gui/session.h"
 #include "calib/rig_alignment.h"
 #include "core/json_io.h"
