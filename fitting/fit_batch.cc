@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <deque>
+#include <limits>
 #include <map>
 #include <memory>
 
@@ -89,6 +90,9 @@ void FitBatchOptions::Check() const {
     throw MakeError("fit: temporal_outline_min_span must be in [0, 0.8), got ",
                     temporal_outline_min_span);
   if (temporal_sweeps < 0) throw MakeError("fit: temporal_sweeps must be ≥ 0, got ", temporal_sweeps);
+  if (!(temporal_tolerance_deg >= 0) || !(temporal_tolerance_bend_over_r >= 0))
+    throw MakeError("fit: the temporal refinement's tolerances must be ≥ 0, got ",
+                    temporal_tolerance_deg, "° and ", temporal_tolerance_bend_over_r, " R");
   if (!(temporal_wing_rotation_deg > 0 && temporal_bend_over_r > 0 &&
         temporal_body_rotation_deg > 0 && temporal_body_translation_mm > 0 &&
         temporal_roll_from_wings_deg >= 0))
@@ -897,6 +901,11 @@ void FitBatch::ReconcileWingbeats(KinematicSeries* series, double period_frames,
       return;  // too little of φ to find a frequency
     }
   }
+  // The frame's body stays as fitted (the consensus differs in the wings only): the passes'
+  // body stage from scratch turned single frames' roll by 5–10° on the heavy rigs.
+  FrameFitterOptions wings_only = fitter_.options();
+  wings_only.fit_body = false;
+  const FrameFitter fitter(fitter_.rig(), fitter_.morphology(), wings_only);
   for (size_t i = 0; i < frames.size(); ++i) {
     if (progress.StopRequested()) return;
     FrameKinematics& f = frames[i];
@@ -911,15 +920,17 @@ void FitBatch::ReconcileWingbeats(KinematicSeries* series, double period_frames,
 #pragma omp parallel sections num_threads(std::min(2, options_.threads))
     {
 #pragma omp section
-      r_own = fitter_.Fit(wide, own, &own);
+      r_own = fitter.Fit(wide, own, &own);
 #pragma omp section
-      r_alt = fitter_.Fit(wide, alt, &alt);
+      r_alt = fitter.Fit(wide, alt, &alt);
     }
     if (!r_alt.flag.empty()) continue;
     if (r_alt.cost < r_own.cost &&
         MeanOverlap(r_alt) >= MeanOverlap(r_own) - options_.wingbeat_overlap_tolerance) {
       const double psi_ref[2] = {consensus.wings[0].psi, consensus.wings[1].psi};
+      const BodyUncertainty body_sd = f.body_sd;  // not refitted, so its σ stands
       StoreFit(r_alt, beta, up, psi_ref, &f);
+      f.body_sd = body_sd;
       ++reconciled_frames_;
     } else if (flag_ambiguous && WingsApart(r_alt.parameters, own, threshold) &&
                r_alt.cost < options_.ambiguity_cost_ratio * r_own.cost) {
@@ -1124,13 +1135,32 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
   for (int i = 0; i < n; ++i)
     for (double o : frames[i].overlap_per_view) own_overlap[i] += o / frames[i].overlap_per_view.size();
   const long total = static_cast<long>(options_.temporal_sweeps) * n;
+  const double wing_length = fitter_.morphology().wing.WingLength();
+  // How far each frame moved in the last sweep: either wing's rotation (deg), d_m / R.
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<double> moved_deg(n, inf), moved_bend(n, inf);
+  refinement_sweeps_ = 0;
   for (int sweep = 0; sweep < options_.temporal_sweeps; ++sweep) {
+    // A frame is refitted while it or a frame sharing a Δ³ window with it still moves.
+    std::vector<char> active(n, 0);
+    int n_active = 0;
+    for (int i = 0; i < n; ++i) {
+      for (int d = -3; d <= 3 && !active[i]; ++d)
+        active[i] = i + d >= 0 && i + d < n &&
+                    (moved_deg[i + d] > options_.temporal_tolerance_deg ||
+                     moved_bend[i + d] > options_.temporal_tolerance_bend_over_r);
+      n_active += active[i];
+    }
+    if (n_active == 0) break;
+    ++refinement_sweeps_;
+    std::fill(moved_deg.begin(), moved_deg.end(), 0.0);
+    std::fill(moved_bend.begin(), moved_bend.end(), 0.0);
     // Four colours: frames 4 apart share no Δ³ window, so one colour's frames are independent.
     for (int colour = 0; colour < 4; ++colour) {
       if (progress.StopRequested()) return;  // the series as it stands is consistent
       std::vector<int> todo;
       for (int i = colour; i < n; i += 4)
-        if (run_length[i] >= 4) todo.push_back(i);
+        if (run_length[i] >= 4 && active[i]) todo.push_back(i);
       // A chunk at a time: the priors and silhouettes serially (the frame sources decode in
       // order), the fits in parallel, the results stored serially.
       const int chunk = 4 * options_.threads;
@@ -1173,6 +1203,12 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
           // A frame the neighbours pull away from its silhouettes (they are on a wrong branch
           // there) keeps its own fit: the prior must not spread a tracking error.
           if (MeanOverlap(best) < own_overlap[i] - kTemporalOverlapGuard) continue;
+          for (int w = 0; w < 2; ++w) {
+            moved_deg[i] = std::max(moved_deg[i], RadToDeg(RotationAngle(
+                                                      x[i].WorldFromWing(w), best.parameters.WorldFromWing(w))));
+            moved_bend[i] = std::max(moved_bend[i], std::abs(best.parameters.wing_bend[w] -
+                                                             x[i].wing_bend[w]) / wing_length);
+          }
           x[i] = best.parameters;
           FrameKinematics& f = frames[i];
           const double psi_ref[2] = {f.wings[0].psi, f.wings[1].psi};
@@ -1184,6 +1220,7 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
                       "temporal refinement");
     }
   }
+  progress.Report(total, total, "temporal refinement");  // converged before the last sweep
   refined_frames_ = 0;
   for (char c : changed) refined_frames_ += c;
 }

@@ -90,7 +90,19 @@ struct FitBatchOptions {
   // its own fit. 0 sweeps: off.
   // Measured (both ways, 4 sweeps; benchmarks/RESULTS.md): sample ψ 2.04° → 1.97°, d_m/R
   // 0.0167 → 0.0136; hovering, 180 frames, ψ 1.73° → 1.04°. `wingbeat fit` runs 4 unless --fast.
+  // `temporal_sweeps` is the most it runs. Gauss–Seidel carries a correction only a few frames
+  // a sweep where the prior is strong and the images weak (the clap), so it needs many sweeps
+  // there and few elsewhere: after the first, a frame is refitted only while it or a frame
+  // that shares a Δ³ window with it (within 3) moved by more than `temporal_tolerance_deg`
+  // (either wing's rotation) or `temporal_tolerance_bend_over_r` (d_m / R) in the sweep
+  // before, and the refinement ends when none did. 0 refits every frame every sweep.
+  // Measured (benchmarks/RESULTS.md, session 18): four sweeps left d_m / R on the heavy rigs
+  // 0.015–0.018 where the converged refinement reaches 0.010–0.011, and ψ 0.1–0.3° worse;
+  // the sample's d_m / R 0.0070 → 0.0049. Most frames settle within 5 sweeps, the clap's in
+  // 20–30.
   int temporal_sweeps = 0;
+  double temporal_tolerance_deg = 0.1;
+  double temporal_tolerance_bend_over_r = 0.001;
   double temporal_wing_rotation_deg = 2;
   // d_m's scale: the Encarsia-like kinematics' own Δ³ reaches 0.017 R per frame at 10 000 fps
   // (RMS 0.006 R), and 0.01 R flattened the bend at the clap (sample d_m/R 0.0109; 0.015 R:
@@ -176,8 +188,9 @@ class FitBatch {
   int redetections() const { return redetections_; }
   // Frames the backward pass changed (bidirectional).
   int merged_frames() const { return merged_frames_; }
-  // Frames the temporal refinement refitted (temporal_sweeps > 0).
+  // Frames the temporal refinement refitted (temporal_sweeps > 0), and the sweeps it ran.
   int refined_frames() const { return refined_frames_; }
+  int refinement_sweeps() const { return refinement_sweeps_; }
   int recoveries() const { return recoveries_; }
   // Frames whose wings ReconcileWingbeats replaced, and those it flagged "ambiguous".
   int reconciled_frames() const { return reconciled_frames_; }
@@ -222,7 +235,8 @@ class FitBatch {
   std::vector<BackgroundModel> backgrounds_;
   int bit_depth_check_ = 0;
   std::vector<std::string> notes_;
-  int redetections_ = 0, recoveries_ = 0, merged_frames_ = 0, refined_frames_ = 0;
+  int redetections_ = 0, recoveries_ = 0, merged_frames_ = 0, refined_frames_ = 0,
+      refinement_sweeps_ = 0;
   int reconciled_frames_ = 0, ambiguous_frames_ = 0;
 };
 

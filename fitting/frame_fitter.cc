@@ -718,7 +718,7 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
   auto inner_roi = [&](size_t c) { return InnerRoi(views[c].roi); };
 
   // Stage 1: the body alone, from its ellipsoids' contours.
-  BodyStage(views, body_fields, prior, &result);
+  if (options_.fit_body) BodyStage(views, body_fields, prior, &result);
 
   // Stage 2: both wings with the body held but for its roll δ about the long axis through the
   // ellipsoids' centroid: outlines, interiors and the membrane's edges.

@@ -120,6 +120,11 @@ struct FrameFitterOptions {
   // approach or leave the clap, their outlines merge and the roll they set flipped them there
   // (heavy: 18 frames > 10° at 0.4 R, none at 1.0 R).
   double roll_min_tip_distance_over_r = 1.0;
+  // false: stage 1 is skipped and the body pose kept as given (only its roll may move, through
+  // the wings, as above), for refitting the wings of a frame whose body is already known
+  // (FitBatch::ReconcileWingbeats: a fresh body stage there turned single frames' roll by
+  // 5–10° on the heavy rigs; benchmarks/RESULTS.md, session 18).
+  bool fit_body = true;
   int max_iterations = 30;
   // Ceres stops when the cost changes by less than this fraction. 1e-5 instead of 1e-7: the
   // sample fits 1.3× faster with the same accuracy (1e-4 lost 0.2° of φ at 896 × 488;

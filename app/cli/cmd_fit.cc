@@ -113,8 +113,9 @@ void AddFitCommand(CLI::App& app) {
   cmd->add_flag("--force", o->force, "overwrite an existing results file");
   cmd->add_flag("-q,--quiet", o->quiet, "no progress bar");
   cmd->add_option("--temporal", o->temporal,
-                  "temporal refinement: Gauss-Seidel sweeps refitting each frame with its "
-                  "neighbours' smoothness prior (default 4; 0 with --fast; 0: off)");
+                  "temporal refinement: at most this many Gauss-Seidel sweeps refitting each "
+                  "frame with its neighbours' smoothness prior, until no frame moves by more "
+                  "than 0.1 deg or 0.001 R (default 30; 0 with --fast; 0: off)");
   cmd->add_option("--errors", o->errors,
                   "per-frame errors against the truth (CSV; synthetic recordings only)");
   cmd->callback([o] {
@@ -155,7 +156,7 @@ void AddFitCommand(CLI::App& app) {
     // and improves the sample (φ 0.97° → 0.87°, ψ 2.84° → 2.39° RMS) for twice the time.
     options.bidirectional = !o->one_way && !o->fast;
     options.resume = o->resume;
-    options.temporal_sweeps = o->temporal.value_or(o->fast ? 0 : 4);
+    options.temporal_sweeps = o->temporal.value_or(o->fast ? 0 : 30);
     options.silhouette.optical_blur_px = o->optical_blur;
     options.silhouette.edge_correction = o->edge_correction == "all";
     options.temporal_edge_correction = o->edge_correction != "off";
@@ -220,7 +221,8 @@ void AddFitCommand(CLI::App& app) {
     bar.Finish();
     for (const std::string& note : batch.notes()) std::printf("note: %s\n", note.c_str());
     if (batch.refined_frames() > 0)
-      std::printf("temporal refinement: %d frames refitted\n", batch.refined_frames());
+      std::printf("temporal refinement: %d frames refitted in %d sweeps\n",
+                  batch.refined_frames(), batch.refinement_sweeps());
     if (options.bidirectional)
       std::printf("backward pass: %d frames changed in the merge\n", batch.merged_frames());
     if (batch.reconciled_frames() > 0 || batch.ambiguous_frames() > 0)

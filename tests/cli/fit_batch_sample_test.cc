@@ -21,7 +21,8 @@ namespace {
 namespace fs = std::filesystem;
 
 fitting::FitAccuracy FitSample(const fitting::FitBatchOptions& options, const fs::path& output,
-                               const fs::path& dir = test::SourceDir() / "sample_frames") {
+                               const fs::path& dir = test::SourceDir() / "sample_frames",
+                               int* refinement_sweeps = nullptr) {
   Recording recording = Recording::Open(dir / "recording.json");
   const RecordingManifest& m = recording.Manifest();
   const KinematicSeries truth = LoadSyntheticTruth(dir / "truth" / "truth.json");
@@ -33,6 +34,7 @@ fitting::FitAccuracy FitSample(const fitting::FitBatchOptions& options, const fs
                           Morphology::Load(m.Resolve(m.morphology)), options);
   const fitting::FitAccuracy a = fitting::CompareWithTruth(batch.Run(initial, output), truth);
   std::printf("%s", a.Table().c_str());
+  if (refinement_sweeps) *refinement_sweeps = batch.refinement_sweeps();
   return a;
 }
 
@@ -57,6 +59,39 @@ TEST(FitBatchSample, RefinementHidesOutlinePointsInsideTheOtherWing) {
   EXPECT_LT(hidden.max_angle_error_deg, margin.max_angle_error_deg - 2);
   EXPECT_LT(hidden.rms_psi_deg, 1.5);
   EXPECT_LT(hidden.rms_dm_over_r, 0.0105);
+}
+
+// The refinement's Gauss–Seidel sweeps carry a correction only a few frames each where the
+// prior is strong and the images weak (the clap), so four sweeps leave it unconverged there.
+// Run until no frame moves by more than the tolerances, it stops by itself and the bending,
+// which the clap's images show least, comes out better. Measured (forward only, six
+// wingbeats): d_m/R 0.0049 in 17 sweeps against 0.0074 after four sweeps of every frame;
+// ψ 1.05° against 1.01°, φ and θ within 0.01°.
+TEST(FitBatchSample, RefinementRunsUntilTheFramesStopMoving) {
+  test::ScratchDir dir("fitbatch_converged");
+  fitting::FitBatchOptions o;
+  o.wingbeats = 6;
+  o.temporal_sweeps = 4;
+  o.temporal_tolerance_deg = 0;  // every frame in every sweep, as before session 18
+  o.temporal_tolerance_bend_over_r = 0;
+  int sweeps = 0;
+  const fitting::FitAccuracy four =
+      FitSample(o, dir.path() / "four.json", test::SourceDir() / "sample_frames", &sweeps);
+  EXPECT_EQ(sweeps, 4);
+  const fitting::FitBatchOptions defaults;
+  o.temporal_tolerance_deg = defaults.temporal_tolerance_deg;
+  o.temporal_tolerance_bend_over_r = defaults.temporal_tolerance_bend_over_r;
+  o.temporal_sweeps = 60;
+  const fitting::FitAccuracy converged =
+      FitSample(o, dir.path() / "converged.json", test::SourceDir() / "sample_frames", &sweeps);
+  std::printf("converged in %d sweeps\n", sweeps);
+  EXPECT_GT(sweeps, 4);
+  EXPECT_LT(sweeps, 60);  // stopped by itself
+  EXPECT_LT(converged.rms_dm_over_r, four.rms_dm_over_r - 0.001);
+  EXPECT_LT(converged.rms_psi_deg, four.rms_psi_deg + 0.1);
+  EXPECT_LT(converged.rms_phi_deg, four.rms_phi_deg + 0.1);
+  EXPECT_LT(converged.rms_theta_deg, four.rms_theta_deg + 0.1);
+  EXPECT_EQ(converged.frames_over_10deg, 0);
 }
 
 // ReconcileWingbeats on the sample's truth with two frames corrupted the way the tracker goes

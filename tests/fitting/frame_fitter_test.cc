@@ -3,6 +3,7 @@
 
 #include "fitting/frame_fitter.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -92,6 +93,54 @@ TEST(FrameFitter, APaleBodyFallsBackToTheThresholdsBoundary) {
 // The per-wing costs the batch's per-wing choice compares: every wing term belongs to one wing,
 // so they add up to the total; a wing turned away from its silhouette raises its own cost far
 // more than the other's.
+// FrameFitterOptions::fit_body false (FitBatch::ReconcileWingbeats' refits): the body pose is
+// kept as given, but for the roll the wings may set about the ellipsoids' centroid, and the
+// wings are fitted around it. From the truth's body with the right wing turned 15° about its
+// span, the wing comes back; from a body 27 µm off, the body stays where it was given, which
+// the full fit (the body stage first) corrects.
+TEST(FrameFitter, WingsAloneKeepTheBodyAsGiven) {
+  static Scene scene;
+  const auto& ins = scene.ins;
+  fitting::FrameFitterOptions o;
+  o.fit_body = false;
+  const fitting::FrameFitter wings_only(ins.rig, ins.preset.morphology, o);
+  const fitting::FrameFitter full(ins.rig, ins.preset.morphology, fitting::FrameFitterOptions());
+  const int frame = 30;
+  const fitting::ModelParameters truth = ins.Truth(frame);
+  const auto views = ins.Render(frame);
+  std::vector<fitting::Silhouette> sil;
+  for (int c = 0; c < 3; ++c)
+    sil.push_back(fitting::MakeSilhouette(views[c], scene.backgrounds[c], scene.so,
+                                          wings_only.RoiFor(truth, c)));
+  const Eigen::Vector3d centroid_b = ins.preset.morphology.body.EllipsoidCentroid();
+  auto span_turn_deg = [&](const fitting::ModelParameters& a, const fitting::ModelParameters& b) {
+    const Eigen::Matrix3d d = a.WorldFromWing(0).transpose() * b.WorldFromWing(0);
+    return RadToDeg(std::acos(std::clamp(0.5 * (d.trace() - 1), -1.0, 1.0)));
+  };
+  fitting::ModelParameters turned = truth;
+  const Eigen::Matrix3d r0 = truth.WorldFromWing(0);
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(DegToRad(15), r0.col(1)) * r0);
+  turned.wing_rotation[0] = {q.x(), q.y(), q.z(), q.w()};
+  const fitting::FrameFitResult back = wings_only.Fit(sil, turned, nullptr);
+  ASSERT_TRUE(back.flag.empty()) << back.flag;
+  EXPECT_EQ(back.body_cost, 0);  // no body stage
+  EXPECT_LT((back.parameters.WorldFromBody() * centroid_b - truth.WorldFromBody() * centroid_b).norm(),
+            1e-9);
+  EXPECT_LT(span_turn_deg(back.parameters, truth), 2.0);
+  EXPECT_GT(span_turn_deg(turned, truth), 14.9);
+
+  fitting::ModelParameters shifted = truth;
+  const Eigen::Vector3d shift(0.02, -0.015, 0.01);  // 27 µm
+  for (int k = 0; k < 3; ++k) shifted.body_translation[k] += shift[k];
+  const Eigen::Vector3d given = shifted.WorldFromBody() * centroid_b;
+  const fitting::FrameFitResult kept = wings_only.Fit(sil, shifted, nullptr);
+  const fitting::FrameFitResult refitted = full.Fit(sil, shifted, nullptr);
+  EXPECT_LT((kept.parameters.WorldFromBody() * centroid_b - given).norm(), 1e-9);
+  EXPECT_LT((refitted.parameters.WorldFromBody() * centroid_b -
+             truth.WorldFromBody() * centroid_b).norm(), 0.005);
+  EXPECT_GT(refitted.body_cost, 0);
+}
+
 TEST(FrameFitter, SplitsTheWingCostPerWing) {
   static Scene scene;
   const auto& ins = scene.ins;
