@@ -1085,6 +1085,7 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
     o.wing_hidden_margin_px = options_.temporal_wing_hidden_margin_px;
     o.outline_min_span = options_.temporal_outline_min_span;
     o.body_hidden_margin_px = options_.temporal_body_hidden_margin_px;
+    o.hide_outline_on_body_mask = options_.temporal_hide_outline_on_body_mask;
     f = std::make_unique<FrameFitter>(fitter_.rig(), fitter_.morphology(), o);
   }
   // The roll averaged over one wingbeat, from the fits the refinement starts from.

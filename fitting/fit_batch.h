@@ -160,6 +160,11 @@ struct FitBatchOptions {
   bool temporal_edge_correction = true;
   bool temporal_exposure_smear = true;
   double temporal_outline_min_span = 0.25;
+  // A wing's outline point on the body mask is hidden (FrameFitterOptions::
+  // hide_outline_on_body_mask): the legs, antennae and the body's blur are darker than any
+  // single membrane. With the converged refinement (session 18): ψ on the heavy rigs 2.05–2.31°
+  // → 1.98–2.03°, the rig turned 40° 1.87° → 1.75°, the sample 1.06° → 1.02°.
+  bool temporal_hide_outline_on_body_mask = true;
   // The merge also starts each frame from its forward fit (else the backward one) with one wing
   // mirrored from the other (MirroredWing), where that is > 5° from every other start.
   bool mirrored_starts = true;

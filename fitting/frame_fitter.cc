@@ -48,6 +48,14 @@ bool Hidden(const std::vector<cv::Point2f>& polygon, const cv::Point2f& p, doubl
   return polygon.size() >= 3 && cv::pointPolygonTest(polygon, p, true) > margin_px;
 }
 
+// Whether full-image pixel `px` (rounded) lies on `mask` (the silhouette's, over `roi`).
+bool OnMask(const cv::Mat& mask, const cv::Rect& roi, const cv::Point2f& px) {
+  const int x = static_cast<int>(std::lround(px.x)) - roi.x;
+  const int y = static_cast<int>(std::lround(px.y)) - roi.y;
+  return !mask.empty() && x >= 0 && y >= 0 && x < mask.cols && y < mask.rows &&
+         mask.at<uint8_t>(y, x) != 0;
+}
+
 }  // namespace
 
 void FrameFitterOptions::Check() const {
@@ -784,6 +792,8 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
           bool hidden = behind_wing;
           for (const auto& part : pm.body_parts)
             hidden = hidden || Hidden(part, px, options_.body_hidden_margin_px);
+          hidden = hidden || (options_.hide_outline_on_body_mask && OnMask(views[c].body_mask,
+                                                                          views[c].roi, px));
           // Behind the other wing, the membrane's edge where it shows through; exposed, the
           // membrane's edge in place of the mask's boundary inside the hair brim (from the
           // second pass: the first brings the outline near).

@@ -67,6 +67,14 @@ struct FrameFitterOptions {
   // pulled d_m toward 0 at the rear reversal, and wings slid behind the body on a turned rig
   // (sample d_m/R 0.0227 → 0.0166, ψ 2.41° → 2.05°; rig turned 40°, 84 frames: φ 62° → 7°).
   double body_hidden_margin_px = 0.5;
+  // true: a wing's outline point on the body mask (darkness ≥ SilhouetteOptions::body_threshold)
+  // is hidden as well. A membrane alone is far paler (≈ 0.3–0.5), so there the mask's boundary
+  // is something opaque the model lacks or draws smaller than the image shows (a leg, an
+  // antenna, the body's blurred edge), or the other wing's membrane over this one (its points
+  // there are hidden anyway with a margin of 0). For the temporal refinement
+  // (FitBatchOptions::temporal_hide_outline_on_body_mask); in the passes, whose other wing is
+  // less certain, it cost the sample's ψ (benchmarks/RESULTS.md, session 17).
+  bool hide_outline_on_body_mask = false;
   // The body's contour points are fitted to its edge as the darkness shows it, not to the
   // threshold's boundary (LocateBodyEdge): a blurred edge crosses body_threshold 0.6–1 px inside
   // the body against the bright background but outside it beside a membrane, so which sides a

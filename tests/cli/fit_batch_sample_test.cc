@@ -145,6 +145,10 @@ TEST(FitBatchSample, ReconcileWingbeatsRefitsFramesThatLeftTheOtherWingbeats) {
 // 2.42°, d_m/R 0.0182, body 0.9 µm, roll 0.60°; 2 frames over 10° (ψ 11–12° at the clap,
 // t/T 0.43–0.45) and 6 frames at the clap flagged ambiguous by the wingbeat consensus
 // (fit_batch.h), where the image cost's minimum is off with either outline (RESULTS.md).
+// Session 18 runs the refinement until it converges (30 sweeps at most) and hides there the
+// outline points on the body mask (legs, antennae, the body's blur): 0.72 / 0.80 / 2.02°,
+// d_m/R 0.0106, none over 10° (the worst 8.6°); without the body mask's rule 0.75 / 0.83 /
+// 2.31°, d_m/R 0.0114, 2 over 10°.
 TEST(FitBatchSample, TracksTheBlurredTurnedRigTheOldPredictionLost) {
   test::ScratchDir dir("fitbatch_heavy_low_noise");
   const fs::path rec = dir.path() / "rec";
@@ -157,17 +161,21 @@ TEST(FitBatchSample, TracksTheBlurredTurnedRigTheOldPredictionLost) {
   fitting::FitBatchOptions o;
   o.wingbeats = 6;
   o.bidirectional = true;
-  o.temporal_sweeps = 4;
+  o.temporal_sweeps = 30;  // as `wingbeat fit`
   ASSERT_EQ(o.body_rotation_damping, 0);  // the default
+  ASSERT_TRUE(o.temporal_hide_outline_on_body_mask);  // the default
   const fitting::FitAccuracy held = FitSample(o, dir.path() / "held.json", rec);
-  EXPECT_LE(held.frames_flagged, 8);
-  EXPECT_LE(held.frames_over_10deg, 2);
-  EXPECT_LT(held.rms_phi_deg, 1.2);
+  EXPECT_LE(held.frames_flagged, 4);
+  EXPECT_LE(held.frames_over_10deg, 1);
+  EXPECT_LT(held.rms_phi_deg, 1.0);
   EXPECT_LT(held.rms_theta_deg, 1.0);
-  EXPECT_LT(held.rms_psi_deg, 2.8);
-  EXPECT_LT(held.rms_dm_over_r, 0.025);
+  EXPECT_LT(held.rms_psi_deg, 2.2);
+  EXPECT_LT(held.rms_dm_over_r, 0.012);
   EXPECT_LT(held.rms_body_position_um, 1.5);  // issue 4: 5 µm
-  EXPECT_LT(held.rms_body_roll_deg, 1.2);     // issue 4: 1°; 4.1° in session 14
+  EXPECT_LT(held.rms_body_roll_deg, 1.0);     // issue 4: 1°; 4.1° in session 14
+  o.temporal_hide_outline_on_body_mask = false;
+  const fitting::FitAccuracy on_clutter = FitSample(o, dir.path() / "on_clutter.json", rec);
+  EXPECT_LT(held.rms_psi_deg, on_clutter.rms_psi_deg - 0.15);
 }
 
 }  // namespace
