@@ -41,16 +41,16 @@ fitting::FitAccuracy FitSample(const fitting::FitBatchOptions& options, const fs
 // Where the wings lie over each other (the clap, t/T 0.4–0.5), an outline point just inside
 // the other wing lies inside their union's silhouette, not on its boundary. The passes keep
 // such points up to 3 px deep, allowing for the other wing's error; the refinement, starting
-// near the right branch and held by its prior, hides them all. Measured: ψ 1.13°, worst angle
-// error 3.6°, d_m/R 0.0081 at 0 px; ψ 1.52°, worst 8.1° (the left wing at the clap), d_m/R
-// 0.0084 at 3 px. (Fewer frames show less: 60 frames, two claps, ψ 1.16° against 1.23°
-// before the exposure smear was added.)
+// near the right branch and held by its prior, hides them all. Measured with the converged
+// refinement (session 18): ψ 1.04°, worst angle error 4.0°, d_m/R 0.0048 at 0 px; ψ 1.65°,
+// worst 7.5°, d_m/R 0.0058 at 3 px (four sweeps, session 17: 1.00° / 3.6° against 1.20° /
+// 4.9°; session 8: 1.13° / 3.6° against 1.52° / 8.1°).
 TEST(FitBatchSample, RefinementHidesOutlinePointsInsideTheOtherWing) {
   test::ScratchDir dir("fitbatch_margin");
   fitting::FitBatchOptions o;
   o.wingbeats = 6;  // six claps
   o.bidirectional = true;
-  o.temporal_sweeps = 4;
+  o.temporal_sweeps = 30;  // as `wingbeat fit`
   ASSERT_EQ(o.temporal_wing_hidden_margin_px, 0);  // the default
   const fitting::FitAccuracy hidden = FitSample(o, dir.path() / "hidden.json");
   o.temporal_wing_hidden_margin_px = 3;
