@@ -90,6 +90,9 @@ void FitBatchOptions::Check() const {
     throw MakeError("fit: temporal_outline_min_span must be in [0, 0.8), got ",
                     temporal_outline_min_span);
   if (temporal_sweeps < 0) throw MakeError("fit: temporal_sweeps must be ≥ 0, got ", temporal_sweeps);
+  if (!(temporal_membrane_edges_min_tip_distance_over_r >= 0))
+    throw MakeError("fit: temporal_membrane_edges_min_tip_distance_over_r must be ≥ 0, got ",
+                    temporal_membrane_edges_min_tip_distance_over_r);
   if (!(temporal_tolerance_deg >= 0) || !(temporal_tolerance_bend_over_r >= 0))
     throw MakeError("fit: the temporal refinement's tolerances must be ≥ 0, got ",
                     temporal_tolerance_deg, "° and ", temporal_tolerance_bend_over_r, " R");
@@ -1086,6 +1089,8 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
     o.outline_min_span = options_.temporal_outline_min_span;
     o.body_hidden_margin_px = options_.temporal_body_hidden_margin_px;
     o.hide_outline_on_body_mask = options_.temporal_hide_outline_on_body_mask;
+    o.membrane_edges_min_tip_distance_over_r =
+        options_.temporal_membrane_edges_min_tip_distance_over_r;
     f = std::make_unique<FrameFitter>(fitter_.rig(), fitter_.morphology(), o);
   }
   // The roll averaged over one wingbeat, from the fits the refinement starts from.

@@ -165,6 +165,11 @@ struct FitBatchOptions {
   // single membrane. With the converged refinement (session 18): ψ on the heavy rigs 2.05–2.31°
   // → 1.98–2.03°, the rig turned 40° 1.87° → 1.75°, the sample 1.06° → 1.02°.
   bool temporal_hide_outline_on_body_mask = true;
+  // The exposed membranes' edges are fitted nearer the clap than in the passes (FrameFitter-
+  // Options::membrane_edges_min_tip_distance_over_r, 0.6 there), where the prior holds the
+  // branch: the heavy rigs' ψ 0.02–0.05° better at 0.3 (session 18). Everywhere (0): heavy
+  // rigs better still, but the sample's ψ 1.04° → 1.09° and V1's 2.02° → 2.15°.
+  double temporal_membrane_edges_min_tip_distance_over_r = 0.3;
   // The merge also starts each frame from its forward fit (else the backward one) with one wing
   // mirrored from the other (MirroredWing), where that is > 5° from every other start.
   bool mirrored_starts = true;
