@@ -1210,10 +1210,10 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
           // there) keeps its own fit: the prior must not spread a tracking error.
           if (MeanOverlap(best) < own_overlap[i] - kTemporalOverlapGuard) continue;
           for (int w = 0; w < 2; ++w) {
-            moved_deg[i] = std::max(moved_deg[i], RadToDeg(RotationAngle(
-                                                      x[i].WorldFromWing(w), best.parameters.WorldFromWing(w))));
-            moved_bend[i] = std::max(moved_bend[i], std::abs(best.parameters.wing_bend[w] -
-                                                             x[i].wing_bend[w]) / wing_length);
+            const double turn = RotationAngle(x[i].WorldFromWing(w), best.parameters.WorldFromWing(w));
+            const double bend = std::abs(best.parameters.wing_bend[w] - x[i].wing_bend[w]);
+            moved_deg[i] = std::max(moved_deg[i], RadToDeg(turn));
+            moved_bend[i] = std::max(moved_bend[i], bend / wing_length);
           }
           x[i] = best.parameters;
           FrameKinematics& f = frames[i];

@@ -89,7 +89,8 @@ struct FitBatchOptions {
   // the other wing in the next) takes its neighbours' interpolation; a well-seen frame keeps
   // its own fit. 0 sweeps: off.
   // Measured (both ways, 4 sweeps; benchmarks/RESULTS.md): sample ψ 2.04° → 1.97°, d_m/R
-  // 0.0167 → 0.0136; hovering, 180 frames, ψ 1.73° → 1.04°. `wingbeat fit` runs 4 unless --fast.
+  // 0.0167 → 0.0136; hovering, 180 frames, ψ 1.73° → 1.04°. `wingbeat fit` runs up to 30
+  // unless --fast.
   // `temporal_sweeps` is the most it runs. Gauss–Seidel carries a correction only a few frames
   // a sweep where the prior is strong and the images weak (the clap), so it needs many sweeps
   // there and few elsewhere: after the first, a frame is refitted only while it or a frame
@@ -163,7 +164,7 @@ struct FitBatchOptions {
   // A wing's outline point on the body mask is hidden (FrameFitterOptions::
   // hide_outline_on_body_mask): the legs, antennae and the body's blur are darker than any
   // single membrane. With the converged refinement (session 18): ψ on the heavy rigs 2.05–2.31°
-  // → 1.98–2.03°, the rig turned 40° 1.87° → 1.75°, the sample 1.06° → 1.02°.
+  // → 1.99–2.02°, the rig turned 40° 1.87° → 1.72°, the sample 1.06° → 1.04°.
   bool temporal_hide_outline_on_body_mask = true;
   // The exposed membranes' edges are fitted nearer the clap than in the passes (FrameFitter-
   // Options::membrane_edges_min_tip_distance_over_r, 0.6 there), where the prior holds the
