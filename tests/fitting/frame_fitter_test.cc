@@ -90,9 +90,6 @@ TEST(FrameFitter, APaleBodyFallsBackToTheThresholdsBoundary) {
   }
 }
 
-// The per-wing costs the batch's per-wing choice compares: every wing term belongs to one wing,
-// so they add up to the total; a wing turned away from its silhouette raises its own cost far
-// more than the other's.
 // FrameFitterOptions::fit_body false (FitBatch::ReconcileWingbeats' refits): the body pose is
 // kept as given, but for the roll the wings may set about the ellipsoids' centroid, and the
 // wings are fitted around it. From the truth's body with the right wing turned 15° about its
@@ -141,6 +138,9 @@ TEST(FrameFitter, WingsAloneKeepTheBodyAsGiven) {
   EXPECT_GT(refitted.body_cost, 0);
 }
 
+// The per-wing costs the batch's per-wing choice compares: every wing term belongs to one wing,
+// so they add up to the total; a wing turned away from its silhouette raises its own cost far
+// more than the other's.
 TEST(FrameFitter, SplitsTheWingCostPerWing) {
   static Scene scene;
   const auto& ins = scene.ins;
