@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <deque>
+#include <exception>
 #include <limits>
 #include <map>
 #include <memory>
@@ -89,7 +90,13 @@ void FitBatchOptions::Check() const {
   if (!(temporal_outline_min_span >= 0 && temporal_outline_min_span < 0.8))
     throw MakeError("fit: temporal_outline_min_span must be in [0, 0.8), got ",
                     temporal_outline_min_span);
+  if (!(backward_if_inconsistent >= 0 && backward_if_inconsistent <= 1))
+    throw MakeError("fit: backward_if_inconsistent must be in [0, 1], got ",
+                    backward_if_inconsistent);
   if (temporal_sweeps < 0) throw MakeError("fit: temporal_sweeps must be ≥ 0, got ", temporal_sweeps);
+  if (frame_cache_mb < 0) throw MakeError("fit: frame_cache_mb must be ≥ 0, got ", frame_cache_mb);
+  if (temporal_cache_mb < 0)
+    throw MakeError("fit: temporal_cache_mb must be ≥ 0, got ", temporal_cache_mb);
   if (!(temporal_membrane_edges_min_tip_distance_over_r >= 0))
     throw MakeError("fit: temporal_membrane_edges_min_tip_distance_over_r must be ≥ 0, got ",
                     temporal_membrane_edges_min_tip_distance_over_r);
@@ -201,16 +208,55 @@ void FitBatch::EstimateBackgrounds() {
     backgrounds_[c] = BackgroundModel::Estimate(frames[c], options_.silhouette);
 }
 
+std::vector<cv::Mat> FitBatch::ReadFrames(int k) {
+  const int n = recording_->NumCameras();
+  std::vector<cv::Mat> raw(n), out(n);
+  std::vector<int> missing;
+  for (int c = 0; c < n; ++c) {
+    if (auto it = frame_cache_.find({c, k}); it != frame_cache_.end())
+      raw[c] = it->second;
+    else
+      missing.push_back(c);
+  }
+  std::vector<std::exception_ptr> errors(n);
+#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
+  for (int j = 0; j < n; ++j) {
+    const bool read = std::find(missing.begin(), missing.end(), j) != missing.end();
+    try {
+      if (read) raw[j] = recording_->Read(j, k);
+      out[j] = ToUnitFloat(raw[j], recording_->camera(j).bit_depth);
+    } catch (...) {
+      errors[j] = std::current_exception();
+    }
+  }
+  frames_decoded_ += static_cast<long>(missing.size());
+  for (int c = 0; c < n; ++c) {
+    if (errors[c]) std::rethrow_exception(errors[c]);
+    if (out[c].empty())
+      throw MakeError("fit: camera '", recording_->camera(c).name, "' frame ", k, " is empty");
+  }
+  const size_t cap = static_cast<size_t>(options_.frame_cache_mb) << 20;
+  for (int c : missing) {
+    const size_t bytes = raw[c].total() * raw[c].elemSize();
+    if (bytes > cap) continue;
+    while (frame_cache_bytes_ + bytes > cap && !frame_cache_order_.empty()) {
+      auto old = frame_cache_.find(frame_cache_order_.front());
+      frame_cache_bytes_ -= old->second.total() * old->second.elemSize();
+      frame_cache_.erase(old);
+      frame_cache_order_.pop_front();
+    }
+    frame_cache_.emplace(std::make_pair(c, k), raw[c]);
+    frame_cache_order_.emplace_back(c, k);
+    frame_cache_bytes_ += bytes;
+  }
+  return out;
+}
+
 std::vector<Silhouette> FitBatch::Silhouettes(int k, const ModelParameters* predicted,
                                               const SilhouetteOptions* options) {
   const SilhouetteOptions& so = options ? *options : options_.silhouette;
   const int n = recording_->NumCameras();
-  std::vector<cv::Mat> frames(n);
-  for (int c = 0; c < n; ++c) {
-    frames[c] = ToUnitFloat(recording_->Read(c, k), recording_->camera(c).bit_depth);
-    if (frames[c].empty())
-      throw MakeError("fit: camera '", recording_->camera(c).name, "' frame ", k, " is empty");
-  }
+  const std::vector<cv::Mat> frames = ReadFrames(k);
   std::vector<Silhouette> views(n);
 #pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
   for (int c = 0; c < n; ++c) {
@@ -417,6 +463,33 @@ bool FitBatch::Redetect(int k, const ModelParameters& predicted, const Eigen::Ve
 
 KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesystem::path& output,
                               const Progress& progress) {
+  both_ways_after_all_ = false;
+  KinematicSeries series = Track(initial, output, progress);
+  if (!both_ways_after_all_ || progress.StopRequested()) return series;
+  // The quick forward pass lost wings: the whole run again as `wingbeat fit` runs by default,
+  // both ways and every start (the frames are cached: it costs the fits alone).
+  const FitBatchOptions asked = options_;
+  options_.bidirectional = true;
+  options_.backward_if_inconsistent = 0;
+  options_.confident_cost_ratio = FitBatchOptions().confident_cost_ratio;
+  options_.resume = false;
+  try {
+    series = Track(initial, output, progress);
+  } catch (...) {
+    options_ = asked;
+    throw;
+  }
+  options_ = asked;
+  // The first pass's notes on the start come again: once each.
+  std::vector<std::string> once;
+  for (const std::string& note : notes_)
+    if (std::find(once.begin(), once.end(), note) == once.end()) once.push_back(note);
+  notes_ = std::move(once);
+  return series;
+}
+
+KinematicSeries FitBatch::Track(const FrameKinematics& initial, const std::filesystem::path& output,
+                                const Progress& progress) {
   const RecordingManifest& manifest = recording_->Manifest();
   const Eigen::Vector3d up = -manifest.gravity_W.normalized();
   const double beta = DegToRad(options_.beta_ref_deg);
@@ -543,11 +616,31 @@ KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesys
       }
     }
   }
-  if (options_.bidirectional && !progress.StopRequested()) {
+  ran_backward_ = options_.bidirectional;
+  bool reconciled = false;
+  if (!ran_backward_ && options_.backward_if_inconsistent > 0 &&
+      options_.wingbeat_consistency_deg > 0 && !progress.StopRequested()) {
+    // Forward only: where many frames leave the other wingbeats or are flagged, the pass
+    // lost wings somewhere (a turned rig); Run() then starts again both ways.
+    ReconcileWingbeats(&series, period_frames, up, /*flag_ambiguous=*/false, progress);
+    reconciled = true;
+    int flagged = 0;
+    for (const auto& f : series.frames) flagged += !f.valid;
+    const int n = static_cast<int>(series.frames.size());
+    if (reconciled_frames_ + flagged > options_.backward_if_inconsistent * n) {
+      notes_.push_back("the quick forward pass left the other wingbeats in " +
+                       std::to_string(reconciled_frames_) + " of " + std::to_string(n) +
+                       " frames and flagged " + std::to_string(flagged) +
+                       ": fitted again both ways, with every start");
+      both_ways_after_all_ = true;
+      return series;
+    }
+  }
+  if (ran_backward_ && !progress.StopRequested()) {
     series.Save(output);  // the forward pass, should the backward one be interrupted
     TrackBackwardAndMerge(&series, period_frames, up, progress);
   }
-  if (options_.wingbeat_consistency_deg > 0 && !progress.StopRequested())
+  if (options_.wingbeat_consistency_deg > 0 && !reconciled && !progress.StopRequested())
     ReconcileWingbeats(&series, period_frames, up, /*flag_ambiguous=*/false, progress);
   if (options_.temporal_sweeps > 0 && !progress.StopRequested()) {
     series.Save(output);
@@ -1044,6 +1137,20 @@ void WithRoll(double roll, const Eigen::Vector3d& centroid_b, const Eigen::Vecto
 }
 }  // namespace
 
+namespace {
+// What the temporal refinement's cached silhouettes widen the prior's roi by (px): a frame's
+// prior moves by more than this only in the first sweeps.
+constexpr int kCachedRoiMarginPx = 16;
+
+size_t SilhouetteBytes(const Silhouette& s) {
+  size_t bytes = 0;
+  for (const cv::Mat* m : {&s.darkness, &s.body_sdf, &s.wing_sdf, &s.edge_darkness, &s.body_mask,
+                           &s.wing_mask})
+    bytes += m->total() * m->elemSize();
+  return bytes;
+}
+}  // namespace
+
 void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
                                 const Eigen::Vector3d& up, const Progress& progress) {
   const double beta = series->beta_ref;
@@ -1146,6 +1253,16 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
   const double inf = std::numeric_limits<double>::infinity();
   std::vector<double> moved_deg(n, inf), moved_bend(n, inf);
   refinement_sweeps_ = 0;
+  // Each frame's silhouettes, kept from sweep to sweep. Making them (decoding the frames, the
+  // darkness, the distance fields, the edge correction) cost 4.5× the refits themselves at
+  // 896 × 488 (18.3 s against 4.1 s for 1751 refits, most of them of the clap's frames late in
+  // the refinement). Made over the prior's roi widened by kCachedRoiMarginPx, they serve the
+  // later sweeps while the prior's roi stays inside; up to `temporal_cache_mb` in all.
+  const int num_cameras = recording_->NumCameras();
+  std::vector<std::vector<Silhouette>> cached(n);
+  size_t cached_bytes = 0;
+  const size_t cache_cap = static_cast<size_t>(options_.temporal_cache_mb) << 20;
+  refinement_silhouettes_ = 0;
   for (int sweep = 0; sweep < options_.temporal_sweeps; ++sweep) {
     // A frame is refitted while it or a frame sharing a Δ³ window with it still moves.
     std::vector<char> active(n, 0);
@@ -1175,13 +1292,63 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
         std::vector<ModelParameters> priors(m);
         std::vector<std::vector<Silhouette>> views(m);
         std::vector<OutlineSmear> smears(m);
+        // Frames whose cached silhouettes do not cover the prior's roi are read here, their
+        // views made below, in parallel over frames and cameras. (The widened roi leaves the
+        // fits as they were: the sample at 896 × 488 refits the same to 0.001°.)
+        std::vector<int> misses;
+        std::vector<std::vector<cv::Mat>> images(m);
+        std::vector<std::vector<cv::Rect>> rois(m);
+        std::vector<char> covered(m, 0);
+#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
         for (int t = 0; t < m; ++t) {
           const int i = todo[c0 + t];
           priors[t] = TemporalPrior(x, i, rows[i]);
           if (!roll_trend.empty() && std::isfinite(roll_trend[i]))
             WithRoll(roll_trend[i], centroid_b, up, &priors[t]);
-          views[t] = Silhouettes(frames[i].frame, &priors[t], &refine_silhouette);
           if (smear_on) smears[t] = exposure_smear(i);
+          bool inside = static_cast<int>(cached[i].size()) == num_cameras;
+          for (int c = 0; c < num_cameras && inside; ++c) {
+            const cv::Rect need = fitter_.RoiFor(priors[t], c);
+            inside = (need & cached[i][c].roi) == need;
+          }
+          covered[t] = inside;
+        }
+        for (int t = 0; t < m; ++t) {
+          const int i = todo[c0 + t];
+          if (covered[t]) {
+            views[t] = cached[i];
+            continue;
+          }
+          misses.push_back(t);
+          ++refinement_silhouettes_;
+          images[t] = ReadFrames(frames[i].frame);
+          for (int c = 0; c < num_cameras; ++c) {
+            cv::Rect roi = fitter_.RoiFor(priors[t], c);
+            if (roi.empty()) roi = cv::Rect(0, 0, 1, 1);
+            const int g = kCachedRoiMarginPx;
+            roi = cv::Rect(roi.x - g, roi.y - g, roi.width + 2 * g, roi.height + 2 * g) &
+                  cv::Rect(0, 0, images[t].back().cols, images[t].back().rows);
+            rois[t].push_back(roi);
+          }
+          views[t].resize(num_cameras);
+        }
+        const int jobs = static_cast<int>(misses.size()) * num_cameras;
+#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
+        for (int j = 0; j < jobs; ++j) {
+          const int t = misses[j / num_cameras], c = j % num_cameras;
+          views[t][c] = MakeSilhouette(images[t][c], backgrounds_[c], refine_silhouette, rois[t][c]);
+        }
+        for (int t : misses) {
+          const int i = todo[c0 + t];
+          size_t bytes = 0;
+          for (const Silhouette& v : views[t]) bytes += SilhouetteBytes(v);
+          size_t old_bytes = 0;
+          for (const Silhouette& v : cached[i]) old_bytes += SilhouetteBytes(v);
+          if (cached_bytes - old_bytes + bytes <= cache_cap) {
+            cached[i] = views[t];
+            cached_bytes += bytes - old_bytes;
+          }
+          images[t].clear();
         }
         std::vector<FrameFitResult> results(m);
 #pragma omp parallel for num_threads(options_.threads) schedule(dynamic)

@@ -36,6 +36,11 @@ struct FitBatchOptions {
   double beta_ref_deg = 0;          // stroke plane the stored angles refer to
   int checkpoint_every = 20;
   int threads = 2;
+  // The frames read are kept up to this much memory (MiB; 0: each read decodes), the oldest
+  // dropped first: the passes, the merge and the refinement read each frame again, and a PNG
+  // at 896 × 488 takes 3 ms to decode (benchmarks/RESULTS.md), a third of the silhouettes'
+  // cost. Six wingbeats of three 8-bit cameras at 896 × 488 take ≈ 236 MiB.
+  int frame_cache_mb = 1024;
   bool resume = false;
   // Also start from the wings of one wingbeat ago (period from the wingbeats fitted so far).
   // Sample (180 frames, 416 × 320): φ/ψ RMS 1.10°/3.19° without, 0.95°/2.78° with.
@@ -62,6 +67,14 @@ struct FitBatchOptions {
   // About 2× the time; for sequences where a wing is lost at a stroke reversal. `wingbeat fit`
   // turns it on unless --one-way or --fast.
   bool bidirectional = false;
+  // Forward only (bidirectional false): where the first consistency check
+  // (wingbeat_consistency_deg) refits, or the pass flagged, more than this fraction of the
+  // frames, the forward pass lost wings somewhere, and the run starts again both ways with
+  // every start (confident_cost_ratio 0; a note says so); 0: never. `wingbeat fit --fast`
+  // sets 0.05. Refitted after the forward pass: the
+  // sample 4–5 frames of 180, hover 3–4; rigs turned 20–40° 21–70, where the forward pass
+  // alone leaves 30–100 frames > 10° mostly unflagged (benchmarks/RESULTS.md, session 19).
+  double backward_if_inconsistent = 0;
   // The merge's weight on departures from constant angular velocity (per deg² of each wing's
   // turn away from the constant-velocity prediction), against the fit cost.
   double smoothness_weight = 0.3;
@@ -171,6 +184,10 @@ struct FitBatchOptions {
   // branch: the heavy rigs' ψ 0.02–0.05° better at 0.3 (session 18). Everywhere (0): heavy
   // rigs better still, but the sample's ψ 1.04° → 1.09° and V1's 2.02° → 2.15°.
   double temporal_membrane_edges_min_tip_distance_over_r = 0.3;
+  // The refinement keeps each frame's silhouettes from sweep to sweep, up to this much memory
+  // in all (MiB; 0: none kept, each refit makes its own). Six wingbeats of the sample take
+  // ≈ 300 MiB (at 416 × 320 and at 896 × 488 alike: the rois are the insect's size).
+  int temporal_cache_mb = 1024;
   // The merge also starts each frame from its forward fit (else the backward one) with one wing
   // mirrored from the other (MirroredWing), where that is > 5° from every other start.
   bool mirrored_starts = true;
@@ -197,11 +214,18 @@ class FitBatch {
   const std::vector<std::string>& notes() const { return notes_; }
   // Frames of the last Run where the wings were searched afresh, and where that won.
   int redetections() const { return redetections_; }
-  // Frames the backward pass changed (bidirectional).
+  // Whether the last Run went both ways (bidirectional, or backward_if_inconsistent), and the
+  // frames the backward pass changed.
+  bool ran_backward() const { return ran_backward_; }
   int merged_frames() const { return merged_frames_; }
   // Frames the temporal refinement refitted (temporal_sweeps > 0), and the sweeps it ran.
   int refined_frames() const { return refined_frames_; }
   int refinement_sweeps() const { return refinement_sweeps_; }
+  // Camera frames the fitting decoded so far (the frame cache's misses; the background model's
+  // own reads aside), and the frames whose silhouettes the last refinement made (its cache's
+  // misses).
+  long frames_decoded() const { return frames_decoded_; }
+  int refinement_silhouettes() const { return refinement_silhouettes_; }
   int recoveries() const { return recoveries_; }
   // Frames whose wings ReconcileWingbeats replaced, and those it flagged "ambiguous".
   int reconciled_frames() const { return reconciled_frames_; }
@@ -226,6 +250,15 @@ class FitBatch {
 
  private:
   void EstimateBackgrounds();
+  // Run's passes, merge, consistency and refinement; returns early, setting
+  // both_ways_after_all_, where backward_if_inconsistent says the forward pass lost wings.
+  KinematicSeries Track(const FrameKinematics& initial, const std::filesystem::path& output,
+                        const Progress& progress);
+  // Synchronized frame k of every camera scaled to [0, 1] (CV_32F). The cameras are read in
+  // parallel (each has its own source), and the frames as read are kept (FitBatchOptions::
+  // frame_cache_mb) so that the passes, the merge and the refinement decode each frame once.
+  // Throws naming the camera and frame for an empty or unreadable frame. Not thread-safe.
+  std::vector<cv::Mat> ReadFrames(int k);
   // One frame from every start (prediction, last fit, unbent, ±30° pitch turns, the periodic
   // start), the lowest cost kept; `last_cost`/`last_iou` drive the fast mode.
   FrameFitResult FitFrame(const std::vector<Silhouette>& views, const ModelParameters& predicted,
@@ -244,6 +277,12 @@ class FitBatch {
   FitBatchOptions options_;
   FrameFitter fitter_;
   std::vector<BackgroundModel> backgrounds_;
+  std::map<std::pair<int, int>, cv::Mat> frame_cache_;  // (camera, frame) → as read
+  std::deque<std::pair<int, int>> frame_cache_order_;   // oldest first, for eviction
+  size_t frame_cache_bytes_ = 0;
+  bool ran_backward_ = false, both_ways_after_all_ = false;
+  long frames_decoded_ = 0;
+  int refinement_silhouettes_ = 0;
   int bit_depth_check_ = 0;
   std::vector<std::string> notes_;
   int redetections_ = 0, recoveries_ = 0, merged_frames_ = 0, refined_frames_ = 0,

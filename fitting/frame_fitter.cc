@@ -44,8 +44,21 @@ cv::Point2f ToPoint(const Eigen::Vector2d& px) {
 // Hidden behind another part: deeper inside its outline than `margin_px`. A point within the
 // margin still lies on the union's boundary (wings pressed together at the clap, a wing edge
 // along the body), so it still tells where the silhouette's edge is.
-bool Hidden(const std::vector<cv::Point2f>& polygon, const cv::Point2f& p, double margin_px) {
-  return polygon.size() >= 3 && cv::pointPolygonTest(polygon, p, true) > margin_px;
+// `box` bounds the polygon: a point outside it by more than the margin reaches is not hidden,
+// without the distance to every edge (the costliest test of the fit's set-up).
+bool Hidden(const std::vector<cv::Point2f>& polygon, const cv::Rect2f& box, const cv::Point2f& p,
+            double margin_px) {
+  if (polygon.size() < 3) return false;
+  const float reach = static_cast<float>(std::max(0.0, -margin_px)) + 1;
+  if (p.x < box.x - reach || p.y < box.y - reach || p.x > box.x + box.width + reach ||
+      p.y > box.y + box.height + reach)
+    return false;
+  return cv::pointPolygonTest(polygon, p, true) > margin_px;
+}
+
+cv::Rect2f Bounds(const std::vector<cv::Point2f>& polygon) {
+  if (polygon.empty()) return {};
+  return cv::Rect2f(cv::boundingRect(polygon));
 }
 
 // Whether full-image pixel `px` (rounded) lies on `mask` (the silhouette's, over `roi`).
@@ -572,7 +585,7 @@ void FrameFitter::BodyStage(const std::vector<Silhouette>& views,
           if (!inner.contains(px)) continue;
           bool hidden = false;
           for (size_t o = 0; o < pm.body_parts.size() && !hidden; ++o)
-            hidden = o != e && Hidden(pm.body_parts[o], px, options_.hidden_margin_px);
+            hidden = o != e && Hidden(pm.body_parts[o], pm.body_part_boxes[o], px, options_.hidden_margin_px);
           if (hidden) continue;
           plain.push_back(angle);
           double offset = 0;  // the plain threshold's boundary unless the edge is found
@@ -679,8 +692,16 @@ bool FrameFitter::MembraneStepSample(const ProjectedModel& pm, const Silhouette&
     }
     if (cv::pointPolygonTest(pm.body_parts[e], at, true) > -kClear) return false;
   }
-  const bool over_other = cv::pointPolygonTest(pm.membranes[1 - w], at, true) >= kClear;
-  if (!over_other && cv::pointPolygonTest(pm.wings[1 - w], at, true) > -kClear) return false;
+  // (The other wing's membrane lies inside its outline: outside the outline's box by more
+  // than kClear, the point is clear of both.)
+  const cv::Rect2f other_box = Bounds(pm.wings[1 - w]);
+  const bool near_other = at.x >= other_box.x - kClear - 1 && at.y >= other_box.y - kClear - 1 &&
+                          at.x <= other_box.x + other_box.width + kClear + 1 &&
+                          at.y <= other_box.y + other_box.height + kClear + 1;
+  const bool over_other =
+      near_other && cv::pointPolygonTest(pm.membranes[1 - w], at, true) >= kClear;
+  if (!over_other && near_other && cv::pointPolygonTest(pm.wings[1 - w], at, true) > -kClear)
+    return false;
   const cv::Point2f t = m[(k + 1) % n] - m[(k + n - 1) % n];
   const double len = std::hypot(t.x, t.y);
   if (!(len > 0.5)) return false;  // edge-on here: no direction to look along
@@ -781,6 +802,7 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
         const bool with_steps = options_.membrane_step_weight > 0 && !pm.membranes[w].empty();
         const auto& outline_px = pm.wings[w];
         const size_t n_outline = outline_px.size();
+        const cv::Rect2f other_box = Bounds(pm.wings[1 - w]);
         const bool smeared = smear && c < smear->per_view.size() &&
                              smear->per_view[c][w].size() == n_outline &&
                              !views[c].edge_darkness.empty();
@@ -788,10 +810,11 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
           const cv::Point2f px = outline_px[k];
           if (!inner.contains(px)) continue;
           if (samples_.outline[k].x() < options_.outline_min_span * r) continue;
-          const bool behind_wing = Hidden(pm.wings[1 - w], px, options_.wing_hidden_margin_px);
+          const bool behind_wing =
+              Hidden(pm.wings[1 - w], other_box, px, options_.wing_hidden_margin_px);
           bool hidden = behind_wing;
-          for (const auto& part : pm.body_parts)
-            hidden = hidden || Hidden(part, px, options_.body_hidden_margin_px);
+          for (size_t e = 0; e < pm.body_parts.size() && !hidden; ++e)
+            hidden = Hidden(pm.body_parts[e], pm.body_part_boxes[e], px, options_.body_hidden_margin_px);
           hidden = hidden || (options_.hide_outline_on_body_mask && OnMask(views[c].body_mask,
                                                                           views[c].roi, px));
           // Behind the other wing, the membrane's edge where it shows through; exposed, the

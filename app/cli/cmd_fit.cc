@@ -58,7 +58,9 @@ void AddFitCommand(CLI::App& app) {
   cmd->add_option("--threads", o->threads, "threads")->capture_default_str();
   cmd->add_flag("--fast", o->fast,
                 "fast mode: forward only, and the other starts only where the prediction and the "
-                "last fit fail (about 4x faster, less accurate; benchmarks/RESULTS.md)");
+                "last fit fail, then the temporal refinement (about 2x faster); both ways after "
+                "all where the forward pass leaves the other wingbeats in over 5% of the frames "
+                "(benchmarks/RESULTS.md)");
   cmd->add_option("--redetect", o->redetect,
                   "search the wings afresh where the mean overlap drops by more than this below "
                   "its recent best (e.g. 0.03; slow, for hard camera angles; 0: off)")
@@ -115,7 +117,7 @@ void AddFitCommand(CLI::App& app) {
   cmd->add_option("--temporal", o->temporal,
                   "temporal refinement: at most this many Gauss-Seidel sweeps refitting each "
                   "frame with its neighbours' smoothness prior, until no frame moves by more "
-                  "than 0.1 deg or 0.001 R (default 30; 0 with --fast; 0: off)");
+                  "than 0.1 deg or 0.001 R (default 30; 0: off)");
   cmd->add_option("--errors", o->errors,
                   "per-frame errors against the truth (CSV; synthetic recordings only)");
   cmd->callback([o] {
@@ -155,8 +157,10 @@ void AddFitCommand(CLI::App& app) {
     // Both ways by default: the backward pass keeps wings the forward one loses (a turned rig)
     // and improves the sample (φ 0.97° → 0.87°, ψ 2.84° → 2.39° RMS) for twice the time.
     options.bidirectional = !o->one_way && !o->fast;
+    // --fast goes both ways after all where its forward pass left the other wingbeats.
+    if (o->fast && !o->one_way) options.backward_if_inconsistent = 0.05;
     options.resume = o->resume;
-    options.temporal_sweeps = o->temporal.value_or(o->fast ? 0 : 30);
+    options.temporal_sweeps = o->temporal.value_or(30);
     options.silhouette.optical_blur_px = o->optical_blur;
     options.silhouette.edge_correction = o->edge_correction == "all";
     options.temporal_edge_correction = o->edge_correction != "off";
@@ -223,7 +227,7 @@ void AddFitCommand(CLI::App& app) {
     if (batch.refined_frames() > 0)
       std::printf("temporal refinement: %d frames refitted in %d sweeps\n",
                   batch.refined_frames(), batch.refinement_sweeps());
-    if (options.bidirectional)
+    if (batch.ran_backward())
       std::printf("backward pass: %d frames changed in the merge\n", batch.merged_frames());
     if (batch.reconciled_frames() > 0 || batch.ambiguous_frames() > 0)
       std::printf("consistency with the other wingbeats: %d frames refitted from them, %d "

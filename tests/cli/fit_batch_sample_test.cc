@@ -2,6 +2,8 @@
 // E. formosa recording): six wingbeats (180 frames), both passes, from the truth's first pose
 // with the true cameras, scored against the renderer's truth. These options are not on the CLI.
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
@@ -92,6 +94,65 @@ TEST(FitBatchSample, RefinementRunsUntilTheFramesStopMoving) {
   EXPECT_LT(converged.rms_phi_deg, four.rms_phi_deg + 0.1);
   EXPECT_LT(converged.rms_theta_deg, four.rms_theta_deg + 0.1);
   EXPECT_EQ(converged.frames_over_10deg, 0);
+}
+
+// The caches save decoding and the silhouettes' making, not the answer. The frames as read are
+// kept, so each camera frame is decoded once however often the passes, the merge and the
+// refinement come back to it; the refinement keeps each frame's silhouettes from sweep to
+// sweep, made over a widened roi, and makes them again only where the prior's roi leaves it.
+// 60 frames of the sample, both ways and refined: with both caches off, and on. Measured:
+// 180 frame decodes against 2 187, 60 refinement silhouettes against 569, the same fits to the
+// last bit. (A reused roi could move a fit by a little in principle, hence the bounds.)
+TEST(FitBatchSample, CachesSaveWorkNotTheAnswer) {
+  test::ScratchDir dir("fitbatch_cache");
+  const fs::path sample = test::SourceDir() / "sample_frames";
+  Recording recording = Recording::Open(sample / "recording.json");
+  const RecordingManifest& m = recording.Manifest();
+  const KinematicSeries truth = LoadSyntheticTruth(sample / "truth" / "truth.json");
+  const Eigen::Vector3d up = -m.gravity_W.normalized();
+  const CameraRig rig = CameraRig::Load(sample / "truth" / "cameras_true.json");
+  const Morphology morphology = Morphology::Load(m.Resolve(m.morphology));
+  const int frames = 60;
+  auto run = [&](int cache_mb, const std::string& name, long* decoded, int* silhouettes) {
+    fitting::FitBatchOptions o;
+    o.end_frame = recording.SyncBegin() + frames;
+    o.bidirectional = true;
+    o.temporal_sweeps = 30;
+    o.frame_cache_mb = cache_mb;
+    o.temporal_cache_mb = cache_mb;
+    FrameKinematics initial;
+    fitting::ModelParameters::FromFrame(truth.frames.front(), truth.beta_ref, up)
+        .ToFrame(DegToRad(o.beta_ref_deg), up, &initial);
+    fitting::FitBatch batch(&recording, rig, morphology, o);
+    KinematicSeries s = batch.Run(initial, dir.path() / name);
+    *decoded = batch.frames_decoded();
+    *silhouettes = batch.refinement_silhouettes();
+    return s;
+  };
+  long decoded_off = 0, decoded_on = 0;
+  int made_off = 0, made_on = 0;
+  const KinematicSeries off = run(0, "off.json", &decoded_off, &made_off);
+  const KinematicSeries on = run(1024, "on.json", &decoded_on, &made_on);
+  std::printf("decoded %ld / %ld, refinement silhouettes %d / %d\n", decoded_on, decoded_off,
+              made_on, made_off);
+  EXPECT_EQ(decoded_on, 3 * frames);  // each camera's frame once
+  EXPECT_GT(decoded_off, 3 * decoded_on);
+  EXPECT_GE(made_on, frames);  // each frame at least once
+  EXPECT_LT(made_on, made_off / 3);
+  ASSERT_EQ(on.frames.size(), off.frames.size());
+  double worst_deg = 0, worst_bend = 0;
+  for (size_t i = 0; i < on.frames.size(); ++i) {
+    ASSERT_EQ(on.frames[i].valid, off.frames[i].valid) << "frame " << i;
+    for (int w = 0; w < 2; ++w) {
+      const auto &a = on.frames[i].wings[w], &b = off.frames[i].wings[w];
+      worst_deg = std::max({worst_deg, std::abs(RadToDeg(a.phi - b.phi)),
+                            std::abs(RadToDeg(a.theta - b.theta)), std::abs(RadToDeg(a.psi - b.psi))});
+      worst_bend = std::max(worst_bend, std::abs(a.d_max_mm - b.d_max_mm) / on.wing_length_mm);
+    }
+  }
+  std::printf("largest difference %.3g deg, %.3g R\n", worst_deg, worst_bend);
+  EXPECT_LT(worst_deg, 0.01);
+  EXPECT_LT(worst_bend, 1e-4);
 }
 
 // ReconcileWingbeats on the sample's truth with two frames corrupted the way the tracker goes

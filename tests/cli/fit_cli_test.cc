@@ -221,13 +221,54 @@ TEST(FitCli, ResultsDoNotDependOnTheRunOrTheThreadCount) {
   EXPECT_TRUE(a == c) << "1 thread and 2 threads differ";
 }
 
-// Fast mode (--fast: the other starts only where the prediction and the last fit fail) on the
-// same 40 frames. Measured: φ 0.90°, θ 0.84°, ψ 2.9°, d_m/R 0.025 (all starts: 0.88°, 0.77°,
-// 2.6°, 0.022).
+// Fast mode (--fast: forward only, the other starts only where the prediction and the last fit
+// fail, then the temporal refinement) on the same 40 frames: issue 4's targets. Its forward
+// pass keeps the sample's wings, so it does not fit again both ways. Measured (session 19):
+// φ 0.31°, θ 0.35°, ψ 1.04°, d_m/R 0.0052 (without the refinement, as --fast was until then:
+// 0.90°, 0.84°, 2.9°, 0.025).
 TEST(FitCli, FastModeTracksTheSampleRecording) {
   test::ScratchDir dir("fitfast");
-  FitAndCheck(test::SourceDir() / "sample_frames" / "recording.json", "--end 40 --fast",
-              dir.path() / "fits.json", 36, {1.5, 1.2, 4.0, 0.03});
+  const std::string log =
+      FitAndCheck(test::SourceDir() / "sample_frames" / "recording.json", "--end 40 --fast",
+                  dir.path() / "fits.json", 36, {1.0, 1.0, 2.0, 0.01});
+  EXPECT_EQ(log.find("fitted again both ways"), std::string::npos) << log;
+  EXPECT_EQ(log.find("backward pass"), std::string::npos) << log;
+}
+
+// --fast's forward pass, with its fewer starts, loses the wings of a rig turned 40° (as the
+// forward pass alone does: BothWaysKeepsAWingTheForwardPassLosesOnATurnedRig), and the frames
+// it loses mostly fit their wrong branch well enough not to be flagged. It sees that in the
+// consistency check: many frames leave the other wingbeats. It then fits again as the default
+// does. Measured on these 120 frames: 23 frames left the other wingbeats and 2 were flagged
+// (the threshold is 5 %, 6 frames; the sample: 4–5 of 180); then φ 0.39°, θ 0.47°, ψ 1.53°,
+// d_m/R 0.0094, no frame > 10°. Forward only (--one-way, which never falls back): 62 frames
+// > 10°, ψ 36° RMS.
+TEST(FitCli, FastModeFitsAgainBothWaysWhereItsForwardPassLosesWings) {
+  test::ScratchDir dir("fitfastturned");
+  const fs::path rec = dir.path() / "turned";
+  ASSERT_TRUE(Synthesize(rec, "--rig-turn 40", 120));
+  const KinematicSeries truth = LoadSyntheticTruth(rec / "truth" / "truth.json");
+  auto run = [&](const std::string& tag, const std::string& mode, std::string* log) {
+    const fs::path out = dir.path() / tag / "fits.json";
+    const test::CommandResult res = test::RunCli(
+        "fit " + (rec / "recording.json").string() + " --calibration " +
+        (rec / "truth" / "cameras_true.json").string() + " --guess-from-truth --wingbeats 0 -q " +
+        mode + " -o " + out.string());
+    EXPECT_EQ(res.exit_code, 0) << res.output;
+    *log = res.output;
+    return fitting::CompareWithTruth(KinematicSeries::Load(out), truth);
+  };
+  std::string fast_log, forward_log;
+  const fitting::FitAccuracy fast = run("fast", "--fast", &fast_log);
+  const fitting::FitAccuracy forward = run("forward", "--fast --one-way", &forward_log);
+  std::printf("%s\n%s\n", fast.Table().c_str(), forward.Table().c_str());
+  EXPECT_NE(fast_log.find("fitted again both ways"), std::string::npos) << fast_log;
+  EXPECT_NE(fast_log.find("backward pass"), std::string::npos) << fast_log;
+  EXPECT_EQ(forward_log.find("fitted again both ways"), std::string::npos) << forward_log;
+  EXPECT_EQ(fast.frames_over_10deg, 0);
+  EXPECT_LT(fast.rms_psi_deg, 2.0);
+  EXPECT_LT(fast.rms_dm_over_r, 0.012);
+  EXPECT_GT(forward.frames_over_10deg, 20);
 }
 
 // A second sequence: normal hovering (horizontal stroke plane), rendered here, 40 frames from
