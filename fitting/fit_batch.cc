@@ -936,7 +936,11 @@ bool WingbeatConsensus(const std::vector<FrameKinematics>& frames, int i, double
     for (double x = i + dir * period_frames, found = 0; x > -3 && x < n + 2 && steps < 6;
          x += dir * period_frames, ++steps) {
       if (!align(x, &found)) continue;
-      phases.push_back(found);
+      // Aligned by the frames around it, the phase itself may fall on a gap or past either end
+      // of the record: then it has nothing to interpolate (it once read past the frames' end).
+      int a;
+      double t;
+      if (pair_at(found, &a, &t)) phases.push_back(found);
       x = found;
     }
   }
@@ -950,7 +954,7 @@ bool WingbeatConsensus(const std::vector<FrameKinematics>& frames, int i, double
     for (double x : phases) {
       int a;
       double t;
-      pair_at(x, &a, &t);
+      pair_at(x, &a, &t);  // true: checked above
       const WingFrame &wa = frames[a].wings[w], &wb = frames[a + 1].wings[w];
       phi.push_back((1 - t) * wa.phi + t * wb.phi);
       theta.push_back((1 - t) * wa.theta + t * wb.theta);

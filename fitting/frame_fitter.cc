@@ -326,6 +326,10 @@ FrameFitResult FrameFitter::FitBody(const std::vector<Silhouette>& views,
                                     const ModelParameters* prior) const {
   FrameFitResult result;
   result.parameters = initial;
+  if (!initial.AllFinite() || (prior && !prior->AllFinite())) {
+    result.flag = "non_finite_start";  // as in Fit
+    return result;
+  }
   std::vector<std::unique_ptr<ImageField>> body_fields;
   result.flag = PrepareFields(views, &body_fields, nullptr);
   if (result.flag.empty()) BodyStage(views, body_fields, prior, &result);
@@ -736,6 +740,12 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
   FrameFitResult result;
   result.parameters = initial;
   ModelParameters& p = result.parameters;
+  // Ceres aborts the process on a non-finite parameter block: a start or prior that is not a
+  // pose (a caller's bug, a corrupt guess) is a flagged frame instead.
+  if (!initial.AllFinite() || (prior && !prior->AllFinite())) {
+    result.flag = "non_finite_start";
+    return result;
+  }
 
   std::vector<std::unique_ptr<ImageField>> body_fields, wing_fields;
   result.flag = PrepareFields(views, &body_fields, &wing_fields);

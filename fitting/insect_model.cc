@@ -13,6 +13,19 @@ void StoreQuaternion(const Eigen::Quaterniond& q, std::array<double, 4>* out) {
 
 }  // namespace
 
+bool ModelParameters::AllFinite() const {
+  auto finite = [](const auto& values) {
+    for (double v : values)
+      if (!std::isfinite(v)) return false;
+    return true;
+  };
+  auto rotation = [&](const std::array<double, 4>& q) {
+    return finite(q) && q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] > 1e-12;
+  };
+  return rotation(body_rotation) && finite(body_translation) && rotation(wing_rotation[0]) &&
+         rotation(wing_rotation[1]) && finite(wing_bend);
+}
+
 Rigid3d ModelParameters::WorldFromBody() const {
   const auto& q = body_rotation;
   return Rigid3d(Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized(),

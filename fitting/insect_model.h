@@ -33,6 +33,8 @@ struct ModelParameters {
 
   Rigid3d WorldFromBody() const;
   Eigen::Matrix3d WorldFromWing(int w) const;
+  // Every number finite, the quaternions not zero.
+  bool AllFinite() const;
   // From / to the stored form (angles relative to a stroke plane β, gravity `up`).
   static ModelParameters FromFrame(const FrameKinematics& frame, double beta,
                                    const Eigen::Vector3d& up);

@@ -140,6 +140,10 @@ void AddFitCommand(CLI::App& app) {
     }
     if (with_calibration.calibration.empty() && with_calibration.dlt.empty())
       throw MakeError(m.manifest_path.string(), ": no calibration; run wingbeat calibrate first");
+    if (with_calibration.dlt.empty() && !fs::exists(m.Resolve(with_calibration.calibration)))
+      throw MakeError(m.manifest_path.string(), ": its calibration ",
+                      m.Resolve(with_calibration.calibration).string(),
+                      " does not exist; run wingbeat calibrate first, or pass --calibration");
     const CameraRig rig = LoadRigForRecording(with_calibration);
     if (m.morphology.empty()) throw MakeError(m.manifest_path.string(), ": no morphology file");
     const Morphology morphology = Morphology::Load(m.Resolve(m.morphology));

@@ -16,6 +16,8 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "core/json_io.h"
 #include "core/kinematic_series.h"
@@ -241,8 +243,9 @@ TEST(FitCli, FastModeTracksTheSampleRecording) {
 // consistency check: many frames leave the other wingbeats. It then fits again as the default
 // does. Measured on these 120 frames: 23 frames left the other wingbeats and 2 were flagged
 // (the threshold is 5 %, 6 frames; the sample: 4–5 of 180); then φ 0.39°, θ 0.47°, ψ 1.53°,
-// d_m/R 0.0094, no frame > 10°. Forward only (--one-way, which never falls back): 62 frames
-// > 10°, ψ 36° RMS.
+// d_m/R 0.0094, no frame > 10°. Forward only (--one-way, which never falls back): 64 frames
+// > 10°, ψ 37° RMS. (That run also found the wingbeat consensus reading past a gap: under load
+// it aborted in Ceres on a NaN start one time in three; fit_batch.cc, WingbeatConsensus.)
 TEST(FitCli, FastModeFitsAgainBothWaysWhereItsForwardPassLosesWings) {
   test::ScratchDir dir("fitfastturned");
   const fs::path rec = dir.path() / "turned";
@@ -468,6 +471,53 @@ TEST(FitCli, ResumeContinuesAnInterruptedRunAndRefusesToOverwrite) {
     EXPECT_DOUBLE_EQ(both.frames[i].wings[0].phi, first.frames[i].wings[0].phi);
   }
   EXPECT_EQ(both.frames[4].frame, 4);
+}
+
+// Issue 4's bad input on a recording of its own: no calibration yet (the manifest names
+// calibration.json, which does not exist), a camera that sees nothing in one frame (a blank
+// frame: that frame is flagged, the others fitted), and a frame file that cannot be read (an
+// error naming the camera, the frame and the file).
+TEST(FitCli, NamesAMissingCalibrationFlagsABlankFrameAndNamesAnUnreadableOne) {
+  test::ScratchDir dir("fitbadinput");
+  const fs::path rec = dir.path() / "rec";
+  ASSERT_TRUE(Synthesize(rec, "", 12));
+  const std::string fit = "fit " + (rec / "recording.json").string();
+  const test::CommandResult no_calibration =
+      test::RunCli(fit + " -q -o " + (dir.path() / "a" / "fits.json").string());
+  EXPECT_NE(no_calibration.exit_code, 0);
+  EXPECT_NE(no_calibration.output.find("calibration.json does not exist"), std::string::npos)
+      << no_calibration.output;
+  EXPECT_NE(no_calibration.output.find("--calibration"), std::string::npos) << no_calibration.output;
+
+  const std::string with_cameras = fit + " --calibration " +
+                                   (rec / "truth" / "cameras_true.json").string() +
+                                   " --guess-from-truth --wingbeats 0 -q";
+  // Camera 2's frame 6 shows the backlight alone.
+  const fs::path blank_path = rec / "cam2" / "frame_000006.png";
+  const cv::Mat frame = cv::imread(blank_path.string(), cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(frame.empty());
+  cv::Mat blank(frame.size(), frame.type(), cv::Scalar::all(cv::mean(frame)[0] + 10));
+  ASSERT_TRUE(cv::imwrite(blank_path.string(), blank));
+  const fs::path out = dir.path() / "b" / "fits.json";
+  const test::CommandResult blank_run = test::RunCli(with_cameras + " -o " + out.string());
+  ASSERT_EQ(blank_run.exit_code, 0) << blank_run.output;
+  const KinematicSeries fits = KinematicSeries::Load(out);
+  ASSERT_EQ(fits.frames.size(), 12u);
+  for (const auto& f : fits.frames) {
+    if (f.frame == 6) {
+      EXPECT_FALSE(f.valid);
+      EXPECT_NE(f.flag.find("cam2"), std::string::npos) << f.flag;
+    } else {
+      EXPECT_TRUE(f.valid) << "frame " << f.frame << ": " << f.flag;
+    }
+  }
+  // Camera 1's frame 9 is an empty file.
+  { std::ofstream truncate(rec / "cam1" / "frame_000009.png", std::ios::trunc); }
+  const fs::path out_c = dir.path() / "c" / "fits.json";
+  const test::CommandResult unreadable = test::RunCli(with_cameras + " -o " + out_c.string());
+  EXPECT_NE(unreadable.exit_code, 0);
+  for (const char* part : {"camera 'cam1'", "frame 9", "frame_000009.png"})
+    EXPECT_NE(unreadable.output.find(part), std::string::npos) << part << "\n" << unreadable.output;
 }
 
 TEST(FitCli, RejectsAMissingGuessFileAndAMissingRecording) {

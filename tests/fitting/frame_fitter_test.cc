@@ -191,6 +191,31 @@ TEST(FrameFitter, FlagsABlindCameraAndRejectsWrongSizes) {
   EXPECT_THROW(fitter.Fit(sil, truth, &truth), Error);
 }
 
+// A start or prior with a NaN in it (Ceres aborts the process on a non-finite parameter block,
+// and a bug in the wingbeat consensus once handed one over): a flagged result, the good views
+// untouched by it.
+TEST(FrameFitter, FlagsANonFiniteStartInsteadOfAborting) {
+  static Scene scene;
+  const auto& ins = scene.ins;
+  fitting::FrameFitter fitter(ins.rig, ins.preset.morphology, fitting::FrameFitterOptions());
+  const fitting::ModelParameters truth = ins.Truth(10);
+  const auto views = ins.Render(10);
+  std::vector<fitting::Silhouette> sil;
+  for (int c = 0; c < 3; ++c)
+    sil.push_back(fitting::MakeSilhouette(views[c], scene.backgrounds[c], scene.so, fitter.RoiFor(truth, c)));
+  fitting::ModelParameters bad = truth;
+  bad.wing_rotation[1][2] = NAN;
+  EXPECT_FALSE(bad.AllFinite());
+  EXPECT_EQ(fitter.Fit(sil, bad, &truth).flag, "non_finite_start");
+  EXPECT_EQ(fitter.Fit(sil, truth, &bad).flag, "non_finite_start");
+  EXPECT_EQ(fitter.FitBody(sil, bad, nullptr).flag, "non_finite_start");
+  fitting::ModelParameters zero = truth;
+  zero.body_rotation = {0, 0, 0, 0};  // not a rotation
+  EXPECT_EQ(fitter.Fit(sil, zero, nullptr).flag, "non_finite_start");
+  const fitting::FrameFitResult good = fitter.Fit(sil, truth, &truth);
+  EXPECT_TRUE(good.flag.empty()) << good.flag;
+}
+
 // A 40 µs exposure smears the fast wing's edges by up to ≈ 7 px here. At the truth, the offsets
 // that allow for the smear (OutlineSmearOffset, from the neighbouring frames' motion) bring the
 // edge-corrected SDF at the exposed outline points whose edges moved > 2 px closer to zero.

@@ -167,6 +167,34 @@ TEST(WingbeatConsensus, TheOtherWingbeatsReproduceAPeriodicSeriesAndExposeACorru
     EXPECT_EQ(with_gap, all - 1);
     EXPECT_LT(fitting::WingbeatDeviationDeg(frames[k], c), 2);
   }
+  // A gap of two frames exactly at this phase one wingbeat on, the frames around it valid:
+  // the alignment finds the phase from its neighbours, but there is nothing to interpolate at
+  // it. Flagged frames may carry NaN; the consensus used to interpolate them (and, at the
+  // record's ends, frames past its last), and a wing refitted from that NaN start aborted the
+  // process inside Ceres.
+  {
+    std::vector<FrameKinematics> holed = frames;
+    int all = 0;
+    ASSERT_TRUE(fitting::WingbeatConsensus(frames, k, period, &c, &all));
+    const double phase = k + period;  // where the next wingbeat's match lies
+    for (int j = static_cast<int>(std::floor(phase)); j <= static_cast<int>(std::floor(phase)) + 1; ++j) {
+      holed[j].valid = false;
+      for (auto& w : holed[j].wings) w.phi = w.theta = w.psi = w.d_max_mm = NAN;
+    }
+    int beats = 0;
+    ASSERT_TRUE(fitting::WingbeatConsensus(holed, k, period, &c, &beats));
+    for (const auto& w : c.wings)
+      EXPECT_TRUE(std::isfinite(w.phi) && std::isfinite(w.theta) && std::isfinite(w.psi) &&
+                  std::isfinite(w.d_max_mm));
+    EXPECT_EQ(beats, all - 1);
+    EXPECT_LT(fitting::WingbeatDeviationDeg(frames[k], c), 2);
+    // Every frame of the record, to its last: finite wherever a consensus is found.
+    for (int i = 0; i < static_cast<int>(holed.size()); ++i) {
+      if (!fitting::WingbeatConsensus(holed, i, period, &c)) continue;
+      for (const auto& w : c.wings)
+        ASSERT_TRUE(std::isfinite(w.phi) && std::isfinite(w.psi)) << "frame " << i;
+    }
+  }
   // A long record: six wingbeats each way at most. The truth's first 166 frames (six
   // wingbeats of 27.7) repeated three times, so its wingbeats continue across the joins.
   {
