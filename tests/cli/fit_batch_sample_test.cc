@@ -40,6 +40,38 @@ fitting::FitAccuracy FitSample(const fitting::FitBatchOptions& options, const fs
   return a;
 }
 
+// Renders six and a half wingbeats (180 frames) at 416 × 320 from 0.2 T before the foremost
+// position into `rec`, with the synth options `extra` (preset, imaging, rig, seed).
+bool SynthesizeSixWingbeats(const fs::path& rec, const std::string& extra) {
+  return test::RunCli("synth " + rec.string() + " " + extra +
+                      " --start-phase -0.2 --size 416x320 --frames 180 --no-calibration"
+                      " --png-compression 1 -q")
+             .exit_code == 0;
+}
+
+// The options `wingbeat fit` runs with: six wingbeats, both ways, the converged refinement.
+fitting::FitBatchOptions CliOptions() {
+  fitting::FitBatchOptions o;
+  o.wingbeats = 6;
+  o.bidirectional = true;
+  o.temporal_sweeps = 30;
+  return o;
+}
+
+// Issue 4's targets on six wingbeats: RMS φ, θ ≤ 1°, ψ ≤ 2°, d_m/R ≤ 0.01, body ≤ 5 µm and
+// ≤ 1°, no frame over 10° unless flagged (and few flagged).
+void ExpectIssueTargets(const fitting::FitAccuracy& a) {
+  EXPECT_GE(a.frames_compared, 175);
+  EXPECT_EQ(a.frames_over_10deg, 0);
+  EXPECT_LT(a.rms_phi_deg, 1.0);
+  EXPECT_LT(a.rms_theta_deg, 1.0);
+  EXPECT_LT(a.rms_psi_deg, 2.0);
+  EXPECT_LT(a.rms_dm_over_r, 0.01);
+  EXPECT_LT(a.rms_body_position_um, 5.0);
+  EXPECT_LT(a.rms_body_angle_deg, 1.0);
+  EXPECT_LT(a.rms_body_roll_deg, 1.0);
+}
+
 // Where the wings lie over each other (the clap, t/T 0.4–0.5), an outline point just inside
 // the other wing lies inside their union's silhouette, not on its boundary. The passes keep
 // such points up to 3 px deep, allowing for the other wing's error; the refinement, starting
@@ -49,10 +81,7 @@ fitting::FitAccuracy FitSample(const fitting::FitBatchOptions& options, const fs
 // 4.9°; session 8: 1.13° / 3.6° against 1.52° / 8.1°).
 TEST(FitBatchSample, RefinementHidesOutlinePointsInsideTheOtherWing) {
   test::ScratchDir dir("fitbatch_margin");
-  fitting::FitBatchOptions o;
-  o.wingbeats = 6;  // six claps
-  o.bidirectional = true;
-  o.temporal_sweeps = 30;  // as `wingbeat fit`
+  fitting::FitBatchOptions o = CliOptions();  // six wingbeats: six claps
   ASSERT_EQ(o.temporal_wing_hidden_margin_px, 0);  // the default
   const fitting::FitAccuracy hidden = FitSample(o, dir.path() / "hidden.json");
   o.temporal_wing_hidden_margin_px = 3;
@@ -62,13 +91,7 @@ TEST(FitBatchSample, RefinementHidesOutlinePointsInsideTheOtherWing) {
   EXPECT_LT(hidden.rms_psi_deg, 1.5);
   // The defaults are `wingbeat fit`'s: issue 4's targets on six wingbeats of the sample
   // (measured φ 0.30°, θ 0.33°, ψ 1.02°, d_m/R 0.0049, body 0.9 µm, axis 0.16°, roll 0.59°).
-  EXPECT_LT(hidden.rms_phi_deg, 1.0);
-  EXPECT_LT(hidden.rms_theta_deg, 1.0);
-  EXPECT_LT(hidden.rms_dm_over_r, 0.01);
-  EXPECT_LT(hidden.rms_body_position_um, 5.0);
-  EXPECT_LT(hidden.rms_body_angle_deg, 1.0);
-  EXPECT_LT(hidden.rms_body_roll_deg, 1.0);
-  EXPECT_EQ(hidden.frames_over_10deg, 0);
+  ExpectIssueTargets(hidden);
 }
 
 // The refinement's Gauss–Seidel sweeps carry a correction only a few frames each where the
@@ -224,16 +247,9 @@ TEST(FitBatchSample, ReconcileWingbeatsRefitsFramesThatLeftTheOtherWingbeats) {
 TEST(FitBatchSample, TracksTheBlurredTurnedRigTheOldPredictionLost) {
   test::ScratchDir dir("fitbatch_heavy_low_noise");
   const fs::path rec = dir.path() / "rec";
-  ASSERT_EQ(test::RunCli("synth " + rec.string() +
-                         " --noise 0.35 --blur 1.3 --shutter-us 40 --rig-turn 40 --rig-tilt 12"
-                         " --start-phase -0.2 --size 416x320 --frames 180 --seed 1"
-                         " --no-calibration --png-compression 1 -q")
-                .exit_code,
-            0);
-  fitting::FitBatchOptions o;
-  o.wingbeats = 6;
-  o.bidirectional = true;
-  o.temporal_sweeps = 30;  // as `wingbeat fit`
+  ASSERT_TRUE(SynthesizeSixWingbeats(
+      rec, "--noise 0.35 --blur 1.3 --shutter-us 40 --rig-turn 40 --rig-tilt 12 --seed 1"));
+  fitting::FitBatchOptions o = CliOptions();
   ASSERT_EQ(o.body_rotation_damping, 0);  // the default
   ASSERT_TRUE(o.temporal_hide_outline_on_body_mask);  // the default
   const fitting::FitAccuracy held = FitSample(o, dir.path() / "held.json", rec);
@@ -257,25 +273,8 @@ TEST(FitBatchSample, TracksTheBlurredTurnedRigTheOldPredictionLost) {
 TEST(FitBatchSample, MeetsEveryTargetOnSixWingbeatsOfNormalHovering) {
   test::ScratchDir dir("fitbatch_hover");
   const fs::path rec = dir.path() / "rec";
-  ASSERT_EQ(test::RunCli("synth " + rec.string() +
-                         " --preset hover --noise 0.35 --start-phase -0.2 --size 416x320"
-                         " --frames 180 --seed 1 --no-calibration --png-compression 1 -q")
-                .exit_code,
-            0);
-  fitting::FitBatchOptions o;
-  o.wingbeats = 6;
-  o.bidirectional = true;
-  o.temporal_sweeps = 30;
-  const fitting::FitAccuracy a = FitSample(o, dir.path() / "fits.json", rec);
-  EXPECT_GE(a.frames_compared, 175);
-  EXPECT_EQ(a.frames_over_10deg, 0);
-  EXPECT_LT(a.rms_phi_deg, 1.0);
-  EXPECT_LT(a.rms_theta_deg, 1.0);
-  EXPECT_LT(a.rms_psi_deg, 2.0);
-  EXPECT_LT(a.rms_dm_over_r, 0.01);
-  EXPECT_LT(a.rms_body_position_um, 5.0);
-  EXPECT_LT(a.rms_body_angle_deg, 1.0);
-  EXPECT_LT(a.rms_body_roll_deg, 1.0);
+  ASSERT_TRUE(SynthesizeSixWingbeats(rec, "--preset hover --noise 0.35 --seed 1"));
+  ExpectIssueTargets(FitSample(CliOptions(), dir.path() / "fits.json", rec));
 }
 
 // Issue 4's third sequence, heavier noise and blur and other camera angles: noise 1.0 (the
@@ -289,26 +288,9 @@ TEST(FitBatchSample, MeetsEveryTargetOnSixWingbeatsOfNormalHovering) {
 TEST(FitBatchSample, MeetsEveryTargetOnTheNoisyBlurredTurnedAndTiltedRig) {
   test::ScratchDir dir("fitbatch_heavy");
   const fs::path rec = dir.path() / "rec";
-  ASSERT_EQ(test::RunCli("synth " + rec.string() +
-                         " --noise 1.0 --blur 1.3 --shutter-us 40 --rig-turn 40 --rig-tilt 12"
-                         " --start-phase -0.2 --size 416x320 --frames 180 --seed 2"
-                         " --no-calibration --png-compression 1 -q")
-                .exit_code,
-            0);
-  fitting::FitBatchOptions o;
-  o.wingbeats = 6;
-  o.bidirectional = true;
-  o.temporal_sweeps = 30;  // as `wingbeat fit`
-  const fitting::FitAccuracy a = FitSample(o, dir.path() / "fits.json", rec);
-  EXPECT_GE(a.frames_compared, 175);
-  EXPECT_EQ(a.frames_over_10deg, 0);
-  EXPECT_LT(a.rms_phi_deg, 1.0);
-  EXPECT_LT(a.rms_theta_deg, 1.0);
-  EXPECT_LT(a.rms_psi_deg, 2.0);
-  EXPECT_LT(a.rms_dm_over_r, 0.01);
-  EXPECT_LT(a.rms_body_position_um, 5.0);
-  EXPECT_LT(a.rms_body_angle_deg, 1.0);
-  EXPECT_LT(a.rms_body_roll_deg, 1.0);
+  ASSERT_TRUE(SynthesizeSixWingbeats(
+      rec, "--noise 1.0 --blur 1.3 --shutter-us 40 --rig-turn 40 --rig-tilt 12 --seed 2"));
+  ExpectIssueTargets(FitSample(CliOptions(), dir.path() / "fits.json", rec));
 }
 
 }  // namespace

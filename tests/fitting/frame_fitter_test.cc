@@ -169,15 +169,25 @@ TEST(FrameFitter, SplitsTheWingCostPerWing) {
   EXPECT_LT(std::abs(off.wing_cost[1] - at_truth.wing_cost[1]), 0.5 * at_truth.wing_cost[1]);
 }
 
+// The scene's frame 10 as the three cameras see it, each around the truth's projection.
+std::vector<fitting::Silhouette> TruthViews(const Scene& scene, const fitting::FrameFitter& fitter,
+                                            std::vector<cv::Mat>* images = nullptr) {
+  const fitting::ModelParameters truth = scene.ins.Truth(10);
+  const auto views = scene.ins.Render(10);
+  std::vector<fitting::Silhouette> sil;
+  for (int c = 0; c < 3; ++c)
+    sil.push_back(fitting::MakeSilhouette(views[c], scene.backgrounds[c], scene.so, fitter.RoiFor(truth, c)));
+  if (images) *images = views;
+  return sil;
+}
+
 TEST(FrameFitter, FlagsABlindCameraAndRejectsWrongSizes) {
   static Scene scene;
   const auto& ins = scene.ins;
   fitting::FrameFitter fitter(ins.rig, ins.preset.morphology, fitting::FrameFitterOptions());
   const fitting::ModelParameters truth = ins.Truth(10);
-  const auto views = ins.Render(10);
-  std::vector<fitting::Silhouette> sil;
-  for (int c = 0; c < 3; ++c)
-    sil.push_back(fitting::MakeSilhouette(views[c], scene.backgrounds[c], scene.so, fitter.RoiFor(truth, c)));
+  std::vector<cv::Mat> views;
+  std::vector<fitting::Silhouette> sil = TruthViews(scene, fitter, &views);
   // Camera 2 looks at an empty region of its frame.
   sil[1] = fitting::MakeSilhouette(views[1], scene.backgrounds[1], scene.so, cv::Rect(0, 0, 40, 40));
   const fitting::FrameFitResult r = fitter.Fit(sil, truth, &truth);
@@ -199,10 +209,7 @@ TEST(FrameFitter, FlagsANonFiniteStartInsteadOfAborting) {
   const auto& ins = scene.ins;
   fitting::FrameFitter fitter(ins.rig, ins.preset.morphology, fitting::FrameFitterOptions());
   const fitting::ModelParameters truth = ins.Truth(10);
-  const auto views = ins.Render(10);
-  std::vector<fitting::Silhouette> sil;
-  for (int c = 0; c < 3; ++c)
-    sil.push_back(fitting::MakeSilhouette(views[c], scene.backgrounds[c], scene.so, fitter.RoiFor(truth, c)));
+  const std::vector<fitting::Silhouette> sil = TruthViews(scene, fitter);
   fitting::ModelParameters bad = truth;
   bad.wing_rotation[1][2] = NAN;
   EXPECT_FALSE(bad.AllFinite());
