@@ -8,7 +8,7 @@ PACKAGES=(
   build-essential cmake ninja-build pkg-config ccache git
   libeigen3-dev libopencv-dev libceres-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev petsc-dev openmpi-bin
-  qt6-base-dev libqt6svg6-dev xvfb xauth
+  qt6-base-dev qt6-svg-dev xvfb xauth
 )
 
 missing=()
