@@ -1,5 +1,7 @@
 #include "app/gui/fit_worker.h"
 
+#include <limits>
+
 #include <QTemporaryDir>
 
 #include "core/conventions.h"
@@ -26,6 +28,12 @@ void FitWorker::run() {
     options.wingbeats = request_.end ? 0 : request_.wingbeats;
     options.beta_ref_deg = RadToDeg(request_.beta_ref);
     options.threads = request_.threads;
+    // As `wingbeat fit` runs by default: both ways, then the converged temporal refinement
+    // (forward only and unrefined, the sample's ψ is 2–3° RMS instead of 1°). The frames come
+    // to the views as the forward pass fits them; the merge and the refinement then revise
+    // them all at the end.
+    options.bidirectional = true;
+    options.temporal_sweeps = 30;
     // FitBatch reports progress but not the frames; its checkpoint file has them. Written after
     // every frame, it holds frames up to the one before the reported one when the callback runs
     // (FitBatch reports, then checkpoints): the views trail the fit by one frame, and the last
@@ -55,16 +63,20 @@ void FitWorker::run() {
       request_.initial = batch.AutoInitialFrame(request_.first);
     }
     result_ = batch.Run(request_.initial, out, progress);
-    Deliver(result_);
+    Deliver(result_, /*revised=*/true);
   } catch (const std::exception& e) {
     error_ = e.what();
   }
 }
 
-void FitWorker::Deliver(const KinematicSeries& s) {
+void FitWorker::Deliver(const KinematicSeries& s, bool revised) {
   bool any = false;
   {
     const std::lock_guard<std::mutex> lock(pending_mutex_);
+    if (revised) {  // the merge and the refinement revise frames delivered before: all again
+      pending_ = KinematicSeries();
+      delivered_until_ = std::numeric_limits<int>::min();
+    }
     for (const FrameKinematics& f : s.frames) {
       if (f.frame <= delivered_until_) continue;
       if (pending_.frames.empty()) {  // the run's metadata (beta_ref, rate, ...)

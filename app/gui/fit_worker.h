@@ -5,6 +5,8 @@
 // queued signals and stops at the next frame when cancelled (core/progress.h); the frames
 // fitted so far are delivered either way. While it runs, FramesFitted() says that frames
 // fitted since the last TakeFitted() are waiting (the session merges them, the views follow).
+// It fits as `wingbeat fit` does by default (both ways, then the temporal refinement), so the
+// forward pass's frames arrive as they are fitted and the result, revised, at the end.
 
 #include <atomic>
 #include <filesystem>
@@ -58,8 +60,10 @@ class FitWorker : public QThread {
  private:
   FitRequest request_;
   std::atomic<bool> stop_{false};
-  // Queues the frames of `s` after the last one delivered; emits FramesFitted.
-  void Deliver(const KinematicSeries& s);
+  // Queues the frames of `s` after the last one delivered, and emits FramesFitted.
+  // `revised`: every frame of `s` again (the run's result, whose merge and refinement revise
+  // frames the forward pass delivered).
+  void Deliver(const KinematicSeries& s, bool revised = false);
 
   KinematicSeries result_;
   QString error_;

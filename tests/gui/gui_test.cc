@@ -25,6 +25,7 @@
 #include "calib/rig_alignment.h"
 #include "core/json_io.h"
 #include "core/truth_io.h"
+#include "fitting/accuracy.h"
 #include "fitting/insect_model.h"
 
 using namespace wingbeat;
@@ -186,8 +187,9 @@ class GuiTest : public QObject {
              qPrintable(QString("%1 mm").arg(t.translation.norm())));
   }
 
-  // A forward fit's frames reach the session's series while the worker still runs (the views
-  // and timeline redraw on SeriesChanged), in order, and equal the final result.
+  // A fit's frames reach the session's series while the worker still runs (the views and
+  // timeline redraw on SeriesChanged), in order, and at the end equal the final result, which
+  // the backward pass and the refinement revised (delivered again, whole).
   void FramesArriveDuringTheFit() {
     Session s;
     QString error;
@@ -202,7 +204,8 @@ class GuiTest : public QObject {
     int during = 0;
     for (size_t i = 0; i < deliveries.size(); ++i) {
       during += deliveries[i].worker_running ? 1 : 0;
-      if (i > 0) QVERIFY(deliveries[i].series_frames > deliveries[i - 1].series_frames);
+      // New frames in order; the last delivery, the revised result, may bring none.
+      if (i > 0) QVERIFY(deliveries[i].series_frames >= deliveries[i - 1].series_frames);
     }
     qInfo("%zu deliveries, %d while the worker ran", deliveries.size(), during);
     // The checkpoint trails the fit by one frame: frames 50..52 arrive while it runs.
@@ -553,6 +556,30 @@ class GuiTest : public QObject {
   }
 
   // Fit one frame from the truth pose with the fitting library in the worker thread.
+  // The GUI fits as `wingbeat fit` does: both ways and refined. 40 frames of the sample from
+  // the truth's first pose, with the true cameras: issue 4's angle and bending targets.
+  // Measured φ 0.32°, θ 0.35°, ψ 1.09°, d_m/R 0.0053 (forward only and unrefined, as the
+  // worker ran before: ψ 2.1°, d_m/R 0.014).
+  void WorkerFitsAsTheCliDoes() {
+    Session s;
+    QString error;
+    QVERIFY(s.Open(manifest_, &error));
+    QVERIFY(s.GuessFromTruth(0));
+    QVERIFY(s.truth() != nullptr);
+    FitWorker w(RequestFrom(s, manifest_, 0, 40));
+    w.start();
+    QVERIFY(w.wait(120000));
+    QVERIFY2(w.error().isEmpty(), qPrintable(w.error()));
+    QCOMPARE(w.result().frames.size(), size_t(40));
+    const fitting::FitAccuracy a = fitting::CompareWithTruth(w.result(), *s.truth());
+    qInfo("%s", a.Table().c_str());
+    QVERIFY(a.frames_compared >= 36);
+    QVERIFY(a.rms_phi_deg < 1.0);
+    QVERIFY(a.rms_theta_deg < 1.0);
+    QVERIFY(a.rms_psi_deg < 2.0);
+    QVERIFY(a.rms_dm_over_r < 0.01);
+  }
+
   void WorkerFitsAFrame() {
     Session s;
     QString error;
