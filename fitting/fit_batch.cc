@@ -1298,7 +1298,8 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
         std::vector<OutlineSmear> smears(m);
         // Frames whose cached silhouettes do not cover the prior's roi are read here, their
         // views made below, in parallel over frames and cameras. (The widened roi leaves the
-        // fits as they were: the sample at 896 × 488 refits the same to 0.001°.)
+        // fits as they were on the sample, at 416 × 320 and 896 × 488; on one heavy rig a few
+        // clap frames moved, ψ 2.004° → 1.95° RMS: benchmarks/RESULTS.md, session 19.)
         std::vector<int> misses;
         std::vector<std::vector<cv::Mat>> images(m);
         std::vector<std::vector<cv::Rect>> rois(m);
@@ -1331,7 +1332,7 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
             if (roi.empty()) roi = cv::Rect(0, 0, 1, 1);
             const int g = kCachedRoiMarginPx;
             roi = cv::Rect(roi.x - g, roi.y - g, roi.width + 2 * g, roi.height + 2 * g) &
-                  cv::Rect(0, 0, images[t].back().cols, images[t].back().rows);
+                  cv::Rect(0, 0, images[t][c].cols, images[t][c].rows);
             rois[t].push_back(roi);
           }
           views[t].resize(num_cameras);
