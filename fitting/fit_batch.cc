@@ -221,9 +221,8 @@ std::vector<cv::Mat> FitBatch::ReadFrames(int k) {
   std::vector<std::exception_ptr> errors(n);
 #pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
   for (int j = 0; j < n; ++j) {
-    const bool read = std::find(missing.begin(), missing.end(), j) != missing.end();
     try {
-      if (read) raw[j] = recording_->Read(j, k);
+      if (raw[j].empty()) raw[j] = recording_->Read(j, k);  // not cached
       out[j] = ToUnitFloat(raw[j], recording_->camera(j).bit_depth);
     } catch (...) {
       errors[j] = std::current_exception();

@@ -41,18 +41,22 @@ cv::Point2f ToPoint(const Eigen::Vector2d& px) {
   return {static_cast<float>(px.x()), static_cast<float>(px.y())};
 }
 
+// Whether `p` lies outside `box` by more than `reach` px along either axis: then it is farther
+// than that from whatever the box bounds, without the distance to every edge of a polygon
+// (cv::pointPolygonTest, the costliest test of the fit's set-up).
+bool OutsideBoxBy(const cv::Rect2f& box, const cv::Point2f& p, double reach) {
+  return p.x < box.x - reach || p.y < box.y - reach || p.x > box.x + box.width + reach ||
+         p.y > box.y + box.height + reach;
+}
+
 // Hidden behind another part: deeper inside its outline than `margin_px`. A point within the
 // margin still lies on the union's boundary (wings pressed together at the clap, a wing edge
 // along the body), so it still tells where the silhouette's edge is.
-// `box` bounds the polygon: a point outside it by more than the margin reaches is not hidden,
-// without the distance to every edge (the costliest test of the fit's set-up).
+// `box` bounds the polygon: a point outside it by more than the margin reaches is not hidden.
 bool Hidden(const std::vector<cv::Point2f>& polygon, const cv::Rect2f& box, const cv::Point2f& p,
             double margin_px) {
   if (polygon.size() < 3) return false;
-  const float reach = static_cast<float>(std::max(0.0, -margin_px)) + 1;
-  if (p.x < box.x - reach || p.y < box.y - reach || p.x > box.x + box.width + reach ||
-      p.y > box.y + box.height + reach)
-    return false;
+  if (OutsideBoxBy(box, p, std::max(0.0, -margin_px) + 1)) return false;
   return cv::pointPolygonTest(polygon, p, true) > margin_px;
 }
 
@@ -688,20 +692,13 @@ bool FrameFitter::MembraneStepSample(const ProjectedModel& pm, const Silhouette&
   const cv::Point2f at = m[k];
   for (size_t e = 0; e < pm.body_parts.size(); ++e) {
     // Farther than kClear outside the part's box is farther than that from the part.
-    if (e < pm.body_part_boxes.size()) {
-      const cv::Rect2f& box = pm.body_part_boxes[e];
-      if (at.x < box.x - kClear || at.y < box.y - kClear || at.x > box.x + box.width + kClear ||
-          at.y > box.y + box.height + kClear)
-        continue;
-    }
+    if (e < pm.body_part_boxes.size() && OutsideBoxBy(pm.body_part_boxes[e], at, kClear))
+      continue;
     if (cv::pointPolygonTest(pm.body_parts[e], at, true) > -kClear) return false;
   }
   // (The other wing's membrane lies inside its outline: outside the outline's box by more
   // than kClear, the point is clear of both.)
-  const cv::Rect2f other_box = Bounds(pm.wings[1 - w]);
-  const bool near_other = at.x >= other_box.x - kClear - 1 && at.y >= other_box.y - kClear - 1 &&
-                          at.x <= other_box.x + other_box.width + kClear + 1 &&
-                          at.y <= other_box.y + other_box.height + kClear + 1;
+  const bool near_other = !OutsideBoxBy(Bounds(pm.wings[1 - w]), at, kClear + 1);
   const bool over_other =
       near_other && cv::pointPolygonTest(pm.membranes[1 - w], at, true) >= kClear;
   if (!over_other && near_other && cv::pointPolygonTest(pm.wings[1 - w], at, true) > -kClear)
