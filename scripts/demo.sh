@@ -36,9 +36,16 @@ echo
 echo "== wingbeat aero: forces and power, Table 1, quasi-steady model with its counterfactuals (seconds)"
 $WB aero "$OUT/analysis/kinematics.json" --preset quick -o "$OUT/aero" --force
 echo
-echo "== wingbeat aero --backend ns: the bundled Navier-Stokes solver, quick preset (about 1.5 min)"
+echo "== wingbeat aero --backend ns: the bundled Navier-Stokes solver, quick preset (about 1 min)"
 # Three wingbeats from rest, the last analysed; prints the quasi-steady row beside it and the
 # ratio. The quick grid (c/3) is under-resolved and says so; --preset standard is the converged one.
-$WB aero "$OUT/analysis/kinematics.json" --backend ns --preset quick -o "$OUT/aero_ns" --force
+# Two MPI ranks share the grid where this machine can start them (PETSc splits it; rank 0
+# reports), else one process.
+NS=("$WB")
+if command -v mpirun >/dev/null 2>&1 && [ "$(nproc)" -ge 2 ]; then
+  export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+  if mpirun -n 2 "$WB" --version >/dev/null 2>&1; then NS=(mpirun -n 2 "$WB"); fi
+fi
+"${NS[@]}" aero "$OUT/analysis/kinematics.json" --backend ns --preset quick -o "$OUT/aero_ns" --force
 echo
 echo "outputs in $OUT/"

@@ -174,7 +174,10 @@ struct ForceSample {
   Eigen::Vector3d force_uN = Eigen::Vector3d::Zero();     // total aerodynamic force on the part
   Eigen::Vector3d pressure_uN = Eigen::Vector3d::Zero();  // pressure (normal-to-surface) part
   Eigen::Vector3d viscous_uN = Eigen::Vector3d::Zero();   // viscous (tangential) part
-  Eigen::Vector3d added_mass_uN = Eigen::Vector3d::Zero();  // included in force_uN
+  // The flat-plate added-mass estimate, −(π/4) ρ c² dξ d(v·n)/dt n over strips (Sane &
+  // Dickinson 2002): a term of the QS force; for NS, the part of its force it accounts for.
+  // Included in force_uN either way.
+  Eigen::Vector3d added_mass_uN = Eigen::Vector3d::Zero();
   double lift_uN = 0, drag_uN = 0;
   double power_uW = 0;  // aerodynamic power the wing spends, −∫ f·v dA
   Eigen::Vector3d velocity_r2_mm_s = Eigen::Vector3d::Zero();
@@ -227,6 +230,7 @@ struct Phase {
   double vertical_share = 0;  // ∫ F_v dt over the phase / over the cycle (wings)
   double power_share = 0;     // ∫ P dt over the phase / over the cycle
   double mean_vertical_uN = 0, mean_power_uW = 0;  // phase means
+  double mean_added_mass_vertical_uN = 0;  // phase mean of the wings' added-mass estimate
 };
 std::vector<Phase> FindPhases(const AeroCase& c, int samples = 400);
 
@@ -267,7 +271,7 @@ const char* PresetName(Preset p);
 
 struct AeroOptions {
   Preset preset = Preset::kQuick;
-  int cycles = 0;          // 0: the preset's (QS: 1, it has no memory; NS: 3/4/5)
+  int cycles = 0;          // 0: the preset's (QS: 1, it has no memory; NS: 3/5/5, warm ones included)
   int samples_per_cycle = 0;  // 0: the preset's (QS: 200/400/800)
   std::string coefficients = "auto";  // QS: "auto", "dickinson", "low-re", or a JSON file
   bool include_body = true;
@@ -275,6 +279,7 @@ struct AeroOptions {
   double cells_per_chord = 0;  // NS: > 0 overrides the preset's near-field c̄/h (grid studies)
   double stretch_ratio = 0;    // NS: >= 1 overrides the preset's maximum cell growth
   double cfl = 0;              // NS: > 0 overrides the adaptive step's CFL (0.5)
+  int warm_cycles = -1;        // NS: >= 0 overrides the wingbeats first run on a 2× coarser grid
 };
 
 class AeroBackend {
@@ -289,6 +294,11 @@ class AeroBackend {
 // "not available yet" error until the NS solver's moving thin plates are wired.
 std::unique_ptr<AeroBackend> MakeAeroBackend(const std::string& name);
 std::vector<std::string> AeroBackendNames();
+
+// One wing's flat-plate added-mass force at case time t (µN, L), summed over `strips` spanwise
+// strips: the quasi-steady backend's added-mass term, which the NS backend reports beside its
+// own (total) force.
+Eigen::Vector3d FlatPlateAddedMassUN(const AeroCase& c, Side side, double t, int strips = 40);
 
 // ---------------------------------------------------------------------------------------------
 // Quasi-steady translational coefficients as a function of the angle of attack α (rad):

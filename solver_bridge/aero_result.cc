@@ -145,7 +145,7 @@ void Summarise(const AeroCase& c, AeroResult* r) {
     p_total += s.power_uW;
   }
   for (Phase& p : r->phases) {
-    double fv = 0, pw = 0;
+    double fv = 0, pw = 0, am = 0;
     int count = 0;
     for (size_t i = 0; i < n; ++i) {
       const double u = h.t_over_T[i];
@@ -153,6 +153,7 @@ void Summarise(const AeroCase& c, AeroResult* r) {
       if (u >= p.t0_over_T && (u < p.t1_over_T || (last && u <= 1.0))) {
         fv += sum[i].Vertical();
         pw += sum[i].power_uW;
+        am += sum[i].added_mass_uN.z();
         ++count;
       }
     }
@@ -160,6 +161,7 @@ void Summarise(const AeroCase& c, AeroResult* r) {
     p.power_share = p_total != 0 ? pw / p_total : 0;
     p.mean_vertical_uN = count ? fv / count : 0;
     p.mean_power_uW = count ? pw / count : 0;
+    p.mean_added_mass_vertical_uN = count ? am / count : 0;
   }
 }
 
@@ -208,7 +210,8 @@ json AeroResult::ToJson() const {
                   {"vertical_share", p.vertical_share},
                   {"power_share", p.power_share},
                   {"mean_vertical_uN", p.mean_vertical_uN},
-                  {"mean_power_uW", p.mean_power_uW}});
+                  {"mean_power_uW", p.mean_power_uW},
+                  {"mean_added_mass_vertical_uN", p.mean_added_mass_vertical_uN}});
   j["phases"] = ph;
   j["history_csv_columns"] = "see the CSV written beside this file";
   return j;

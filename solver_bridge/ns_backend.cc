@@ -14,6 +14,7 @@
 
 #include "core/error.h"
 #include "core/geometry.h"
+#include "solver_bridge/ns/field_sampler.h"
 #include "solver_bridge/ns/immersed_boundary.h"
 #include "solver_bridge/ns/motion.h"
 #include "solver_bridge/ns/plate.h"
@@ -46,15 +47,29 @@ void EnsurePetsc() {
   static PetscOwner owner;
 }
 
+bool NsIsRootRank() {
+  EnsurePetsc();
+  int rank = 0;
+  MPI_Comm_rank(PETSC_COMM_WORLD, &rank);
+  return rank == 0;
+}
 
 NsOptions NsPresetOptions(const AeroOptions& o) {
   NsOptions n;
   switch (o.preset) {
     case Preset::kQuick: n.h = 1.0 / 3, n.ratio = 1.3, n.cycles = 3, n.samples_per_cycle = 200; break;
-    case Preset::kStandard: n.h = 1.0 / 6, n.ratio = 1.2, n.cycles = 4, n.samples_per_cycle = 400; break;
-    case Preset::kFine: n.h = 1.0 / 10, n.ratio = 1.15, n.cycles = 5, n.samples_per_cycle = 800; break;
+    case Preset::kStandard:
+      n.h = 1.0 / 6, n.ratio = 1.2, n.warm_cycles = 3, n.cycles = 5, n.samples_per_cycle = 400;
+      break;
+    case Preset::kFine:
+      n.h = 1.0 / 10, n.ratio = 1.15, n.warm_cycles = 3, n.cycles = 5, n.samples_per_cycle = 800;
+      break;
   }
-  if (o.cycles > 0) n.cycles = o.cycles;
+  if (o.cycles > 0) {
+    n.cycles = o.cycles;
+    n.warm_cycles = std::max(0, std::min(n.warm_cycles, o.cycles - 2));
+  }
+  if (o.warm_cycles >= 0) n.warm_cycles = o.warm_cycles;
   if (o.samples_per_cycle > 0) n.samples_per_cycle = o.samples_per_cycle;
   if (o.cells_per_chord > 0) n.h = 1.0 / o.cells_per_chord;
   if (o.stretch_ratio >= 1) n.ratio = o.stretch_ratio;
@@ -224,17 +239,6 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
   const double ymax = std::max(-lo.y(), hi.y());
   lo.y() = -ymax;
   hi.y() = ymax;
-  for (int d = 0; d < 3; ++d) {
-    const double mid = 0.5 * (lo[d] + hi[d]);
-    double n = std::ceil((hi[d] - lo[d]) / o.h - 1e-9);
-    if (d == 1 && std::fmod(n, 2.0) == 0) n += 1;
-    lo[d] = mid - 0.5 * o.h * n;
-    hi[d] = mid + 0.5 * o.h * n;
-  }
-  std::array<ns::Axis, 3> axes;
-  for (int d = 0; d < 3; ++d)
-    axes[d] = ns::Axis::Stretched(lo[d] - o.far, hi[d] + o.far, lo[d], hi[d], o.h, o.ratio,
-                                  ns::kMgCellMultiple);
   // The air at −V on the far-field faces; an outflow face below the insect (solver z high).
   std::array<std::array<ns::BoundaryCondition, 2>, 3> bc;
   for (auto& axis_bc : bc)
@@ -243,15 +247,32 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
       b.velocity = -Vstar;
     }
   if (o.outflow_below) bc[2][1].type = ns::BcType::kOutflow;
-  ns::Grid grid(PETSC_COMM_WORLD, axes, bc);
+  auto make_grid = [&](double h) {
+    Eigen::Vector3d l = lo, u = hi;
+    std::array<ns::Axis, 3> axes;
+    for (int d = 0; d < 3; ++d) {
+      const double mid = 0.5 * (l[d] + u[d]);
+      double n = std::ceil((u[d] - l[d]) / h - 1e-9);
+      if (d == 1 && std::fmod(n, 2.0) == 0) n += 1;
+      l[d] = mid - 0.5 * h * n;
+      u[d] = mid + 0.5 * h * n;
+      axes[d] = ns::Axis::Stretched(l[d] - o.far, u[d] + o.far, l[d], u[d], h, o.ratio,
+                                    ns::kMgCellMultiple);
+    }
+    return std::make_unique<ns::Grid>(PETSC_COMM_WORLD, axes, bc);
+  };
 
   // Adaptive time step (CFL near o.cfl; the clap and fling squeeze the air between the wings
   // faster than any wing point moves), started from dt = cfl h / u_max of the wing points. The
   // forces are resampled (linear interpolation between steps) at `samples` per wingbeat.
-  const double dt0 = o.cfl * o.h / umax;
   const double t_end = o.cycles * Tstar;
   const int full_cycles = int(std::floor(o.cycles + 1e-9));
   const int samples = std::max(8, o.samples_per_cycle);
+  if (o.warm_cycles < 0 || (o.warm_cycles > 0 && !(o.warm_coarsening > 1)) ||
+      (o.warm_cycles > 0 && o.warm_cycles >= full_cycles))
+    throw MakeError(who, ": warm_cycles (", o.warm_cycles, ") must be 0, or fewer than the ",
+                    full_cycles, " full wingbeats run with warm_coarsening > 1 (got ",
+                    o.warm_coarsening, ")");
 
   const double cells_per_chord = 1.0 / o.h;
   if (cells_per_chord < NsMinCellsPerChord(c.reynolds)) {
@@ -264,62 +285,77 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
     r.warnings.push_back(buf);
   }
 
-  ns::SolverOptions so;
-  so.re = c.reynolds;
-  so.dt = dt0;
-  so.adaptive_dt = true;
-  so.cfl_target = o.cfl;
-  so.divergence_limit = std::max(50.0, 20 * umax);
-  so.plate_model = ns::ParsePlateModel(o.plate_model);
-  ns::Solver solver(grid, so);
-  for (int w : plate_wings)
-    solver.AddPlate(WingName(w), [fill, w](double tstar, ns::PlateMesh& m) { fill(w, tstar, m); });
-  for (const EllipsoidL& e : ells) {
-    Rigid3d pose(Eigen::Quaterniond(e.lab_from_ellipsoid), Eigen::Vector3d(e.center_mm / L));
-    solver.AddBody(std::make_shared<ns::Body>(
-        "body " + e.name,
-        std::make_shared<ns::Ellipsoid>(e.semi_axes_mm.x() / L, e.semi_axes_mm.y() / L,
-                                        e.semi_axes_mm.z() / L),
-        std::make_shared<ns::FixedMotion>(pose)));
-  }
-  solver.SetInitialVelocity([Vstar](const Eigen::Vector3d&) -> Eigen::Vector3d { return -Vstar; });
+  // A solver on `grid` with the wings and the body; from rest (the air at −V) at t = 0, or from
+  // `warm` (a coarser grid's flow, sampled) at its time.
+  auto make_solver = [&](const ns::Grid& grid, double h, const ns::FieldSampler* warm) {
+    ns::SolverOptions so;
+    so.re = c.reynolds;
+    so.dt = o.cfl * h / umax;
+    so.adaptive_dt = true;
+    so.cfl_target = o.cfl;
+    so.divergence_limit = std::max(50.0, 20 * umax);
+    so.plate_model = ns::ParsePlateModel(o.plate_model);
+    auto solver = std::make_unique<ns::Solver>(grid, so);
+    for (int w : plate_wings)
+      solver->AddPlate(WingName(w), [fill, w](double tstar, ns::PlateMesh& m) { fill(w, tstar, m); });
+    for (const EllipsoidL& e : ells) {
+      Rigid3d pose(Eigen::Quaterniond(e.lab_from_ellipsoid), Eigen::Vector3d(e.center_mm / L));
+      solver->AddBody(std::make_shared<ns::Body>(
+          "body " + e.name,
+          std::make_shared<ns::Ellipsoid>(e.semi_axes_mm.x() / L, e.semi_axes_mm.y() / L,
+                                          e.semi_axes_mm.z() / L),
+          std::make_shared<ns::FixedMotion>(pose)));
+    }
+    if (warm) {
+      solver->SetStartTime(warm->time());
+      solver->SetInitialVelocity([warm](const Eigen::Vector3d& x) { return warm->Velocity(x); });
+      solver->SetPressure([warm](const Eigen::Vector3d& x) { return warm->Pressure(x); });
+    } else {
+      solver->SetInitialVelocity([Vstar](const Eigen::Vector3d&) -> Eigen::Vector3d { return -Vstar; });
+    }
+    return solver;
+  };
 
-  // March to t_end; check every step's forces.
+  // March to t_to; check every step's forces.
   double max_cfl = 0, min_dt = 1e300, max_dt = 0;
   std::vector<double> cycle_ke, cycle_p;
   const std::string n_cyc = std::to_string(std::max(1, full_cycles));
-  while (solver.time() < t_end - 1e-9 * Tstar) {
-    const int k = solver.step() + 1;
-    if (progress.StopRequested())
-      throw MakeError(who, ": stopped at step ", k, " (t/T = ", solver.time() / Tstar, ")");
-    try {
-      const ns::StepRecord& rec = solver.Step();
-      max_cfl = std::max(max_cfl, rec.cfl);
-      min_dt = std::min(min_dt, rec.dt);
-      max_dt = std::max(max_dt, rec.dt);
-      for (size_t b = 0; b < rec.forces.size(); ++b) {
-        const ns::BodyForce& f = rec.forces[b];
-        if (!f.total.allFinite() || !f.pressure.allFinite() || !std::isfinite(f.power))
-          throw MakeError("non-finite force on ", solver.bodies()[b]->name());
+  auto march = [&](ns::Solver& solver, double t_to, double h, bool record_dt) {
+    while (solver.time() < t_to - 1e-9 * Tstar) {
+      const int k = solver.step() + 1;
+      if (progress.StopRequested())
+        throw MakeError(who, ": stopped at step ", k, " (t/T = ", solver.time() / Tstar, ")");
+      try {
+        const ns::StepRecord& rec = solver.Step();
+        max_cfl = std::max(max_cfl, rec.cfl);
+        if (record_dt) {
+          min_dt = std::min(min_dt, rec.dt);
+          max_dt = std::max(max_dt, rec.dt);
+        }
+        for (size_t b = 0; b < rec.forces.size(); ++b) {
+          const ns::BodyForce& f = rec.forces[b];
+          if (!f.total.allFinite() || !f.pressure.allFinite() || !std::isfinite(f.power))
+            throw MakeError("non-finite force on ", solver.bodies()[b]->name());
+        }
+      } catch (const Error& e) {
+        throw MakeError(who, ": step ", k, " (t/T = ", solver.time() / Tstar, ", dt = ",
+                        solver.dt(), " c/U, h = ", h, " c): ", e.what());
       }
-    } catch (const Error& e) {
-      throw MakeError(who, ": step ", k, " (t/T = ", solver.time() / Tstar, ", dt = ",
-                      solver.dt(), " c/U, h = ", o.h, " c): ", e.what());
+      const double u = solver.time() / Tstar;
+      if (int(std::floor(u + 1e-9)) > int(cycle_ke.size()) && int(cycle_ke.size()) < full_cycles) {
+        cycle_ke.push_back(solver.KineticEnergy());
+        cycle_p.push_back(solver.PressureSpread());
+      }
+      const int cyc = std::clamp(int(std::floor(u)) + 1, 1, std::max(1, full_cycles));
+      progress.Report(std::min(1000L, long(1000 * solver.time() / t_end)), 1000,
+                      "ns cycle " + std::to_string(cyc) + "/" + n_cyc +
+                          (record_dt ? std::string() : " (coarser grid)"));
     }
-    const double u = solver.time() / Tstar;
-    if (int(std::floor(u + 1e-9)) > int(cycle_ke.size()) && int(cycle_ke.size()) < full_cycles) {
-      cycle_ke.push_back(solver.KineticEnergy());
-      cycle_p.push_back(solver.PressureSpread());
-    }
-    const int cyc = std::clamp(int(std::floor(u)) + 1, 1, std::max(1, full_cycles));
-    progress.Report(std::min(1000L, long(1000 * solver.time() / t_end)), 1000,
-                    "ns cycle " + std::to_string(cyc) + "/" + n_cyc);
-  }
+  };
 
-  // Force of body b at solver time τ: linear between the steps around it (before the first
-  // step: the first step's value).
-  const auto& hist = solver.history();
-  auto at = [&hist](size_t b, double tau) {
+  // Force of body b at solver time τ in `hist`: linear between the steps around it (before the
+  // first step: the first step's value).
+  auto at_in = [](const std::vector<ns::StepRecord>& hist, size_t b, double tau) {
     auto it = std::lower_bound(hist.begin(), hist.end(), tau,
                                [](const ns::StepRecord& r, double x) { return r.time < x; });
     if (it == hist.begin()) return it->forces[b];
@@ -336,6 +372,56 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
     return f;
   };
   const size_t nplates = plate_wings.size(), nbodies = nplates + ells.size();
+  // Cycle k's mean force of the wings (vector, µN) and of the body (vertical) from `hist`.
+  NsRunInfo info;
+  std::vector<Eigen::Vector3d> cycle_mean;
+  auto add_cycle_means = [&](const std::vector<ns::StepRecord>& hist, int k0, int k1) {
+    for (int k = k0; k < k1; ++k) {
+      Eigen::Vector3d m = Eigen::Vector3d::Zero();
+      double body_z = 0;
+      for (int i = 0; i < samples; ++i) {
+        const double tau = Tstar * (k + double(i) / samples);
+        for (size_t b = 0; b < nbodies; ++b) {
+          const Eigen::Vector3d f = Fu * S * at_in(hist, b, tau).total / samples;
+          if (b < nplates) m += f;
+          else body_z += f.z();
+        }
+      }
+      cycle_mean.push_back(m);
+      info.cycle_vertical_uN.push_back(m.z());
+      info.cycle_body_vertical_uN.push_back(body_z);
+    }
+  };
+
+  // Grid sequencing: the first warm_cycles wingbeats on a grid warm_coarsening × coarser. What
+  // takes wingbeats to build up (the wake, the downwash the wings work in) is large-scale and
+  // carried over; the flow near the wings re-forms on the final grid within a wingbeat.
+  const int warm_cycles = o.warm_cycles;
+  std::unique_ptr<ns::FieldSampler> warm_sampler;
+  if (warm_cycles > 0) {
+    const auto warm_start = std::chrono::steady_clock::now();
+    const double hw = o.h * o.warm_coarsening;
+    auto warm_grid = make_grid(hw);
+    auto warm_solver = make_solver(*warm_grid, hw, nullptr);
+    march(*warm_solver, warm_cycles * Tstar, hw, false);
+    add_cycle_means(warm_solver->history(), 0, warm_cycles);
+    info.warm_cycles = warm_cycles;
+    info.warm_h = hw;
+    info.warm_cells = warm_grid->CellCount();
+    info.warm_steps = warm_solver->step();
+    warm_sampler = std::make_unique<ns::FieldSampler>(*warm_solver);
+    info.warm_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - warm_start).count();
+  }
+  auto grid_ptr = make_grid(o.h);
+  const ns::Grid& grid = *grid_ptr;
+  auto solver_ptr = make_solver(grid, o.h, warm_sampler.get());
+  warm_sampler.reset();
+  ns::Solver& solver = *solver_ptr;
+  march(solver, t_end, o.h, true);
+
+  const auto& hist = solver.history();
+  auto at = [&](size_t b, double tau) { return at_in(hist, b, tau); };
   // Wing w's force at τ: its plate's, or zero for a wing that takes no part.
   auto wing_at = [&](int w, double tau) {
     for (size_t b = 0; b < nplates; ++b)
@@ -356,6 +442,7 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
     const WingAxes<double> ax = c.WingAxesAt(side, ks);
     const Eigen::Vector3d v2 = c.WingPointVelocity(side, t, c.r2_mm, 0.0);
     s.velocity_r2_mm_s = v2;
+    s.added_mass_uN = FlatPlateAddedMassUN(c, side, t);
     const Eigen::Vector3d v2p = v2 - v2.dot(ax.e_r) * ax.e_r;
     if (v2p.norm() > 0)
       s.alpha_r2_deg = RadToDeg(std::acos(std::min(1.0, std::abs(v2p.dot(ax.e_c)) / v2p.norm())));
@@ -404,23 +491,9 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
     r.history.total.push_back(total);
   }
 
-  // Cycle-to-cycle change: cycle means of the wings. force (resampled, every full cycle).
-  NsRunInfo info;
-  std::vector<Eigen::Vector3d> cycle_mean;
-  for (int k = 0; k < full_cycles; ++k) {
-    Eigen::Vector3d m = Eigen::Vector3d::Zero();
-    for (int i = 0; i < samples; ++i) {
-      const double tau = Tstar * (k + double(i) / samples);
-      m += Fu * S * (wing_at(0, tau).total + wing_at(1, tau).total) / samples;
-    }
-    cycle_mean.push_back(m);
-    info.cycle_vertical_uN.push_back(m.z());
-    double body_z = 0;
-    for (size_t b = nplates; b < nbodies; ++b)
-      for (int i = 0; i < samples; ++i)
-        body_z += Fu * (S * at(b, Tstar * (k + double(i) / samples)).total).z() / samples;
-    info.cycle_body_vertical_uN.push_back(body_z);
-  }
+  // Cycle-to-cycle change: cycle means of the wings' force (resampled, every full cycle; the
+  // warm cycles' from the coarser grid's run).
+  add_cycle_means(hist, warm_cycles, full_cycles);
   if (full_cycles >= 2) {
     const Eigen::Vector3d &a = cycle_mean[size_t(full_cycles - 1)],
                           &b = cycle_mean[size_t(full_cycles - 2)];
@@ -434,6 +507,9 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
                     100 * info.vertical_change);
       r.warnings.push_back(buf);
     }
+    if (full_cycles - warm_cycles < 2)
+      r.warnings.push_back("ns: one wingbeat on the final grid: its cycle change is against the "
+                           "coarser grid's last wingbeat, not a periodicity check");
   } else {
     r.warnings.push_back("ns: fewer than two full wingbeats run: the analysed window is the "
                          "start-up, not a periodic cycle");
@@ -447,7 +523,7 @@ AeroResult RunNs(const AeroCase& c, const NsOptions& o, const Progress& progress
   info.grid = grid.Describe();
   info.cells = grid.CellCount();
   info.steps = solver.step();
-  info.steps_per_cycle = int(std::lround(solver.step() / o.cycles));
+  info.steps_per_cycle = int(std::lround(solver.step() / (o.cycles - warm_cycles)));
   info.h = o.h;
   info.dt_min = min_dt;
   info.dt_max = max_dt;

@@ -39,11 +39,18 @@ struct NsOptions {
   bool outflow_below = true;
   int span_cells = 0, chord_cells = 0;  // wing mesh; 0: ~ 2 triangles per h
   std::string plate_model = "sharp";    // ns::ParsePlateModel: sharp or slab (plate.h)
+  // Grid sequencing: the first warm_cycles of the `cycles` wingbeats run on a grid
+  // warm_coarsening × coarser, whose flow then starts the run on this grid (the wake and the
+  // downwash take wingbeats to build up, and are large-scale). 0: from rest on this grid.
+  int warm_cycles = 0;
+  double warm_coarsening = 2;
 };
 
 // The preset's grid: quick h = c̄/3, ratio 1.3, 3 cycles (a smoke run: under-resolved, see the
-// warning); standard h = c̄/6, ratio 1.2, 4 cycles; fine h = c̄/10, ratio 1.15, 5 cycles;
-// far field 20 c̄ for all. `o.cycles` > 0 and `o.include_body` override.
+// warning); standard h = c̄/6, ratio 1.2, WARM cycles at 2h then 2 at h; fine h = c̄/10, ratio
+// 1.15, WARM at 2h then 2 at h; far field 20 c̄ for all. `o.cycles` > 0 (all wingbeats, warm
+// ones included), `o.warm_cycles` >= 0 and `o.include_body` override; with `o.cycles` given and
+// `o.warm_cycles` not, the warm cycles leave at least two on the final grid.
 NsOptions NsPresetOptions(const AeroOptions& o);
 
 // Cells per mean chord below which the grid is too coarse for Re (warning): ≥ 3 cells across
@@ -64,6 +71,10 @@ struct NsRunInfo {
   // (ρU²c̄³ units) and half the pressure range (ρU²); the body's mean vertical force per cycle.
   std::vector<double> cycle_end_kinetic_energy, cycle_end_pressure_spread, cycle_body_vertical_uN;
   double max_cfl = 0;
+  // Grid sequencing (NsOptions::warm_cycles): the coarser grid's h, cells, steps and wall time.
+  int warm_cycles = 0, warm_steps = 0;
+  double warm_h = 0, warm_seconds = 0;
+  long warm_cells = 0;
   // The wings' closest approach over the cycle (c̄; the clap) and its t/T: a gap below h is
   // not resolved, and the forces of the clap converge slowly with h (benchmarks/RESULTS.md).
   double wing_gap_min = 0, wing_gap_t_over_T = 0;
@@ -76,6 +87,9 @@ struct NsRunInfo {
 // Initialises PETSc for this process unless something already has (finalised at exit); throws
 // when PETSc was finalised already (it cannot start twice).
 void EnsurePetsc();
+// Whether this process is rank 0 of PETSC_COMM_WORLD (initialises PETSc first): under mpirun
+// every rank runs the solver and rank 0 reports.
+bool NsIsRootRank();
 
 // Runs the case. Throws wingbeat::Error (naming the case) for bad input, divergence, NaN
 // forces or a stop request. Initialises PETSc (once per process) when nobody has.

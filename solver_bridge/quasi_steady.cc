@@ -45,6 +45,18 @@ Eigen::Vector3d Point(const AeroCase& c, const Frame& f, double xi, double eta) 
   return WingSurfacePoint<double>(f.base, f.ax, xi, eta, c.wing_length_mm, f.dm);
 }
 
+std::vector<Strip> MakeStrips(const AeroCase& c, int strips_n) {
+  const double R = c.wing_length_mm;
+  std::vector<Strip> strips;
+  for (int j = 0; j < strips_n; ++j) {
+    Strip s;
+    s.xi = R * (j + 0.5) / strips_n;
+    s.dxi = R / strips_n;
+    if (c.morphology.wing.ChordAt(s.xi, &s.lo, &s.hi) && s.hi > s.lo) strips.push_back(s);
+  }
+  return strips;
+}
+
 class QuasiSteadyBackend : public AeroBackend {
  public:
   std::string Name() const override { return "quasi-steady"; }
@@ -60,13 +72,7 @@ class QuasiSteadyBackend : public AeroBackend {
     const double T = c.Period(), R = c.wing_length_mm;
     if (!(T > 0) || !(R > 0)) throw MakeError("aero: case '", c.name, "': no period or wing length");
 
-    std::vector<Strip> strips;
-    for (int j = 0; j < strips_n; ++j) {
-      Strip s;
-      s.xi = R * (j + 0.5) / strips_n;
-      s.dxi = R / strips_n;
-      if (c.morphology.wing.ChordAt(s.xi, &s.lo, &s.hi) && s.hi > s.lo) strips.push_back(s);
-    }
+    const std::vector<Strip> strips = MakeStrips(c, strips_n);
     if (strips.empty()) throw MakeError("aero: ", c.origin, ": morphology.wing: no chord found");
 
     AeroResult r = ResultFor(c, Name(), coef.name);
@@ -124,7 +130,7 @@ class QuasiSteadyBackend : public AeroBackend {
     return r;
   }
 
- private:
+ // private to this file (FlatPlateAddedMassUN uses it too)
   static ForceSample WingForces(const AeroCase& c, const ForceCoefficients& coef, Side side,
                                 const std::vector<Strip>& strips, double t, double h, double H,
                                 double rho) {
@@ -235,5 +241,14 @@ std::unique_ptr<AeroBackend> MakeAeroBackend(const std::string& name) {
 }
 
 std::vector<std::string> AeroBackendNames() { return {"quasi-steady", "ns"}; }
+
+Eigen::Vector3d FlatPlateAddedMassUN(const AeroCase& c, Side side, double t, int strips_n) {
+  const double T = c.Period();
+  const std::vector<Strip> strips = MakeStrips(c, strips_n);
+  // The translational and rotational terms need coefficients; only the added mass is kept.
+  const ForceCoefficients any = ForceCoefficients::LowRe();
+  return QuasiSteadyBackend::WingForces(c, any, side, strips, t, 1e-5 * T, 1e-3 * T, c.rho_kg_m3)
+      .added_mass_uN;
+}
 
 }  // namespace wingbeat::aero

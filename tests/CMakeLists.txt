@@ -22,6 +22,7 @@ wingbeat_test_binary(synth_tests synth wingbeat_synth)
 wingbeat_test_binary(cli_tests cli wingbeat_synth wingbeat_fitting)
 wingbeat_test_binary(fitting_tests fitting wingbeat_fitting wingbeat_synth)
 wingbeat_test_binary(bridge_tests bridge wingbeat_solver_bridge wingbeat_synth)
+target_compile_definitions(bridge_tests PRIVATE WINGBEAT_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 # Navier-Stokes suite: own main (PETSc initialised around GoogleTest) and a 2-rank MPI run.
 file(GLOB ns_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ns/*_test.cc)
 add_executable(ns_tests ${ns_test_sources} ${CMAKE_CURRENT_SOURCE_DIR}/test_support.cc)

@@ -21,7 +21,11 @@ ScratchDir::~ScratchDir() {
 }
 
 CommandResult RunCli(const std::string& args) {
-  const std::string cmd = std::string(WINGBEAT_CLI) + " " + args + " 2>&1";
+  return RunCommand(std::string(WINGBEAT_CLI) + " " + args);
+}
+
+CommandResult RunCommand(const std::string& command) {
+  const std::string cmd = command + " 2>&1";
   CommandResult r;
   FILE* pipe = popen(cmd.c_str(), "r");
   if (!pipe) return {-1, "popen failed"};

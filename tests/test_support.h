@@ -24,6 +24,8 @@ struct CommandResult {
 };
 // Runs the built `wingbeat` binary with the given arguments (a shell-quoted string).
 CommandResult RunCli(const std::string& args);
+// Any shell command line (stderr merged into the output).
+CommandResult RunCommand(const std::string& command);
 
 std::filesystem::path SourceDir();
 

@@ -47,7 +47,7 @@ struct AeroOpts {
   std::string coefficients = "auto";
   std::string normal_hovering = "35,45,55";
   std::string steady_instants = "0.09,0.12,0.15,0.18";
-  int cycles = 0;
+  int cycles = 0, warm_cycles = -1;
   int steady_revolutions = 2;
   double cells_per_chord = 0, stretch = 0, cfl = 0;
   double clap_gap = AeroCase{}.clap_gap_c;
@@ -113,6 +113,13 @@ void Run(const AeroOpts& o) {
     throw MakeError("aero --backend ns: --steady-revolutions must be at least 2 (the first "
                     "revolution is the start from rest; the seed revolves more than one)");
 
+  // Under mpirun (the ns backend) every rank runs the solver; rank 0 alone prints and writes.
+  const bool root = !ns || NsIsRootRank();
+  if (!root) {
+    if (!std::freopen("/dev/null", "w", stdout) || !std::freopen("/dev/null", "w", stderr))
+      throw Error("aero: cannot silence the output of the other MPI ranks");
+  }
+
   const AnalysisResult analysis = AnalysisResult::Load(o.input);
   CaseOptions copt;
   copt.rho_kg_m3 = o.rho;
@@ -140,6 +147,7 @@ void Run(const AeroOpts& o) {
   aopt.cells_per_chord = o.cells_per_chord;
   aopt.stretch_ratio = o.stretch;
   aopt.cfl = o.cfl;
+  aopt.warm_cycles = o.warm_cycles;
 
   std::printf("case         %s: n = %.1f Hz, Phi = %.1f deg, beta = %.1f deg, J = %.3f\n",
               o.input.c_str(), c.frequency_hz, RadToDeg(c.amplitude_rad), RadToDeg(c.beta_rad),
@@ -152,7 +160,7 @@ void Run(const AeroOpts& o) {
               c.body_velocity_mm_s.x(), c.body_velocity_mm_s.y(), c.body_velocity_mm_s.z());
   for (const auto& w : c.warnings) std::fprintf(stderr, "wingbeat: warning: %s\n", w.c_str());
 
-  ProgressBar bar(!o.quiet);
+  ProgressBar bar(!o.quiet && root);
   NsRunInfo ns_info;
   AeroResult r = ns ? RunNs(c, NsPresetOptions(aopt), bar.MakeProgress(), &ns_info)
                     : backend->Run(c, aopt, bar.MakeProgress());
@@ -174,16 +182,25 @@ void Run(const AeroOpts& o) {
                     ns_info.wing_crossing_t_over_T[1], c.clap_gap_c);
       crossing = buf;
     }
-    std::string cyc;
+    std::string cyc, warm;
     for (double v : ns_info.cycle_vertical_uN) cyc += (cyc.empty() ? "" : ", ") + std::to_string(v);
+    if (ns_info.warm_cycles > 0) {
+      char buf[256];
+      std::snprintf(buf, sizeof buf,
+                    "\n             first %d wingbeats on a coarser grid (h = c/%.1f, %ld cells, "
+                    "%d steps, %.0f s), the rest on this one",
+                    ns_info.warm_cycles, 1.0 / ns_info.warm_h, ns_info.warm_cells,
+                    ns_info.warm_steps, ns_info.warm_seconds);
+      warm = buf;
+    }
     std::printf("ns grid      %s\n             h = c/%.1f, far field %.0f c, wings as %s plates, "
                 "dt = %.4g-%.4g c/U "
-                "(%d steps, ~%d per cycle), max CFL %.2f\n             mean vertical force of "
+                "(%d steps, ~%d per cycle), max CFL %.2f%s\n             mean vertical force of "
                 "the wings per cycle: %s uN (last-cycle change %.2f%%)\n             wings' "
                 "closest approach %.3f c = %.2f h at t/T = %.3f%s%s\n\n",
                 ns_info.grid.c_str(), ns_info.cells_per_chord, ns_info.far, o.plate_model.c_str(),
                 ns_info.dt_min,
-                ns_info.dt_max, ns_info.steps, ns_info.steps_per_cycle, ns_info.max_cfl, cyc.c_str(),
+                ns_info.dt_max, ns_info.steps, ns_info.steps_per_cycle, ns_info.max_cfl, warm.c_str(), cyc.c_str(),
                 100 * ns_info.vertical_change, ns_info.wing_gap_min,
                 ns_info.wing_gap_min / ns_info.h, ns_info.wing_gap_t_over_T, crossing.c_str(),
                 skip_cf ? "\n             counterfactuals not given are skipped (pass "
@@ -217,12 +234,14 @@ void Run(const AeroOpts& o) {
                 r.table.vertical_uN != 0 ? qs->table.vertical_uN / r.table.vertical_uN : 0.0,
                 r.table.P_m_uW != 0 ? qs->table.P_m_uW / r.table.P_m_uW : 0.0,
                 qs->coefficients.c_str());
-  std::printf("%-12s %7s %7s %10s %10s %11s %9s\n", "phase", "t0/T", "t1/T", "F_v share",
-              "P share", "F_v mean uN", "P mean uW");
+  std::printf("%-12s %7s %7s %10s %10s %11s %9s %14s\n", "phase", "t0/T", "t1/T", "F_v share",
+              "P share", "F_v mean uN", "P mean uW", "added mass uN");
   for (const Phase& p : r.phases)
-    std::printf("%-12s %7.3f %7.3f %9.1f%% %9.1f%% %11.4f %9.4f\n", p.name.c_str(), p.t0_over_T,
-                p.t1_over_T, 100 * p.vertical_share, 100 * p.power_share, p.mean_vertical_uN,
-                p.mean_power_uW);
+    std::printf("%-12s %7.3f %7.3f %9.1f%% %9.1f%% %11.4f %9.4f %14.4f\n", p.name.c_str(),
+                p.t0_over_T, p.t1_over_T, 100 * p.vertical_share, 100 * p.power_share,
+                p.mean_vertical_uN, p.mean_power_uW, p.mean_added_mass_vertical_uN);
+  std::printf("(added mass: the flat-plate estimate's vertical force, phase mean, both wings%s)\n",
+              ns ? "; part of the NS force, not added to it" : "; included in F_v");
 
   nlohmann::json j = r.ToJson();
   if (ns)
@@ -230,6 +249,9 @@ void Run(const AeroOpts& o) {
                {"steps_per_cycle", ns_info.steps_per_cycle}, {"h_c", ns_info.h},
                {"dt_min_c_over_U", ns_info.dt_min}, {"dt_max_c_over_U", ns_info.dt_max}, {"far_c", ns_info.far}, {"max_cfl", ns_info.max_cfl},
                {"cycle_vertical_uN", ns_info.cycle_vertical_uN},
+               {"warm_cycles", ns_info.warm_cycles}, {"warm_h_c", ns_info.warm_h},
+               {"warm_cells", ns_info.warm_cells}, {"warm_steps", ns_info.warm_steps},
+               {"warm_seconds", ns_info.warm_seconds},
                {"vertical_change", ns_info.vertical_change},
                {"wing_gap_min_c", ns_info.wing_gap_min},
                {"wing_gap_t_over_T", ns_info.wing_gap_t_over_T},
@@ -295,6 +317,7 @@ void Run(const AeroOpts& o) {
         // steady". The force is the last revolution's mean lift and drag (relative to the
         // wing's velocity, which turns with it); their spread over it says how steady it is.
         sopt.cycles = o.steady_revolutions;
+        sopt.warm_cycles = 0;  // a lone revolving wing: no wake of earlier wingbeats to carry
         sopt.samples_per_cycle = 16;
         sopt.include_body = false;
         const AeroResult sr = backend->Run(RevolvingCase(c, spec), sopt, Progress());
@@ -334,6 +357,7 @@ void Run(const AeroOpts& o) {
     j["steady_comparison"] = js;
   }
 
+  if (!root) return;
   fs::create_directories(out);
   WriteJsonFile(out / "aero.json", j);
   r.SaveCsv(out / "aero_history.csv");
@@ -390,7 +414,11 @@ void AddAeroCommand(CLI::App& app) {
                   "pass through each other at the clap; negative: no contact")
       ->check(CLI::Range(-1.0, 0.5))
       ->capture_default_str();
-  cmd->add_option("--cycles", o->cycles, "wingbeats run (0: the preset's); the last is analysed");
+  cmd->add_option("--cycles", o->cycles,
+                  "wingbeats run (0: the preset's), warm ones included; the last is analysed");
+  cmd->add_option("--warm-cycles", o->warm_cycles,
+                  "ns: wingbeats first run on a 2x coarser grid, whose flow starts the run on the "
+                  "preset's (-1: the preset's, 3 for standard and fine; 0: from rest)");
   auto* nh = cmd->add_option("--normal-hovering", o->normal_hovering,
                   "mid-stroke angles of attack (deg) of the normal-hovering counterfactual, "
                   "comma-separated, or none (ns: none unless given)")

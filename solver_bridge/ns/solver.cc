@@ -95,6 +95,15 @@ void Solver::SetPressure(const std::function<double(const Eigen::Vector3d&)>& p0
       for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i) v(i, j, k) = p0(grid_.Position(3, i, j, k));
 }
 
+void Solver::SetStartTime(double t) {
+  if (step_ != 0 || started_)
+    throw MakeError("cfd: the start time can only be set before the first step (step ", step_, ")");
+  if (!std::isfinite(t)) throw MakeError("cfd: start time must be finite, got ", t);
+  t_ = t;
+  for (auto& b : bodies_) b->SetTime(t_);
+  ib_dirty_ = true;
+}
+
 void Solver::UpdateGhosts(Vec u[3]) {
   for (int c = 0; c < 3; ++c) {
     NS_CHECK(DMGlobalToLocalBegin(grid_.da(), u[c], INSERT_VALUES, ul_[c]));

@@ -67,8 +67,11 @@ class Solver {
   std::shared_ptr<PlateBody> AddPlate(std::string name, PlateCallback callback);
   // Initial velocity u(x); the first projection makes it divergence-free.
   void SetInitialVelocity(const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& u0);
-  // Pressure (for exact-solution tests).
+  // Pressure (for exact-solution tests, and a start from another grid's flow).
   void SetPressure(const std::function<double(const Eigen::Vector3d&)>& p0);
+  // Starts the clock at t instead of 0 (before the first step): a run continued on another
+  // grid (field_sampler.h) keeps the bodies' motion in phase.
+  void SetStartTime(double t);
 
   const StepRecord& Step();
   // Runs to t_end (or until the stop flag); reports progress.

@@ -179,7 +179,8 @@ TEST(NsBackend, MirroredOutflowRunMatchesTheClosedBoxEarlyOn) {
 }
 
 // Experiment driver for the periodicity study (env: EXP_H, EXP_CYC, EXP_BODY, EXP_SYM,
-// EXP_HOVER (no body translation), EXP_CLOSED, EXP_FAR).
+// EXP_HOVER (no body translation), EXP_CLOSED, EXP_FAR, EXP_WARM: wingbeats on a 2× coarser
+// grid first).
 TEST(NsBackend, DISABLED_PeriodicityExperiment) {
   auto env = [](const char* n, double d) {
     const char* v = std::getenv(n);
@@ -205,6 +206,7 @@ TEST(NsBackend, DISABLED_PeriodicityExperiment) {
   o.samples_per_cycle = 100;
   o.include_body = env("EXP_BODY", 0) != 0;
   o.outflow_below = env("EXP_CLOSED", 0) == 0;
+  o.warm_cycles = int(env("EXP_WARM", 0));
   NsRunInfo info;
   const AeroResult r = RunNs(c, o, Progress(), &info);
   std::printf("exp: %s, %ld cells, %d steps, %.1f s; cycle vertical:", info.grid.c_str(),
@@ -224,6 +226,39 @@ TEST(NsBackend, DISABLED_PeriodicityExperiment) {
   std::printf("\n");
 }
 
+// Grid sequencing (NsOptions::warm_cycles): the first wingbeat on a 2× coarser grid, the
+// second on the run's own grid, continued from the coarser one's flow at t = T (its clock, the
+// wings' phase and the cycle bookkeeping carry over). How close the result comes to a periodic
+// run from rest is a measurement on the real grids (benchmarks/RESULTS.md, session 20).
+TEST(NsBackend, WarmCyclesRunOnACoarserGridAndHandOverTheFlow) {
+  const AeroCase c = SymmetricSampleCase();
+  NsOptions o = Tiny();
+  o.include_body = false;
+  o.cycles = 2;
+  o.warm_cycles = 1;
+  NsRunInfo info;
+  const AeroResult r = RunNs(c, o, Progress(), &info);
+  EXPECT_EQ(info.warm_cycles, 1);
+  EXPECT_DOUBLE_EQ(info.warm_h, 2 * o.h);
+  EXPECT_LT(8 * info.warm_cells, 2 * info.cells);  // ~1/8 of the cells (rounded boxes)
+  EXPECT_GT(info.warm_steps, 10);
+  ASSERT_EQ(info.cycle_vertical_uN.size(), 2u);
+  for (double v : info.cycle_vertical_uN) EXPECT_TRUE(std::isfinite(v));
+  // The analysed wingbeat is the second, on this grid.
+  ASSERT_EQ(r.history.t_over_T.size(), size_t(o.samples_per_cycle));
+  EXPECT_NEAR(r.history.t_s.front(), c.Period(), 1e-9 * c.Period());
+  for (const ForceSample& f : r.history.total) ASSERT_TRUE(f.force_uN.allFinite());
+  EXPECT_GT(r.wings_sum.force_uN.norm(), 1e-3);
+  // One wingbeat on the final grid is no periodicity check: said so.
+  bool warned = false;
+  for (const std::string& w : r.warnings)
+    warned |= w.find("one wingbeat on the final grid") != std::string::npos;
+  EXPECT_TRUE(warned);
+  // Bad options are named.
+  o.warm_cycles = 2;
+  EXPECT_THROW(RunNs(c, o, Progress()), Error);
+}
+
 TEST(NsBackend, PresetsAndTheCellsPerChordThreshold) {
   AeroOptions a;
   a.preset = Preset::kQuick;
@@ -233,6 +268,20 @@ TEST(NsBackend, PresetsAndTheCellsPerChordThreshold) {
   a.cycles = 7;
   EXPECT_LT(NsPresetOptions(a).h, 1.0 / 8);
   EXPECT_EQ(NsPresetOptions(a).cycles, 7);
+  EXPECT_EQ(NsPresetOptions(a).warm_cycles, 3);  // the fine preset's, two left on its grid
+  a.cycles = 3;
+  EXPECT_EQ(NsPresetOptions(a).warm_cycles, 1);
+  a.cycles = 1;  // one wingbeat from rest (grid studies)
+  EXPECT_EQ(NsPresetOptions(a).warm_cycles, 0);
+  a.warm_cycles = 0;
+  a.cycles = 7;
+  EXPECT_EQ(NsPresetOptions(a).warm_cycles, 0);
+  a.warm_cycles = -1;
+  a.preset = Preset::kQuick;
+  a.cycles = 0;
+  EXPECT_EQ(NsPresetOptions(a).warm_cycles, 0);  // quick: from rest
+  a.preset = Preset::kFine;
+  a.cycles = 7;
   EXPECT_GE(NsPresetOptions(a).far, 20.0);
   // A grid study's overrides.
   a.cells_per_chord = 7;

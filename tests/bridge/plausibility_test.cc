@@ -161,6 +161,18 @@ TEST(AeroCli, NsRunReportsTheQuasiSteadyComparison) {
   EXPECT_NEAR(cmp.at("power_ratio_qs_over_ns").get<double>(),
               jq.at("table1").at("P_m_uW").get<double>() / ns_p, 1e-9);
   EXPECT_EQ(cmp.at("coefficients"), jq.at("coefficients"));
+  // Both report the flat-plate added-mass estimate per phase (the NS run as a part of its
+  // force): the same kinematics give the same estimate (40 strips against the quick QS's 20).
+  ASSERT_EQ(jn.at("phases").size(), jq.at("phases").size());
+  double am_max = 0;
+  for (size_t k = 0; k < jq.at("phases").size(); ++k)
+    am_max = std::max(am_max, std::abs(jq.at("phases")[k].at("mean_added_mass_vertical_uN").get<double>()));
+  ASSERT_GT(am_max, 1e-3);  // the rowing's start and the fling accelerate the wings
+  for (size_t k = 0; k < jq.at("phases").size(); ++k)
+    EXPECT_NEAR(jn.at("phases")[k].at("mean_added_mass_vertical_uN").get<double>(),
+                jq.at("phases")[k].at("mean_added_mass_vertical_uN").get<double>(), 0.03 * am_max)
+        << jq.at("phases")[k].at("name");
+  EXPECT_NE(res.output.find("added mass uN"), std::string::npos) << res.output;
   // --no-qs-comparison leaves it out.
   res = test::RunCli("aero '" + an + "/kinematics.json' --backend ns --cycles 1 "
                      "--cells-per-chord 1.5 --no-plots --no-qs-comparison --quiet --force -o '" +
@@ -169,6 +181,36 @@ TEST(AeroCli, NsRunReportsTheQuasiSteadyComparison) {
   EXPECT_EQ(res.output.find("qs / ns"), std::string::npos) << res.output;
   EXPECT_FALSE(nlohmann::json::parse(std::ifstream(tmp / "ns" / "aero.json"))
                    .contains("quasi_steady_comparison"));
+}
+
+// Under mpirun every rank runs the NS solver on its part of the grid and rank 0 alone prints
+// and writes: the same Table-1 row as one process (the Krylov solves stop at a relative
+// tolerance, so the last digits may differ), one report, one aero.json.
+TEST(AeroCli, TwoMpiRanksGiveTheOneProcessResult) {
+  test::ScratchDir tmp("aero_cli_mpi");
+  const std::string an = (tmp / "an").string();
+  auto res = AnalyseSampleTruth(an);
+  ASSERT_EQ(res.exit_code, 0) << res.output;
+  const std::string args = "aero '" + an + "/kinematics.json' --backend ns --cycles 1 "
+                           "--cells-per-chord 1.5 --no-plots --no-qs-comparison --quiet -o ";
+  res = test::RunCli(args + "'" + (tmp / "one").string() + "'");
+  ASSERT_EQ(res.exit_code, 0) << res.output;
+  res = test::RunCommand("OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 '" +
+                         std::string(WINGBEAT_MPIEXEC) + "' -n 2 --oversubscribe '" +
+                         WINGBEAT_CLI + "' " + args + "'" + (tmp / "two").string() + "'");
+  ASSERT_EQ(res.exit_code, 0) << res.output;
+  size_t rows = 0;
+  for (size_t at = res.output.find("recorded (ns)"); at != std::string::npos;
+       at = res.output.find("recorded (ns)", at + 1))
+    ++rows;
+  EXPECT_EQ(rows, 1u) << res.output;
+  const nlohmann::json a = nlohmann::json::parse(std::ifstream(tmp / "one" / "aero.json"));
+  const nlohmann::json b = nlohmann::json::parse(std::ifstream(tmp / "two" / "aero.json"));
+  for (const char* k : {"F_w_uN", "F_wh_uN", "D_b_uN", "P_m_uW", "vertical_uN"}) {
+    const double x = a.at("table1").at(k).get<double>(), y = b.at("table1").at(k).get<double>();
+    EXPECT_NEAR(y, x, 1e-4 * std::abs(x) + 1e-9) << k;
+  }
+  EXPECT_GT(a.at("table1").at("vertical_uN").get<double>(), 0);
 }
 
 }  // namespace

@@ -78,6 +78,39 @@ TEST(QuasiSteady, RevolvingWingMatchesTheBladeElementIntegral) {
   EXPECT_NEAR(ps, 1.0, 1e-12);
 }
 
+// The flat-plate added mass (the QS term, which the NS backend reports beside its force) of a
+// rectangle R × c flapping broadside (α = 90°: the normal along the motion) with
+// φ = A sin ωt: d(v·n)/dt = φ̈ r at every strip (n turns with the wing, v·ṅ = 0), so
+//   |F_a| = (π/4) ρ c² |φ̈| ∫₀^R r dr = (π/4) ρ c² |φ̈| R²/2   (midpoint strips: exact),
+// along the normal, against the acceleration.
+TEST(QuasiSteady, AddedMassOfABroadsideFlappingPlateIsTheFlatPlateValue) {
+  const double R = 1.0, c = 0.3, omega = 2000, amp = 1.0;
+  AeroCase k = RevolvingRectangle(R, c, omega, DegToRad(90));
+  k.kinematics = [omega, amp](double t) {
+    KinematicState s;
+    s.t = t;
+    for (WingState& w : s.wings) {
+      w.phi = amp * std::sin(omega * t);
+      w.phi_d = amp * omega * std::cos(omega * t);
+      w.psi = kPi / 2;
+    }
+    return s;
+  };
+  for (double u : {0.1, 0.2, 0.3, 0.6, 0.85}) {
+    const double t = u * k.Period();
+    const double phi_dd = -amp * omega * omega * std::sin(omega * t);
+    const double expect = 0.25 * kPi * k.rho_kg_m3 * std::pow(1e-3 * c, 2) * std::abs(phi_dd) *
+                          std::pow(1e-3 * R, 2) / 2 * 1e6;  // µN
+    const Eigen::Vector3d f = FlatPlateAddedMassUN(k, Side::kRight, t, 20);
+    EXPECT_NEAR(f.norm(), expect, 1e-4 * expect) << "t/T " << u;
+    // Horizontal (θ = 0, the plate stands vertical), against the acceleration of the wing.
+    EXPECT_LT(std::abs(f.z()), 1e-9 * expect);
+    const Eigen::Vector3d a = k.WingPointVelocity(Side::kRight, t + 1e-7 * k.Period(), 0.5 * R, 0) -
+                              k.WingPointVelocity(Side::kRight, t - 1e-7 * k.Period(), 0.5 * R, 0);
+    EXPECT_LT(f.dot(a), 0) << "t/T " << u;
+  }
+}
+
 TEST(QuasiSteady, LiftIsPerpendicularAndDragAntiparallelToTheVelocityAtR2) {
   const AeroCase k = RevolvingRectangle(1.0, 0.3, 1500, DegToRad(25));
   AeroOptions o;
