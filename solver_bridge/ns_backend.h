@@ -46,9 +46,10 @@ struct NsOptions {
   double warm_coarsening = 2;
 };
 
-// The preset's grid: quick h = c̄/3, ratio 1.3, 3 cycles (a smoke run: under-resolved, see the
-// warning); standard h = c̄/6, ratio 1.2, WARM cycles at 2h then 2 at h; fine h = c̄/10, ratio
-// 1.15, WARM at 2h then 2 at h; far field 20 c̄ for all. `o.cycles` > 0 (all wingbeats, warm
+// The preset's grid: quick h = c̄/3, ratio 1.3 (a smoke run: under-resolved, see the
+// warning), 3 wingbeats from rest; standard h = c̄/6, ratio 1.2, 3 wingbeats at 2h then 2 at
+// h (on the sample within 0.5 % of 4 at h from rest, in 55 % of the time); fine h = c̄/10,
+// ratio 1.15, likewise 3 + 2; far field 20 c̄ for all. `o.cycles` > 0 (all wingbeats, warm
 // ones included), `o.warm_cycles` >= 0 and `o.include_body` override; with `o.cycles` given and
 // `o.warm_cycles` not, the warm cycles leave at least two on the final grid.
 NsOptions NsPresetOptions(const AeroOptions& o);
