@@ -4,7 +4,8 @@
 // centres across), p between the cell centres; points beyond the outermost sample points take
 // the nearest one. Used to start a run on a finer grid from a coarser one's flow (grid
 // sequencing, ns_backend.cc): the finer solver's first projection makes the sampled field
-// divergence-free on its own grid.
+// divergence-free on its own grid. Every rank holds the whole coarse field (32 bytes a cell:
+// 10 MB for the fine preset's c̄/5 grid), which keeps the sampling free of communication.
 
 #include <array>
 #include <vector>

@@ -344,6 +344,7 @@ void ImmersedBoundary::AddSharpPlateRows(const Grid& grid,
             // 4.294 at D/6, D/8, D/12 (White 4.2415); the old rule gave 4.706 / 4.575 / 4.447.
             // A plate exactly midway (e.g. edge-on in a grid plane) forces both points.
             constexpr double kHalfStep = 0.5 + 1e-9;
+            constexpr double kContactGap = 0.25;  // two plates nearer than this × h: in contact
             Hit hit[6];
             bool any = false;
             for (size_t r = 0; r < sharp.size(); ++r) {
@@ -399,9 +400,22 @@ void ImmersedBoundary::AddSharpPlateRows(const Grid& grid,
               // velocity, so the fluid squeezed out as the gap closes could not leave; the
               // pocket's continuity and the forcing then disagree every step, as above
               // (the squeeze force between two approaching plates grew 4x per halving of dt).
-              if (d != c && (c0 && c1 ? h0.plate != h1.plate
-                                      : OtherPlateBeyond(grid, bodies, sharp, c, idx, d,
-                                                         c0 ? 1 : 0, c0 ? h0.plate : h1.plate)))
+              // But two plates nearer each other than a quarter cell are in contact (the
+              // wings pressed together at the clap, held 0.01 c̄ apart): little is squeezed
+              // out, and the point between them is the only one within half a step of
+              // either, so left free it would leave the pair without any tangential forcing
+              // (the pressed wings rising edgewise felt no force at all). It takes the
+              // plates' velocity, interpolated between them. A quarter rather than a half
+              // cell keeps the approach's squeeze free: on the sample at c̄/4 the clap's
+              // power then changes 5.6 % from CFL 0.5 to 0.25 (7.5 % with a half cell).
+              const bool contact =
+                  c0 && c1 && h0.plate != h1.plate &&
+                  h0.x.t * (nbx[2 * d] - x).norm() + h1.x.t * (nbx[2 * d + 1] - x).norm() <
+                      kContactGap * 0.5 * ((nbx[2 * d] - x).norm() + (nbx[2 * d + 1] - x).norm());
+              if (d != c && !contact &&
+                  (c0 && c1 ? h0.plate != h1.plate
+                            : OtherPlateBeyond(grid, bodies, sharp, c, idx, d, c0 ? 1 : 0,
+                                               c0 ? h0.plate : h1.plate)))
                 continue;
               const Hit& hn = (c0 && (!c1 || h0.x.t * (nbx[2 * d] - x).norm() <=
                                                  h1.x.t * (nbx[2 * d + 1] - x).norm()))

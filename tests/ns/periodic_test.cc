@@ -349,3 +349,48 @@ TEST(NsPeriodic, SqueezeForceOfApproachingPlatesDoesNotDriftWithTheStep) {
 }
 
 }  // namespace wingbeat::ns
+
+namespace wingbeat::ns {
+
+// Two plates in contact (normals along x, 0.16 h apart, the wings pressed together at the
+// clap) rising edgewise at 0.5 U, placed so that the tangential velocity points of the plane
+// x = h/2 lie between them: the pair must feel the shear of one plate of the same size (both
+// outer faces), here within 20 %. Before session 20 those points were left free as a gap
+// between two plates and the next points out lie a cell from the plates (beyond the half step
+// that forces a point), so the pair had no tangential forcing and felt no force at all.
+TEST(NsPeriodic, PlatesInContactRisingEdgewiseFeelTheShearOfOnePlate) {
+  const double h = ClapBox::kH, rise = 0.5;
+  auto rising = [rise](Solver& s, const char* name, double x) {
+    PlateMesh m = RectangularPlate(1, 1, 6, 6);
+    for (auto& v : m.vertices) v = Eigen::Vector3d(x, v.y() - 0.5, v.x() - 0.6);
+    s.AddPlate(name, [m, rise](double t, PlateMesh& out) {
+      out = m;
+      for (size_t v = 0; v < out.vertices.size(); ++v) {
+        out.vertices[v].z() += rise * t;
+        out.velocities[v] = Eigen::Vector3d(0, 0, rise);
+      }
+    });
+  };
+  auto mean_fz = [](const Solver& s, int bodies) {
+    double f = 0;
+    int n = 0;
+    for (const StepRecord& r : s.history())
+      if (r.time > 0.2) {
+        for (int b = 0; b < bodies; ++b) f += r.forces[size_t(b)].total.z();
+        ++n;
+      }
+    return f / n;
+  };
+  ClapBox one(0.25 * h), pair(0.25 * h);
+  rising(one.solver, "single", 0.5 * h);
+  rising(pair.solver, "left", 0.5 * h - 0.01);
+  rising(pair.solver, "right", 0.5 * h + 0.01);
+  one.solver.Run(0.4);
+  pair.solver.Run(0.4);
+  const double f1 = mean_fz(one.solver, 1), f2 = mean_fz(pair.solver, 2);
+  std::printf("rising edgewise: one plate F_z %.4f, two in contact %.4f (sum)\n", f1, f2);
+  EXPECT_LT(f1, 0);  // drag against the rise
+  EXPECT_NEAR(f2, f1, 0.2 * std::abs(f1));
+}
+
+}  // namespace wingbeat::ns
