@@ -130,7 +130,7 @@ class QuasiSteadyBackend : public AeroBackend {
     return r;
   }
 
- // private to this file (FlatPlateAddedMassUN uses it too)
+  // One wing's blade-element forces at t (also FlatPlateAddedMassUN's added-mass term).
   static ForceSample WingForces(const AeroCase& c, const ForceCoefficients& coef, Side side,
                                 const std::vector<Strip>& strips, double t, double h, double H,
                                 double rho) {

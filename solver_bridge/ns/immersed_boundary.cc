@@ -408,18 +408,17 @@ void ImmersedBoundary::AddSharpPlateRows(const Grid& grid,
               // plates' velocity, interpolated between them. A quarter rather than a half
               // cell keeps the approach's squeeze free: on the sample at c̄/4 the clap's
               // power then changes 5.6 % from CFL 0.5 to 0.25 (7.5 % with a half cell).
-              const bool contact =
-                  c0 && c1 && h0.plate != h1.plate &&
-                  h0.x.t * (nbx[2 * d] - x).norm() + h1.x.t * (nbx[2 * d + 1] - x).norm() <
-                      kContactGap * 0.5 * ((nbx[2 * d] - x).norm() + (nbx[2 * d + 1] - x).norm());
+              // Distances to the neighbours along line d, and to the crossings (if any).
+              const double len0 = (nbx[2 * d] - x).norm(), len1 = (nbx[2 * d + 1] - x).norm();
+              const double a0 = h0.x.t * len0, a1 = h1.x.t * len1;
+              const bool contact = c0 && c1 && h0.plate != h1.plate &&
+                                   a0 + a1 < kContactGap * 0.5 * (len0 + len1);
               if (d != c && !contact &&
                   (c0 && c1 ? h0.plate != h1.plate
                             : OtherPlateBeyond(grid, bodies, sharp, c, idx, d, c0 ? 1 : 0,
                                                c0 ? h0.plate : h1.plate)))
                 continue;
-              const Hit& hn = (c0 && (!c1 || h0.x.t * (nbx[2 * d] - x).norm() <=
-                                                 h1.x.t * (nbx[2 * d + 1] - x).norm()))
-                                  ? h0 : h1;
+              const Hit& hn = (c0 && (!c1 || a0 <= a1)) ? h0 : h1;
               const double w = std::max(std::abs(hn.x.normal[d]), 1e-3);
               wsum += w;
               if ((c0 && c1) || (d == c && (cut0 || cut1))) {
@@ -428,11 +427,9 @@ void ImmersedBoundary::AddSharpPlateRows(const Grid& grid,
                   const double ub = ub_of(h);
                   value += w * ub;
                   add_share(h.plate, w, ub);
-                  nearest = std::min(nearest, h.x.t * (nbx[2 * d + (c0 ? 0 : 1)] - x).norm());
+                  nearest = std::min(nearest, c0 ? a0 : a1);
                   continue;
                 }
-                const double a0 = h0.x.t * (nbx[2 * d] - x).norm();
-                const double a1 = h1.x.t * (nbx[2 * d + 1] - x).norm();
                 const double f0 = a0 + a1 > 0 ? a1 / (a0 + a1) : 0.5;  // weight of crossing 0
                 const double u0 = ub_of(h0), u1 = ub_of(h1);
                 value += w * (f0 * u0 + (1 - f0) * u1);
@@ -443,8 +440,8 @@ void ImmersedBoundary::AddSharpPlateRows(const Grid& grid,
               }
               const int si = c0 ? 0 : 1, so = 1 - si;  // crossed / far neighbour
               const Hit& h = c0 ? h0 : h1;
-              const double a = h.x.t * (nbx[2 * d + si] - x).norm();
-              const double h_o = (nbx[2 * d + so] - x).norm();
+              const double a = c0 ? a0 : a1;
+              const double h_o = c0 ? len1 : len0;
               const double alpha = a / (a + h_o);
               const double ub = ub_of(h);
               q.coef[n] = w * alpha;
