@@ -176,31 +176,25 @@ bool SmoothExtremum(const AnalysisResult& r, const AngleSeries& phi, double t0, 
 // Foremost and rearmost instants of every analysed wingbeat from the smooth φ. All refined from
 // the current phase map first, then assigned (the map depends on the right wing's wingbeats).
 // Returns the largest change of a wingbeat start (s).
-// A φ extremum of one wingbeat from that wingbeat's own samples: the vertex of the parabola
-// fitted to the raw values within ±3 frames of t0 (the smooth series is one template for all
-// wingbeats, so its extrema give every wingbeat the same Φ and hide the beat-to-beat spread).
-// Falls back to the template's value when the samples do not bracket an extremum.
-double RawExtremumDeg(const AnalysisResult& r, const AngleSeries& phi, double t0, bool maximum,
+// A φ extremum of one wingbeat from that wingbeat's own samples: the template's extremum (the
+// smooth series at t0) plus the mean offset of the raw values from the template within ±3
+// frames. The smooth series is one template for all wingbeats, so its extrema alone would give
+// every wingbeat the same Φ and hide the beat-to-beat spread; a parabola through the raw values
+// instead would be biased at a sharp, asymmetric peak. Falls back to the template's value when
+// fewer than five samples are valid there.
+double RawExtremumDeg(const AnalysisResult& r, const AngleSeries& phi, double t0,
                       double template_deg) {
-  const double dt = r.time_s.size() > 1 ? (r.time_s.back() - r.time_s.front()) / (r.time_s.size() - 1) : 0;
+  const size_t n = r.time_s.size();
+  const double dt = n > 1 ? (r.time_s.back() - r.time_s.front()) / (n - 1) : 0;
   if (!(dt > 0)) return template_deg;
-  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d aty = Eigen::Vector3d::Zero();
-  int n = 0;
-  for (size_t i = 0; i < r.time_s.size(); ++i) {
-    const double x = (r.time_s[i] - t0) / dt;
-    if (std::abs(x) > 3.5 || !std::isfinite(phi.raw[i])) continue;
-    const Eigen::Vector3d row(1, x, x * x);
-    ata += row * row.transpose();
-    aty += row * phi.raw[i];
-    ++n;
+  double offset = 0;
+  int count = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (std::abs(r.time_s[i] - t0) > 3.5 * dt || !std::isfinite(phi.raw[i])) continue;
+    offset += phi.raw[i] - r.Smooth(phi, r.time_s[i]).value;
+    ++count;
   }
-  if (n < 5) return template_deg;
-  const Eigen::Vector3d c = ata.ldlt().solve(aty);
-  if (maximum ? c(2) >= 0 : c(2) <= 0) return template_deg;
-  const double x_vertex = -c(1) / (2 * c(2));
-  if (std::abs(x_vertex) > 3) return template_deg;
-  return c(0) + c(1) * x_vertex + c(2) * x_vertex * x_vertex;
+  return count < 5 ? template_deg : template_deg + offset / count;
 }
 
 double RefineWingbeats(AnalysisResult* r) {
@@ -234,6 +228,37 @@ double RefineWingbeats(AnalysisResult* r) {
   return moved;
 }
 
+// The tip (X, Z) of a wing at time t from the smooth φ, θ (in the plane β), in its insect frame.
+Eigen::Vector2d SmoothTip(const AnalysisResult& r, const WingAnalysis& wa, double beta,
+                          double wing_length, double t) {
+  const double phi = DegToRad(r.Smooth(wa.phi, t).value);
+  const double theta = DegToRad(r.Smooth(wa.theta, t).value);
+  const Eigen::Vector3d e_r = WingAxesInInsect<double>(phi, theta, 0.0, beta, wa.side).e_r;
+  return wing_length * Eigen::Vector2d(e_r.x(), e_r.z());
+}
+
+// Each foremost (rearmost) position moved to the minimum (maximum) of the smooth X(t) within
+// ±1.5 frame intervals (golden section), the tip point taken there.
+void RefineTipExtremes(const AnalysisResult& r, double beta, double wing_length,
+                       std::vector<TipExtreme>* extremes) {
+  const size_t n = r.time_s.size();
+  const double h = n > 1 ? (r.time_s.back() - r.time_s.front()) / (n - 1) : 0;
+  for (TipExtreme& e : *extremes) {
+    const WingAnalysis& wa = r.wings[e.wing];
+    const double sign = e.foremost ? 1 : -1;
+    auto f = [&](double t) { return sign * SmoothTip(r, wa, beta, wing_length, t).x(); };
+    double a = e.t - 1.5 * h, b = e.t + 1.5 * h;
+    for (int it = 0; it < 60; ++it) {
+      const double c = b - 0.618034 * (b - a), d = a + 0.618034 * (b - a);
+      if (f(c) < f(d)) b = d; else a = c;
+    }
+    const double t = 0.5 * (a + b);
+    if (std::abs(t - e.t) > 1.45 * h) continue;  // no interior extremum: keep the sampled one
+    e.t = t;
+    e.xz = SmoothTip(r, wa, beta, wing_length, t);
+  }
+}
+
 }  // namespace
 
 void AnalysisOptions::Check() const {
@@ -241,6 +266,13 @@ void AnalysisOptions::Check() const {
   if (!(nu_m2_s > 0)) throw MakeError("analysis options: nu must be positive");
   if (harmonics > 40) throw MakeError("analysis options: harmonics must be ≤ 40");
   wingbeat_options.Check();
+}
+
+std::string AnalysisResult::ConventionsNote(const std::string& origin) const {
+  if (!UsesOldStrokePlane()) return {};
+  return origin + " was written under " + kConventionsVersion1 +
+         ": its angles are relative to the older stroke plane (through the maximum-phi "
+         "positions); re-run 'wingbeat analyse' for the plane of Cheng & Sun (the extremes of X)";
 }
 
 double AnalysisResult::PhaseAt(double t, double* du_dt) const {
@@ -306,11 +338,11 @@ AnalysisResult Analyse(const KinematicSeries& series, const Morphology& morpholo
     wa.dm_over_r.name = "dm_over_R";
   }
 
-  // β: imposed, or the seed's regression. The first estimate (EstimateStrokePlane) takes the
-  // tip points at the sampled extremes; it is then refined with the smooth series: the foremost
-  // and rearmost instants and the tip positions there come from the smooth φ, θ (sub-frame
-  // exact for a clean record, where a local parabola through a few samples of an asymmetric
-  // peak is biased), the line is regressed again, and the angles re-expressed, until β settles.
+  // β: imposed, or §4's regression. The first estimate (EstimateStrokePlane) locates the
+  // foremost and rearmost positions in the samples; they are then refined on the smooth series
+  // (sub-frame exact for a clean record, where a polynomial through a few samples of an
+  // asymmetric peak is biased), the line is regressed again and the angles re-expressed. The
+  // positions do not depend on β; the loop only lets the smooth series settle in the new plane.
   double beta = 0;
   if (options.stroke_plane_deg) {
     beta = DegToRad(*options.stroke_plane_deg);
@@ -341,20 +373,11 @@ AnalysisResult Analyse(const KinematicSeries& series, const Morphology& morpholo
       if (moved < 1e-5 * (r.SpanEnd() - r.SpanBegin()) / r.wings[0].wingbeats.size()) break;
     }
     if (options.stroke_plane_deg) break;
-    std::vector<Eigen::Vector2d> points;
-    for (const auto& wa : r.wings)
-      for (const auto& b : wa.wingbeats)
-        for (double t : {b.t_start, b.t_phi_min}) {
-          const double phi = DegToRad(r.Smooth(wa.phi, t).value);
-          const double theta = DegToRad(r.Smooth(wa.theta, t).value);
-          const Eigen::Vector3d e_r =
-              WingAxesInInsect<double>(phi, theta, 0.0, beta, wa.side).e_r;
-          points.emplace_back(wing_length * e_r.x(), wing_length * e_r.z());
-        }
-    r.stroke_plane.line = FitStrokePlaneLine(points);
-    r.stroke_plane.tip_points_xz = points;
+    RefineTipExtremes(r, beta, wing_length, &r.stroke_plane.extremes);
+    r.stroke_plane.tip_points_xz.clear();
+    for (const TipExtreme& e : r.stroke_plane.extremes) r.stroke_plane.tip_points_xz.push_back(e.xz);
+    r.stroke_plane.line = FitStrokePlaneLine(r.stroke_plane.tip_points_xz);
     r.stroke_plane.wingbeats = r.wings[0].wingbeats;
-    r.stroke_plane.iterations += 1;
     const double change = std::abs(r.stroke_plane.line.beta - beta);
     beta = r.stroke_plane.line.beta;
     r.stroke_plane.beta = beta;
@@ -364,8 +387,8 @@ AnalysisResult Analyse(const KinematicSeries& series, const Morphology& morpholo
 
   // Φ of each wingbeat from its own samples (foremost at its start, rearmost inside it).
   auto beat_amplitude_deg = [&r](const WingAnalysis& wa, const Wingbeat& b) {
-    return RawExtremumDeg(r, wa.phi, b.t_start, true, RadToDeg(b.phi_max)) -
-           RawExtremumDeg(r, wa.phi, b.t_phi_min, false, RadToDeg(b.phi_min));
+    return RawExtremumDeg(r, wa.phi, b.t_start, RadToDeg(b.phi_max)) -
+           RawExtremumDeg(r, wa.phi, b.t_phi_min, RadToDeg(b.phi_min));
   };
   for (auto& wa : r.wings) {
     std::vector<double> freq, amp;

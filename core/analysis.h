@@ -80,6 +80,12 @@ struct AnalysisResult {
   AnalysisOptions options;
   KinematicSeries fits;   // the per-frame input (raw fits or truth), as given
   Morphology morphology;  // the morphology analysed with
+  // The conventions the file was written under (empty: this build's). A version-1 file's angles
+  // are relative to the older stroke plane (the maximum-φ positions); UsesOldStrokePlane says so.
+  std::string conventions;
+  bool UsesOldStrokePlane() const { return conventions == kConventionsVersion1; }
+  // A one-line note for the user when UsesOldStrokePlane(); empty otherwise.
+  std::string ConventionsNote(const std::string& origin) const;
 
   // The analysed span: start of the first to end of the last analysed wingbeat (right wing).
   double SpanBegin() const { return wings[0].wingbeats.front().t_start; }

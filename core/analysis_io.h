@@ -6,7 +6,7 @@
 //    and the smooth body motion (CSV or JSON);
 //  - tracked 3-D points (wing tips, wing bases, head, abdomen tip) in DLTdv's xyzpts.csv layout.
 //    The 2-D xypts.csv needs the calibrated cameras and lives in calib/dltdv_points.h.
-// Units as in CONVENTIONS.md: mm, s, degrees (deg/s, deg/s²), d_m/R.
+// Units as in docs/conventions.md: mm, s, degrees (deg/s, deg/s²), d_m/R.
 
 #include <array>
 #include <filesystem>

@@ -301,6 +301,10 @@ nlohmann::json AnalysisResult::ToJson() const {
 
   nlohmann::json tips = nlohmann::json::array();
   for (const auto& p : stroke_plane.tip_points_xz) tips.push_back({p.x(), p.y()});
+  nlohmann::json extremes = nlohmann::json::array();
+  for (const auto& e : stroke_plane.extremes)
+    extremes.push_back({{"wing", e.wing}, {"foremost", e.foremost}, {"t_s", e.t},
+                        {"tip_xz_mm", {e.xz.x(), e.xz.y()}}});
   const nlohmann::json plane = {
       {"beta_deg", RadToDeg(beta)},
       {"imposed", options.stroke_plane_deg.has_value()},
@@ -313,8 +317,10 @@ nlohmann::json AnalysisResult::ToJson() const {
         {"beta_deg", RadToDeg(stroke_plane.line.beta)},
         {"rms_distance_mm", stroke_plane.line.rms_distance},
         {"num_points", stroke_plane.line.num_points}}},
+      {"rule", "foremost and rearmost tip positions (minima and maxima of X), least squares "
+               "Z = a + bX, beta = atan(-b)"},
       {"tip_points_xz_mm", tips},
-      {"iterations", stroke_plane.iterations},
+      {"extremes", extremes},
       {"wingbeats", WingbeatsJson(stroke_plane.wingbeats)}};
 
   // Smooth body motion at the frames.
@@ -330,7 +336,7 @@ nlohmann::json AnalysisResult::ToJson() const {
   std::vector<bool> valid_copy = valid;
   return {{"format", "wingbeat-analysis"},
           {"version", kAnalysisFormatVersion},
-          {"conventions", kConventionsVersion},
+          {"conventions", conventions.empty() ? kConventionsVersion : conventions},
           {"units",
            {{"length", "mm"}, {"time", "s"}, {"angles", "deg"}, {"angular_rate", "deg/s"},
             {"angular_acceleration", "deg/s^2"}, {"bending", "d_m / R"},
@@ -396,9 +402,10 @@ AnalysisResult AnalysisResult::FromJson(const nlohmann::json& j, const std::stri
   if (version != kAnalysisFormatVersion)
     throw MakeError(origin, ": analysis format version ", version, " cannot be read (this build "
                     "reads version ", kAnalysisFormatVersion, "; re-run 'wingbeat analyse')");
-  if (j.value("conventions", std::string()) != kConventionsVersion)
-    throw MakeError(origin, ": field 'conventions' is not \"", kConventionsVersion, "\"");
   AnalysisResult r;
+  r.conventions = j.value("conventions", std::string());
+  if (r.conventions != kConventionsVersion && r.conventions != kConventionsVersion1)
+    throw MakeError(origin, ": field 'conventions' is not \"", kConventionsVersion, "\"");
   r.options = ReadOptions(RequireField(j, "options", origin), origin + ".options");
   r.morphology = Morphology::FromJson(RequireField(j, "morphology", origin), origin + ".morphology");
   r.fits = KinematicSeries::FromJson(RequireField(j, "fits", origin), origin + ".fits");
@@ -441,8 +448,20 @@ AnalysisResult AnalysisResult::FromJson(const nlohmann::json& j, const std::stri
       throw MakeError(po, ": tip_points_xz_mm[", i, "] must be [x, z]");
     r.stroke_plane.tip_points_xz.emplace_back(tips[i][0].get<double>(), tips[i][1].get<double>());
   }
-  r.stroke_plane.iterations = ReadInt(plane, "iterations", po);
   r.stroke_plane.wingbeats = ReadWingbeats(plane, "wingbeats", po);
+  if (plane.contains("extremes")) {
+    const auto& ex = plane.at("extremes");
+    if (!ex.is_array()) throw MakeError(po, ": 'extremes' must be an array");
+    for (size_t i = 0; i < ex.size(); ++i) {
+      const std::string eo = po + ".extremes[" + std::to_string(i) + "]";
+      TipExtreme e;
+      e.wing = ReadInt(ex[i], "wing", eo);
+      e.foremost = RequireField(ex[i], "foremost", eo).get<bool>();
+      e.t = RequireNumber(ex[i], "t_s", eo);
+      e.xz = RequireVector(ex[i], "tip_xz_mm", 2, eo);
+      r.stroke_plane.extremes.push_back(e);
+    }
+  }
 
   const auto& wings = RequireField(j, "wings", origin);
   for (int w = 0; w < 2; ++w) {

@@ -1,7 +1,7 @@
 #pragma once
-// The frames, angles and bending formula of shared/CONVENTIONS.md, as code.
+// The frames, angles and bending formula of docs/conventions.md, as code.
 // Every function is templated on the scalar so Ceres jets pass through; angles are radians here
-// (degrees only in files and on screen). Section numbers refer to CONVENTIONS.md.
+// (degrees only in files and on screen). Section numbers refer to docs/conventions.md.
 
 #include <cmath>
 
@@ -9,7 +9,9 @@
 
 namespace wingbeat {
 
-inline constexpr const char* kConventionsVersion = "wingbeat-conventions-1";
+inline constexpr const char* kConventionsVersion = "wingbeat-conventions-2";
+// The previous version: the same frames and angles, but β from the maximum-φ positions.
+inline constexpr const char* kConventionsVersion1 = "wingbeat-conventions-1";
 
 enum class Side { kRight, kLeft };
 inline const char* SideName(Side side) { return side == Side::kRight ? "right" : "left"; }

@@ -27,6 +27,14 @@ SyntheticTruthSummary SyntheticTruthSummaryFromJson(const nlohmann::json& j,
   const auto& amp = RequireField(j, "stroke_amplitude_deg", origin);
   s.amplitude_right_deg = RequireNumber(amp, "right", origin + ".stroke_amplitude_deg");
   s.amplitude_left_deg = RequireNumber(amp, "left", origin + ".stroke_amplitude_deg");
+  s.amplitude_right_rule_deg = s.amplitude_right_deg;
+  s.amplitude_left_rule_deg = s.amplitude_left_deg;
+  if (j.contains("stroke_amplitude_regression_plane_deg")) {
+    const auto& rule = j.at("stroke_amplitude_regression_plane_deg");
+    const std::string ro = origin + ".stroke_amplitude_regression_plane_deg";
+    s.amplitude_right_rule_deg = RequireNumber(rule, "right", ro);
+    s.amplitude_left_rule_deg = RequireNumber(rule, "left", ro);
+  }
   s.advance_ratio = RequireNumber(j, "advance_ratio_J", origin);
   s.wing_length_mm = RequireNumber(j, "wing_length_mm", origin);
   s.wing_area_mm2 = NumberOr(j, "wing_area_mm2", NAN, origin);
@@ -39,7 +47,9 @@ KinematicSeries SyntheticTruthFromJson(const nlohmann::json& j, const std::strin
   if (!IsSyntheticTruth(j))
     throw MakeError(origin, ": not a synthetic truth file (field 'format' must be "
                             "\"wingbeat-synth-truth\")");
-  if (j.contains("conventions") && j.at("conventions") != kConventionsVersion)
+  // Truth angles are relative to their stated stroke_plane_deg, so both versions read alike.
+  if (j.contains("conventions") && j.at("conventions") != kConventionsVersion &&
+      j.at("conventions") != kConventionsVersion1)
     throw MakeError(origin, ": field 'conventions' is ", j.at("conventions").dump(),
                     ", this build uses \"", kConventionsVersion, "\"");
   KinematicSeries s;

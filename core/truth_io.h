@@ -23,7 +23,9 @@ struct SyntheticTruthSummary {
   double stroke_plane_deg = 0;             // the model's β (angles are relative to it)
   double stroke_plane_regression_deg = 0;  // §4 regression on the model (six wingbeats)
   double frequency_hz = 0;                 // n
-  double amplitude_right_deg = 0, amplitude_left_deg = 0;  // Φ
+  double amplitude_right_deg = 0, amplitude_left_deg = 0;  // Φ, in the model's plane
+  // Φ in the §4 plane (stroke_plane_regression_deg); the model's where the file predates it.
+  double amplitude_right_rule_deg = 0, amplitude_left_rule_deg = 0;
   double advance_ratio = 0;                // J
   double wing_length_mm = 0, wing_area_mm2 = 0, r2_mm = 0, hinge_distance_mm = 0;
 };

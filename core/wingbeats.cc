@@ -105,6 +105,9 @@ std::vector<Wingbeat> SegmentWingbeats(const std::vector<double>& t, const std::
   const double f = DominantFrequency(t, phi, options.min_frequency_hz, options.max_frequency_hz);
   const double period = 1.0 / f;
   const int n = static_cast<int>(t.size());
+  // The local parabola needs at least five samples, also at low frame rates (≈ 14 per wingbeat).
+  const double dt = n > 1 ? (t.back() - t.front()) / (n - 1) : 0;
+  const double refine_half_width = std::max(0.08 * period, 2.5 * dt);
 
   // Candidate maxima: the largest valid sample within ±0.35 T; refined by a local parabola.
   struct Extremum { double t, value; int index; };
@@ -122,7 +125,7 @@ std::vector<Wingbeat> SegmentWingbeats(const std::vector<double>& t, const std::
       // Not at the record's edge: a true extremum has samples on both sides.
       if (t[i] - t.front() < 0.1 * period || t.back() - t[i] < 0.1 * period) continue;
       Extremum e{t[i], phi[i], i};
-      if (RefineExtremum(t, phi, i, 0.08 * period, maximum, &e.t, &e.value)) out.push_back(e);
+      if (RefineExtremum(t, phi, i, refine_half_width, maximum, &e.t, &e.value)) out.push_back(e);
     }
     return out;
   };

@@ -382,20 +382,107 @@ double AdvanceRatio(const KinematicsModel& model, double wing_length) {
   return model.body.velocity_mm_s.norm() / (2.0 * amplitude * model.frequency_hz * wing_length);
 }
 
+namespace {
+
+// Tip − base of one wing in its insect frame, (X, Z), at wingbeat phase u (§3–§5).
+Eigen::Vector2d InsectTipXz(const KinematicsModel& model, Side side, double wing_length,
+                            double u) {
+  const WingKinematics& w = model.Wing(side);
+  const Eigen::Vector3d e_r =
+      WingAxesInInsect<double>(DegToRad(w.phi_deg(u)), DegToRad(w.theta_deg(u)), 0.0,
+                               DegToRad(model.stroke_plane_deg), side)
+          .e_r;
+  return wing_length * Eigen::Vector2d(e_r.x(), e_r.z());
+}
+
+// Phase in [0, 1) of the minimum (maximum) of the tip's X: a dense scan, then golden section.
+double PhaseOfTipExtremum(const KinematicsModel& model, Side side, double r, bool maximum) {
+  const double sign = maximum ? -1 : 1;
+  auto f = [&](double u) { return sign * InsectTipXz(model, side, r, u).x(); };
+  const int n = 4096;
+  int best = 0;
+  for (int i = 1; i < n; ++i)
+    if (f(static_cast<double>(i) / n) < f(static_cast<double>(best) / n)) best = i;
+  double a = (best - 1.0) / n, b = (best + 1.0) / n;
+  for (int it = 0; it < 80; ++it) {
+    const double c = b - 0.618034 * (b - a), d = a + 0.618034 * (b - a);
+    if (f(c) < f(d)) b = d; else a = c;
+  }
+  return 0.5 * (a + b);
+}
+
+}  // namespace
+
+namespace {
+
+// Fourier coefficients (mean, `harmonics` pairs) of uniform samples of one period.
+PeriodicCurve FourierOfSamples(const std::vector<double>& v, int harmonics) {
+  const int n = static_cast<int>(v.size());
+  PeriodicCurve c;
+  for (double x : v) c.mean += x / n;
+  for (int k = 1; k <= harmonics; ++k) {
+    double a = 0, b = 0;
+    for (int i = 0; i < n; ++i) {
+      a += 2.0 / n * v[i] * std::cos(kTwoPi * k * i / n);
+      b += 2.0 / n * v[i] * std::sin(kTwoPi * k * i / n);
+    }
+    c.cos_terms.push_back(a);
+    c.sin_terms.push_back(b);
+  }
+  return c;
+}
+
+// One wing's φ, θ, ψ re-expressed relative to the plane β (rad), ψ kept continuous.
+WingKinematics WingInPlane(const KinematicsModel& m, Side side, double beta) {
+  const WingKinematics& w = m.Wing(side);
+  const int n = 2048, harmonics = 60;
+  std::vector<double> phi(n), theta(n), psi(n);
+  for (int i = 0; i < n; ++i) {
+    const double u = static_cast<double>(i) / n;
+    const WingAxes<double> a =
+        WingAxesInInsect<double>(DegToRad(w.phi_deg(u)), DegToRad(w.theta_deg(u)),
+                                 DegToRad(w.psi_deg(u)), DegToRad(m.stroke_plane_deg), side);
+    const WingAngles<double> g = WingAnglesFromAxesInInsect<double>(a.e_r, a.e_c, beta, side);
+    phi[i] = RadToDeg(g.phi);
+    theta[i] = RadToDeg(g.theta);
+    psi[i] = RadToDeg(UnwrapNear(g.psi, DegToRad(i ? psi[i - 1] : w.psi_deg(0.0))));
+  }
+  WingKinematics out = w;
+  out.phi_deg = FourierOfSamples(phi, harmonics);
+  out.theta_deg = FourierOfSamples(theta, harmonics);
+  out.psi_deg = FourierOfSamples(psi, harmonics);
+  return out;
+}
+
+}  // namespace
+
+KinematicsModel InStrokePlane(const KinematicsModel& model, double beta_deg) {
+  KinematicsModel m = model;
+  m.right = WingInPlane(model, Side::kRight, DegToRad(beta_deg));
+  m.left = WingInPlane(model, Side::kLeft, DegToRad(beta_deg));
+  m.stroke_plane_deg = beta_deg;
+  // Re-origin the phase at the right wing's maximum of φ in the new plane (§7).
+  const double du = PhaseOfMaxPhi(m, Side::kRight);
+  for (WingKinematics* w : {&m.right, &m.left})
+    for (PeriodicCurve* c : {&w->phi_deg, &w->theta_deg, &w->psi_deg, &w->dm_over_r})
+      *c = c->Shifted(du);
+  m.start_phase -= du;
+  m.body.oscillation_phase += du;
+  m.body.body_angle_oscillation_phase += du;
+  return m;
+}
+
 double RegressionStrokePlaneDeg(const KinematicsModel& model, const Morphology& morphology,
-                                Side side, int wingbeats) {
-  const double u_max = PhaseOfMaxPhi(model, side);
-  double u_min = PhaseOfMinPhi(model, side);
-  if (u_min < u_max) u_min += 1.0;
+                                int wingbeats) {
   const double r = morphology.wing.WingLength();
   std::vector<Eigen::Vector2d> xz;
-  for (int w = 0; w < wingbeats; ++w) {
-    for (double u : {u_max + w, u_min + w}) {
-      const double t = (u - model.start_phase) / model.frequency_hz;
-      const InsectState s = model.Evaluate(t, morphology);
-      const WingState& ws = s.Wing(side);
-      const Eigen::Vector3d tip_i = s.world_from_insect.transpose() * (ws.Tip(r) - ws.base_W);
-      xz.emplace_back(tip_i.x(), tip_i.z());
+  for (Side side : {Side::kRight, Side::kLeft}) {
+    // The motion is periodic, so every wingbeat's foremost and rearmost tips are the same.
+    const double u_fore = PhaseOfTipExtremum(model, side, r, false);
+    const double u_rear = PhaseOfTipExtremum(model, side, r, true);
+    for (int w = 0; w < wingbeats; ++w) {
+      xz.push_back(InsectTipXz(model, side, r, u_fore + w));
+      xz.push_back(InsectTipXz(model, side, r, u_rear + w));
     }
   }
   // Least-squares line Z = a + b X; anterior (−X) end higher means b < 0 and β > 0.

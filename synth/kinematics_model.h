@@ -120,9 +120,15 @@ double AdvanceRatio(const KinematicsModel& model, double wing_length);
 // Phase (in [0, 1)) of the maximum and minimum of φ of one wing.
 double PhaseOfMaxPhi(const KinematicsModel& model, Side side);
 double PhaseOfMinPhi(const KinematicsModel& model, Side side);
-// §4 stroke-plane angle by regression of the tip points at the foremost and rearmost positions
-// of `wingbeats` wingbeats, projected onto the insect's X–Z plane (degrees).
+// §4 stroke-plane angle (degrees): the least-squares line through both wings' tip points at
+// their foremost and rearmost positions (the extremes of X in the insect frame) over
+// `wingbeats` wingbeats.
 double RegressionStrokePlaneDeg(const KinematicsModel& model, const Morphology& morphology,
-                                Side side, int wingbeats = 6);
+                                int wingbeats = 6);
+
+// The same motion with its wing angles relative to the plane `beta_deg` (re-expressed and
+// refitted with 60 harmonics) and its phase re-origined at the right wing's maximum of φ in
+// that plane (§7), so that analyses in that plane compare with it directly.
+KinematicsModel InStrokePlane(const KinematicsModel& model, double beta_deg);
 
 }  // namespace wingbeat::synth

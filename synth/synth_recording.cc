@@ -229,6 +229,9 @@ void WriteSynthRecording(const std::filesystem::path& dir, const SynthRecordingO
   nlohmann::json frames = nlohmann::json::array();
   for (int f = k_min; f <= k_max; ++f) frames.push_back(FrameTruth(scene, f, options.frame_rate_hz));
   const double wl = morph.wing.WingLength();
+  // §4's plane of the motion, and the motion's amplitude in it (what an analysis reports).
+  const double beta_rule = RegressionStrokePlaneDeg(k, morph);
+  const KinematicsModel in_rule_plane = InStrokePlane(k, beta_rule);
   nlohmann::json truth = {
       {"format", "wingbeat-synth-truth"},
       {"version", 1},
@@ -245,10 +248,13 @@ void WriteSynthRecording(const std::filesystem::path& dir, const SynthRecordingO
       {"cameras_true", "cameras_true.json"},
       {"wing_angles_relative_to", "the preset's stroke plane (stroke_plane_deg)"},
       {"stroke_plane_deg", k.stroke_plane_deg},
-      {"stroke_plane_regression_deg", RegressionStrokePlaneDeg(k, morph, Side::kRight)},
+      {"stroke_plane_regression_deg", beta_rule},
       {"wingbeat_frequency_hz", k.frequency_hz},
       {"stroke_amplitude_deg",
        {{"right", StrokeAmplitudeDeg(k, Side::kRight)}, {"left", StrokeAmplitudeDeg(k, Side::kLeft)}}},
+      {"stroke_amplitude_regression_plane_deg",
+       {{"right", StrokeAmplitudeDeg(in_rule_plane, Side::kRight)},
+        {"left", StrokeAmplitudeDeg(in_rule_plane, Side::kLeft)}}},
       {"advance_ratio_J", AdvanceRatio(k, wl)},
       {"wing_length_mm", wl},
       {"wing_area_mm2", morph.wing.Area()},

@@ -1,6 +1,6 @@
 // wingbeat aero: forces and power of the analysed wingbeat (kinematics.json from `analyse`).
 // Builds the aerodynamic case (both bending wings, body ellipsoids, slow ascent), runs the
-// chosen backend, prints the seed's Table-1 row, the phase shares and the counterfactuals
+// chosen backend, prints Cheng & Sun's Table-1 row, the phase shares and the counterfactuals
 // (§6 normal hovering, §4.3 steady revolving at chosen instants), and writes aero.json,
 // aero_history.csv and plots.
 
@@ -111,7 +111,7 @@ void Run(const AeroOpts& o) {
   // NS: the first revolution holds the start from rest, which the mean must not include.
   if (ns && !instants.empty() && o.steady_revolutions < 2)
     throw MakeError("aero --backend ns: --steady-revolutions must be at least 2 (the first "
-                    "revolution is the start from rest; the seed revolves more than one)");
+                    "revolution is the start from rest; Cheng & Sun revolve it more than once)");
 
   // Under mpirun (the ns backend) every rank runs the solver; rank 0 alone prints and writes.
   const bool root = !ns || NsIsRootRank();
@@ -121,6 +121,8 @@ void Run(const AeroOpts& o) {
   }
 
   const AnalysisResult analysis = AnalysisResult::Load(o.input);
+  if (const std::string note = analysis.ConventionsNote(fs::path(o.input).string()); !note.empty())
+    std::fprintf(stderr, "note: %s\n", note.c_str());
   CaseOptions copt;
   copt.rho_kg_m3 = o.rho;
   copt.nu_m2_s = o.nu;
@@ -218,8 +220,8 @@ void Run(const AeroOpts& o) {
     std::fputs(row.substr(row.find('\n') + 1).c_str(), stdout);
   }
   const double carried = r.table.F_w_uN - r.table.D_b_uN;
-  std::printf("\nweight estimate (seed eq. 4.1) %.3f uN; F_w - D_b = %.3f uN (%.0f%% of it); "
-              "specific power %.2f W/N (seed 2.43)\n",
+  std::printf("\nweight estimate (Cheng & Sun eq. 4.1) %.3f uN; F_w - D_b = %.3f uN (%.0f%% of it); "
+              "specific power %.2f W/N (Cheng & Sun 2.43)\n",
               c.weight_estimate_uN, carried,
               c.weight_estimate_uN > 0 ? 100 * carried / c.weight_estimate_uN : 0.0,
               r.table.specific_power_W_N);
@@ -268,7 +270,7 @@ void Run(const AeroOpts& o) {
   // §6: normal hovering with the same Φ, n, Re.
   std::vector<AeroResult> hover;
   if (!alphas.empty()) {
-    std::printf("\nnormal-hovering counterfactual (seed section 6: horizontal stroke plane, same "
+    std::printf("\nnormal-hovering counterfactual (Cheng & Sun section 6: horizontal stroke plane, same "
                 "Phi, n, Re; %s):\n%8s %12s %12s %10s %13s\n",
                 ns ? "run like the recorded case, from rest" : "quasi-steady",
                 "alpha_m", "F_v uN", "P_m uW", "ratio", "cycle change");
@@ -299,7 +301,7 @@ void Run(const AeroOpts& o) {
   // §4.3: steady revolving at the instants' speed and angle of attack (right wing).
   std::vector<std::pair<double, AeroResult>> steady_runs;  // t/T, its last revolution
   if (!instants.empty()) {
-    std::printf("\nsteady comparison (seed section 4.3: revolving at the instant's speed and "
+    std::printf("\nsteady comparison (Cheng & Sun section 4.3: revolving at the instant's speed and "
                 "alpha at r2, the right wing alone, %d revolutions; steady: the last "
                 "revolution's mean, |F| range: its spread over it):\n%7s %9s %8s %12s %12s "
                 "%8s %10s\n", o.steady_revolutions,
@@ -313,7 +315,7 @@ void Run(const AeroOpts& o) {
       double steady_v = 0, range = 0;
       if (spec.speed_r2_m_s > 1e-9) {
         AeroOptions sopt = aopt;
-        // The seed: "after the wing revolved for more than one revolution, the flow became
+        // Cheng & Sun: "after the wing revolved for more than one revolution, the flow became
         // steady". The force is the last revolution's mean lift and drag (relative to the
         // wing's velocity, which turns with it); their spread over it says how steady it is.
         sopt.cycles = o.steady_revolutions;
@@ -383,7 +385,7 @@ void AddAeroCommand(CLI::App& app) {
       "aero",
       "Aerodynamic forces and power of the analysed wingbeat (kinematics.json from 'analyse'):\n"
       "both bending wings and the body in slow ascent, per wing and total, in uN/uW and as\n"
-      "coefficients; the seed's Table-1 row (F_w, F_w,h, eta, D_b, P_m, W/N), the phase shares\n"
+      "coefficients; Cheng & Sun's Table-1 row (F_w, F_w,h, eta, D_b, P_m, W/N), the phase shares\n"
       "(rowing, clap_up, fling, forth_sweep), the normal-hovering counterfactual and the steady\n"
       "revolving comparison. Writes OUT/aero.json, aero_history.csv and plots/.");
   auto o = std::make_shared<AeroOpts>();

@@ -94,7 +94,8 @@ void Run(const AnalyseOpts& o) {
   if (opt.stroke_plane_deg) {
     std::printf("stroke plane beta = %.2f deg (imposed)\n", RadToDeg(r.beta));
   } else {
-    std::printf("stroke plane beta = %.2f deg (regression of %d tip points, rms %.4f mm)\n",
+    std::printf("stroke plane beta = %.2f deg (foremost and rearmost tip positions: %d points, "
+                "rms %.4f mm)\n",
                 RadToDeg(r.beta), r.stroke_plane.line.num_points, r.stroke_plane.line.rms_distance);
   }
   for (const auto& w : r.wings)

@@ -4,10 +4,12 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <vector>
 
 #include "app/cli/commands.h"
 #include "app/cli/progress_bar.h"
 #include "calib/calibrate.h"
+#include "calib/dlt_export.h"
 #include "core/error.h"
 #include "core/json_io.h"
 
@@ -20,7 +22,7 @@ void AddCalibrateCommand(CLI::App& app) {
       "Writes the calibration (world = the reference target pose, gravity -Z) and\n"
       "<output>_report.json beside it, and prints a per-pose / per-camera table.");
   struct Opts {
-    std::string manifest, output;
+    std::string manifest, output, dlt_out, dlt_origin = "dltdv";
     bool fix_distortion = false, force = false, quiet = false;
     int reference_pose = -1;
     double focal_sigma = 0.02;
@@ -33,15 +35,23 @@ void AddCalibrateCommand(CLI::App& app) {
                   "index of the pose that defines the world frame (default: first seen by all)");
   cmd->add_option("--focal-prior-sigma", o->focal_sigma,
                   "sigma of the prior on f around nominal_focal_px, relative (0 = none)");
+  cmd->add_option("--dlt-out", o->dlt_out,
+                  "also write the cameras as DLTdv/easyWand DLT coefficients (*_dltCoefs.csv)");
+  cmd->add_option("--dlt-origin", o->dlt_origin,
+                  "image origin of --dlt-out: dltdv (default), bottom-left-0, top-left")
+      ->capture_default_str();
   cmd->add_flag("--force", o->force, "overwrite existing output files");
   cmd->add_flag("-q,--quiet", o->quiet, "no progress bar");
   cmd->callback([o] {
     const std::filesystem::path out(o->output);
     std::filesystem::path report = out;
     report.replace_filename(out.stem().string() + "_report.json");
-    for (const auto& p : {out, report})
+    std::vector<std::filesystem::path> outputs = {out, report};
+    if (!o->dlt_out.empty()) outputs.emplace_back(o->dlt_out);
+    for (const auto& p : outputs)
       if (std::filesystem::exists(p) && !o->force)
         throw MakeError(p.string(), ": exists; pass --force to overwrite");
+    const DltImageOrigin dlt_origin = DltImageOriginFromString(o->dlt_origin);
     CalibrationOptions opt;
     opt.fix_distortion = o->fix_distortion;
     opt.reference_pose = o->reference_pose;
@@ -58,6 +68,8 @@ void AddCalibrateCommand(CLI::App& app) {
     result.rig.Save(out);
     WriteJsonFile(report, result.ReportJson());
     std::printf("wrote %s and %s\n", out.string().c_str(), report.string().c_str());
+    if (!o->dlt_out.empty())
+      std::printf("%s", WriteDltExport(ExportDlt(result.rig, dlt_origin), o->dlt_out).c_str());
   });
 }
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "app/cli/commands.h"
+#include "calib/dlt_export.h"
 #include "calib/dltdv_points.h"
 #include "calib/rig_loader.h"
 #include "core/analysis.h"
@@ -57,8 +58,25 @@ CameraRig FindRig(const ExportOpts& o, const AnalysisResult& r) {
   return LoadRigForRecording(m, {}, DltImageOriginFromString(o.dlt_origin));
 }
 
+// The rig's DLT coefficients (DLTdv's *_dltCoefs.csv): needs only the calibration.
+void RunDlt(const ExportOpts& o) {
+  if (o.calibration.empty())
+    throw Error("export --format dlt: give the cameras with --calibration C.json");
+  const fs::path file = fs::path(o.output) / "dltCoefs.csv";
+  CheckWritable({file}, o.force);
+  const DltExport dlt =
+      ExportDlt(CameraRig::Load(o.calibration), DltImageOriginFromString(o.dlt_origin));
+  fs::create_directories(o.output);
+  std::printf("%s", WriteDltExport(dlt, file).c_str());
+}
+
 void Run(const ExportOpts& o) {
+  if (o.format == "dlt") return RunDlt(o);
+  if (o.input.empty())
+    throw MakeError("export --format ", o.format, ": give the kinematics.json to export");
   const AnalysisResult r = AnalysisResult::Load(o.input);
+  if (const std::string note = r.ConventionsNote(fs::path(o.input).string()); !note.empty())
+    std::fprintf(stderr, "note: %s\n", note.c_str());
   const fs::path out = o.output;
   if (o.format == "json") {
     CheckWritable({out / "kinematics.json"}, o.force);
@@ -98,7 +116,8 @@ void Run(const ExportOpts& o) {
                 (out / "kinematics_cfd.json").string().c_str(), k.time_s.size(), dt,
                 k.time_s.front(), k.time_s.back());
   } else {
-    throw MakeError("export: --format must be csv, json, dltdv or cfd, not '", o.format, "'");
+    throw MakeError("export: --format must be csv, json, dltdv, cfd or dlt, not '", o.format,
+                    "'");
   }
 }
 
@@ -114,20 +133,22 @@ void AddExportCommand(CLI::App& app) {
       "         pt3 right wing base, pt4 left wing base, pt5 head, pt6 abdomen tip; NaN where\n"
       "         missing (xypts needs --calibration or --recording)\n"
       "  cfd    kinematics_cfd.csv/.json: smooth angles with 1st/2nd derivatives and body\n"
-      "         motion, resampled every --dt seconds (default: the frame interval)");
+      "         motion, resampled every --dt seconds (default: the frame interval)\n"
+      "  dlt    dltCoefs.csv: the 11 DLT coefficients per camera (DLTdv, easyWand) fitted to\n"
+      "         --calibration's cameras over the volume they all see; no kinematics needed");
   auto o = std::make_shared<ExportOpts>();
-  cmd->add_option("kinematics", o->input, "kinematics.json written by 'wingbeat analyse'")
-      ->required()
+  cmd->add_option("kinematics", o->input,
+                  "kinematics.json written by 'wingbeat analyse' (not for --format dlt)")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--format", o->format, "csv, json, dltdv or cfd")->required();
+  cmd->add_option("--format", o->format, "csv, json, dltdv, cfd or dlt")->required();
   cmd->add_option("-o,--output", o->output, "output folder")->required();
   cmd->add_option("--dt", o->dt, "cfd: sample interval (s)");
   cmd->add_option("--t0", o->t0, "cfd: first time (s; default: start of the analysed span)");
   cmd->add_option("--t1", o->t1, "cfd: last time (s; default: end of the analysed span)");
-  cmd->add_option("--calibration", o->calibration, "dltdv: calibration.json of the cameras");
+  cmd->add_option("--calibration", o->calibration, "dltdv, dlt: calibration.json of the cameras");
   cmd->add_option("--recording", o->recording, "dltdv: recording.json (its calibration or DLT)");
   cmd->add_option("--dlt-origin", o->dlt_origin,
-                  "dltdv: image origin of xypts: dltdv (default), bottom-left-0, top-left")
+                  "dltdv, dlt: image origin: dltdv (default), bottom-left-0, top-left")
       ->capture_default_str();
   cmd->add_flag("--force", o->force, "overwrite existing outputs");
   cmd->callback([o] { Run(*o); });

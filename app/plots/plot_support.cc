@@ -2,7 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <system_error>
+
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <QColor>
 #include <QCoreApplication>
@@ -19,6 +23,16 @@ namespace wingbeat::plots::detail {
 void EnsureGuiApplication() {
   if (QCoreApplication::instance()) return;
   qputenv("QT_QPA_PLATFORM", "offscreen");
+  // Qt warns on stderr without a runtime folder; a headless command gets a private one
+  // (this user's, mode 0700, as Qt requires), made once and reused.
+  if (qEnvironmentVariableIsEmpty("XDG_RUNTIME_DIR")) {
+    const std::string folder = "/tmp/wingbeat-runtime-" + std::to_string(getuid());
+    mkdir(folder.c_str(), 0700);
+    struct stat st {};
+    if (lstat(folder.c_str(), &st) == 0 && S_ISDIR(st.st_mode) && st.st_uid == getuid() &&
+        (st.st_mode & 0777) == 0700)
+      qputenv("XDG_RUNTIME_DIR", folder.c_str());
+  }
   static int argc = 1;
   static char name[] = "wingbeat";
   static char* argv[] = {name, nullptr};

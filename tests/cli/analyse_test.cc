@@ -75,10 +75,15 @@ TEST_F(AnalyseTruth, RecoversThePresetsStrokePlaneFrequencyAmplitudeAndAdvanceRa
   const AnalysisResult r = Analyse(series, morph, AnalysisOptions());
   ASSERT_EQ(r.wings[0].wingbeats.size(), 6u);
   ASSERT_EQ(r.wings[1].wingbeats.size(), 6u);
-  // The preset's own values (synth's functions, as written into truth.json).
-  const synth::KinematicsModel model = synth::MakePreset("encarsia").kinematics;
-  EXPECT_EQ(truth.stroke_plane_deg, model.stroke_plane_deg);
-  EXPECT_NEAR(truth.amplitude_right_deg, synth::StrokeAmplitudeDeg(model, Side::kRight), 1e-9);
+  // The preset's own values (synth's functions, as written into truth.json), and the motion
+  // re-expressed in its §4 plane, where the analysis reports it.
+  const synth::KinematicsModel preset = synth::MakePreset("encarsia").kinematics;
+  EXPECT_EQ(truth.stroke_plane_deg, preset.stroke_plane_deg);
+  EXPECT_NEAR(truth.amplitude_right_deg, synth::StrokeAmplitudeDeg(preset, Side::kRight), 1e-9);
+  const synth::KinematicsModel model =
+      synth::InStrokePlane(preset, truth.stroke_plane_regression_deg);
+  EXPECT_NEAR(truth.amplitude_right_rule_deg, synth::StrokeAmplitudeDeg(model, Side::kRight),
+              1e-9);
   const double beta = RadToDeg(r.beta);
   const double n = r.numbers.frequency_hz;
   std::printf("truth: beta %.4f (preset %.4f, regression %.4f), n %.3f (%.1f), Phi R %.4f L %.4f "
@@ -87,12 +92,11 @@ TEST_F(AnalyseTruth, RecoversThePresetsStrokePlaneFrequencyAmplitudeAndAdvanceRa
               truth.frequency_hz, r.wings[0].amplitude_deg.mean, r.wings[1].amplitude_deg.mean,
               truth.amplitude_right_deg, r.numbers.advance_ratio, truth.advance_ratio,
               r.frequency_hz.std);
-  EXPECT_NEAR(beta, truth.stroke_plane_deg, 0.5);
-  EXPECT_NEAR(beta, truth.stroke_plane_regression_deg, 0.5);
+  EXPECT_NEAR(beta, truth.stroke_plane_regression_deg, 0.05);
   EXPECT_NEAR(n / truth.frequency_hz, 1.0, 0.005);
-  EXPECT_NEAR(r.wings[0].amplitude_deg.mean, truth.amplitude_right_deg, 0.5);
-  EXPECT_NEAR(r.wings[1].amplitude_deg.mean, truth.amplitude_left_deg, 0.5);
-  EXPECT_NEAR(r.numbers.amplitude_deg, truth.amplitude_right_deg, 0.5);
+  EXPECT_NEAR(r.wings[0].amplitude_deg.mean, truth.amplitude_right_rule_deg, 0.5);
+  EXPECT_NEAR(r.wings[1].amplitude_deg.mean, truth.amplitude_left_rule_deg, 0.5);
+  EXPECT_NEAR(r.numbers.amplitude_deg, truth.amplitude_right_rule_deg, 0.5);
   EXPECT_NEAR(r.numbers.advance_ratio, truth.advance_ratio, 0.01);
   EXPECT_NEAR(r.numbers.wing_length_mm, truth.wing_length_mm, 1e-12);
   EXPECT_NEAR(r.hinge_distance_mm, truth.hinge_distance_mm, 1e-12);
@@ -127,14 +131,15 @@ TEST_F(AnalyseTruth, RecoversThePresetsStrokePlaneFrequencyAmplitudeAndAdvanceRa
   EXPECT_LT(worst, 1e-9);
 }
 
-// The preset's motion sampled at 10 kHz straight from the model, angles with σ = 1° noise.
+// The preset's motion sampled straight from the model, angles with σ noise (none if σ = 0).
 KinematicSeries NoisyPresetSeries(const synth::Preset& preset, int frames, double sigma,
-                                  unsigned seed) {
+                                  unsigned seed, double frame_rate_hz = 10000) {
   std::mt19937 rng(seed);
-  std::normal_distribution<double> noise(0, sigma);
+  std::normal_distribution<double> normal(0, 1);
+  auto noise = [&](std::mt19937& g) { return sigma > 0 ? sigma * normal(g) : 0.0; };
   KinematicSeries s;
   s.source = "truth+noise";
-  s.frame_rate_hz = 10000;
+  s.frame_rate_hz = frame_rate_hz;
   s.wing_length_mm = preset.morphology.wing.WingLength();
   s.beta_ref = DegToRad(preset.kinematics.stroke_plane_deg);
   s.gravity_W = preset.kinematics.gravity_W;
@@ -172,13 +177,16 @@ TEST(AnalysePresetNoise, SmoothingRemovesOneDegreeNoiseAndKeepsTheDerivatives) {
   // Φ per wingbeat comes from each wingbeat's own samples: with 1° noise on every sample the
   // beats spread (σ of a parabola vertex through 7 noisy samples, ≈ 0.5–1°) around the preset's
   // constant Φ, instead of all sharing the smooth template's value.
-  EXPECT_NEAR(r.wings[0].amplitude_deg.mean, synth::StrokeAmplitudeDeg(m, Side::kRight), 0.5);
+  const synth::KinematicsModel in_rule_plane =
+      synth::InStrokePlane(m, synth::RegressionStrokePlaneDeg(m, preset.morphology));
+  EXPECT_NEAR(r.wings[0].amplitude_deg.mean,
+              synth::StrokeAmplitudeDeg(in_rule_plane, Side::kRight), 0.5);
   EXPECT_GT(r.wings[0].amplitude_deg.std, 0.2);
   EXPECT_LT(r.wings[0].amplitude_deg.std, 2.0);
   // β from noisy tips at the extremes (θ changes fast there): the noise moves it by ≈ 0.7°.
-  EXPECT_NEAR(RadToDeg(r.beta), m.stroke_plane_deg, 1.0);
-  std::printf("beta %.4f deg (model %.1f); harmonics phi %d theta %d psi %d\n", RadToDeg(r.beta),
-              m.stroke_plane_deg, r.wings[0].phi.fourier.harmonics(),
+  EXPECT_NEAR(RadToDeg(r.beta), synth::RegressionStrokePlaneDeg(m, preset.morphology), 1.0);
+  std::printf("beta %.4f deg (model %.4f); harmonics phi %d theta %d psi %d\n", RadToDeg(r.beta),
+              synth::RegressionStrokePlaneDeg(m, preset.morphology), r.wings[0].phi.fourier.harmonics(),
               r.wings[0].theta.fourier.harmonics(), r.wings[0].psi.fourier.harmonics());
   // The true angles re-expressed at the analysis' β (like with like), and their rates.
   const double beta_model = DegToRad(m.stroke_plane_deg);
@@ -270,7 +278,11 @@ TEST_F(AnalyseTruth, CliAnalyseWritesOutputsPlotsAndRefusesToOverwrite) {
   test::CommandResult res = test::RunCli("analyse " + Truth().string() + " -o " + out.string());
   ASSERT_EQ(res.exit_code, 0) << res.output;
   EXPECT_NE(res.output.find("Phi (deg)"), std::string::npos) << res.output;
-  EXPECT_NE(res.output.find("144.0"), std::string::npos) << res.output;
+  const SyntheticTruthSummary truth =
+      SyntheticTruthSummaryFromJson(ReadJsonFile(Truth()), Truth().string());
+  char phi[32];
+  std::snprintf(phi, sizeof phi, "%.1f", truth.amplitude_right_rule_deg);
+  EXPECT_NE(res.output.find(phi), std::string::npos) << phi << "\n" << res.output;
   for (const char* f : {"kinematics.json", "kinematics.csv", "curves.csv"})
     EXPECT_GT(fs::file_size(out / f), 1000u) << f;
   for (const char* stem : {"angles_right", "angles_left", "bending_right", "bending_left",
@@ -405,6 +417,44 @@ TEST(DltdvXyPts, NanWhereUnknownBehindOrOutside) {
   EXPECT_EQ(lines[2], "NaN,NaN,NaN,NaN,NaN,NaN,NaN,NaN,NaN,NaN,NaN,NaN");
   rig.cameras[0].height = 0;
   EXPECT_THROW(WriteDltdvXyPts(p, rig, dir / "bad.csv"), Error);
+}
+
+}  // namespace
+}  // namespace wingbeat
+
+namespace wingbeat {
+namespace {
+
+// §4 on exact kinematics: the analysis' β (sampled frames, refined on the smooth series) equals
+// the rule applied to the analytic motion, at 10 and 5 kHz, for both presets.
+TEST(StrokePlaneRule, ExtremesOfXOnExactPresetKinematicsAtTwoFrameRates) {
+  for (const char* name : {"encarsia", "hover"}) {
+    const synth::Preset preset = synth::MakePreset(name);
+    const double reference = synth::RegressionStrokePlaneDeg(preset.kinematics, preset.morphology);
+    for (double rate : {10000.0, 5000.0}) {
+      const int frames = static_cast<int>(6.8 * rate / preset.kinematics.frequency_hz);
+      const KinematicSeries s = NoisyPresetSeries(preset, frames, 0.0, 1, rate);
+      const AnalysisResult r = Analyse(s, preset.morphology, AnalysisOptions());
+      EXPECT_NEAR(RadToDeg(r.beta), reference, 0.05) << name << " at " << rate << " Hz";
+      EXPECT_EQ(r.stroke_plane.tip_points_xz.size(), r.stroke_plane.extremes.size());
+      EXPECT_GE(r.stroke_plane.extremes.size(), 2u * 2 * 5) << name << " at " << rate << " Hz";
+    }
+  }
+}
+
+// The tip point is R e_r, so a longer model wing (a brim of marginal hairs in the planform)
+// scales every point and leaves β unchanged.
+TEST(StrokePlaneRule, BetaDoesNotDependOnTheWingLength) {
+  const synth::Preset preset = synth::MakePreset("encarsia");
+  const KinematicSeries s = NoisyPresetSeries(preset, 190, 0.5, 3);
+  Morphology longer = preset.morphology;
+  std::vector<Eigen::Vector2d> outline = longer.wing.outline();
+  for (Eigen::Vector2d& p : outline) p.x() *= 1.15;
+  longer.wing = Planform(outline);
+  const AnalysisResult a = Analyse(s, preset.morphology, AnalysisOptions());
+  const AnalysisResult b = Analyse(s, longer, AnalysisOptions());
+  EXPECT_GT(longer.wing.WingLength(), 1.1 * preset.morphology.wing.WingLength());
+  EXPECT_NEAR(RadToDeg(a.beta), RadToDeg(b.beta), 1e-6);
 }
 
 }  // namespace

@@ -71,6 +71,39 @@ KinematicSeries MakeSeries(int frames, double noise_deg, unsigned seed) {
   return s;
 }
 
+// φ of the test motion re-expressed in a plane β (deg): the right wing's true axes at kBetaDeg.
+double PhiInPlaneDeg(double u, double beta_deg) {
+  const auto axes = WingAxesInInsect(DegToRad(PhiDeg(u)), DegToRad(ThetaDeg(u)),
+                                     DegToRad(PsiDeg(u)), DegToRad(kBetaDeg), Side::kRight);
+  return RadToDeg(
+      WingAnglesFromAxesInInsect<double>(axes.e_r, axes.e_c, DegToRad(beta_deg), Side::kRight).phi);
+}
+
+// §4 on the analytic motion: the least-squares line through the tip at the minimum and the
+// maximum of X over a wingbeat (a scan, then golden section).
+double RuleBetaDeg() {
+  auto tip = [](double u) {
+    const auto a = WingAxesInInsect(DegToRad(PhiDeg(u)), DegToRad(ThetaDeg(u)), 0.0,
+                                    DegToRad(kBetaDeg), Side::kRight);
+    return Eigen::Vector2d(a.e_r.x(), a.e_r.z());
+  };
+  std::vector<Eigen::Vector2d> points;
+  for (double sign : {1.0, -1.0}) {
+    auto f = [&](double u) { return sign * tip(u).x(); };
+    double best = 0;
+    for (int i = 0; i < 2000; ++i)
+      if (f(i / 2000.0) < f(best)) best = i / 2000.0;
+    double a = best - 1e-3, b = best + 1e-3;
+    for (int it = 0; it < 60; ++it) {
+      const double c = b - 0.618034 * (b - a), d = a + 0.618034 * (b - a);
+      if (f(c) < f(d)) b = d; else a = c;
+    }
+    points.push_back(tip(0.5 * (a + b)));
+  }
+  const Eigen::Vector2d d = points[1] - points[0];
+  return RadToDeg(std::atan(-d.y() / d.x()));
+}
+
 // Structural equality; numbers equal to `rel` relative (degree ↔ radian conversions round to the
 // last bit).
 void ExpectJsonNear(const nlohmann::json& a, const nlohmann::json& b, const std::string& where,
@@ -146,6 +179,26 @@ TEST(AnalysisExport, JsonRoundTripIsLossless) {
   }
 }
 
+// A file from the version-1 conventions (β through the maximum-φ positions, no "extremes")
+// still reads, keeps its label when written again, and says that its plane is the older one.
+TEST(AnalysisExport, ReadsAVersionOneFileAndSaysItsPlaneIsTheOldOne) {
+  const AnalysisResult r = Analyse(MakeSeries(200, 0, 1), TestMorphology(), AnalysisOptions());
+  EXPECT_FALSE(r.UsesOldStrokePlane());
+  EXPECT_TRUE(r.ConventionsNote("k.json").empty());
+  nlohmann::json j = r.ToJson();
+  j["conventions"] = "wingbeat-conventions-1";
+  j["stroke_plane"].erase("extremes");
+  j["stroke_plane"]["iterations"] = 3;
+  const AnalysisResult old = AnalysisResult::FromJson(j, "old.json");
+  EXPECT_TRUE(old.UsesOldStrokePlane());
+  EXPECT_NE(old.ConventionsNote("old.json").find("older stroke plane"), std::string::npos);
+  EXPECT_NEAR(old.beta, r.beta, 1e-15);
+  EXPECT_TRUE(old.stroke_plane.extremes.empty());
+  EXPECT_EQ(old.ToJson()["conventions"], "wingbeat-conventions-1");
+  j["conventions"] = "wingbeat-conventions-9";
+  EXPECT_THROW(AnalysisResult::FromJson(j, "future.json"), Error);
+}
+
 TEST(AnalysisExport, ImportRejectsBrokenFilesNamingTheField) {
   const AnalysisResult r = Analyse(MakeSeries(200, 0, 1), TestMorphology(), AnalysisOptions());
   nlohmann::json j = r.ToJson();
@@ -198,7 +251,7 @@ TEST(AnalysisExport, ResampledSeriesMatchesTheSmoothSeriesAndItsDerivatives) {
   const ResampledKinematics k = ResampleSmooth(r, dt, r.SpanBegin(), r.SpanEnd());
   const size_t expected = static_cast<size_t>(std::floor((r.SpanEnd() - r.SpanBegin()) / dt + 1e-9)) + 1;
   ASSERT_EQ(k.time_s.size(), expected);
-  EXPECT_NEAR(k.beta_deg, kBetaDeg, 0.05);
+  EXPECT_NEAR(k.beta_deg, RuleBetaDeg(), 0.05);
   // Derivatives agree with finite differences of the values.
   double err1 = 0, ref1 = 0, err2 = 0, ref2 = 0;
   for (size_t i = 1; i + 1 < k.time_s.size(); ++i) {
@@ -213,12 +266,13 @@ TEST(AnalysisExport, ResampledSeriesMatchesTheSmoothSeriesAndItsDerivatives) {
   }
   EXPECT_LT(std::sqrt(err1 / ref1), 0.01);
   EXPECT_LT(std::sqrt(err2 / ref2), 0.01);
-  // Against the analytic truth: φ at the true plane, dφ/dt = dφ/du · n.
+  // Against the analytic truth in the analysis' plane: φ, and dφ/dt = dφ/du · n.
   double e = 0, d = 0, dr = 0;
   for (size_t i = 0; i < k.time_s.size(); i += 10) {
-    const double u = 0.3 + kFreq * k.time_s[i];
-    const double d_true = kFreq * (-72 * 2 * kPi * std::sin(2 * kPi * u) + 5 * 4 * kPi * std::cos(4 * kPi * u));
-    e += std::pow(k.wings[0].phi[i].value - PhiDeg(u), 2);
+    const double u = 0.3 + kFreq * k.time_s[i], du = 1e-5;
+    const double d_true = kFreq * (PhiInPlaneDeg(u + du, k.beta_deg) -
+                                   PhiInPlaneDeg(u - du, k.beta_deg)) / (2 * du);
+    e += std::pow(k.wings[0].phi[i].value - PhiInPlaneDeg(u, k.beta_deg), 2);
     d += std::pow(k.wings[0].phi[i].d1 - d_true, 2);
     dr += d_true * d_true;
   }

@@ -136,31 +136,88 @@ TEST(Wingbeats, DominantFrequency) {
   EXPECT_NEAR(DominantFrequency(s.t, s.y, 50, 2000), kFreq, 0.01 * kFreq);
 }
 
-TEST(StrokePlane, RecoversBetaFromTipPoints) {
+// §4 on an analytic motion e_r(t) of period T: the tips at the minimum and the maximum of X in
+// each of `beats` wingbeats (golden section about the given phases), regressed.
+template <typename SpanFn>
+double RuleBetaDeg(SpanFn e_r, double period, int beats, double fore_phase, double rear_phase) {
+  std::vector<Eigen::Vector2d> points;
+  for (int k = 1; k <= beats; ++k)
+    for (double sign : {1.0, -1.0}) {
+      auto f = [&](double t) { return sign * e_r(t).x(); };
+      const double t0 = (k + (sign > 0 ? fore_phase : rear_phase)) * period;
+      double a = t0 - 0.25 * period, b = t0 + 0.25 * period;
+      for (int it = 0; it < 100; ++it) {
+        const double c = b - 0.618034 * (b - a), d = a + 0.618034 * (b - a);
+        if (f(c) < f(d)) b = d; else a = c;
+      }
+      const Eigen::Vector3d e = e_r(0.5 * (a + b));
+      points.emplace_back(e.x(), e.z());
+    }
+  return RadToDeg(FitStrokePlaneLine(points).beta);
+}
+
+TEST(StrokePlane, RecoversTheRulesBetaFromSampledSpans) {
   for (double beta_deg : {-15.0, 0.0, 25.0, 60.0}) {
     const double beta = DegToRad(beta_deg);
+    // Figure-eight deviation, zero at both φ extremes.
+    const double phi_max = DegToRad(83.41187), phi_min = DegToRad(-61.77097);  // PhiTruth
+    auto e_r = [&](double time, Side side) {
+      const double phi = DegToRad(PhiTruth(time).value);
+      const double theta = DegToRad(12) * (phi - phi_max) * (phi - phi_min) /
+                           std::pow(0.5 * (phi_max - phi_min), 2);
+      return WingAxesInInsect(phi, theta, 0.5, beta, side).e_r;
+    };
     std::vector<double> t;
     WingSpanSeries right{Side::kRight, {}}, left{Side::kLeft, {}};
     for (int i = 0; i < 200; ++i) {
-      const double time = i / kFps, w = 2 * kPi * kFreq;
-      const double phi = DegToRad(PhiTruth(time).value);
-      // Figure-eight deviation: zero at both stroke reversals, so the reversal tips lie on the
-      // plane and the regression must return β exactly (up to sub-frame interpolation).
-      const double phi_max = DegToRad(83.41187), phi_min = DegToRad(-61.77097);  // PhiTruth
-      const double theta = DegToRad(12) * (phi - phi_max) * (phi - phi_min) /
-                           std::pow(0.5 * (phi_max - phi_min), 2);
-      (void)w;
-      t.push_back(time);
-      right.e_r.push_back(WingAxesInInsect(phi, theta, 0.5, beta, Side::kRight).e_r);
-      left.e_r.push_back(WingAxesInInsect(phi, theta, 0.5, beta, Side::kLeft).e_r);
+      t.push_back(i / kFps);
+      right.e_r.push_back(e_r(i / kFps, Side::kRight));
+      left.e_r.push_back(e_r(i / kFps, Side::kLeft));
     }
     right.e_r[77] = Eigen::Vector3d::Constant(std::nan(""));  // a flagged frame
     const StrokePlaneResult r = EstimateStrokePlane(t, {right, left}, 0.61);
-    EXPECT_NEAR(RadToDeg(r.beta), beta_deg, 0.5) << "beta " << beta_deg;
-      EXPECT_EQ(r.wingbeats.size(), 6u);
+    const double reference = RuleBetaDeg([&](double time) { return e_r(time, Side::kRight); },
+                                         1 / kFreq, 6, 0.0, 0.5);
+    EXPECT_NEAR(RadToDeg(r.beta), reference, 0.05) << "beta " << beta_deg;
+    EXPECT_NEAR(reference, beta_deg, 5.0);  // the deviation tilts the line, but not far
+    EXPECT_EQ(r.wingbeats.size(), 6u);
     EXPECT_EQ(r.tip_points_xz.size(), 24u);
-    EXPECT_LT(r.line.rms_distance, 0.01);
   }
+}
+
+// §4 takes the foremost and rearmost positions as the extremes of X, not of φ. Here θ is
+// θ₀ + θ₁ sin ωt while φ peaks at ωt = 0, π: the deviation moves the tip's extremes of X away
+// from the φ extremes. β must match the rule evaluated on the analytic motion (dense sampling,
+// golden section) and differ from the maximum-φ line.
+TEST(StrokePlane, ForemostIsTheMinimumOfXNotTheMaximumOfPhi) {
+  const double w = 2 * kPi * kFreq, r = 0.6;
+  auto e_r = [&](double time) {
+    const double phi = DegToRad(10 + 70 * std::cos(w * time));
+    const double theta = DegToRad(15 + 25 * std::sin(w * time));
+    return WingAxesInInsect(phi, theta, 0.0, 0.0, Side::kRight).e_r;
+  };
+  const double period = 1 / kFreq;
+  std::vector<Eigen::Vector2d> at_phi_extremes;
+  for (int k = 1; k <= 6; ++k)
+    for (double phase : {0.0, 0.5}) {
+      const Eigen::Vector3d e = e_r((k + phase) * period);
+      at_phi_extremes.emplace_back(e.x(), e.z());
+    }
+  const double beta_rule = RuleBetaDeg(e_r, period, 6, 0.0, 0.5);
+  const double beta_phi = RadToDeg(FitStrokePlaneLine(at_phi_extremes).beta);
+  EXPECT_GT(std::abs(beta_rule - beta_phi), 1.0);
+
+  std::vector<double> t;
+  WingSpanSeries right{Side::kRight, {}};
+  for (int i = 0; i < 210; ++i) {
+    t.push_back(i / kFps);
+    right.e_r.push_back(e_r(i / kFps));
+  }
+  const StrokePlaneResult res = EstimateStrokePlane(t, {right}, r);
+  EXPECT_NEAR(RadToDeg(res.beta), beta_rule, 0.05) << "max-phi line " << beta_phi;
+  ASSERT_EQ(res.extremes.size(), 12u);
+  EXPECT_TRUE(res.extremes[0].foremost);
+  EXPECT_FALSE(res.extremes[1].foremost);
 }
 
 // Seed Table 1: R, S, n, Φ, r₂ = 0.64 R → Re, for all eight wasps. Re ∝ Φ n S (R cancels), and

@@ -1,4 +1,4 @@
-// CONVENTIONS.md §8 test vectors and round trips angles -> vectors -> angles.
+// docs/conventions.md §8 test vectors and round trips angles -> vectors -> angles.
 
 #include "core/conventions.h"
 
@@ -14,7 +14,7 @@ struct Vector8 {
   Eigen::Vector3d e_r, e_c, e_w;
 };
 
-// Verbatim from CONVENTIONS.md §8 (right wing, insect frame).
+// Verbatim from docs/conventions.md §8 (right wing, insect frame).
 const Vector8 kVectors[] = {
     {0, 0, 0, 0, {0, 1, 0}, {1, 0, 0}, {0, 0, 1}},
     {60, 10, 45, 0, {-0.8529, 0.4924, 0.1736}, {0.2472, 0.6738, -0.6964},

@@ -31,11 +31,60 @@ TEST_P(PresetTest, WingbeatStartsAtMaximumPhiAndIsPeriodic) {
   }
 }
 
-TEST_P(PresetTest, RegressionRecoversTheStrokePlane) {
+// §4 on the full motion (body included): the tip relative to its base in the insect frame at
+// the minima and maxima of X, found by a scan and golden section of Evaluate() over six
+// wingbeats, regressed; RegressionStrokePlaneDeg must give the same β.
+TEST_P(PresetTest, RegressionIsTheRuleOfTheExtremesOfX) {
   const Preset p = MakePreset(GetParam());
+  const KinematicsModel& k = p.kinematics;
+  const double r = p.morphology.wing.WingLength(), period = 1.0 / k.frequency_hz;
+  auto tip = [&](double t, Side side) {
+    const InsectState s = k.Evaluate(t, p.morphology);
+    const WingState& w = s.Wing(side);
+    const Eigen::Vector3d x = s.world_from_insect.transpose() * (w.Tip(r) - w.base_W);
+    return Eigen::Vector2d(x.x(), x.z());
+  };
+  double sxx = 0, sxz = 0, sx = 0, sz = 0;
+  int count = 0;
   for (Side side : {Side::kRight, Side::kLeft})
-    EXPECT_NEAR(RegressionStrokePlaneDeg(p.kinematics, p.morphology, side), p.kinematics.stroke_plane_deg,
-                1e-4);
+    for (int beat = 0; beat < 6; ++beat)
+      for (double sign : {1.0, -1.0}) {
+        auto f = [&](double t) { return sign * tip(t, side).x(); };
+        double best = beat * period;
+        for (int i = 0; i < 400; ++i) {
+          const double t = (beat + i / 400.0) * period;
+          if (f(t) < f(best)) best = t;
+        }
+        double a = best - period / 400, b = best + period / 400;
+        for (int it = 0; it < 60; ++it) {
+          const double c = b - 0.618034 * (b - a), d = a + 0.618034 * (b - a);
+          if (f(c) < f(d)) b = d; else a = c;
+        }
+        const Eigen::Vector2d q = tip(0.5 * (a + b), side);
+        sx += q.x(), sz += q.y(), sxx += q.x() * q.x(), sxz += q.x() * q.y(), ++count;
+      }
+  const double b = (sxz - sx * sz / count) / (sxx - sx * sx / count);
+  EXPECT_NEAR(RegressionStrokePlaneDeg(k, p.morphology), RadToDeg(std::atan(-b)), 1e-4);
+  // The presets are designed about their nominal plane; the rowing wing swings up at the front,
+  // so §4's plane is steeper than the nominal one, by less than 10°.
+  EXPECT_NEAR(RegressionStrokePlaneDeg(k, p.morphology), k.stroke_plane_deg, 10.0);
+}
+
+// The motion re-expressed in another plane is the same motion: the same tips and chords in W at
+// the same times, its φ maximum at phase 0.
+TEST_P(PresetTest, InStrokePlaneIsTheSameMotion) {
+  const Preset p = MakePreset(GetParam());
+  const KinematicsModel m = InStrokePlane(p.kinematics, p.kinematics.stroke_plane_deg + 6.5);
+  EXPECT_LT(std::min(PhaseOfMaxPhi(m, Side::kRight), 1 - PhaseOfMaxPhi(m, Side::kRight)), 1e-6);
+  const double r = p.morphology.wing.WingLength();
+  for (double t : {0.0, 0.41e-3, 1.37e-3, 2.9e-3}) {
+    const InsectState a = p.kinematics.Evaluate(t, p.morphology), b = m.Evaluate(t, p.morphology);
+    EXPECT_LT((a.world_from_body.translation - b.world_from_body.translation).norm(), 1e-9);
+    for (int w = 0; w < 2; ++w) {
+      EXPECT_LT((a.wings[w].Tip(r) - b.wings[w].Tip(r)).norm(), 1e-5 * r) << "t " << t;
+      EXPECT_LT((a.wings[w].axes_W.e_c - b.wings[w].axes_W.e_c).norm(), 1e-4) << "t " << t;
+    }
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(All, PresetTest, ::testing::Values("encarsia", "hover"));

@@ -57,7 +57,7 @@ TEST(SynthRecording, WritesALoadableRecordingWithTruth) {
   EXPECT_EQ(rig.cameras.size(), 3u);
 
   const nlohmann::json t = ReadJsonFile(m.Resolve(m.truth));
-  EXPECT_EQ(t.at("conventions"), "wingbeat-conventions-1");
+  EXPECT_EQ(t.at("conventions"), kConventionsVersion);
   EXPECT_EQ(t.at("units").at("angles"), "deg");
   // Synchronized frames present in every camera: k + offset_c in [0, 5) → k ∈ [1, 2].
   const auto& frames = t.at("frames");
@@ -73,7 +73,13 @@ TEST(SynthRecording, WritesALoadableRecordingWithTruth) {
   const Eigen::Vector3d tip = RequireVector3(right, "tip_W", "truth");
   EXPECT_LT((tip - s.wings[0].Tip(0.61)).norm(), 1e-9);
   EXPECT_NEAR(frames[0].at("t_over_T").get<double>(), 361 * 1e-4, 1e-9);
-  EXPECT_NEAR(t.at("stroke_plane_deg").get<double>(), t.at("stroke_plane_regression_deg").get<double>(), 1e-4);
+  // The §4 plane of the motion it carries, and the amplitude in that plane.
+  EXPECT_NEAR(t.at("stroke_plane_regression_deg").get<double>(),
+              RegressionStrokePlaneDeg(k, morph), 1e-9);
+  EXPECT_NEAR(t.at("stroke_amplitude_regression_plane_deg").at("right").get<double>(),
+              StrokeAmplitudeDeg(InStrokePlane(k, RegressionStrokePlaneDeg(k, morph)),
+                                 Side::kRight),
+              1e-9);
   // World-frame contract: the reference target pose is W.
   const auto& pose0 = t.at("calibration_target").at("poses")[0];
   EXPECT_LT(RequireVector3(pose0.at("world_from_target"), "translation_mm", "t").norm(), 1e-12);
