@@ -3,6 +3,7 @@
 #include "core/error.h"
 #include "core/frame_sources.h"
 #include "core/image_sequence_source.h"
+#include "core/phantom_cine.h"
 #include "core/photron.h"
 #include "core/video_source.h"
 
@@ -37,8 +38,9 @@ std::unique_ptr<FrameSource> OpenFrameSource(const FrameSourceSpec& spec,
         spec.header.empty() ? std::filesystem::path() : manifest.Resolve(spec.header);
     return std::make_unique<MrawSource>(manifest.Resolve(spec.path), header);
   }
+  if (spec.type == "cine") return std::make_unique<CineSource>(manifest.Resolve(spec.path));
   throw MakeError(manifest.manifest_path.string(), ": unknown source type '", spec.type,
-                  "' (expected image_sequence, video or mraw)");
+                  "' (expected image_sequence, video, mraw or cine)");
 }
 
 }  // namespace wingbeat

@@ -12,7 +12,7 @@
 namespace wingbeat {
 
 struct FrameSourceInfo {
-  std::string kind;         // "image_sequence", "video", "mraw"
+  std::string kind;         // "image_sequence", "video", "mraw", "cine"
   std::string description;  // e.g. the folder and pattern, or the file
   int num_frames = 0;
   int width = 0;
@@ -20,7 +20,9 @@ struct FrameSourceInfo {
   int bit_depth = 8;             // effective bits per pixel of the values Read() returns
   double frame_rate_hz = 0;      // 0 if the source does not say
   double shutter_s = 0;          // 0 if the source does not say
-  long long start_frame = 0;     // Photron trigger-relative number of frame 0 (0 otherwise)
+  long long start_frame = 0;     // trigger-relative number of frame 0 (Photron start frame,
+                                 // Phantom FirstImageNo; 0 otherwise)
+  std::string trigger_time;      // UTC trigger time, ISO 8601 (Phantom); empty if unknown
 };
 
 class FrameSource {

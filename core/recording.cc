@@ -158,6 +158,7 @@ std::string Recording::Describe() const {
         << ", shutter " << ShutterText(c.shutter_s) << "\n"
         << "    frame_offset " << c.frame_offset << ", start frame " << s.start_frame
         << ", synchronized frames " << c.SyncFirst() << ".." << c.SyncLast() << "\n";
+    if (!s.trigger_time.empty()) out << "    trigger time " << s.trigger_time << " (UTC)\n";
   }
   out << "synchronized range: frames [" << sync_begin_ << ", " << sync_end_ << "), "
       << NumSyncFrames() << " frames";

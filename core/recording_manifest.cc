@@ -44,9 +44,11 @@ RecordingManifest RecordingManifest::FromJson(const nlohmann::json& j,
     } else if (s.source.type == "mraw") {
       s.source.path = RequireString(src, "path", so);
       s.source.header = StringOr(src, "header", so);
+    } else if (s.source.type == "cine") {
+      s.source.path = RequireString(src, "path", so);
     } else {
       throw MakeError(so, ": unknown source type '", s.source.type,
-                      "' (expected image_sequence, video or mraw)");
+                      "' (expected image_sequence, video, mraw or cine)");
     }
     s.frame_offset = static_cast<int>(NumberOr(c, "frame_offset", 0, co));
     if (c.contains("frame_rate_hz")) s.frame_rate_hz = RequireNumber(c, "frame_rate_hz", co);

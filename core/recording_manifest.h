@@ -12,6 +12,7 @@
 //     { "name": "cam2", "source": { "type": "video", "path": "cam2.avi" }, ... },
 //     { "name": "cam3", "source": { "type": "mraw", "path": "cam3.mraw",
 //                                   "header": "cam3.cihx" }, ... }
+//     (or a Phantom camera: "source": { "type": "cine", "path": "cam3.cine" })
 //   ],
 //   "calibration": "calibration.json",            // wingbeat calibration (or "dlt": "x.csv")
 //   "gravity_W": [0, 0, -1],
@@ -35,11 +36,11 @@
 namespace wingbeat {
 
 struct FrameSourceSpec {
-  std::string type;          // "image_sequence" | "video" | "mraw"
+  std::string type;          // "image_sequence" | "video" | "mraw" | "cine"
   std::string folder;        // image_sequence: folder of images
   std::string pattern;       // image_sequence: printf pattern, e.g. "frame_%06d.png"
   int first_number = 0;      // image_sequence: number in the first file name
-  std::string path;          // video / mraw: the file
+  std::string path;          // video / mraw / cine: the file
   std::string header;        // mraw: the .cihx or .cih (default: path with .cihx, then .cih)
 };
 

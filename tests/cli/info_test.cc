@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/photron.h"
+#include "tests/cine_writer.h"
 #include "tests/test_support.h"
 
 namespace wingbeat {
@@ -78,6 +79,32 @@ TEST_F(InfoCommand, PrintsCamerasRangeAndFiles) {
         "morphology.json (exists)", "gravity_W    [0.0000, 0.0000, -1.0000]", "1.5e-05"})
     EXPECT_NE(out.find(expected), std::string::npos) << "missing '" << expected << "' in\n"
                                                      << out;
+}
+
+// A third camera filmed with a Phantom: its .cine header's rate, exposure, bit depth, first
+// image number and trigger time appear in the listing.
+TEST_F(InfoCommand, PrintsAPhantomCineCamera) {
+  std::vector<cv::Mat> frames(20, cv::Mat(40, 60, CV_16U, cv::Scalar(300)));
+  test::CineWriterOptions o;
+  o.stored_bits = 12;
+  o.real_bpp = 12;
+  o.frame_rate = 8000;
+  o.shutter_ns = 25000;
+  o.first_image_no = -1200;
+  o.trigger_seconds = 1714566896;  // 2024-05-01 12:34:56 UTC
+  test::WriteCine(dir_ / "cam3.cine", frames, o);
+  manifest_["cameras"].push_back(
+      {{"name", "side"}, {"source", {{"type", "cine"}, {"path", "cam3.cine"}}}});
+  const auto r = test::RunCli("info " + Save());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* expected :
+       {"3 cameras\n", "side: cine", "cam3.cine (12-bit packed)",
+        "frames 20, 60x40 px, 12 bit, 8000 Hz, shutter 2.5e-05 s (1/40000)",
+        "frame_offset 0, start frame -1200, synchronized frames 0..19",
+        "trigger time 2024-05-01T12:34:56.000000Z (UTC)",
+        "synchronized range: frames [0, 12), 12 frames"})
+    EXPECT_NE(r.output.find(expected), std::string::npos) << "missing '" << expected << "' in\n"
+                                                          << r.output;
 }
 
 TEST_F(InfoCommand, BrokenManifestFailsNamingTheFile) {
