@@ -1,15 +1,15 @@
 #include "core/phantom_cine.h"
 
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
-#include <fcntl.h>
 #include <limits>
-#include <sys/mman.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include <opencv2/core.hpp>
 
@@ -65,7 +65,9 @@ void ParseFileHeader(const std::uint8_t* d, std::size_t size, const std::string&
   h.trigger_seconds = U32(d + 40);
   if (h.compression != 0)
     throw MakeError(origin, ": cine compression ", h.compression,
-                    h.compression == 1 ? " (JPEG)" : h.compression == 2 ? " (colour CFA)" : "",
+                    h.compression == 1   ? " (JPEG)"
+                    : h.compression == 2 ? " (colour CFA)"
+                                         : "",
                     " is not supported; only grey, uncompressed cines are");
   if (h.image_count <= 0) throw MakeError(origin, ": cine ImageCount is 0 (no images)");
   if (h.total_image_count > 0 && h.image_count > h.total_image_count)
@@ -96,12 +98,11 @@ void ParseBitmapHeader(const std::uint8_t* d, std::size_t size, const std::strin
                     " bits per pixel) is not supported; only monochrome");
 }
 
-void ParseSetup(const std::uint8_t* d, std::size_t size, const std::string& origin,
-                CineHeader& h) {
+void ParseSetup(const std::uint8_t* d, std::size_t size, const std::string& origin, CineHeader& h) {
   RequireInside(h.off_setup, kSetupLength + 2, size, origin, "SETUP at OffSetup");
   const std::uint8_t* s = d + h.off_setup;
   if (s[kSetupMark] != 'S' || s[kSetupMark + 1] != 'T')
-    throw MakeError(origin, ": SETUP has no \"ST\" mark (a pre-2000 cine, not supported)");
+    throw MakeError(origin, ": SETUP has no \"ST\" mark (an early cine layout, not supported)");
   const std::uint32_t length = U16(s + kSetupLength);
   if (length < kMinSetupBytes)
     throw MakeError(origin, ": SETUP Length ", length, " is below ", kMinSetupBytes,
@@ -121,8 +122,8 @@ void DerivePacking(const std::string& origin, CineHeader& h) {
       throw MakeError(origin, ": unsupported biBitCount ", h.bit_count, " (expected 8 or 16)");
     h.packing = h.bit_count == 8 ? CinePacking::k8Bit : CinePacking::k16Bit;
   } else if (h.bi_compression == kBiPacked10 || h.bi_compression == kBiPacked12) {
-    h.packing = h.bi_compression == kBiPacked10 ? CinePacking::k10BitPacked
-                                                : CinePacking::k12BitPacked;
+    h.packing =
+        h.bi_compression == kBiPacked10 ? CinePacking::k10BitPacked : CinePacking::k12BitPacked;
     h.bottom_up = false;  // packed frames are stored top-down
   } else {
     throw MakeError(origin, ": unsupported biCompression ", h.bi_compression,
@@ -167,10 +168,14 @@ class DescriptorCloser {
 
 int CineHeader::StoredBits() const {
   switch (packing) {
-    case CinePacking::k8Bit: return 8;
-    case CinePacking::k16Bit: return 16;
-    case CinePacking::k10BitPacked: return 10;
-    case CinePacking::k12BitPacked: return 12;
+    case CinePacking::k8Bit:
+      return 8;
+    case CinePacking::k16Bit:
+      return 16;
+    case CinePacking::k10BitPacked:
+      return 10;
+    case CinePacking::k12BitPacked:
+      return 12;
   }
   return 0;
 }
@@ -233,11 +238,11 @@ CineSource::CineSource(const std::filesystem::path& cine_path) : path_(cine_path
     throw;
   }
   info_.kind = "cine";
-  info_.description = name + " (" + std::to_string(header_.StoredBits()) +
-                      (header_.packing == CinePacking::k10BitPacked ||
-                               header_.packing == CinePacking::k12BitPacked
-                           ? "-bit packed)"
-                           : "-bit)");
+  info_.description =
+      name + " (" + std::to_string(header_.StoredBits()) +
+      (header_.packing == CinePacking::k10BitPacked || header_.packing == CinePacking::k12BitPacked
+           ? "-bit packed)"
+           : "-bit)");
   info_.num_frames = static_cast<int>(header_.image_count);
   info_.width = header_.width;
   info_.height = header_.height;
@@ -280,8 +285,12 @@ cv::Mat CineSource::Decode(const std::uint8_t* pixels) const {
   cv::Mat out(header_.height, header_.width, CV_16U);
   std::uint16_t* px = out.ptr<std::uint16_t>();
   switch (header_.packing) {
-    case CinePacking::k10BitPacked: Unpack10(pixels, px, n); break;
-    case CinePacking::k12BitPacked: Unpack12(pixels, px, n); break;
+    case CinePacking::k10BitPacked:
+      Unpack10(pixels, px, n);
+      break;
+    case CinePacking::k12BitPacked:
+      Unpack12(pixels, px, n);
+      break;
     default:
       for (long long i = 0; i < n; ++i) px[i] = static_cast<std::uint16_t>(U16(pixels + 2 * i));
   }
@@ -290,8 +299,8 @@ cv::Mat CineSource::Decode(const std::uint8_t* pixels) const {
 
 cv::Mat CineSource::Read(int index) {
   if (index < 0 || index >= info_.num_frames)
-    throw MakeError(path_.string(), ": frame ", index, " out of range (0..",
-                    info_.num_frames - 1, ")");
+    throw MakeError(path_.string(), ": frame ", index, " out of range (0..", info_.num_frames - 1,
+                    ")");
   cv::Mat frame = Decode(ImagePixels(index));
   if (header_.bottom_up) {
     cv::Mat upright;

@@ -41,7 +41,7 @@ struct CineHeader {
   int compression = 0;
   long long first_movie_image = 0;
   long long total_image_count = 0;
-  long long first_image_no = 0;   // trigger-relative number of image 0 of the file
+  long long first_image_no = 0;  // trigger-relative number of image 0 of the file
   long long image_count = 0;
   std::uint32_t off_image_header = 0;
   std::uint32_t off_setup = 0;
@@ -50,8 +50,8 @@ struct CineHeader {
   std::uint32_t trigger_fractions = 0;  // units of 2^-32 s
   // BITMAPINFOHEADER
   int width = 0;
-  int height = 0;          // |biHeight|
-  int bit_count = 0;       // biBitCount
+  int height = 0;     // |biHeight|
+  int bit_count = 0;  // biBitCount
   std::uint32_t bi_compression = 0;
   long long size_image = 0;  // biSizeImage (0 if the file leaves it out)
   // SETUP

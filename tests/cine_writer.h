@@ -99,9 +99,9 @@ inline std::vector<std::uint8_t> BuildCine(const std::vector<cv::Mat>& frames,
   // CINEFILEHEADER
   b[0] = 'C';
   b[1] = 'I';
-  Put16(b, 2, 44);  // Headersize
-  Put16(b, 4, 0);   // Compression: grey
-  Put16(b, 6, 1);   // Version
+  Put16(b, 2, 44);                                                // Headersize
+  Put16(b, 4, 0);                                                 // Compression: grey
+  Put16(b, 6, 1);                                                 // Version
   Put32(b, 8, static_cast<std::uint32_t>(o.first_image_no - 5));  // FirstMovieImage
   Put32(b, 12, static_cast<std::uint32_t>(n + 10));               // TotalImageCount
   Put32(b, 16, static_cast<std::uint32_t>(o.first_image_no));     // FirstImageNo
@@ -116,10 +116,10 @@ inline std::vector<std::uint8_t> BuildCine(const std::vector<cv::Mat>& frames,
   Put32(b, bi + 0, 40);
   Put32(b, bi + 4, static_cast<std::uint32_t>(w));
   Put32(b, bi + 8, static_cast<std::uint32_t>(o.negative_height ? -h : h));
-  Put16(b, bi + 12, 1);                                   // biPlanes
-  Put16(b, bi + 14, o.stored_bits == 8 ? 8 : 16);         // biBitCount
+  Put16(b, bi + 12, 1);                            // biPlanes
+  Put16(b, bi + 14, o.stored_bits == 8 ? 8 : 16);  // biBitCount
   Put32(b, bi + 16, o.stored_bits == 10 ? 256 : o.stored_bits == 12 ? 1024 : 0);
-  Put32(b, bi + 20, frame_bytes);                         // biSizeImage
+  Put32(b, bi + 20, frame_bytes);  // biSizeImage
   // SETUP
   const std::size_t s = kCineSetupAt;
   b[s + 140] = 'S';

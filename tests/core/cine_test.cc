@@ -33,8 +33,10 @@ cv::Mat IndexedFrame(int index, int bits) {
       int v = (x * 131 + y * 977 + index * 37) % (max_value + 1);
       if (y == 0 && x == 0) v = index;
       if (y == 0 && x == 1) v = max_value;
-      if (m.depth() == CV_8U) m.at<uchar>(y, x) = static_cast<uchar>(v);
-      else m.at<ushort>(y, x) = static_cast<ushort>(v);
+      if (m.depth() == CV_8U)
+        m.at<uchar>(y, x) = static_cast<uchar>(v);
+      else
+        m.at<ushort>(y, x) = static_cast<ushort>(v);
     }
   return m;
 }
@@ -64,10 +66,10 @@ test::CineWriterOptions Options(int stored_bits, int real_bpp) {
   o.stored_bits = stored_bits;
   o.real_bpp = static_cast<std::uint32_t>(real_bpp);
   o.frame_rate = 20000;
-  o.shutter_us = 41;      // legacy field, superseded by ShutterNs
+  o.shutter_us = 41;  // legacy field, superseded by ShutterNs
   o.shutter_ns = 40500;
   o.first_image_no = -150;
-  o.trigger_seconds = 1714566896;  // 2024-05-01 12:34:56 UTC
+  o.trigger_seconds = 1714566896;     // 2024-05-01 12:34:56 UTC
   o.trigger_fractions = 0x80000000u;  // + 0.5 s
   o.annotation_bytes = 24;
   return o;
@@ -111,8 +113,8 @@ class CineFrameExact : public ::testing::TestWithParam<LayoutCase> {};
 TEST_P(CineFrameExact, RandomOrderReadsAndHeaderFields) {
   const LayoutCase c = GetParam();
   test::ScratchDir dir("cine");
-  test::WriteCine(dir / "cam.cine", IndexedFrames(c.expected_bits), Options(c.stored_bits,
-                                                                            c.real_bpp));
+  test::WriteCine(dir / "cam.cine", IndexedFrames(c.expected_bits),
+                  Options(c.stored_bits, c.real_bpp));
   CineSource source(dir / "cam.cine");
   const FrameSourceInfo& info = source.Info();
   EXPECT_EQ(info.kind, "cine");
@@ -304,8 +306,7 @@ TEST_F(CineErrors, WrongImageSizeFailsOnRead) {
   CineSource source(path_);
   EXPECT_TRUE(Identical(source.Read(0), IndexedFrame(0, 8)));
   const std::string message = ErrorOf([&] { source.Read(1); });
-  EXPECT_NE(message.find(path_.string() + ": image 1 holds 17 bytes, not 240"),
-            std::string::npos)
+  EXPECT_NE(message.find(path_.string() + ": image 1 holds 17 bytes, not 240"), std::string::npos)
       << message;
 }
 
