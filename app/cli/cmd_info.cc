@@ -46,8 +46,8 @@ void AddInfoCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "info",
       "Print what a recording holds: each camera's source, frames, size, bit depth, frame\n"
-      "rate, shutter and offset, the synchronized frame range, and whether the calibration\n"
-      "and morphology files exist.");
+      "rate, shutter, offset, start frame and (Phantom .cine) trigger time, the synchronized\n"
+      "frame range, and whether the calibration and morphology files exist.");
   auto manifest = std::make_shared<std::string>();
   cmd->add_option("recording", *manifest, "recording.json (the recording manifest)")
       ->required();
