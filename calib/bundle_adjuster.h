@@ -24,6 +24,7 @@ struct TargetObservation {
   int pose = 0;
   std::vector<Eigen::Vector2d> points;
   std::vector<bool> inlier;  // filled by the adjuster (empty = all inliers)
+  bool labels_from_colours = false;  // the detection's labels follow the board's colours (target.h)
 };
 
 enum class RobustLoss { kTrivial, kHuber, kCauchy };

@@ -12,6 +12,7 @@
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "calib/board_frame.h"
 #include "calib/triangulation.h"
 #include "core/error.h"
 #include "core/json_io.h"
@@ -69,7 +70,7 @@ CalibrationInput DetectCalibrationImages(const std::filesystem::path& manifest_p
   CalibrationInput in = CalibrationInput::LoadManifest(manifest_path);
   const int nc = static_cast<int>(in.cameras.size()), np = static_cast<int>(in.poses.size());
   in.status.assign(nc, std::vector<ViewStatus>(np, ViewStatus::kMissing));
-  std::vector<std::optional<std::vector<Eigen::Vector2d>>> found(nc * np);
+  std::vector<std::optional<TargetDetection>> found(nc * np);
   std::vector<cv::Size> sizes(nc * np);
   std::vector<std::string> read_errors(nc * np);
   const long total = static_cast<long>(nc) * np;
@@ -86,7 +87,7 @@ CalibrationInput DetectCalibrationImages(const std::filesystem::path& manifest_p
         read_errors[k] = file.string() + ": cannot read image";
       } else {
         sizes[k] = img.size();
-        found[k] = DetectTarget(img, in.target, options.detection);
+        found[k] = DetectTargetLabelled(img, in.target, options.detection);
         in.status[c][p] = found[k] ? ViewStatus::kDetected : ViewStatus::kNotFound;
       }
     }
@@ -112,7 +113,9 @@ CalibrationInput DetectCalibrationImages(const std::filesystem::path& manifest_p
       }
       if (found[k]) {
         ++detected;
-        in.observations.push_back({c, p, *found[k], {}});
+        TargetObservation ob{c, p, found[k]->points, {}};
+        ob.labels_from_colours = found[k]->labels_from_colours;
+        in.observations.push_back(ob);
       }
     }
   }
@@ -221,6 +224,25 @@ Eigen::Quaterniond MeanRotation(const std::vector<Eigen::Quaterniond>& qs) {
 }
 
 constexpr double kAgreeDeg = 2.0;
+
+// Whether relabelling a view by `perm` (chosen by the rig) contradicts the colours that it and its
+// pose's anchor view were labelled by: the §1a labels of two views of one pose differ by the
+// identity (seen from the same side) or by the mirror that keeps the dark corner (seen from the
+// other side, through the glass), both of which keep the origin's colour.
+bool ColoursDisagree(const TargetSpec& target, const TargetObservation& anchor,
+                     const TargetObservation& view, const std::vector<int>& perm) {
+  return anchor.labels_from_colours && view.labels_from_colours &&
+         !ClassifySymmetry(target, perm).keeps_origin_colour;
+}
+
+// Whether the reference pose's anchor view (its first camera in manifest order) was labelled by
+// the board's colours.
+bool ReferenceLabelsFromColours(const std::vector<TargetObservation>& obs, int reference_pose) {
+  const TargetObservation* anchor = nullptr;
+  for (const auto& o : obs)
+    if (o.pose == reference_pose && (!anchor || o.camera < anchor->camera)) anchor = &o;
+  return anchor && anchor->labels_from_colours;
+}
 
 }  // namespace
 
@@ -404,6 +426,11 @@ RigState InitializeRig(const CalibrationInput& input, int reference_pose,
       for (size_t i = 0; i < relabelled.size(); ++i)
         relabelled[i] = obs[kb].points[syms[bc->sym][i]];
       obs[kb].points = relabelled;
+      if (warnings && ColoursDisagree(input.target, obs[ka], obs[kb], syms[bc->sym]))
+        warnings->push_back("pose '" + input.poses[p] + "': camera '" +
+                            input.cameras[obs[kb].camera].name + "' reads the board's colours "
+                            "differently from camera '" + input.cameras[anchor[p]].name +
+                            "' (a misread corner colour); its labels follow the rig");
       const Rigid3d rt = cam_from_root[obs[kb].camera].Inverse() * bc->cam_from_target;
       qs.push_back(rt.rotation);
       tsum += rt.translation;
@@ -492,6 +519,9 @@ CalibrationResult Calibrate(const CalibrationInput& input, const CalibrationOpti
   progress.Report(0, 3, "initialising");
   std::vector<TargetObservation> obs = input.observations;
   RigState state = InitializeRig(input, ref, &obs, &result.warnings);
+  result.world_frame_rule =
+      WorldFrameRule(input.target, ReferenceLabelsFromColours(input.observations, ref),
+                     input.gravity_frame, &result.warnings);
 
   progress.Report(1, 3, "bundle adjustment");
   BundleAdjusterOptions ba;
@@ -666,6 +696,7 @@ nlohmann::json CalibrationResult::ReportJson() const {
           {"version", 1},
           {"rms_definition", "per-coordinate RMS: sqrt(sum(du^2 + dv^2) / (2 N)) over inliers"},
           {"reference_pose", poses.empty() ? "" : poses[reference_pose].name},
+          {"world_frame_rule", world_frame_rule},
           {"world_from_reference_target_wxyz", ToJsonWxyz(world_from_reference_target)},
           {"initial_rms_px", adjustment.initial_rms_px},
           {"final_rms_px", adjustment.final_rms_px},
@@ -729,6 +760,9 @@ std::string CalibrationResult::ReportTable() const {
                 adjustment.final_rms_px, adjustment.initial_rms_px, adjustment.num_outliers,
                 pitch_rms_um, pitch_max_um, adjustment.covariance_note.c_str());
   out << buf;
+  if (!poses.empty())
+    out << "World frame: pose '" << poses[reference_pose].name << "' labelled by "
+        << world_frame_rule << ", gravity -Z\n";
   for (const auto& w : warnings) out << "warning: " << w << "\n";
   return out.str();
 }

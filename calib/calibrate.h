@@ -13,12 +13,16 @@
 // bundle adjustment (calib/bundle_adjuster.h).
 //
 // Labels (see calib/target.h): a pose's target frame is the one its anchor camera (the first
-// camera in manifest order that saw it) gives by the image rule; every other camera's view of
-// the pose is relabelled by the symmetry element that agrees with the rig.
+// camera in manifest order that saw it) gives, by the board's colours (CONVENTIONS.md §1a:
+// origin at a dark corner square, z toward the anchor camera) where they fix the labels, by the
+// image rule otherwise; every other camera's view of the pose is relabelled by the symmetry
+// element that agrees with the rig (a warning where that contradicts the colours it read).
 //
 // World frame: the reference pose's target frame (default: the first pose seen by all cameras;
 // otherwise the first pose seen by the most cameras), then rotated about its origin by the
 // smallest rotation that makes the stated gravity −Z. The saved rig has gravity_W = (0, 0, −1).
+// The report states which rule labelled that frame (calib/board_frame.h: WorldFrameRule), and
+// warns where it is the image rule.
 
 #include <filesystem>
 #include <string>
@@ -98,6 +102,7 @@ struct CalibrationResult {
   CameraRig rig;                          // world = reference target, gravity −Z
   std::vector<Rigid3d> world_from_target; // per pose (identity where unused)
   int reference_pose = 0;
+  std::string world_frame_rule;  // which rule labelled the reference target (board_frame.h)
   Eigen::Quaterniond world_from_reference_target = Eigen::Quaterniond::Identity();
   std::vector<CameraReport> cameras;
   std::vector<PoseReport> poses;

@@ -1,12 +1,14 @@
 #include "calib/target.h"
 
 #include <cmath>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "calib/board_frame.h"
 #include "core/error.h"
 #include "core/json_io.h"
 
@@ -143,6 +145,13 @@ cv::Mat ToGray8(const cv::Mat& image) {
 std::optional<std::vector<Eigen::Vector2d>> DetectTarget(const cv::Mat& image,
                                                          const TargetSpec& spec,
                                                          const DetectionOptions& options) {
+  auto d = DetectTargetLabelled(image, spec, options);
+  if (!d) return std::nullopt;
+  return std::move(d->points);
+}
+
+std::optional<TargetDetection> DetectTargetLabelled(const cv::Mat& image, const TargetSpec& spec,
+                                                    const DetectionOptions& options) {
   if (image.empty()) return std::nullopt;
   const cv::Mat gray = ToGray8(image);
   const cv::Size pattern(spec.cols, spec.rows);
@@ -197,7 +206,14 @@ std::optional<std::vector<Eigen::Vector2d>> DetectTarget(const cv::Mat& image,
   std::vector<Eigen::Vector2d> out;
   out.reserve(pts.size());
   for (const auto& p : pts) out.emplace_back(p.x, p.y);
-  return NormaliseTargetOrder(out, spec);
+  TargetDetection det;
+  det.points = NormaliseTargetOrder(out, spec);
+  if (LabelsFromColoursPossible(spec))
+    if (const auto dark = OriginSquareDark(gray, det.points, spec)) {
+      det.points = LabelByBoardColours(det.points, spec, *dark);
+      det.labels_from_colours = true;
+    }
+  return det;
 }
 
 }  // namespace wingbeat

@@ -8,12 +8,16 @@
 // about its normal, and the glass can be seen from either side, so OpenCV's ordering is only
 // defined up to the board's symmetry group (identity, reversal = 180° about z, and for a board
 // seen from the other side the two mirrors; plus the 90° turns when rows == cols). Detect()
-// returns OpenCV's order normalised by one marker-free image rule: of the orderings that keep
-// the target's +z pointing away from the camera, take the one whose origin is highest in the
-// image (smallest v, ties: smallest u). That makes one camera's labels well defined; the
-// calibration then re-labels the other cameras' views of the same pose by rig consistency
-// (calibrate.h: the anchor camera of a pose, the first camera in manifest order seeing it,
-// keeps the image rule; others take the symmetry element that agrees with the rig).
+// normalises OpenCV's order in two steps:
+// - the image rule: of the orderings that keep the target's +z pointing away from the camera,
+//   take the one whose origin is highest in the image (smallest v, ties: smallest u);
+// - the board's colours (calib/board_frame.h, CONVENTIONS.md §1a), for a chessboard with
+//   exactly one of cols, rows even: origin at the inner corner touching a dark corner square,
+//   +z toward the camera. They replace the image rule's labels where they can be read.
+// That makes one camera's labels well defined; the calibration then re-labels the other
+// cameras' views of the same pose by rig consistency (calib/calibrate.h: the anchor camera of a
+// pose, the first camera in manifest order seeing it, keeps its labels; others take the
+// symmetry element that agrees with the rig).
 
 #include <optional>
 #include <string>
@@ -61,8 +65,16 @@ struct DetectionOptions {
   double max_blob_area = 1e6;
 };
 
+struct TargetDetection {
+  std::vector<Eigen::Vector2d> points;  // image points in model order
+  bool labels_from_colours = false;     // labelled by the board's colours, else by the image rule
+};
+
 // Detects the target in a single-channel 8/16-bit or colour image. Returns the image points in
 // model order (see the ordering rule above), or nullopt if the full pattern was not found.
+std::optional<TargetDetection> DetectTargetLabelled(const cv::Mat& image, const TargetSpec& spec,
+                                                    const DetectionOptions& options = {});
+// The same, points only.
 std::optional<std::vector<Eigen::Vector2d>> DetectTarget(const cv::Mat& image,
                                                          const TargetSpec& spec,
                                                          const DetectionOptions& options = {});

@@ -78,6 +78,10 @@ SynthScene MakeSynthScene(const SynthRecordingOptions& options) {
   // The reference target faces all three cameras (cameras on +X, +Y, +Z; its z axis points
   // away from them, −(1,1,1)/√3); the cameras aim at its centre, and so does the insect.
   s.reference_target_pose = ReferenceTargetPose(-Eigen::Vector3d(1, 1, 1), up);
+  // A board whose colours fix its frame is labelled by them (CONVENTIONS.md §1a), z toward the
+  // cameras: that frame is W.
+  if (const auto board_from_target = ColourFrameFromTarget(options.target))
+    s.reference_target_pose = ReferenceTargetPose(Eigen::Vector3d(1, 1, 1), up) * *board_from_target;
   s.view_centre_W = s.reference_target_pose * options.target.Centre();
   RigOptions ro{options.width, options.height, s.view_centre_W};
   ro.turn_deg = options.rig_turn_deg;

@@ -126,6 +126,19 @@ Rigid3d ReferenceTargetPose(const Eigen::Vector3d& normal_W, const Eigen::Vector
   return Rigid3d(Eigen::Matrix3d(r * level), Eigen::Vector3d::Zero());
 }
 
+std::optional<Rigid3d> ColourFrameFromTarget(const TargetSpec& spec) {
+  if (spec.type != TargetType::kChessboard || spec.cols % 2 == spec.rows % 2) return std::nullopt;
+  // Square (0, 0) is dark (DarkPolygons); the other dark corner square ends the x side when cols
+  // is even, the y side when rows is even. Turning by 180° about the other in-plane axis moves
+  // the origin there and reverses the axis along that side and z.
+  const double p = spec.pitch_mm;
+  if (spec.cols % 2 == 0)
+    return Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitY())),
+                   Eigen::Vector3d((spec.cols - 1) * p, 0, 0));
+  return Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitX())),
+                 Eigen::Vector3d(0, (spec.rows - 1) * p, 0));
+}
+
 void TargetPoseOptions::Check() const {
   if (num_poses < 1 || num_poses > 100) throw Error("target poses: count must be in [1, 100]");
   if (!(max_view_angle_deg > 0 && max_view_angle_deg < 90))

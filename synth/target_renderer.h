@@ -5,7 +5,9 @@
 // World-frame contract: the renderer's world W (Z up, mm) is the calibrated world of
 // docs/formats.md. Pose 0 (the reference, seen by every camera) has its target-frame origin at
 // W's origin and is a level target rotated only about a horizontal axis, so "the reference pose
-// rotated by the smallest rotation that makes gravity −Z" is W itself.
+// rotated by the smallest rotation that makes gravity −Z" is W itself. For a board whose colours
+// fix its frame (ColourFrameFromTarget), that frame, z toward the cameras, takes the place of the
+// target frame.
 //
 // Cameras see a target from the side its z axis points away from (OpenCV's convention: z into
 // the scene), so OpenCV's detected corner order maps to the target frame without mirroring.
@@ -13,6 +15,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -47,6 +50,12 @@ struct TargetSpec {
 // The reference pose (world_from_target): origin at W's origin; the level target (x, y, z =
 // X, Y, Z of W) turned about the horizontal axis ∝ up × z so that its z axis becomes `z_W`.
 Rigid3d ReferenceTargetPose(const Eigen::Vector3d& z_W, const Eigen::Vector3d& up_W);
+
+// For a chessboard whose colours fix its frame (exactly one of cols, rows even; CONVENTIONS.md
+// §1a), that frame as seen from the side the target's z points away from (the side the
+// cameras see): origin at the inner corner touching the other dark corner square, x and z
+// reversed. nullopt for other targets.
+std::optional<Rigid3d> ColourFrameFromTarget(const TargetSpec& spec);
 
 struct TargetPoseOptions {
   int num_poses = 15;

@@ -1,8 +1,9 @@
 #pragma once
 // A synthetic three-camera macro rig (tests and benchmarks): roughly orthogonal cameras at
-// 170–200 mm, f ≈ 22 000–25 600 px, off-centre principal points, small k1; a 6×8 chessboard of
-// pitch 0.25 mm in poses whose normals are near (1,1,1) (all cameras) or near the face
-// diagonals (two cameras), in the rig's frame. World = pose 0's target frame (gravity −Z in it).
+// 170–200 mm, f ≈ 22 000–25 600 px, off-centre principal points, small k1; a chessboard (by
+// default 8 × 6 inner corners of pitch 0.25 mm) in poses whose normals are near (1,1,1) (all
+// cameras) or near the face diagonals (two cameras), in the rig's frame. World = pose 0's
+// target frame (gravity −Z in it); the cameras lie on its +z side, but for a back camera.
 
 #include <cmath>
 #include <random>
@@ -24,35 +25,54 @@ struct SyntheticRig {
   std::vector<TargetObservation> clean, noisy;
 };
 
-inline SyntheticRig MakeSyntheticRig(int num_poses, double noise_px, unsigned seed = 1,
-                                     double nominal_focal_error = 0.01) {
+struct SyntheticRigOptions {
+  int num_poses = 12;
+  double noise_px = 0.1;
+  unsigned seed = 1;
+  double nominal_focal_error = 0.01;
+  int rows = 6, cols = 8;  // the chessboard's inner corners
+  double pitch_mm = 0.25;
+  // This camera (index) sees every pose from the board's back, through the glass (mirrored):
+  // the rig-frame normals have its component negated. -1: every camera sees the front.
+  int back_camera = -1;
+  bool cameras_upside_down = false;  // every camera rolled by 180° about its optical axis
+};
+
+inline SyntheticRig MakeSyntheticRig(const SyntheticRigOptions& o) {
   SyntheticRig s;
   s.target.type = TargetType::kChessboard;
-  s.target.rows = 6;
-  s.target.cols = 8;
-  s.target.pitch_mm = 0.25;
-  std::mt19937 rng(seed);
+  s.target.rows = o.rows;
+  s.target.cols = o.cols;
+  s.target.pitch_mm = o.pitch_mm;
+  std::mt19937 rng(o.seed);
   std::normal_distribution<double> gauss(0, 1);
   std::uniform_real_distribution<double> uni(-1, 1);
-  // Rig frame R: cameras along (rotated) x, y, z; world = target of pose 0, normal along (1,1,1).
-  const Eigen::Quaterniond world_from_rig =
-      Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d(1, 1, 1).normalized(), Eigen::Vector3d::UnitZ());
+  // Rig frame R: cameras along (rotated) x, y, z; world = target of pose 0, normal along (1,1,1)
+  // (the back camera's component negated).
+  Eigen::Vector3d flip = Eigen::Vector3d::Ones();
+  if (o.back_camera >= 0) flip[o.back_camera] = -1;
+  const Eigen::Quaterniond world_from_rig = Eigen::Quaterniond::FromTwoVectors(
+      flip.normalized(), Eigen::Vector3d::UnitZ());
   const double f[3] = {22000, 24000, 25600}, dist[3] = {170, 190, 200};
   const double pp[3][2] = {{40, -25}, {-30, 35}, {20, 15}};
   const double k1[3] = {1.5, -1.0, 0.8};
   const int w = 1024, h = 640;
-  const Eigen::Vector3d board_centre(0.5 * 7 * 0.25, 0.5 * 5 * 0.25, 0);
+  const Eigen::Vector3d board_centre(0.5 * (o.cols - 1) * o.pitch_mm,
+                                     0.5 * (o.rows - 1) * o.pitch_mm, 0);
   for (int c = 0; c < 3; ++c) {
     Eigen::Vector3d dir = Eigen::Vector3d::Unit(c) + 0.05 * Eigen::Vector3d(uni(rng), uni(rng), uni(rng));
     const Eigen::Vector3d eye = world_from_rig * (dist[c] * dir.normalized()) + board_centre;
+    const Eigen::Vector3d up = (o.cameras_upside_down ? -1.0 : 1.0) *
+                               (Eigen::Vector3d::UnitZ() + 0.3 * Eigen::Vector3d::Unit(c));
     Camera cam = Camera::Pinhole("cam" + std::to_string(c + 1), w, h, f[c], 0.5 * (w - 1) + pp[c][0],
-                                 0.5 * (h - 1) + pp[c][1],
-                                 LookAt(eye, board_centre, Eigen::Vector3d::UnitZ() +
-                                                               0.3 * Eigen::Vector3d::Unit(c)));
+                                 0.5 * (h - 1) + pp[c][1], LookAt(eye, board_centre, up));
     cam.intrinsics[kFy] = f[c] * 1.0002;
     cam.intrinsics[kK1] = k1[c];
     s.cameras.push_back(cam);
   }
+  const int num_poses = o.num_poses;
+  const double noise_px = o.noise_px;
+  const double nominal_focal_error = o.nominal_focal_error;
   const Eigen::Vector3d normals[4] = {{1, 1, 1}, {1, 1, 0}, {1, 0, 1}, {0, 1, 1}};
   const auto model = s.target.ModelPoints();
   s.input.origin = "synthetic";
@@ -63,7 +83,7 @@ inline SyntheticRig MakeSyntheticRig(int num_poses, double noise_px, unsigned se
   for (int p = 0; p < num_poses; ++p) {
     Rigid3d wt;
     if (p > 0) {
-      Eigen::Vector3d n = world_from_rig * normals[p % 4].normalized();
+      Eigen::Vector3d n = world_from_rig * normals[p % 4].cwiseProduct(flip).normalized();
       n = (n + 0.25 * Eigen::Vector3d(uni(rng), uni(rng), uni(rng))).normalized();
       const Eigen::Quaterniond spin(Eigen::AngleAxisd(kPi * uni(rng), n));
       const Eigen::Quaterniond r = spin * Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), n);
@@ -91,6 +111,16 @@ inline SyntheticRig MakeSyntheticRig(int num_poses, double noise_px, unsigned se
     }
   }
   return s;
+}
+
+inline SyntheticRig MakeSyntheticRig(int num_poses, double noise_px, unsigned seed = 1,
+                                     double nominal_focal_error = 0.01) {
+  SyntheticRigOptions o;
+  o.num_poses = num_poses;
+  o.noise_px = noise_px;
+  o.seed = seed;
+  o.nominal_focal_error = nominal_focal_error;
+  return MakeSyntheticRig(o);
 }
 
 // Keeps the observations of poses [0, num_calib) in s.input.
