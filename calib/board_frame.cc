@@ -129,9 +129,11 @@ std::string WorldFrameRule(const TargetSpec& spec, bool reference_labels_from_co
   if (LabelsFromColoursPossible(spec) && reference_labels_from_colours) return kFrameRuleBoardColours;
   const std::string gravity_note =
       gravity_frame == "target"
-          ? "; gravity is stated in the target's frame, so 'down' may be wrong: state it in a "
-            "camera's frame instead"
-          : "; gravity is stated in camera '" + gravity_frame + "''s frame, which this does not affect";
+          ? "; gravity is stated in the target's frame, so 'down' may come out wrong: state it in "
+            "a camera's frame instead"
+          : "; gravity is stated in the frame of camera '" + gravity_frame +
+                "', so 'down' is right, and only the world's horizontal axes and origin follow "
+                "the image rule";
   const std::string image_rule =
       "the world frame follows the image rule (origin at the corner highest in the anchor "
       "camera's image of the reference pose, +z away from that camera), not the board";
@@ -142,11 +144,13 @@ std::string WorldFrameRule(const TargetSpec& spec, bool reference_labels_from_co
     return "image rule (board colours not read in the reference view)";
   }
   if (!HalfTurnSymmetric(spec)) return "target pattern (no symmetry)";
+  const bool chessboard = spec.type == TargetType::kChessboard;
   if (warnings)
     warnings->push_back("the target (" + spec.TypeName() + ", " + std::to_string(spec.cols) +
                         " x " + std::to_string(spec.rows) +
-                        " inner corners or circles) is symmetric under a half turn, so its "
-                        "colours cannot fix its frame: " + image_rule + gravity_note);
+                        (chessboard ? " inner corners" : " circles") +
+                        ") is symmetric under a half turn, so its pattern cannot fix its frame: " +
+                        image_rule + gravity_note);
   return kFrameRuleImageSymmetric;
 }
 

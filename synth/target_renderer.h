@@ -52,9 +52,10 @@ struct TargetSpec {
 Rigid3d ReferenceTargetPose(const Eigen::Vector3d& z_W, const Eigen::Vector3d& up_W);
 
 // For a chessboard whose colours fix its frame (exactly one of cols, rows even; CONVENTIONS.md
-// §1a), that frame as seen from the side the target's z points away from (the side the
-// cameras see): origin at the inner corner touching the other dark corner square, x and z
-// reversed. nullopt for other targets.
+// §1a): the map from the target frame into the §1a frame of a camera that sees the target from
+// the side its z points away from (as every camera here does): origin at the inner corner
+// touching the other dark corner square, the axis along that side and z reversed. nullopt for
+// other targets.
 std::optional<Rigid3d> ColourFrameFromTarget(const TargetSpec& spec);
 
 struct TargetPoseOptions {

@@ -18,7 +18,10 @@ void AddCalibrateCommand(CLI::App& app) {
       "calibrate",
       "Calibrate the three-camera rig from target images (docs/formats.md, calibration/).\n"
       "Writes the calibration (world = the reference target pose, gravity -Z) and\n"
-      "<output>_report.json beside it, and prints a per-pose / per-camera table.");
+      "<output>_report.json beside it, and prints a per-pose / per-camera table. The\n"
+      "reference pose is labelled by the board's colours where they fix it (a chessboard\n"
+      "with one odd square count: origin at a dark corner square, z toward the first camera\n"
+      "that sees it), else by its place in the image; the report says which.");
   struct Opts {
     std::string manifest, output;
     bool fix_distortion = false, force = false, quiet = false;

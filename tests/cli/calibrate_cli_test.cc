@@ -68,12 +68,16 @@ TEST_F(CalibrateCli, CalibratesFromImagesAndRefusesOverwrite) {
   const auto r = test::RunCli("calibrate '" + manifest.string() + "' -o '" + out.string() + "' -q");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("(reference)"), std::string::npos) << r.output;
+  // The 9 x 7-square board is symmetric under a half turn: the image rule, said and warned.
+  EXPECT_NE(r.output.find("labelled by image rule (board symmetric under a half turn)"),
+            std::string::npos) << r.output;
   const CameraRig rig = CameraRig::Load(out);
   ASSERT_EQ(rig.cameras.size(), 3u);
   const nlohmann::json rep = ReadJsonFile(dir_->path() / "calibration_report.json");
   // Detection noise of the rendered images is ~0.04 px: the fit must be at that level.
   EXPECT_LT(rep["final_rms_px"].get<double>(), 0.1) << rep.dump(1);
   EXPECT_LT(rep["pitch_check"]["rms_um"].get<double>(), 1.5);
+  EXPECT_EQ(rep["world_frame_rule"], "image rule (board symmetric under a half turn)");
   // The blanked image is reported as not found and skipped.
   const auto& p3 = rep["poses"][blank_pose_];
   ASSERT_EQ(p3["not_found"].size(), 1u) << p3.dump();

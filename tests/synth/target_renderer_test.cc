@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "calib/target.h"
 #include "core/json_io.h"
 #include "synth/presets.h"
 #include "tests/test_support.h"
@@ -68,6 +69,40 @@ TEST(TargetRenderer, ReferencePoseDefinesTheWorldFrame) {
     for (const Camera& c : s.rig.cameras) seen += CameraSeesTarget(c, s.spec, s.poses[i], s.options);
     EXPECT_GE(seen, 2) << i;
   }
+}
+
+TEST(TargetRenderer, ColourBoardReferenceIsItsSection1aFrame) {
+  // 11 x 8 squares: the board's colours label it (CONVENTIONS.md §1a, z toward the cameras),
+  // and the reference pose puts that frame at W, so the detected labels are W's.
+  TargetSpec spec;
+  spec.cols = 10;
+  spec.rows = 7;
+  spec.pitch_mm = 0.30;
+  const auto board_from_target = ColourFrameFromTarget(spec);
+  ASSERT_TRUE(board_from_target);
+  const Rigid3d w_from_board = ReferenceTargetPose({1, 1, 1}, {0, 0, 1});
+  const Rigid3d reference = w_from_board * *board_from_target;
+  const CameraRig rig = PresetRig({896, 488, reference * spec.Centre()});
+  ::wingbeat::TargetSpec calib_spec;
+  calib_spec.cols = spec.cols;
+  calib_spec.rows = spec.rows;
+  calib_spec.pitch_mm = spec.pitch_mm;
+  const auto model = calib_spec.ModelPoints();
+  for (const Camera& cam : rig.cameras) {
+    ASSERT_TRUE(CameraSeesTarget(cam, spec, reference, TargetPoseOptions{})) << cam.name;
+    const cv::Mat img = RenderTarget(cam, spec, reference, ImagingOptions{}, 5);
+    const auto d = DetectTargetLabelled(img, calib_spec);
+    ASSERT_TRUE(d) << cam.name;
+    EXPECT_TRUE(d->labels_from_colours) << cam.name;
+    double worst = 0;
+    for (size_t i = 0; i < model.size(); ++i)
+      worst = std::max(worst, (d->points[i] - cam.Project(w_from_board * model[i])).norm());
+    EXPECT_LT(worst, 0.2) << cam.name;
+  }
+  // Boards symmetric under a half turn keep the target frame.
+  spec.cols = 8;
+  spec.rows = 6;
+  EXPECT_FALSE(ColourFrameFromTarget(spec));
 }
 
 TEST(TargetRenderer, ChessboardCornersAreFoundAtTheProjectedTruth) {
