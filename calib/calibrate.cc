@@ -522,6 +522,9 @@ CalibrationResult Calibrate(const CalibrationInput& input, const CalibrationOpti
   result.world_frame_rule =
       WorldFrameRule(input.target, ReferenceLabelsFromColours(input.observations, ref),
                      input.gravity_frame, &result.warnings);
+  result.board_colours_apply = LabelsFromColoursPossible(input.target);
+  result.detected_views = static_cast<int>(input.observations.size());
+  for (const auto& ob : input.observations) result.colour_views += ob.labels_from_colours;
 
   progress.Report(1, 3, "bundle adjustment");
   BundleAdjusterOptions ba;
@@ -697,6 +700,7 @@ nlohmann::json CalibrationResult::ReportJson() const {
           {"rms_definition", "per-coordinate RMS: sqrt(sum(du^2 + dv^2) / (2 N)) over inliers"},
           {"reference_pose", poses.empty() ? "" : poses[reference_pose].name},
           {"world_frame_rule", world_frame_rule},
+          {"board_colours_read", {{"views", colour_views}, {"of", detected_views}}},
           {"world_from_reference_target_wxyz", ToJsonWxyz(world_from_reference_target)},
           {"initial_rms_px", adjustment.initial_rms_px},
           {"final_rms_px", adjustment.final_rms_px},
@@ -760,9 +764,13 @@ std::string CalibrationResult::ReportTable() const {
                 adjustment.final_rms_px, adjustment.initial_rms_px, adjustment.num_outliers,
                 pitch_rms_um, pitch_max_um, adjustment.covariance_note.c_str());
   out << buf;
-  if (!poses.empty())
+  if (!poses.empty()) {
     out << "World frame: pose '" << poses[reference_pose].name << "' labelled by "
-        << world_frame_rule << ", gravity -Z\n";
+        << world_frame_rule;
+    if (board_colours_apply)
+      out << " (board colours read in " << colour_views << " of " << detected_views << " views)";
+    out << ", gravity -Z\n";
+  }
   for (const auto& w : warnings) out << "warning: " << w << "\n";
   return out.str();
 }

@@ -103,6 +103,10 @@ struct CalibrationResult {
   std::vector<Rigid3d> world_from_target; // per pose (identity where unused)
   int reference_pose = 0;
   std::string world_frame_rule;  // which rule labelled the reference target (board_frame.h)
+  // Views whose board colours were read, of all detected views; none where the target's colours
+  // cannot fix its labels (board_colours_apply false).
+  bool board_colours_apply = false;
+  int colour_views = 0, detected_views = 0;
   Eigen::Quaterniond world_from_reference_target = Eigen::Quaterniond::Identity();
   std::vector<CameraReport> cameras;
   std::vector<PoseReport> poses;

@@ -170,6 +170,8 @@ TEST(BoardFrame, SameWorldWithTheBoardTurnedInTheImages) {
     const CalibrationResult r = Calibrate(DetectRendered(s, o), CalibrationOptions{});
     SCOPED_TRACE(r.ReportTable());
     EXPECT_EQ(r.world_frame_rule, kFrameRuleBoardColours);
+    EXPECT_EQ(r.colour_views, r.detected_views);
+    EXPECT_GE(r.detected_views, 20);
     EXPECT_LT(r.adjustment.final_rms_px, 0.1);
     EXPECT_LT(WorldErrorPx(r.rig, s), 1.0);
     EXPECT_FALSE(HasWarning(r, "colours"));
@@ -204,6 +206,7 @@ TEST(BoardFrame, BoardSeenThroughTheGlassByOneCamera) {
   const CalibrationResult r = Calibrate(DetectRendered(s, o), CalibrationOptions{});
   SCOPED_TRACE(r.ReportTable());
   EXPECT_EQ(r.world_frame_rule, kFrameRuleBoardColours);
+  EXPECT_EQ(r.colour_views, r.detected_views);
   EXPECT_GE(r.cameras[2].views, 5);
   EXPECT_LT(r.adjustment.final_rms_px, 0.1);
   EXPECT_LT(WorldErrorPx(r.rig, s), 1.0);
@@ -230,6 +233,7 @@ TEST(BoardFrame, SymmetricBoardWarns) {
   test::UsePosesForCalibration(s, 10);
   const CalibrationResult r = Calibrate(s.input, CalibrationOptions{});
   EXPECT_EQ(r.world_frame_rule, kFrameRuleImageSymmetric);
+  EXPECT_EQ(r.colour_views, 0);
   EXPECT_TRUE(HasWarning(r, "symmetric under a half turn")) << r.ReportTable();
   EXPECT_TRUE(HasWarning(r, "state it in a camera's frame"));
   EXPECT_EQ(r.ReportJson()["world_frame_rule"], kFrameRuleImageSymmetric);
