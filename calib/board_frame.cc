@@ -47,8 +47,8 @@ std::optional<double> Sample(const cv::Mat& gray8, const Eigen::Vector2d& p) {
   const int v0 = std::min(static_cast<int>(p.y()), gray8.rows - 2);
   const double t = p.x() - u0, s = p.y() - v0;
   auto g = [&](int u, int v) { return static_cast<double>(gray8.at<unsigned char>(v, u)); };
-  return (1 - t) * (1 - s) * g(u0, v0) + t * (1 - s) * g(u0 + 1, v0) +
-         (1 - t) * s * g(u0, v0 + 1) + t * s * g(u0 + 1, v0 + 1);
+  return (1 - t) * (1 - s) * g(u0, v0) + t * (1 - s) * g(u0 + 1, v0) + (1 - t) * s * g(u0, v0 + 1) +
+         t * s * g(u0 + 1, v0 + 1);
 }
 
 // Mean grey level of square (a, b) over a 3 × 3 pattern around its centre (±0.2 square), or
@@ -64,7 +64,8 @@ double SquareBrightness(const cv::Mat& gray8, const CornerGrid& grid, int a, int
 
 }  // namespace
 
-std::optional<bool> OriginSquareDark(const cv::Mat& gray8, const std::vector<Eigen::Vector2d>& points,
+std::optional<bool> OriginSquareDark(const cv::Mat& gray8,
+                                     const std::vector<Eigen::Vector2d>& points,
                                      const TargetSpec& spec) {
   if (spec.type != TargetType::kChessboard || gray8.type() != CV_8UC1 ||
       static_cast<int>(points.size()) != spec.NumPoints() || spec.cols < 2 || spec.rows < 2)
@@ -126,7 +127,8 @@ std::vector<Eigen::Vector2d> LabelByBoardColours(const std::vector<Eigen::Vector
 
 std::string WorldFrameRule(const TargetSpec& spec, bool reference_labels_from_colours,
                            const std::string& gravity_frame, std::vector<std::string>* warnings) {
-  if (LabelsFromColoursPossible(spec) && reference_labels_from_colours) return kFrameRuleBoardColours;
+  if (LabelsFromColoursPossible(spec) && reference_labels_from_colours)
+    return kFrameRuleBoardColours;
   const std::string gravity_note =
       gravity_frame == "target"
           ? "; gravity is stated in the target's frame, so 'down' may come out wrong: state it in "
@@ -138,19 +140,20 @@ std::string WorldFrameRule(const TargetSpec& spec, bool reference_labels_from_co
       "the world frame follows the image rule (origin at the corner highest in the anchor "
       "camera's image of the reference pose, +z away from that camera), not the board";
   if (LabelsFromColoursPossible(spec)) {
-    if (warnings)
-      warnings->push_back("the board's colours could not be read in the reference pose's anchor "
-                          "view: " + image_rule + gravity_note);
+    const std::string lead =
+        "the board's colours could not be read in the reference pose's "
+        "anchor view: ";
+    if (warnings) warnings->push_back(lead + image_rule + gravity_note);
     return "image rule (board colours not read in the reference view)";
   }
   if (!HalfTurnSymmetric(spec)) return "target pattern (no symmetry)";
   const bool chessboard = spec.type == TargetType::kChessboard;
   if (warnings)
-    warnings->push_back("the target (" + spec.TypeName() + ", " + std::to_string(spec.cols) +
-                        " x " + std::to_string(spec.rows) +
-                        (chessboard ? " inner corners" : " circles") +
-                        ") is symmetric under a half turn, so its pattern cannot fix its frame: " +
-                        image_rule + gravity_note);
+    warnings->push_back(
+        "the target (" + spec.TypeName() + ", " + std::to_string(spec.cols) + " x " +
+        std::to_string(spec.rows) + (chessboard ? " inner corners" : " circles") +
+        ") is symmetric under a half turn, so its pattern cannot fix its frame: " + image_rule +
+        gravity_note);
   return kFrameRuleImageSymmetric;
 }
 

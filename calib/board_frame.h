@@ -41,7 +41,8 @@ bool HalfTurnSymmetric(const TargetSpec& spec);
 // corners, samples outside the image skipped); neighbouring squares vote by which of the two is
 // darker, so shading across the board cancels. Undecided where fewer than 80% of the votes agree
 // or the squares differ by less than a few grey levels.
-std::optional<bool> OriginSquareDark(const cv::Mat& gray8, const std::vector<Eigen::Vector2d>& points,
+std::optional<bool> OriginSquareDark(const cv::Mat& gray8,
+                                     const std::vector<Eigen::Vector2d>& points,
                                      const TargetSpec& spec);
 
 // How a symmetry element (TargetSpec::Symmetries) acts on the labels: whether it reverses their
@@ -65,8 +66,9 @@ std::vector<Eigen::Vector2d> LabelByBoardColours(const std::vector<Eigen::Vector
 std::string WorldFrameRule(const TargetSpec& spec, bool reference_labels_from_colours,
                            const std::string& gravity_frame, std::vector<std::string>* warnings);
 
-// The report's names of the two rules.
-extern const char* const kFrameRuleBoardColours;  // "board colours (§1a)"
-extern const char* const kFrameRuleImageSymmetric;  // "image rule (board symmetric under a half turn)"
+// The report's names of the two rules: "board colours (§1a)" and "image rule (board symmetric
+// under a half turn)".
+extern const char* const kFrameRuleBoardColours;
+extern const char* const kFrameRuleImageSymmetric;
 
 }  // namespace wingbeat

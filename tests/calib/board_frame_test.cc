@@ -3,6 +3,7 @@
 
 #include "calib/board_frame.h"
 
+#include <algorithm>
 #include <map>
 #include <optional>
 #include <string>
@@ -35,7 +36,8 @@ SyntheticRigOptions ElevenByEight() {
 CalibrationInput RenderAndDetect(const SyntheticRig& s) {
   CalibrationInput in = s.input;
   in.observations.clear();
-  in.status.assign(in.cameras.size(), std::vector<ViewStatus>(in.poses.size(), ViewStatus::kMissing));
+  in.status.assign(in.cameras.size(),
+                   std::vector<ViewStatus>(in.poses.size(), ViewStatus::kMissing));
   for (const auto& o : s.clean) {
     const cv::Mat img =
         test::RenderChessboard(s.cameras[o.camera], s.target, s.world_from_target[o.pose], 2);
@@ -52,10 +54,10 @@ CalibrationInput RenderAndDetect(const SyntheticRig& s) {
 // The same, kept per rig (a rig is a function of its options) for the tests that share one.
 CalibrationInput DetectRendered(const SyntheticRig& s, const SyntheticRigOptions& o) {
   static std::map<std::string, CalibrationInput> cache;
-  const std::string key = std::to_string(o.back_camera) + "/" + std::to_string(o.cameras_upside_down) +
-                          "/" + std::to_string(o.cols) + "x" + std::to_string(o.rows) + "/" +
-                          std::to_string(o.pitch_mm) + "/" + std::to_string(o.num_poses) + "/" +
-                          std::to_string(o.seed);
+  const std::string key = std::to_string(o.back_camera) + "/" +
+                          std::to_string(o.cameras_upside_down) + "/" + std::to_string(o.cols) +
+                          "x" + std::to_string(o.rows) + "/" + std::to_string(o.pitch_mm) + "/" +
+                          std::to_string(o.num_poses) + "/" + std::to_string(o.seed);
   auto it = cache.find(key);
   if (it == cache.end()) it = cache.emplace(key, RenderAndDetect(s)).first;
   return it->second;
@@ -74,8 +76,9 @@ double WorldErrorPx(const CameraRig& rig, const SyntheticRig& s,
   double worst = 0;
   for (size_t c = 0; c < s.cameras.size(); ++c)
     for (const auto& x : pts)
-      worst = std::max(worst, (rig.cameras[c].Project(x) -
-                               s.cameras[c].Project(truth_from_expected * x)).norm());
+      worst = std::max(
+          worst,
+          (rig.cameras[c].Project(x) - s.cameras[c].Project(truth_from_expected * x)).norm());
   return worst;
 }
 
@@ -87,8 +90,10 @@ bool HasWarning(const CalibrationResult& r, const std::string& part) {
 
 // The image of the centre of square (a, b) (CONVENTIONS.md §1a numbering) of the board in pose 0.
 double SquareGrey(const cv::Mat& img, const Camera& cam, const TargetSpec& t, int a, int b) {
-  const Eigen::Vector2d px = cam.Project(Eigen::Vector3d((a - 0.5) * t.pitch_mm, (b - 0.5) * t.pitch_mm, 0));
-  return img.at<unsigned char>(static_cast<int>(std::lround(px.y())), static_cast<int>(std::lround(px.x())));
+  const Eigen::Vector2d px =
+      cam.Project(Eigen::Vector3d((a - 0.5) * t.pitch_mm, (b - 0.5) * t.pitch_mm, 0));
+  return img.at<unsigned char>(static_cast<int>(std::lround(px.y())),
+                               static_cast<int>(std::lround(px.x())));
 }
 
 TEST(BoardFrame, RendererDrawsTheElevenByEightPattern) {
@@ -114,7 +119,8 @@ void ExpectLabels(const SyntheticRig& s, int cam, std::pair<int, int> origin,
   ASSERT_TRUE(d);
   EXPECT_TRUE(d->labels_from_colours);
   auto image_of = [&](std::pair<int, int> cr) {
-    return s.cameras[cam].Project(Eigen::Vector3d(cr.first * t.pitch_mm, cr.second * t.pitch_mm, 0));
+    return s.cameras[cam].Project(
+        Eigen::Vector3d(cr.first * t.pitch_mm, cr.second * t.pitch_mm, 0));
   };
   EXPECT_LT((d->points[0] - image_of(origin)).norm(), 0.3);
   EXPECT_LT((d->points[t.cols - 1] - image_of(x_end)).norm(), 0.3);
@@ -191,8 +197,10 @@ TEST(BoardFrame, GravityInTheTargetFrameGivesTheTrueUp) {
   EXPECT_EQ(r.world_frame_rule, kFrameRuleBoardColours);
   // Up in each camera's image frame (test::ImageFrameRotation: what the images determine).
   for (int c = 0; c < 3; ++c) {
-    const Eigen::Vector3d up_cal = test::ImageFrameRotation(r.rig.cameras[c]) * Eigen::Vector3d::UnitZ();
-    const Eigen::Vector3d up_true = test::ImageFrameRotation(s.cameras[c]) * (-g_target.normalized());
+    const Eigen::Vector3d up_cal =
+        test::ImageFrameRotation(r.rig.cameras[c]) * Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d up_true =
+        test::ImageFrameRotation(s.cameras[c]) * (-g_target.normalized());
     EXPECT_LT(RadToDeg(std::acos(std::min(1.0, up_cal.dot(up_true)))), 0.05) << "camera " << c;
   }
 }
@@ -222,9 +230,36 @@ TEST(BoardFrame, AnchorCameraSeeingTheBackDecidesZ) {
   const CalibrationResult r = Calibrate(DetectRendered(s, o), CalibrationOptions{});
   SCOPED_TRACE(r.ReportTable());
   EXPECT_EQ(r.world_frame_rule, kFrameRuleBoardColours);
-  const Rigid3d truth_from_expected(Eigen::Quaterniond(Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitY())),
-                                    Eigen::Vector3d(9 * 0.30, 0, 0));
+  const Rigid3d truth_from_expected(
+      Eigen::Quaterniond(Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitY())),
+      Eigen::Vector3d(9 * 0.30, 0, 0));
   EXPECT_LT(WorldErrorPx(r.rig, s, truth_from_expected), 1.0);
+}
+
+TEST(BoardFrame, UnreadOrContradictoryColoursWarn) {
+  // Corners given without images: no colours read, so the image rule labels the world, and says so.
+  SyntheticRigOptions o = ElevenByEight();
+  o.noise_px = 0.05;
+  test::SyntheticRig s = test::MakeSyntheticRig(o);
+  test::UsePosesForCalibration(s, o.num_poses);
+  const CalibrationResult r = Calibrate(s.input, CalibrationOptions{});
+  EXPECT_EQ(r.world_frame_rule, "image rule (board colours not read in the reference view)");
+  EXPECT_TRUE(HasWarning(r, "could not be read")) << r.ReportTable();
+  // All views labelled by colours (the truth's labels are the §1a ones here), but cam2 reports
+  // its views turned by 180°, a labelling with the origin on a light square: the rig undoes it,
+  // and a warning names the contradiction.
+  for (auto& ob : s.input.observations) {
+    ob.labels_from_colours = true;
+    if (ob.camera == 1) std::reverse(ob.points.begin(), ob.points.end());
+  }
+  const CalibrationResult r2 = Calibrate(s.input, CalibrationOptions{});
+  EXPECT_EQ(r2.world_frame_rule, kFrameRuleBoardColours);
+  EXPECT_TRUE(HasWarning(r2, "camera 'cam2' reads the board's colours differently"))
+      << r2.ReportTable();
+  // (cam3 against cam2 where cam2 anchors a pose, but never against cam1.)
+  EXPECT_FALSE(
+      HasWarning(r2, "camera 'cam3' reads the board's colours differently from camera 'cam1'"));
+  EXPECT_LT(WorldErrorPx(r2.rig, s), 1.0);
 }
 
 TEST(BoardFrame, SymmetricBoardWarns) {
