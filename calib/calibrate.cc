@@ -12,6 +12,7 @@
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "core/conventions.h"
 #include "calib/board_frame.h"
 #include "calib/triangulation.h"
 #include "core/error.h"
@@ -697,6 +698,7 @@ nlohmann::json CalibrationResult::ReportJson() const {
   }
   return {{"format", "wingbeat-calibration-report"},
           {"version", 1},
+          {"conventions", kConventionsVersion},
           {"rms_definition", "per-coordinate RMS: sqrt(sum(du^2 + dv^2) / (2 N)) over inliers"},
           {"reference_pose", poses.empty() ? "" : poses[reference_pose].name},
           {"world_frame_rule", world_frame_rule},

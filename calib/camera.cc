@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/conventions.h"
 #include "core/error.h"
 #include "core/json_io.h"
 
@@ -112,6 +113,7 @@ nlohmann::json CameraRig::ToJson() const {
   for (const auto& c : cameras) cams.push_back(c.ToJson());
   return {{"format", "wingbeat-calibration"},
           {"version", 1},
+          {"conventions", kConventionsVersion},
           {"units", {{"length", "mm"}, {"image", "px, origin at the centre of the top-left pixel"}}},
           {"gravity_W", Vec3ToJson(gravity_W)},
           {"cameras", cams}};

@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/conventions.h"
 #include "core/error.h"
 #include "core/json_io.h"
 
@@ -94,6 +95,7 @@ nlohmann::json RecordingManifest::ToJson() const {
   }
   nlohmann::json j = {{"format", "wingbeat-recording"},
                       {"version", 1},
+                      {"conventions", kConventionsVersion},
                       {"name", name},
                       {"cameras", cams},
                       {"gravity_W", Vec3ToJson(gravity_W)},

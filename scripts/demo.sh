@@ -28,10 +28,11 @@ echo "== wingbeat analyse: the fits (and, for comparison, the synthetic ground t
 $WB analyse "$OUT/fits.json" --recording "$REC" -o "$OUT/analysis" --force
 $WB analyse sample_frames/truth/truth.json --recording "$REC" -o "$OUT/analysis_truth" --force | tail -3
 echo
-echo "== wingbeat export: CFD-ready kinematics at dt = 20 us and DLTdv point files"
+echo "== wingbeat export: CFD-ready kinematics at dt = 20 us, DLTdv point files and DLT coefficients"
 $WB export "$OUT/analysis/kinematics.json" --format cfd --dt 2e-5 -o "$OUT/export" --force
 $WB export "$OUT/analysis/kinematics.json" --format dltdv --calibration sample_frames/calibration.json \
   -o "$OUT/export" --force
+$WB export --format dlt --calibration sample_frames/calibration.json -o "$OUT/export" --force
 echo
 echo "== wingbeat aero: forces and power, Table 1, quasi-steady model with its counterfactuals (seconds)"
 $WB aero "$OUT/analysis/kinematics.json" --preset quick -o "$OUT/aero" --force

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "core/conventions.h"
 #include "core/error.h"
 #include "core/json_io.h"
 #include "synth/raster.h"
@@ -326,6 +327,7 @@ int WriteCalibrationImages(const std::filesystem::path& dir, const CameraRig& ri
   nlohmann::json j = {
       {"format", "wingbeat-calibration-images"},
       {"version", 1},
+      {"conventions", kConventionsVersion},
       {"target",
        {{"type", TargetTypeName(spec.type)},
         {"rows", spec.rows},
