@@ -12,7 +12,7 @@
 namespace wingbeat {
 namespace {
 
-// Probing past a gap tells the user that the sequence was cut short, not just short.
+// Probing past the last frame finds a gap: a frame missing in the middle of the sequence.
 constexpr int kGapLookahead = 100;
 
 }  // namespace
@@ -92,12 +92,12 @@ ImageSequenceSource::ImageSequenceSource(const ImageSequenceOptions& options)
                       std::to_string(count) + " frames found";
   for (int k = 1; k <= kGapLookahead; ++k) {
     const std::string later = file_name_.Format(options_.first_number + count + k);
-    if (std::filesystem::exists(options_.folder / later)) {
-      info_.description += " (sequence ends at missing " +
-                           file_name_.Format(options_.first_number + count) + " though " +
-                           later + " exists)";
-      break;
-    }
+    // A frame missing in the middle: the frames after it would be silently dropped.
+    if (std::filesystem::exists(options_.folder / later))
+      throw MakeError(folder, ": frame file ",
+                      file_name_.Format(options_.first_number + count), " is missing though ",
+                      later, " exists after it (frame ", count,
+                      " of the sequence); the frames must be numbered without gaps");
   }
 
   const cv::Mat image = Decode(first);

@@ -1,10 +1,14 @@
 #include "core/json_io.h"
 
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
 #include "core/error.h"
+#include "core/output_files.h"
 
 namespace wingbeat {
 
@@ -21,16 +25,21 @@ nlohmann::json ReadJsonFile(const std::filesystem::path& path) {
 }
 
 void WriteTextFileAtomically(const std::filesystem::path& path, const std::string& text) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw MakeError(path.string(), ": cannot write file");
-    out << text;
-    if (!out) throw MakeError(path.string(), ": write failed");
+  CheckOutputFile(path, /*force=*/true);  // never replaces a device, folder or pipe
+  const std::filesystem::path tmp = TemporaryBeside(path);
+  std::FILE* out = std::fopen(tmp.c_str(), "wb");
+  if (!out) throw MakeError(path.string(), ": cannot write file (", std::strerror(errno), ")");
+  const bool wrote = std::fwrite(text.data(), 1, text.size(), out) == text.size() &&
+                     std::fflush(out) == 0;
+  const int write_errno = errno;
+  const bool closed = std::fclose(out) == 0;
+  if (!wrote || !closed) {
+    const int e = wrote ? errno : write_errno;
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
+    throw MakeError(path.string(), ": write failed (", std::strerror(e), "); the file is unchanged");
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw MakeError(path.string(), ": cannot replace file (", ec.message(), ")");
+  ReplaceWithTemporary(tmp, path);
 }
 
 void WriteJsonFile(const std::filesystem::path& path, const nlohmann::json& j) {

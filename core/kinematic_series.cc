@@ -18,6 +18,17 @@ double NumberOrNan(const nlohmann::json& j, const std::string& key, const std::s
   return RequireNumber(j, key, origin);
 }
 
+// An angle in degrees, NaN when absent. Any finite double is a number, but one beyond a million
+// degrees is no angle (in radians it overflows to infinity): an error naming field and frame.
+double AngleOrNan(const nlohmann::json& j, const std::string& key, const std::string& origin,
+                  int frame) {
+  const double deg = NumberOrNan(j, key, origin);
+  if (std::isfinite(deg) && std::abs(deg) > 1e6)
+    throw MakeError(origin, ": field '", key, "' of frame ", frame, " is not a finite angle (",
+                    j.at(key).dump(), ")");
+  return DegToRad(deg);
+}
+
 }  // namespace
 
 WingAxes<double> KinematicSeries::AxesInInsect(size_t i, Side side) const {
@@ -94,8 +105,12 @@ KinematicSeries KinematicSeries::FromJson(const nlohmann::json& j, const std::st
   s.source = j.value("source", std::string());
   s.recording = j.value("recording", std::string());
   s.beta_ref = DegToRad(RequireNumber(j, "stroke_plane_ref_deg", origin));
+  if (!(std::abs(s.beta_ref) <= M_PI))
+    throw MakeError(origin, ": field 'stroke_plane_ref_deg' must be within +-180");
   s.gravity_W = RequireVector3(j, "gravity_W", origin);
   s.frame_rate_hz = RequireNumber(j, "frame_rate_hz", origin);
+  if (!(s.frame_rate_hz > 0))
+    throw MakeError(origin, ": field 'frame_rate_hz' must be positive, got ", s.frame_rate_hz);
   s.wing_length_mm = RequireNumber(j, "wing_length_mm", origin);
   if (!(s.wing_length_mm > 0)) throw MakeError(origin, ": wing_length_mm must be positive");
   const auto& frames = RequireField(j, "frames", origin);
@@ -104,7 +119,15 @@ KinematicSeries KinematicSeries::FromJson(const nlohmann::json& j, const std::st
     const auto& fj = frames[i];
     const std::string fo = origin + ": frames[" + std::to_string(i) + "]";
     FrameKinematics f;
-    f.frame = static_cast<int>(RequireNumber(fj, "frame", fo));
+    const double frame = RequireNumber(fj, "frame", fo);
+    if (frame != std::floor(frame) || std::abs(frame) > 1e9)
+      throw MakeError(fo, ": field 'frame' must be an integer, got ", fj.at("frame").dump());
+    f.frame = static_cast<int>(frame);
+    // Frames in increasing order, each once: a duplicate or reversed frame would be analysed
+    // as a step back in time.
+    if (!s.frames.empty() && f.frame <= s.frames.back().frame)
+      throw MakeError(fo, ": frame ", f.frame, (f.frame == s.frames.back().frame ? " repeats" : " comes after"),
+                      " frame ", s.frames.back().frame, "; frames must be in increasing order, each once");
     f.time_s = RequireNumber(fj, "time_s", fo);
     f.valid = fj.value("valid", false);
     f.flag = fj.value("flag", std::string());
@@ -116,9 +139,9 @@ KinematicSeries KinematicSeries::FromJson(const nlohmann::json& j, const std::st
       const std::string so = fo + ".body.sd";
       f.body_sd.translation_mm = {NumberOrNan(sd, "x_mm", so), NumberOrNan(sd, "y_mm", so),
                                   NumberOrNan(sd, "z_mm", so)};
-      f.body_sd.yaw = DegToRad(NumberOrNan(sd, "yaw_deg", so));
-      f.body_sd.body_angle = DegToRad(NumberOrNan(sd, "body_angle_deg", so));
-      f.body_sd.roll = DegToRad(NumberOrNan(sd, "roll_deg", so));
+      f.body_sd.yaw = AngleOrNan(sd, "yaw_deg", so, f.frame);
+      f.body_sd.body_angle = AngleOrNan(sd, "body_angle_deg", so, f.frame);
+      f.body_sd.roll = AngleOrNan(sd, "roll_deg", so, f.frame);
     }
     const auto& wings = RequireField(fj, "wings", fo);
     for (Side side : {Side::kRight, Side::kLeft}) {
@@ -126,18 +149,18 @@ KinematicSeries KinematicSeries::FromJson(const nlohmann::json& j, const std::st
       const std::string wo = fo + ".wings." + SideName(side);
       WingFrame& w = f.Wing(side);
       w.valid = wj.value("valid", false);
-      w.phi = DegToRad(NumberOrNan(wj, "phi_deg", wo));
-      w.theta = DegToRad(NumberOrNan(wj, "theta_deg", wo));
-      w.psi = DegToRad(NumberOrNan(wj, "psi_deg", wo));
+      w.phi = AngleOrNan(wj, "phi_deg", wo, f.frame);
+      w.theta = AngleOrNan(wj, "theta_deg", wo, f.frame);
+      w.psi = AngleOrNan(wj, "psi_deg", wo, f.frame);
       w.d_max_mm = NumberOrNan(wj, "dm_over_R", wo) * s.wing_length_mm;
       if (w.valid && !(std::isfinite(w.phi) && std::isfinite(w.theta) && std::isfinite(w.psi) &&
                        std::isfinite(w.d_max_mm)))
         throw MakeError(wo, ": marked valid but an angle or dm_over_R is missing");
       if (wj.contains("sd")) {
         const auto& sd = wj.at("sd");
-        w.sd_phi = DegToRad(NumberOrNan(sd, "phi_deg", wo + ".sd"));
-        w.sd_theta = DegToRad(NumberOrNan(sd, "theta_deg", wo + ".sd"));
-        w.sd_psi = DegToRad(NumberOrNan(sd, "psi_deg", wo + ".sd"));
+        w.sd_phi = AngleOrNan(sd, "phi_deg", wo + ".sd", f.frame);
+        w.sd_theta = AngleOrNan(sd, "theta_deg", wo + ".sd", f.frame);
+        w.sd_psi = AngleOrNan(sd, "psi_deg", wo + ".sd", f.frame);
         w.sd_d_max_mm = NumberOrNan(sd, "dm_over_R", wo + ".sd") * s.wing_length_mm;
       }
     }

@@ -16,6 +16,9 @@
 namespace wingbeat {
 namespace {
 
+// Insect wing lengths R, mm.
+constexpr double kMinWingLengthMm = 0.01, kMaxWingLengthMm = 100;
+
 double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
   return a.x() * b.y() - a.y() * b.x();
 }
@@ -57,6 +60,14 @@ Planform::Planform(std::vector<Eigen::Vector2d> outline, const std::string& orig
   for (size_t i = 0; i < n; ++i)
     if (!outline_[i].allFinite())
       throw MakeError(origin, ": vertex ", i, " is not a finite number");
+  // Insect wings, in mm: R in 0.01-100 mm. Far larger coordinates are another unit or a
+  // broken file, and their squares overflow the area and moments.
+  for (size_t i = 0; i < n; ++i)
+    if (outline_[i].cwiseAbs().maxCoeff() > kMaxWingLengthMm)
+      throw MakeError(origin, ": vertex ", i, " (", outline_[i].x(), ", ", outline_[i].y(),
+                      ") mm lies beyond ", kMaxWingLengthMm,
+                      " mm of the wing base; the wing length R must be within ",
+                      kMinWingLengthMm, "-", kMaxWingLengthMm, " mm");
 
   // Shoelace area and the second moment ∫∫ ξ² dA, both exact for a polygon.
   double twice_area = 0, xi2_moment12 = 0;
@@ -87,6 +98,9 @@ Planform::Planform(std::vector<Eigen::Vector2d> outline, const std::string& orig
     xi_min = std::min(xi_min, p.x());
   }
   if (length_ <= 0) throw MakeError(origin, ": the planform has no extent along ξ (R ≤ 0)");
+  if (length_ < kMinWingLengthMm)
+    throw MakeError(origin, ": the wing length R = ", length_, " mm is below ", kMinWingLengthMm,
+                    " mm (coordinates are in mm)");
   if (xi_min < -1e-6 * length_)
     throw MakeError(origin, ": vertex at ξ = ", xi_min, " mm lies behind the wing base (ξ < 0)");
   r2_ = std::sqrt((xi2_moment12 / 12.0) / area_);

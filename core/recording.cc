@@ -74,6 +74,10 @@ Recording Recording::Open(const RecordingManifest& manifest) {
       throw MakeError(who, ": bit_depth is ", *spec.bit_depth, " in the manifest but ",
                       cam.source.bit_depth, " in ", cam.source.description);
     if (cam.source.num_frames <= 0) throw MakeError(who, ": no frames");
+    if (cam.shutter_s > 0 && cam.frame_rate_hz > 0 &&
+        cam.shutter_s > (1 + 1e-9) / cam.frame_rate_hz)
+      throw MakeError(who, ": shutter_s ", cam.shutter_s, " s is longer than the frame interval ",
+                      1.0 / cam.frame_rate_hz, " s (", cam.frame_rate_hz, " Hz)");
 
     r.cameras_.push_back(cam);
     r.sources_.push_back(std::move(source));

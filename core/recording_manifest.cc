@@ -1,11 +1,28 @@
 #include "core/recording_manifest.h"
 
+#include <cmath>
+
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
 #include "core/json_io.h"
 
 namespace wingbeat {
+namespace {
+
+// An optional integer field in [lo, hi]: 1.5 or 1e20 is an error naming the field, not a
+// silently truncated or wrapped number.
+int IntegerOr(const nlohmann::json& j, const std::string& key, int fallback, long lo, long hi,
+              const std::string& origin) {
+  if (!j.is_object() || !j.contains(key) || j.at(key).is_null()) return fallback;
+  const double v = RequireNumber(j, key, origin);
+  if (v != std::floor(v) || v < double(lo) || v > double(hi))
+    throw MakeError(origin, ": field '", key, "' must be an integer in [", lo, ", ", hi,
+                    "], got ", j.at(key).dump());
+  return static_cast<int>(v);
+}
+
+}  // namespace
 namespace {
 
 std::string StringOr(const nlohmann::json& j, const std::string& key, const std::string& origin) {
@@ -38,7 +55,7 @@ RecordingManifest RecordingManifest::FromJson(const nlohmann::json& j,
     if (s.source.type == "image_sequence") {
       s.source.folder = RequireString(src, "folder", so);
       s.source.pattern = RequireString(src, "pattern", so);
-      s.source.first_number = static_cast<int>(NumberOr(src, "first_number", 0, so));
+      s.source.first_number = IntegerOr(src, "first_number", 0, 0, 1000000000, so);
     } else if (s.source.type == "video") {
       s.source.path = RequireString(src, "path", so);
     } else if (s.source.type == "mraw") {
@@ -48,12 +65,21 @@ RecordingManifest RecordingManifest::FromJson(const nlohmann::json& j,
       throw MakeError(so, ": unknown source type '", s.source.type,
                       "' (expected image_sequence, video or mraw)");
     }
-    s.frame_offset = static_cast<int>(NumberOr(c, "frame_offset", 0, co));
+    s.frame_offset = IntegerOr(c, "frame_offset", 0, -10000000, 10000000, co);
     if (c.contains("frame_rate_hz")) s.frame_rate_hz = RequireNumber(c, "frame_rate_hz", co);
     if (c.contains("shutter_s")) s.shutter_s = RequireNumber(c, "shutter_s", co);
-    if (c.contains("bit_depth")) s.bit_depth = static_cast<int>(RequireNumber(c, "bit_depth", co));
+    if (c.contains("bit_depth")) s.bit_depth = IntegerOr(c, "bit_depth", 8, 1, 16, co);
     if (s.frame_rate_hz && !(*s.frame_rate_hz > 0))
       throw MakeError(co, ": frame_rate_hz must be positive");
+    if (s.shutter_s && !(*s.shutter_s > 0))
+      throw MakeError(co, ": field 'shutter_s' must be positive, got ", *s.shutter_s);
+    // The exposure cannot outlast the frame interval.
+    if (s.shutter_s && s.frame_rate_hz && *s.shutter_s > 1.0 / *s.frame_rate_hz * (1 + 1e-9))
+      throw MakeError(co, ": field 'shutter_s' ", *s.shutter_s,
+                      " s is longer than the frame interval 1 / ", *s.frame_rate_hz, " s");
+    for (const CameraStreamSpec& other : m.cameras)
+      if (other.name == s.name)
+        throw MakeError(co, ": camera name '", s.name, "' is used twice");
     m.cameras.push_back(s);
   }
   m.calibration = StringOr(j, "calibration", origin);

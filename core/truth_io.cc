@@ -35,6 +35,20 @@ SyntheticTruthSummary SyntheticTruthSummaryFromJson(const nlohmann::json& j,
   return s;
 }
 
+namespace {
+
+// An angle in degrees: finite and within a million degrees (beyond, radians overflow).
+double RequireAngleDeg(const nlohmann::json& j, const std::string& key, const std::string& origin,
+                       int frame) {
+  const double deg = RequireNumber(j, key, origin);
+  if (std::abs(deg) > 1e6)
+    throw MakeError(origin, ": field '", key, "' of frame ", frame, " is not a finite angle (",
+                    j.at(key).dump(), ")");
+  return deg;
+}
+
+}  // namespace
+
 KinematicSeries SyntheticTruthFromJson(const nlohmann::json& j, const std::string& origin) {
   if (!IsSyntheticTruth(j))
     throw MakeError(origin, ": not a synthetic truth file (field 'format' must be "
@@ -49,6 +63,8 @@ KinematicSeries SyntheticTruthFromJson(const nlohmann::json& j, const std::strin
                                         : Eigen::Vector3d(0, 0, -1);
   if (!(s.gravity_W.norm() > 0)) throw MakeError(origin, ": field 'gravity_W' is zero");
   s.frame_rate_hz = RequireNumber(j, "frame_rate_hz", origin);
+  if (!(s.frame_rate_hz > 0))
+    throw MakeError(origin, ": field 'frame_rate_hz' must be positive, got ", s.frame_rate_hz);
   s.wing_length_mm = RequireNumber(j, "wing_length_mm", origin);
   if (!(s.wing_length_mm > 0)) throw MakeError(origin, ": wing_length_mm must be positive");
   const auto& frames = RequireField(j, "frames", origin);
@@ -61,6 +77,10 @@ KinematicSeries SyntheticTruthFromJson(const nlohmann::json& j, const std::strin
     const double frame = RequireNumber(fj, "frame", fo);
     if (frame != std::floor(frame)) throw MakeError(fo, ": 'frame' must be an integer");
     f.frame = static_cast<int>(frame);
+    if (i > 0 && f.frame <= s.frames.back().frame)
+      throw MakeError(fo, ": frame ", f.frame,
+                      f.frame == s.frames.back().frame ? " repeats" : " comes after", " frame ",
+                      s.frames.back().frame, "; frames must be in increasing order, each once");
     f.time_s = RequireNumber(fj, "time_s", fo);
     if (i > 0 && !(f.time_s > s.frames.back().time_s))
       throw MakeError(fo, ": time_s must increase from frame to frame");
@@ -76,9 +96,9 @@ KinematicSeries SyntheticTruthFromJson(const nlohmann::json& j, const std::strin
       const auto& wj = RequireField(wings, SideName(side), fo + ".wings");
       WingFrame& w = f.Wing(side);
       w.valid = true;
-      w.phi = DegToRad(RequireNumber(wj, "phi_deg", wo));
-      w.theta = DegToRad(RequireNumber(wj, "theta_deg", wo));
-      w.psi = DegToRad(RequireNumber(wj, "psi_deg", wo));
+      w.phi = DegToRad(RequireAngleDeg(wj, "phi_deg", wo, f.frame));
+      w.theta = DegToRad(RequireAngleDeg(wj, "theta_deg", wo, f.frame));
+      w.psi = DegToRad(RequireAngleDeg(wj, "psi_deg", wo, f.frame));
       w.d_max_mm = RequireNumber(wj, "dm_over_R", wo) * s.wing_length_mm;
       w.sd_phi = w.sd_theta = w.sd_psi = w.sd_d_max_mm = 0;  // exact
     }

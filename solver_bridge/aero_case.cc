@@ -189,6 +189,16 @@ AeroCase CaseFromAnalysis(const AnalysisResult& a, const CaseOptions& options) {
   if (!(a.frequency_hz.mean > 0) || !(a.amplitude_deg.mean > 0))
     throw MakeError("aero: ", origin, ": frequency_hz / amplitude_deg: not positive");
 
+  // Physical inputs: a negative or zero density or viscosity gives forces of either sign.
+  if (!std::isfinite(options.rho_kg_m3) || !(options.rho_kg_m3 > 0))
+    throw MakeError("aero: rho (air density) must be a finite number > 0 kg/m^3, got ",
+                    options.rho_kg_m3);
+  if (!std::isfinite(options.nu_m2_s) || options.nu_m2_s < 0)
+    throw MakeError("aero: nu (kinematic viscosity) must be a finite number > 0 m^2/s, got ",
+                    options.nu_m2_s);
+  if (options.nu_m2_s == 0 && !(std::isfinite(a.numbers.nu_m2_s) && a.numbers.nu_m2_s > 0))
+    throw MakeError("aero: ", origin, ": numbers.nu_m2_s must be a finite number > 0, got ",
+                    a.numbers.nu_m2_s);
   AeroCase c;
   c.origin = origin;
   c.morphology = a.morphology;

@@ -217,6 +217,17 @@ json AeroResult::ToJson() const {
   return j;
 }
 
+void AeroResult::CheckFinite() const {
+  const std::pair<const char*, double> fields[] = {
+      {"F_w", table.F_w_uN},     {"eta", table.eta_deg},        {"F_w,h", table.F_wh_uN},
+      {"D_b", table.D_b_uN},     {"P_m", table.P_m_uW},         {"W/N", table.specific_power_W_N},
+      {"vertical force", table.vertical_uN}};
+  for (const auto& [name, v] : fields)
+    if (!std::isfinite(v))
+      throw MakeError("aero (", backend, ", ", case_name, "): Table-1 ", name, " is ", v,
+                      ", not a finite number; nothing is written");
+}
+
 void AeroResult::SaveJson(const std::filesystem::path& path) const {
   WriteJsonFile(path, ToJson());
 }
@@ -327,8 +338,17 @@ ForceCoefficients ForceCoefficients::Load(const std::filesystem::path& path) {
   c.d2 = d[2];
   c.d3 = DegToRad(d[3]);
   c.c_rot = NumberOr(j, "C_rot", -1, o);
-  for (double v : {c.l0, c.l1, c.l2, c.l3, c.d0, c.d1, c.d2, c.d3, c.c_rot})
-    if (!std::isfinite(v)) throw MakeError(o, ": CL/CD/C_rot: not finite");
+  // C_L = l0 + l1 sin(l2 α + l3), C_D = d0 − d1 cos(d2 α + d3): coefficients of order one,
+  // α's multiplier of order two, the phases in degrees. Far beyond that, the file is wrong.
+  for (int i = 0; i < 4; ++i) {
+    const double bound = i < 2 ? 100 : i == 2 ? 10 : 360;
+    if (std::abs(l[i]) > bound)
+      throw MakeError(o, ": field 'CL[", i, "]' = ", l[i], " is outside [-", bound, ", ", bound, "]");
+    if (std::abs(d[i]) > bound)
+      throw MakeError(o, ": field 'CD[", i, "]' = ", d[i], " is outside [-", bound, ", ", bound, "]");
+  }
+  if (c.c_rot != -1 && !(c.c_rot >= 0 && c.c_rot <= 100))
+    throw MakeError(o, ": field 'C_rot' = ", c.c_rot, " is outside [0, 100]");
   return c;
 }
 

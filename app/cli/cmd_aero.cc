@@ -17,11 +17,13 @@
 
 #include "app/cli/commands.h"
 #include "app/cli/progress_bar.h"
+#include "app/cli/validators.h"
 #include "app/plots/aero_plots.h"
 #include "core/analysis.h"
 #include "core/error.h"
 #include "core/geometry.h"
 #include "core/json_io.h"
+#include "core/output_files.h"
 #include "solver_bridge/aero.h"
 #include "solver_bridge/ns_backend.h"
 
@@ -134,9 +136,11 @@ void Run(const AeroOpts& o) {
   std::vector<fs::path> targets = {out / "aero.json", out / "aero_history.csv"};
   for (double a : alphas) targets.push_back(out / HoverHistoryName(a));
   for (double u : instants) targets.push_back(out / SteadyHistoryName(u));
-  if (!o.force)
-    for (const auto& t : targets)
-      if (fs::exists(t)) throw MakeError(t.string(), ": exists; pass --force to overwrite");
+  if (!o.no_plots)
+    for (const char* stem : {"aero_forces", "aero_power", "aero_force_vectors"})
+      for (const char* ext : {".png", ".svg"})
+        targets.push_back(out / "plots" / (std::string(stem) + ext));
+  CheckOutputFiles(targets, o.force);
 
   AeroOptions aopt;
   aopt.preset = preset;
@@ -165,6 +169,7 @@ void Run(const AeroOpts& o) {
   AeroResult r = ns ? RunNs(c, NsPresetOptions(aopt), bar.MakeProgress(), &ns_info)
                     : backend->Run(c, aopt, bar.MakeProgress());
   bar.Finish();
+  r.CheckFinite();
   for (size_t k = c.warnings.size(); k < r.warnings.size(); ++k)
     std::fprintf(stderr, "wingbeat: warning: %s\n", r.warnings[k].c_str());
   std::printf("backend      %s, preset %s, coefficients %s, %d cycles (cycle-to-cycle change "
@@ -214,6 +219,7 @@ void Run(const AeroOpts& o) {
     AeroOptions qopt = aopt;
     qopt.cycles = 0;
     qs = MakeAeroBackend("quasi-steady")->Run(c, qopt, Progress());
+    qs->CheckFinite();
     const std::string row = qs->TableText();
     std::fputs(row.substr(row.find('\n') + 1).c_str(), stdout);
   }
@@ -276,6 +282,7 @@ void Run(const AeroOpts& o) {
     for (double a : alphas) {
       const AeroCase hc = NormalHoveringCase(c, a);
       AeroResult hr = backend->Run(hc, aopt, Progress());
+      hr.CheckFinite();
       const double ratio = r.table.vertical_uN != 0 ? hr.table.vertical_uN / r.table.vertical_uN : 0;
       std::printf("%8.1f %12.4f %12.4f %10.3f %12.2f%%\n", a, hr.table.vertical_uN,
                   hr.table.P_m_uW, ratio, 100 * hr.cycle_change);
@@ -403,22 +410,24 @@ void AddAeroCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--cells-per-chord", o->cells_per_chord,
                   "ns: near-field cells per mean chord instead of the preset's (grid studies)")
-      ->check(CLI::PositiveNumber);
+      ->check(FinitePositive("the cells per chord"));
   cmd->add_option("--stretch", o->stretch,
                   "ns: maximum growth of the stretched far-field cells instead of the preset's")
-      ->check(CLI::Range(1.0, 2.0));
+      ->check(FiniteIn(1.0, 2.0, "the stretching ratio"));
   cmd->add_option("--cfl", o->cfl, "ns: CFL number the adaptive time step keeps instead of 0.5")
-      ->check(CLI::Range(0.01, 1.0));
+      ->check(FiniteIn(0.01, 1.0, "the CFL number"));
   cmd->add_option("--clap-gap", o->clap_gap,
                   "ns: the wings' surfaces are held this far apart (mean chords) where they would "
                   "pass through each other at the clap; negative: no contact")
-      ->check(CLI::Range(-1.0, 0.5))
+      ->check(FiniteIn(-1.0, 0.5, "the clap gap"))
       ->capture_default_str();
   cmd->add_option("--cycles", o->cycles,
-                  "wingbeats run (0: the preset's), warm ones included; the last is analysed");
+                  "wingbeats run (0: the preset's), warm ones included; the last is analysed")
+      ->check(IntIn(0, 1000, "the number of wingbeats"));
   cmd->add_option("--warm-cycles", o->warm_cycles,
                   "ns: wingbeats first run on a 2x coarser grid, whose flow starts the run on the "
-                  "preset's (-1: the preset's, 3 for standard and fine; 0: from rest)");
+                  "preset's (-1: the preset's, 3 for standard and fine; 0: from rest)")
+      ->check(IntIn(-1, 1000, "the number of warm wingbeats"));
   auto* nh = cmd->add_option("--normal-hovering", o->normal_hovering,
                   "mid-stroke angles of attack (deg) of the normal-hovering counterfactual, "
                   "comma-separated, or none (ns: none unless given)")
@@ -431,8 +440,11 @@ void AddAeroCommand(CLI::App& app) {
                   "t/T instants of the steady revolving comparison, comma-separated, or none "
                   "(ns: none unless given)")
       ->capture_default_str();
-  cmd->add_option("--rho", o->rho, "air density, kg/m^3")->capture_default_str();
-  cmd->add_option("--nu", o->nu, "kinematic viscosity of air, m^2/s (default: the analysis')");
+  cmd->add_option("--rho", o->rho, "air density, kg/m^3")
+      ->check(FinitePositive("the air density"))
+      ->capture_default_str();
+  cmd->add_option("--nu", o->nu, "kinematic viscosity of air, m^2/s (default: the analysis')")
+      ->check(FinitePositive("the kinematic viscosity"));
   cmd->add_option("-o,--output", o->output, "output folder (default: <input folder>/aero)");
   cmd->add_flag("--no-body", o->no_body, "leave out the body (and its translation)");
   cmd->add_flag("--no-plots", o->no_plots, "skip the plots");

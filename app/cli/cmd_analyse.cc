@@ -10,10 +10,12 @@
 #include <vector>
 
 #include "app/cli/commands.h"
+#include "app/cli/validators.h"
 #include "app/plots/plots.h"
 #include "core/analysis.h"
 #include "core/analysis_io.h"
 #include "core/error.h"
+#include "core/output_files.h"
 #include "core/recording_manifest.h"
 #include "core/truth_io.h"
 
@@ -76,10 +78,7 @@ void Run(const AnalyseOpts& o) {
                                    out / "curves.csv"};
   for (const auto& stem : plots::AnalysisPlotStems())
     for (const char* ext : {".png", ".svg"}) targets.push_back(out / "plots" / (stem + ext));
-  if (!o.force)
-    for (const auto& t : targets)
-      if (fs::exists(t))
-        throw MakeError(t.string(), ": exists; pass --force to overwrite the analysis outputs");
+  CheckOutputFiles(targets, o.force);
 
   const AnalysisResult r = Analyse(series, morphology, opt);
   fs::create_directories(out);
@@ -127,15 +126,19 @@ void AddAnalyseCommand(CLI::App& app) {
   cmd->add_option("--recording", o->recording,
                   "recording.json: morphology and air viscosity defaults");
   cmd->add_option("-o,--output", o->output, "output folder (default: <input folder>/analysis)");
-  cmd->add_option("--wingbeats", o->wingbeats, "wingbeats analysed (<= 0: all complete ones)")
+  cmd->add_option("--wingbeats", o->wingbeats, "wingbeats analysed (0: all complete ones)")
+      ->check(IntIn(0, 100000, "the number of wingbeats"))
       ->capture_default_str();
   cmd->add_option("--harmonics", o->harmonics, "Fourier harmonics (0: chosen by GCV)")
+      ->check(IntIn(0, 50, "the number of harmonics"))
       ->capture_default_str();
   cmd->add_option("--smoothing", o->smoothing, "fourier (in wingbeat phase) or spline (in t)")
       ->capture_default_str();
-  cmd->add_option("--nu", o->nu, "kinematic viscosity of air, m^2/s (default: manifest or 1.56e-5)");
+  cmd->add_option("--nu", o->nu, "kinematic viscosity of air, m^2/s (default: manifest or 1.56e-5)")
+      ->check(FinitePositive("the kinematic viscosity"));
   cmd->add_option("--stroke-plane", o->stroke_plane_deg,
-                  "impose the stroke-plane angle beta (deg) instead of regressing it");
+                  "impose the stroke-plane angle beta (deg) instead of regressing it")
+      ->check(FiniteIn(-90, 90, "the stroke-plane angle"));
   cmd->add_flag("--force", o->force, "overwrite existing outputs");
   cmd->callback([o] { Run(*o); });
 }

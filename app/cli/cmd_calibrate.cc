@@ -4,11 +4,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 
 #include "app/cli/commands.h"
 #include "app/cli/progress_bar.h"
+#include "app/cli/validators.h"
 #include "calib/calibrate.h"
 #include "core/error.h"
+#include "core/output_files.h"
 #include "core/json_io.h"
 
 namespace wingbeat::cli {
@@ -22,7 +25,7 @@ void AddCalibrateCommand(CLI::App& app) {
   struct Opts {
     std::string manifest, output;
     bool fix_distortion = false, force = false, quiet = false;
-    int reference_pose = -1;
+    std::optional<int> reference_pose;
     double focal_sigma = 0.02;
   };
   auto o = std::make_shared<Opts>();
@@ -30,21 +33,21 @@ void AddCalibrateCommand(CLI::App& app) {
   cmd->add_option("-o,--output", o->output, "calibration.json to write")->required();
   cmd->add_flag("--fix-distortion", o->fix_distortion, "hold lens distortion at zero");
   cmd->add_option("--reference-pose", o->reference_pose,
-                  "index of the pose that defines the world frame (default: first seen by all)");
+                  "index of the pose that defines the world frame (default: first seen by all)")
+      ->check(IntIn(0, 1000000, "the reference pose index"));
   cmd->add_option("--focal-prior-sigma", o->focal_sigma,
-                  "sigma of the prior on f around nominal_focal_px, relative (0 = none)");
+                  "sigma of the prior on f around nominal_focal_px, relative (0 = none)")
+      ->check(FiniteIn(0, 10, "the focal prior's sigma"));
   cmd->add_flag("--force", o->force, "overwrite existing output files");
   cmd->add_flag("-q,--quiet", o->quiet, "no progress bar");
   cmd->callback([o] {
     const std::filesystem::path out(o->output);
     std::filesystem::path report = out;
     report.replace_filename(out.stem().string() + "_report.json");
-    for (const auto& p : {out, report})
-      if (std::filesystem::exists(p) && !o->force)
-        throw MakeError(p.string(), ": exists; pass --force to overwrite");
+    CheckOutputFiles({out, report}, o->force);
     CalibrationOptions opt;
     opt.fix_distortion = o->fix_distortion;
-    opt.reference_pose = o->reference_pose;
+    opt.reference_pose = o->reference_pose.value_or(-1);
     opt.focal_prior_sigma_rel = o->focal_sigma;
     opt.Check();
     CalibrationResult result;
@@ -55,6 +58,7 @@ void AddCalibrateCommand(CLI::App& app) {
       result = Calibrate(input, opt, bar.MakeProgress());
     }
     std::printf("%s", result.ReportTable().c_str());
+    if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
     result.rig.Save(out);
     WriteJsonFile(report, result.ReportJson());
     std::printf("wrote %s and %s\n", out.string().c_str(), report.string().c_str());

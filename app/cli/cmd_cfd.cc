@@ -27,8 +27,11 @@
 
 #include "app/cli/commands.h"
 #include "app/cli/progress_bar.h"
+#include "app/cli/validators.h"
 #include "core/analysis.h"
 #include "core/error.h"
+#include "core/json_io.h"
+#include "core/output_files.h"
 #include "core/geometry.h"
 #include "solver_bridge/aero.h"
 #include "solver_bridge/ns/solver.h"
@@ -41,13 +44,20 @@ namespace {
 // Initialises PETSc with the subcommand's unparsed arguments; finalises on scope exit.
 class PetscSession {
  public:
-  explicit PetscSession(const std::vector<std::string>& extras) {
+  explicit PetscSession(const CLI::App* command) {
     // The subcommands pass their unparsed arguments to PETSc, whose options take one dash; a
-    // mistyped "--option" would otherwise vanish into PETSc's database unused.
+    // mistyped "--option" would otherwise vanish into PETSc's database unused. The message
+    // lists the options the subcommand has.
+    const std::vector<std::string> extras = command->remaining();
     for (const auto& e : extras)
-      if (e.rfind("--", 0) == 0)
-        throw MakeError("cfd: unknown option '", e, "' (PETSc options take one dash, e.g. "
-                        "-p_pc_type hypre; see --help)");
+      if (e.rfind("--", 0) == 0) {
+        std::string known;
+        for (const CLI::Option* opt : command->get_options())
+          for (const std::string& name : opt->get_lnames())
+            if (name != "help") known += (known.empty() ? "--" : ", --") + name;
+        throw MakeError("cfd ", command->get_name(), ": unknown option '", e, "' (its options: ",
+                        known, "; see --help)");
+      }
     args_.push_back("wingbeat");
     for (const auto& e : extras) args_.push_back(e);
     for (auto& a : args_) argv_.push_back(a.data());
@@ -66,8 +76,10 @@ class PetscSession {
   std::vector<char*> argv_;
 };
 
-// --vtk, --checkpoint, --checkpoint-every, --restart for the single-run subcommands.
-void AddRunFileOptions(CLI::App* c, ns::RunFiles* files) {
+// --vtk, --checkpoint, --checkpoint-every, --restart and --force for the single-run
+// subcommands.
+void AddRunFileOptions(CLI::App* c, ns::RunFiles* files, bool* force) {
+  c->add_flag("--force", *force, "overwrite existing --vtk, --checkpoint and --csv files");
   c->add_option("--vtk", files->vtk_path, "write the final flow field (legacy VTK, ParaView)");
   c->add_option("--checkpoint", files->checkpoint_path, "checkpoint file (with --checkpoint-every)");
   c->add_option("--checkpoint-every", files->checkpoint_every, "write the checkpoint every N steps")
@@ -75,12 +87,26 @@ void AddRunFileOptions(CLI::App* c, ns::RunFiles* files) {
   c->add_option("--restart", files->restart_path, "continue from this checkpoint to --t-end");
 }
 
-void CheckRunFiles(const ns::RunFiles& files) {
+// Before the run: the options go together, and every file it writes (`csv` too, where given)
+// is new or --force replaces it.
+void CheckRunFiles(const ns::RunFiles& files, const std::string& csv, bool force) {
   if (files.checkpoint_path.empty() != (files.checkpoint_every == 0))
     throw Error("cfd: --checkpoint and --checkpoint-every go together");
   if (!files.restart_path.empty() && !std::filesystem::exists(files.restart_path))
     throw MakeError(files.restart_path, ": no such checkpoint");
+  std::vector<std::filesystem::path> outputs;
+  if (!files.vtk_path.empty()) outputs.push_back(files.vtk_path);
+  if (!files.checkpoint_path.empty()) {
+    outputs.push_back(files.checkpoint_path);
+    outputs.push_back(files.checkpoint_path + ".json");
+  }
+  if (!csv.empty()) outputs.push_back(csv);
+  CheckOutputFiles(outputs, force);
 }
+
+// The immersed plates are validated at CFL 0.125-0.5 (tests/ns); at CFL 5 a plate at Re 10,
+// alpha 45 gives C_D 1.30 instead of 2.36: the time step outruns the forcing.
+constexpr double kPlateCflMax = 1.0, kPlateCflValidated = 0.5;
 
 bool Root() {
   int r = 0;
@@ -145,12 +171,13 @@ void AddCfdCommand(CLI::App& app) {
   auto quick = std::make_shared<bool>(false);
   auto vh = std::make_shared<double>(0);
   validate->add_flag("--quick", *quick, "coarse grids, short runs (a few minutes)");
-  validate->add_option("--h", *vh, "near-field cell width in diameters (default 1/20, quick 1/8)");
+  validate->add_option("--h", *vh, "near-field cell width in diameters (default 1/20, quick 1/8)")
+      ->check(FiniteIn(0.005, 0.5, "the cell width"));
   auto rich = std::make_shared<bool>(false);
   validate->add_flag("--richardson", *rich,
                      "also run each sphere at h / 1.5 and extrapolate C_D (formal order 2)");
   validate->callback([validate, quick, vh, rich] {
-    PetscSession petsc(validate->remaining());
+    PetscSession petsc(validate);
     PrintConvergence("uniform", ns::TaylorGreenConvergence(PETSC_COMM_WORLD, *quick ? 16 : 32, 10,
                                                            1.0, 0.4, false));
     PrintConvergence("stretched", ns::TaylorGreenConvergence(PETSC_COMM_WORLD,
@@ -229,17 +256,25 @@ void AddCfdCommand(CLI::App& app) {
   };
   auto so = std::make_shared<SphereOpts>();
   auto sphere_files = std::make_shared<ns::RunFiles>();
-  AddRunFileOptions(sphere, sphere_files.get());
-  sphere->add_option("--re", so->re, "Reynolds number U D / nu")->required();
-  sphere->add_option("--grid", so->grid, "cells per diameter in the near field");
-  sphere->add_option("--far", so->far, "far-field distance in diameters");
-  sphere->add_option("--ratio", so->ratio, "maximum cell stretching ratio");
-  sphere->add_option("--t-end", so->t_end, "dimensionless end time (default max(15, 15 / Re))");
-  sphere->add_option("--cfl", so->cfl, "time step as a CFL number in the near field");
-  sphere->callback([sphere, so, sphere_files] {
-    PetscSession petsc(sphere->remaining());
-    if (so->grid < 2) throw Error("cfd sphere: --grid must be at least 2");
-    CheckRunFiles(*sphere_files);
+  auto sphere_force = std::make_shared<bool>(false);
+  AddRunFileOptions(sphere, sphere_files.get(), sphere_force.get());
+  sphere->add_option("--re", so->re, "Reynolds number U D / nu")
+      ->required()
+      ->check(FiniteIn(1e-3, 1e4, "the Reynolds number"));
+  sphere->add_option("--grid", so->grid, "cells per diameter in the near field (2-200)");
+  sphere->add_option("--far", so->far, "far-field distance in diameters (1.2-1000)")
+      ->check(FiniteIn(1.2, 1000, "the far-field distance"));
+  sphere->add_option("--ratio", so->ratio, "maximum cell stretching ratio")
+      ->check(FiniteIn(1.0, 2.0, "the stretching ratio"));
+  sphere->add_option("--t-end", so->t_end, "dimensionless end time (default max(15, 15 / Re))")
+      ->check(FinitePositive("the end time"));
+  sphere->add_option("--cfl", so->cfl, "time step as a CFL number in the near field (0.01-2)")
+      ->check(FiniteIn(0.01, 2.0, "the CFL number"));
+  sphere->callback([sphere, so, sphere_files, sphere_force] {
+    PetscSession petsc(sphere);
+    if (!(so->grid >= 2 && so->grid <= 200))
+      throw Error("cfd sphere: --grid must be at least 2 and at most 200 cells per diameter");
+    CheckRunFiles(*sphere_files, "", *sphere_force);
     ns::SphereCase c;
     c.re = so->re;
     c.h = 1.0 / so->grid;
@@ -261,23 +296,34 @@ void AddCfdCommand(CLI::App& app) {
   struct PlateOpts {
     double re = 20, alpha = 90, span = 2, grid = 8, far = 4, ratio = 1.2, t_end = 2, t_mean = 1,
            cfl = 0.5, thickness = 0, refine = 1.5;
-    bool revolving = false;
+    bool revolving = false, force = false;
     std::string csv, plate_model = "sharp";
   };
   auto po = std::make_shared<PlateOpts>();
   auto plate_options = [po](CLI::App* c, bool study) {
     c->allow_extras();
-    c->add_option("--re", po->re, "Reynolds number U c / nu");
-    c->add_option("--alpha", po->alpha, "angle of attack in degrees");
-    c->add_option("--span", po->span, "span in chords (aspect ratio)");
-    c->add_option("--grid", po->grid, study ? "cells per chord on the coarsest grid"
-                                            : "cells per chord in the near field");
-    c->add_option("--far", po->far, "far-field margin in chords");
-    c->add_option("--ratio", po->ratio, "maximum cell stretching ratio");
-    c->add_option("--t-end", po->t_end, "dimensionless end time");
-    c->add_option("--t-mean", po->t_mean, "mean forces from this time to t-end");
-    c->add_option("--cfl", po->cfl, "CFL the adaptive time step keeps (dt ~ h)");
-    c->add_option("--thickness", po->thickness, "plate thickness in chords");
+    c->add_option("--re", po->re, "Reynolds number U c / nu")
+        ->check(FiniteIn(1e-3, 1e4, "the Reynolds number"));
+    c->add_option("--alpha", po->alpha, "angle of attack in degrees")
+        ->check(FiniteIn(-180, 180, "the angle of attack"));
+    c->add_option("--span", po->span, "span in chords (aspect ratio)")
+        ->check(FiniteIn(0.01, 100, "the span"));
+    c->add_option("--grid", po->grid, study ? "cells per chord on the coarsest grid (2-200)"
+                                            : "cells per chord in the near field (2-200)");
+    c->add_option("--far", po->far, "far-field margin in chords (0.5-1000)")
+        ->check(FiniteIn(0.5, 1000, "the far-field margin"));
+    c->add_option("--ratio", po->ratio, "maximum cell stretching ratio")
+        ->check(FiniteIn(1.0, 2.0, "the stretching ratio"));
+    c->add_option("--t-end", po->t_end, "dimensionless end time")
+        ->check(FinitePositive("the end time"));
+    c->add_option("--t-mean", po->t_mean, "mean forces from this time to t-end")
+        ->check(FiniteNonNegative("the averaging start"));
+    c->add_option("--cfl", po->cfl, "CFL the adaptive time step keeps (dt ~ h; 0.01-1, validated "
+                                    "0.125-0.5)")
+        ->check(FiniteIn(0.01, kPlateCflMax, "the CFL number (the plates are validated at "
+                                             "0.125-0.5 and go wrong at larger ones)"));
+    c->add_option("--thickness", po->thickness, "plate thickness in chords")
+        ->check(FiniteIn(0, 1, "the thickness"));
     c->add_flag("--revolving", po->revolving, "revolve about z (root 0.25 c from the axis)");
     c->add_option("--plate", po->plate_model,
                   "plate model: sharp (zero thickness) or slab (1.05 h thick)")
@@ -299,7 +345,13 @@ void AddCfdCommand(CLI::App& app) {
     c.thickness = po->thickness;
     c.revolving = po->revolving;
     c.plate_model = ns::ParsePlateModel(po->plate_model);
-    if (!(po->grid >= 2)) throw Error("cfd plate: --grid must be at least 2");
+    if (!(po->grid >= 2 && po->grid <= 200))
+      throw Error("cfd plate: --grid must be at least 2 and at most 200 cells per chord");
+    if (!(po->t_mean < po->t_end))
+      throw MakeError("cfd plate: --t-mean ", po->t_mean, " must be below --t-end ", po->t_end);
+    if (po->cfl > kPlateCflValidated)
+      std::fprintf(stderr, "wingbeat: warning: --cfl %g is above the plates' validated range "
+                           "0.125-0.5; the forces may be off\n", po->cfl);
     c.h = 1.0 / po->grid;
     return c;
   };
@@ -317,10 +369,10 @@ void AddCfdCommand(CLI::App& app) {
   auto* plate = cfd->add_subcommand("plate", "Impulsively started flat plate (translating or "
                                              "revolving): mean force coefficients");
   plate_options(plate, false);
-  AddRunFileOptions(plate, plate_files.get());
+  AddRunFileOptions(plate, plate_files.get(), &po->force);
   plate->callback([plate, po, plate_files, make_case, print_plate_header, print_plate] {
-    PetscSession petsc(plate->remaining());
-    CheckRunFiles(*plate_files);
+    PetscSession petsc(plate);
+    CheckRunFiles(*plate_files, po->csv, po->force);
     ns::PlateCase c = make_case();
     c.files = *plate_files;
     ProgressBar bar(Root());
@@ -333,17 +385,17 @@ void AddCfdCommand(CLI::App& app) {
     Out("%s\ntime (wall s): momentum %.2f, Poisson %.2f, IB classify + assembly %.2f, forces "
         "%.2f\n", r.grid.c_str(), r.s_momentum, r.s_poisson, r.s_ib, r.s_forces);
     if (!po->csv.empty() && Root()) {
-      std::FILE* f = std::fopen(po->csv.c_str(), "w");
-      if (!f) throw MakeError(po->csv, ": cannot write the force history");
-      std::fprintf(f, "time,Fx,Fy,Fz,Fpx,Fpy,Fpz,Mx,My,Mz,power,power_probe\n");
+      std::string text = "time,Fx,Fy,Fz,Fpx,Fpy,Fpz,Mx,My,Mz,power,power_probe\n";
+      char row[512];
       for (size_t k = 0; k < r.time.size(); ++k) {
         const ns::BodyForce& b = r.forces[k];
-        std::fprintf(f, "%.6f,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g\n",
-                     r.time[k], b.total[0], b.total[1], b.total[2], b.pressure[0],
-                     b.pressure[1], b.pressure[2], b.moment[0], b.moment[1], b.moment[2],
-                     b.power, b.power_surface);
+        std::snprintf(row, sizeof row, "%.6f,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g\n",
+                      r.time[k], b.total[0], b.total[1], b.total[2], b.pressure[0],
+                      b.pressure[1], b.pressure[2], b.moment[0], b.moment[1], b.moment[2],
+                      b.power, b.power_surface);
+        text += row;
       }
-      std::fclose(f);
+      WriteTextFileAtomically(po->csv, text);
     }
   });
   auto* pstudy = cfd->add_subcommand(
@@ -351,9 +403,10 @@ void AddCfdCommand(CLI::App& app) {
                      "of the mean forces between grids");
   plate_options(pstudy, true);
   pstudy->callback([pstudy, po, make_case, print_plate_header, print_plate] {
-    PetscSession petsc(pstudy->remaining());
+    PetscSession petsc(pstudy);
     const ns::PlateCase c = make_case();
-    if (!(po->refine > 1)) throw Error("cfd plate-study: --refine must be > 1");
+    if (!(po->refine > 1 && po->refine <= 4))
+      throw Error("cfd plate-study: --refine must be > 1 and at most 4");
     const std::vector<double> hs{c.h, c.h / po->refine, c.h / (po->refine * po->refine)};
     Out("plate study: %s, Re %.1f, alpha %.1f deg, span %.2f c, dt = %.2f h; means over t in "
         "[%.2f, %.2f]\n", c.revolving ? "revolving" : "translating", c.re, c.alpha_deg, c.span,
@@ -404,9 +457,8 @@ void AddCfdCommand(CLI::App& app) {
       if (qs->count("--aspect") == 0) o.aspect = c.wing_length_mm / c.mean_chord_mm;
     }
     o.Check();
-    if (!qo->force && std::filesystem::exists(qo->output))
-      throw MakeError(qo->output, ": exists; pass --force to overwrite");
-    PetscSession petsc(qs->remaining());
+    CheckOutputFile(qo->output, qo->force);
+    PetscSession petsc(qs);
     Out("qs-coefficients: revolving plate, Re %.2f, aspect ratio %.2f, root %.2f c, %g cells/c, "
         "travel %.1f c (mean from %.1f)\n", o.reynolds, o.aspect, o.root, o.cells_per_chord,
         o.travel, o.mean_from);
@@ -435,9 +487,7 @@ void AddCfdCommand(CLI::App& app) {
       j["rms"] = {{"CL", fit.rms_cl}, {"CD", fit.rms_cd}};
       for (const auto& x : samples)
         j["samples"].push_back({{"alpha_deg", x.alpha_deg}, {"CL", x.cl}, {"CD", x.cd}});
-      std::ofstream f(qo->output);
-      f << j.dump(2) << "\n";
-      if (!f) throw MakeError(qo->output, ": cannot write");
+      WriteJsonFile(qo->output, j);
       Out("wrote %s\n", qo->output.c_str());
     }
   });
@@ -446,10 +496,11 @@ void AddCfdCommand(CLI::App& app) {
   tg->allow_extras();
   auto tn = std::make_shared<int>(32);
   auto tst = std::make_shared<bool>(false);
-  tg->add_option("--n", *tn, "cells per 2 pi on the coarsest of three grids");
+  tg->add_option("--n", *tn, "cells per 2 pi on the coarsest of three grids (4-256)")
+      ->check(IntIn(4, 256, "the cells per 2 pi"));
   tg->add_flag("--stretched", *tst, "smoothly non-uniform periodic grid");
   tg->callback([tg, tn, tst] {
-    PetscSession petsc(tg->remaining());
+    PetscSession petsc(tg);
     PrintConvergence(*tst ? "stretched" : "uniform",
                      ns::TaylorGreenConvergence(PETSC_COMM_WORLD, *tn, 10, 1.0, 0.4, *tst));
   });
@@ -458,10 +509,12 @@ void AddCfdCommand(CLI::App& app) {
   bench->allow_extras();
   auto bn = std::make_shared<int>(100);
   auto bs = std::make_shared<int>(10);
-  bench->add_option("--n", *bn, "cells per axis");
-  bench->add_option("--steps", *bs, "timed steps (after 2 warm-up steps)");
+  bench->add_option("--n", *bn, "cells per axis (4-1000)")
+      ->check(IntIn(4, 1000, "the cells per axis"));
+  bench->add_option("--steps", *bs, "timed steps (after 2 warm-up steps)")
+      ->check(IntIn(1, 100000, "the number of steps"));
   bench->callback([bench, bn, bs] {
-    PetscSession petsc(bench->remaining());
+    PetscSession petsc(bench);
     const int n = *bn;
     const double L = 2 * M_PI;
     std::array<ns::Axis, 3> axes{ns::Axis::Uniform(0, L, n, true), ns::Axis::Uniform(0, L, n, true),

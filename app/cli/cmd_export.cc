@@ -12,11 +12,13 @@
 #include <vector>
 
 #include "app/cli/commands.h"
+#include "app/cli/validators.h"
 #include "calib/dltdv_points.h"
 #include "calib/rig_loader.h"
 #include "core/analysis.h"
 #include "core/analysis_io.h"
 #include "core/error.h"
+#include "core/output_files.h"
 #include "core/recording_manifest.h"
 
 namespace wingbeat::cli {
@@ -31,9 +33,7 @@ struct ExportOpts {
 };
 
 void CheckWritable(const std::vector<fs::path>& files, bool force) {
-  if (force) return;
-  for (const auto& f : files)
-    if (fs::exists(f)) throw MakeError(f.string(), ": exists; pass --force to overwrite");
+  CheckOutputFiles(files, force);
 }
 
 CameraRig FindRig(const ExportOpts& o, const AnalysisResult& r) {
@@ -121,9 +121,12 @@ void AddExportCommand(CLI::App& app) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--format", o->format, "csv, json, dltdv or cfd")->required();
   cmd->add_option("-o,--output", o->output, "output folder")->required();
-  cmd->add_option("--dt", o->dt, "cfd: sample interval (s)");
-  cmd->add_option("--t0", o->t0, "cfd: first time (s; default: start of the analysed span)");
-  cmd->add_option("--t1", o->t1, "cfd: last time (s; default: end of the analysed span)");
+  cmd->add_option("--dt", o->dt, "cfd: sample interval (s)")
+      ->check(FinitePositive("the sample interval"));
+  cmd->add_option("--t0", o->t0, "cfd: first time (s; default: start of the analysed span)")
+      ->check(FiniteIn(-1e6, 1e6, "the first time"));
+  cmd->add_option("--t1", o->t1, "cfd: last time (s; default: end of the analysed span)")
+      ->check(FiniteIn(-1e6, 1e6, "the last time"));
   cmd->add_option("--calibration", o->calibration, "dltdv: calibration.json of the cameras");
   cmd->add_option("--recording", o->recording, "dltdv: recording.json (its calibration or DLT)");
   cmd->add_option("--dlt-origin", o->dlt_origin,

@@ -5,8 +5,10 @@
 #include <filesystem>
 
 #include "app/cli/commands.h"
+#include "app/cli/validators.h"
 #include "core/error.h"
 #include "core/morphology.h"
+#include "core/output_files.h"
 
 namespace wingbeat::cli {
 namespace {
@@ -42,18 +44,20 @@ void AddMorphologyCommand(CLI::App& app) {
   cmd->add_option("morphology", o->input, "morphology.json to print (when not creating one)");
   cmd->add_option("--planform-csv", o->csv, "planform CSV: xi_mm,eta_mm per vertex");
   cmd->add_option("--wing-image", o->image, "microscope image of the cut-off wing");
-  cmd->add_option("--mm-per-px", o->mm_per_px, "image scale for --wing-image");
+  cmd->add_option("--mm-per-px", o->mm_per_px, "image scale for --wing-image")
+      ->check(FinitePositive("the image scale"));
   cmd->add_option("--base", o->base, "wing base in the image: u v (px)")->expected(2);
   cmd->add_option("--tip", o->tip, "a point on the pitch axis near the tip: u v (px)")
       ->expected(2);
   cmd->add_option("--trailing-side", o->trailing_side,
-                  "trailing edge right (+1) or left (-1) of base->tip; 0 = auto");
+                  "trailing edge right (+1) or left (-1) of base->tip; 0 = auto")
+      ->check(IntIn(-1, 1, "the trailing side"));
   cmd->add_option("--hair-opening", o->hair_opening,
                   "with --wing-image: also extract the membrane inside the brim of marginal "
                   "hairs (wing.membrane_xi_eta_mm, which `fit --membrane-steps` uses), as what a "
                   "morphological opening by a disk this wide (px) keeps: wider than a hair, "
                   "narrower than the stalk; 0 = none")
-      ->check(CLI::NonNegativeNumber);
+      ->check(FiniteIn(0, 10000, "the hair opening"));
   cmd->add_option("--template", o->templ, "existing morphology.json to take the body from");
   cmd->add_option("-o,--output", o->output, "where to write the new morphology.json");
   cmd->add_flag("--force", o->force, "overwrite an existing output file");
@@ -64,8 +68,7 @@ void AddMorphologyCommand(CLI::App& app) {
       return;
     }
     if (o->output.empty()) throw Error("morphology: --output is required when creating one");
-    if (std::filesystem::exists(o->output) && !o->force)
-      throw MakeError(o->output, ": exists; pass --force to overwrite");
+    CheckOutputFile(o->output, o->force);
     Morphology m = o->templ.empty() ? Morphology() : Morphology::Load(o->templ);
     // A template's membrane belongs to its own planform, not the new one.
     if (m.HasMembrane())
@@ -88,7 +91,9 @@ void AddMorphologyCommand(CLI::App& app) {
       m.wing = std::move(outlines.planform);
       m.membrane = std::move(outlines.membrane);
     }
-    m.Save(o->output);
+    const std::filesystem::path out(o->output);
+    if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
+    m.Save(out);
     PrintMorphology(m);
     if (m.HasMembrane())
       std::printf("membrane area      %.4f mm^2 (%.0f%% of the wing; the rest is the brim of "

@@ -8,6 +8,7 @@
 
 #include "app/cli/commands.h"
 #include "app/cli/progress_bar.h"
+#include "app/cli/validators.h"
 #include "core/error.h"
 #include "synth/synth_recording.h"
 
@@ -62,28 +63,38 @@ void AddSynthCommand(CLI::App& app) {
   cmd->add_option("--preset", o->preset, "encarsia | hover")
       ->check(CLI::IsMember({"encarsia", "hover"}))
       ->capture_default_str();
-  auto* frames = cmd->add_option("--frames", o->frames, "number of synchronized frames");
+  auto* frames = cmd->add_option("--frames", o->frames, "number of synchronized frames")
+                     ->check(IntIn(1, 1000000, "the number of frames"));
   cmd->add_option("--wingbeats", o->wingbeats, "length in wingbeats (when --frames is not given)")
       ->excludes(frames)
+      ->check(FiniteIn(0.01, 10000, "the number of wingbeats"))
       ->capture_default_str();
   cmd->add_option("--start-phase", o->start_phase,
                   "wingbeat phase at t = 0 (0 = foremost position; -0.2 starts before one)");
   cmd->add_option("--size", o->size, "image size WxH (8 um/px at the insect)")->capture_default_str();
-  cmd->add_option("--fps", o->fps, "frame rate (Hz)")->capture_default_str();
+  cmd->add_option("--fps", o->fps, "frame rate (Hz)")
+      ->check(FiniteIn(1, 1e7, "the frame rate"))
+      ->capture_default_str();
   cmd->add_option("--bits", o->bits, "bit depth: 8 or 12 (12 = 16-bit PNG, 0..4095)")
       ->check(CLI::IsMember({8, 12}))
       ->capture_default_str();
   cmd->add_option("--noise", o->noise, "noise scale: 0 = noise-free, 1 = realistic shot + read noise")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  cmd->add_option("--shutter-us", o->shutter_us, "exposure time (us)")->capture_default_str();
+  cmd->add_option("--shutter-us", o->shutter_us, "exposure time (us; at most the frame interval)")
+      ->check(FiniteIn(0, 1e7, "the exposure time"))
+      ->capture_default_str();
   cmd->add_option("--motion-blur-samples", o->blur_samples, "sub-instants per exposure")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
-  cmd->add_option("--blur", o->blur, "optical blur sigma (px)")->capture_default_str();
+  cmd->add_option("--blur", o->blur, "optical blur sigma (px)")
+      ->check(FiniteIn(0, 50, "the blur sigma"))
+      ->capture_default_str();
   cmd->add_option("--rig-turn", o->rig_turn, "turn the camera rig about the vertical (deg)")
+      ->check(FiniteIn(-360, 360, "the rig turn"))
       ->capture_default_str();
   cmd->add_option("--rig-tilt", o->rig_tilt, "tilt the camera rig about the world X axis (deg)")
+      ->check(FiniteIn(-90, 90, "the rig tilt"))
       ->capture_default_str();
   cmd->add_option("--frame-offsets", o->offsets, "manifest frame_offset of cam1 cam2 cam3")
       ->expected(3)
@@ -93,8 +104,12 @@ void AddSynthCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--target-grid", o->grid, "target grid COLSxROWS (inner corners or circles)")
       ->capture_default_str();
-  cmd->add_option("--pitch-mm", o->pitch, "target pitch (mm)")->capture_default_str();
-  cmd->add_option("--poses", o->poses, "calibration-target poses")->capture_default_str();
+  cmd->add_option("--pitch-mm", o->pitch, "target pitch (mm)")
+      ->check(FiniteIn(0.001, 100, "the target pitch"))
+      ->capture_default_str();
+  cmd->add_option("--poses", o->poses, "calibration-target poses")
+      ->check(IntIn(1, 1000, "the number of poses"))
+      ->capture_default_str();
   cmd->add_flag("--no-calibration", o->no_calibration, "do not render calibration images");
   cmd->add_option("--kinematics", o->kinematics, "kinematics JSON replacing the preset's");
   cmd->add_option("--morphology", o->morphology, "morphology.json replacing the preset's");
@@ -102,7 +117,9 @@ void AddSynthCommand(CLI::App& app) {
                   "parts of the insect not drawn (ablation): appendages, hairs, vein")
       ->delimiter(',')
       ->check(CLI::IsMember({"appendages", "hairs", "vein"}));
-  cmd->add_option("--png-compression", o->png, "PNG compression level 0-9")->capture_default_str();
+  cmd->add_option("--png-compression", o->png, "PNG compression level 0-9")
+      ->check(IntIn(0, 9, "the PNG compression level"))
+      ->capture_default_str();
   cmd->add_option("--seed", o->seed, "random seed (noise, flicker, target poses)")->capture_default_str();
   cmd->add_flag("--force", o->force, "write into a non-empty out_dir (replaces earlier synth output)");
   cmd->add_flag("-q,--quiet", o->quiet, "no progress bar");
@@ -111,6 +128,9 @@ void AddSynthCommand(CLI::App& app) {
     const fs::path dir = o->out;
     if (fs::exists(dir) && !fs::is_directory(dir))
       throw MakeError(dir.string(), ": exists and is not a folder");
+    if (o->shutter_us * 1e-6 > 1.0 / o->fps)
+      throw MakeError("synth: --shutter-us ", o->shutter_us, " is longer than the frame interval ",
+                      1e6 / o->fps, " us");
     if (fs::exists(dir) && !fs::is_empty(dir)) {
       if (!o->force)
         throw MakeError(dir.string(), ": folder is not empty; pass --force to overwrite");

@@ -8,6 +8,7 @@
 #include "calib/dlt.h"
 #include "calib/point_files.h"
 #include "core/error.h"
+#include "core/output_files.h"
 
 namespace wingbeat::cli {
 
@@ -34,8 +35,7 @@ void AddTriangulateCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--force", o->force, "overwrite the output");
   cmd->callback([o] {
-    if (std::filesystem::exists(o->output) && !o->force)
-      throw MakeError(o->output, ": exists; pass --force to overwrite");
+    CheckOutputFile(o->output, o->force);
     if (o->calibration.empty() == o->dlt.empty())
       throw Error("triangulate: give exactly one of --calibration and --dlt");
     const DltImageOrigin origin = DltImageOriginFromString(o->origin);
@@ -51,7 +51,9 @@ void AddTriangulateCommand(CLI::App& app) {
     }
     const XyPoints xy = ReadXyPoints(o->points);
     const auto frames = TriangulateXyPoints(xy, rig, origin);
-    WriteXyzPoints(o->output, frames, xy.num_points);
+    const std::filesystem::path out(o->output);
+    if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
+    WriteXyzPoints(out, frames, xy.num_points);
     std::printf("triangulated %d points x %zu frames -> %s\n", xy.num_points, frames.size(),
                 o->output.c_str());
   });

@@ -3,6 +3,8 @@
 
 #include <cstdio>
 #include <exception>
+#include <filesystem>
+#include <string>
 
 #include <CLI/CLI.hpp>
 
@@ -32,6 +34,12 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const wingbeat::Error& e) {
     std::fprintf(stderr, "wingbeat: error: %s\n", e.what());
+    return 1;
+  } catch (const std::filesystem::filesystem_error& e) {
+    // A file system call that failed outside the checks: name the path and the problem.
+    std::string what = e.path1().string();
+    if (!e.path2().empty()) what += " -> " + e.path2().string();
+    std::fprintf(stderr, "wingbeat: error: %s: %s\n", what.c_str(), e.code().message().c_str());
     return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "wingbeat: internal error: %s\n", e.what());

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <system_error>
 
+#include <QBuffer>
 #include <QColor>
 #include <QCoreApplication>
 #include <QFontMetricsF>
@@ -13,6 +14,8 @@
 #include <QSvgGenerator>
 
 #include "core/error.h"
+#include "core/json_io.h"
+#include "core/output_files.h"
 
 namespace wingbeat::plots::detail {
 
@@ -174,12 +177,20 @@ std::vector<std::filesystem::path> RenderPngAndSvg(const std::filesystem::path& 
     p.setRenderHint(QPainter::TextAntialiasing, true);
     draw(p);
     p.end();
-    if (!image.save(QString::fromStdString(png.string()), "PNG"))
-      throw MakeError(png.string(), ": could not write the PNG");
+    const std::filesystem::path tmp = TemporaryBeside(png);
+    if (!image.save(QString::fromStdString(tmp.string()), "PNG")) {
+      std::error_code ignored;
+      std::filesystem::remove(tmp, ignored);
+      throw MakeError(png.string(), ": could not write the PNG (disk full or not writable)");
+    }
+    ReplaceWithTemporary(tmp, png);
   }
   {
+    // Drawn into memory, then written as one file (WriteTextFileAtomically).
+    QBuffer buffer;
+    buffer.open(QIODevice::WriteOnly);
     QSvgGenerator gen;
-    gen.setFileName(QString::fromStdString(svg.string()));
+    gen.setOutputDevice(&buffer);
     gen.setSize(QSize(width, height));
     gen.setViewBox(QRect(0, 0, width, height));
     if (!svg_title.isEmpty()) gen.setTitle(svg_title);
@@ -190,9 +201,8 @@ std::vector<std::filesystem::path> RenderPngAndSvg(const std::filesystem::path& 
     p.fillRect(QRectF(0, 0, width, height), Qt::white);
     draw(p);
     p.end();
-    std::error_code ec;
-    if (!std::filesystem::exists(svg, ec) || std::filesystem::file_size(svg, ec) == 0)
-      throw MakeError(svg.string(), ": could not write the SVG");
+    if (buffer.data().isEmpty()) throw MakeError(svg.string(), ": could not draw the SVG");
+    WriteTextFileAtomically(svg, buffer.data().toStdString());
   }
   return {png, svg};
 }

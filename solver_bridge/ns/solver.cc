@@ -3,11 +3,18 @@
 
 #include <algorithm>
 #include <array>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include <nlohmann/json.hpp>
+
+#include "core/json_io.h"
+#include "core/output_files.h"
 
 namespace wingbeat::ns {
 
@@ -587,8 +594,7 @@ int Rank(MPI_Comm comm) {
 
 void Solver::WriteHistoryCsv(const std::string& path) const {
   if (Rank(grid_.comm()) != 0) return;
-  std::ofstream out(path);
-  if (!out) throw MakeError(path, ": cannot write the force history");
+  std::ostringstream out;
   out << "step,time,dt,cfl,body,Fx,Fy,Fz,Fpx,Fpy,Fpz,Fvx,Fvy,Fvz,Mx,My,Mz,power,vel_its,p_its\n";
   out.precision(10);
   for (const StepRecord& r : history_)
@@ -600,6 +606,7 @@ void Solver::WriteHistoryCsv(const std::string& path) const {
         for (int d = 0; d < 3; ++d) out << ',' << (*v)[d];
       out << ',' << f.power << ',' << r.vel_iterations << ',' << r.p_iterations << '\n';
     }
+  WriteTextFileAtomically(path, out.str());
 }
 
 void Solver::WriteHistoryJson(const std::string& path) const {
@@ -622,9 +629,7 @@ void Solver::WriteHistoryJson(const std::string& path) const {
     steps.push_back(s);
   }
   j["history"] = steps;
-  std::ofstream out(path);
-  if (!out) throw MakeError(path, ": cannot write the force history");
-  out << j.dump(1) << '\n';
+  WriteTextFileAtomically(path, j.dump(1) + "\n");
 }
 
 void Solver::SaveCheckpoint(const std::string& path) const {
@@ -638,9 +643,7 @@ void Solver::SaveCheckpoint(const std::string& path) const {
     nlohmann::json j{{"time", t_}, {"step", step_}, {"dt", dt_}, {"dt_old", dt_old_},
                      {"have_nold", have_nold_}, {"started", started_},
                      {"cells", {grid_.n(0), grid_.n(1), grid_.n(2)}}, {"re", opt_.re}};
-    std::ofstream out(path + ".json");
-    if (!out) throw MakeError(path, ".json: cannot write the checkpoint header");
-    out << j.dump(1) << '\n';
+    WriteTextFileAtomically(path + ".json", j.dump(1) + "\n");
   }
 }
 
@@ -719,8 +722,11 @@ void Solver::WriteVtk(const std::string& path) const {
   for (int c = 0; c < 3; ++c) VecDestroy(&ul[c]);
   for (int f = 0; f < 4; ++f) VecDestroy(&cc[f]);
   if (Rank(grid_.comm()) != 0) return;
-  std::FILE* out = std::fopen(path.c_str(), "w");
-  if (!out) throw MakeError(path, ": cannot write the VTK file");
+  // Written beside, then renamed: a full disk leaves the old file (or none), not half of one.
+  const std::filesystem::path tmp = TemporaryBeside(path);
+  CheckOutputFile(path, /*force=*/true);
+  std::FILE* out = std::fopen(tmp.c_str(), "w");
+  if (!out) throw MakeError(path, ": cannot write the VTK file (", std::strerror(errno), ")");
   std::fprintf(out, "# vtk DataFile Version 3.0\nwingbeat cfd t=%g\nASCII\nDATASET RECTILINEAR_GRID\n",
                t_);
   std::fprintf(out, "DIMENSIONS %d %d %d\n", grid_.n(0) + 1, grid_.n(1) + 1, grid_.n(2) + 1);
@@ -735,7 +741,14 @@ void Solver::WriteVtk(const std::string& path) const {
     std::fprintf(out, "%.7g %.7g %.7g\n", data[0][i], data[1][i], data[2][i]);
   std::fprintf(out, "SCALARS pressure double 1\nLOOKUP_TABLE default\n");
   for (long i = 0; i < n; ++i) std::fprintf(out, "%.7g\n", data[3][i]);
-  std::fclose(out);
+  const bool failed = std::ferror(out) != 0;
+  const int e = errno;
+  if (std::fclose(out) != 0 || failed) {
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
+    throw MakeError(path, ": write failed (", std::strerror(failed ? e : errno), ")");
+  }
+  ReplaceWithTemporary(tmp, path);
 }
 
 }  // namespace wingbeat::ns

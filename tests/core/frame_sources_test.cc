@@ -148,14 +148,25 @@ TEST(ImageSequence, ColourFilesBecomeGrey) {
   EXPECT_TRUE(Identical(source.Read(0), grey));
 }
 
-TEST(ImageSequence, GapEndsTheSequenceAndIsReported) {
+// A frame missing in the middle of a sequence would drop the frames after it: an error naming
+// the missing file and the one after it. One missing at the end just ends the sequence.
+TEST(ImageSequence, GapInTheMiddleIsAnErrorNamingTheMissingFile) {
   test::ScratchDir dir("seqgap");
   WriteSequence(dir / "cam", "png", 15, 255, CV_8U);
   std::filesystem::remove(dir / "cam" / "frame_000010.png");
+  const std::string message = ErrorOf([&] {
+    ImageSequenceSource source({dir / "cam", "frame_%06d.png", 0, std::nullopt});
+  });
+  EXPECT_NE(message.find("frame_000010.png is missing"), std::string::npos) << message;
+  EXPECT_NE(message.find("frame_000011.png"), std::string::npos) << message;
+  for (int k = 11; k < 15; ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%06d.png", k);
+    std::filesystem::remove(dir / "cam" / name);
+  }
   ImageSequenceSource source({dir / "cam", "frame_%06d.png", 0, std::nullopt});
   EXPECT_EQ(source.NumFrames(), 10);
   EXPECT_NE(source.Info().description.find("10 frames found"), std::string::npos);
-  EXPECT_NE(source.Info().description.find("frame_000010.png"), std::string::npos);
   EXPECT_THROW(source.Read(10), Error);
 }
 

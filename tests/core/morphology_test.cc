@@ -72,6 +72,26 @@ TEST(Planform, RejectsBadPolygons) {
   }
 }
 
+// Coordinates are mm: a wing length R outside 0.01-100 mm is a broken file or another unit (at
+// 1e300 the area overflowed to inf and r2 to NaN), an error naming the file.
+TEST(Planform, RejectsAbsurdGeometryNamingTheFile) {
+  ScratchDir dir("planform_huge");
+  {
+    std::ofstream f(dir / "huge.csv");
+    f << "xi_mm,eta_mm\n0,0\n1e300,0\n1e300,1e300\n";
+  }
+  try {
+    Planform::FromCsv(dir / "huge.csv");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("huge.csv: vertex 1"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("0.01-100 mm"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(Planform({{0, 0}, {101, 0}, {101, 1}, {0, 1}}), Error);
+  EXPECT_THROW(Planform({{0, 0}, {0.005, 0}, {0.005, 0.002}, {0, 0.002}}), Error);
+  EXPECT_NO_THROW(Planform({{0, 0}, {99, 0}, {99, 10}, {0, 10}}));
+}
+
 TEST(Planform, CsvRoundTripWithHeaderAndComments) {
   ScratchDir dir("planform_csv");
   {

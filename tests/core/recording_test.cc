@@ -184,6 +184,28 @@ TEST_F(RigTest, ManifestFieldOfTheWrongTypeNamesFileAndField) {
   EXPECT_NE(message.find("frame_offset"), std::string::npos) << message;
 }
 
+// frame_offset must be an integer in range (1e20 wrapped to -2147483648, 1.5 was truncated),
+// camera names unique, and the exposure no longer than the frame interval.
+TEST_F(RigTest, OffsetsNamesAndShutterAreChecked) {
+  for (const nlohmann::json& bad : {nlohmann::json(1e20), nlohmann::json(1.5)}) {
+    manifest_["cameras"][2]["frame_offset"] = bad;
+    const std::string message = ErrorOf([&] { Recording::Open(Save()); });
+    EXPECT_NE(message.find("cameras[2]: field 'frame_offset' must be an integer"),
+              std::string::npos) << message;
+  }
+  manifest_["cameras"][2]["frame_offset"] = -2;
+  manifest_["cameras"][2]["name"] = "cam1";
+  std::string message = ErrorOf([&] { Recording::Open(Save()); });
+  EXPECT_NE(message.find("camera name 'cam1' is used twice"), std::string::npos) << message;
+  manifest_["cameras"][2]["name"] = "cam3";
+  manifest_["cameras"][0]["shutter_s"] = 1.0;  // at 1000 Hz
+  message = ErrorOf([&] { Recording::Open(Save()); });
+  EXPECT_NE(message.find("cameras[0]: field 'shutter_s' 1 s is longer than the frame interval"),
+            std::string::npos) << message;
+  manifest_["cameras"][0]["shutter_s"] = 5e-4;
+  EXPECT_NO_THROW(Recording::Open(Save()));
+}
+
 TEST_F(RigTest, MissingSourceFileNamesCameraAndFile) {
   std::filesystem::remove(dir_ / "cam3.mkv");
   const std::string message = ErrorOf([&] { Recording::Open(Save()); });
