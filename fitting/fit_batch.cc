@@ -293,6 +293,158 @@ void StoreFit(const FrameFitResult& r, double beta, const Eigen::Vector3d& up,
 }
 }  // namespace
 
+namespace {
+
+// The forward pass's state between two frames: everything the next frame's fit starts from.
+struct ForwardState {
+  int first = 0;          // the range's first frame (the automatic search may move it)
+  size_t frames = 0;      // the series' frames it belongs to
+  bool done = false;      // the forward pass is complete
+  bool complete = false;  // the whole run is (the file holds its final results)
+  bool second_attempt = false;
+  std::vector<ModelParameters> history;
+  std::deque<double> recent_overlap;
+  double period_frames = 0, last_cost = 0, last_iou = 0;
+  double psi_ref[2] = {0, 0};
+  ModelParameters start_params;
+};
+
+nlohmann::json ParamsJson(const ModelParameters& p) {
+  nlohmann::json j = nlohmann::json::array();
+  for (double v : p.body_rotation) j.push_back(v);
+  for (double v : p.body_translation) j.push_back(v);
+  for (const auto& q : p.wing_rotation)
+    for (double v : q) j.push_back(v);
+  for (double v : p.wing_bend) j.push_back(v);
+  return j;
+}
+
+ModelParameters ParamsFromJson(const nlohmann::json& j, const std::string& origin) {
+  if (!j.is_array() || j.size() != 17 || !std::all_of(j.begin(), j.end(), [](const auto& v) {
+        return v.is_number();
+      }))
+    throw MakeError(origin, ": resume state: a model is not 17 numbers");
+  ModelParameters p;
+  size_t i = 0;
+  for (double& v : p.body_rotation) v = j[i++].get<double>();
+  for (double& v : p.body_translation) v = j[i++].get<double>();
+  for (auto& q : p.wing_rotation)
+    for (double& v : q) v = j[i++].get<double>();
+  for (double& v : p.wing_bend) v = j[i++].get<double>();
+  return p;
+}
+
+// Doubles round-trip exactly through nlohmann::json's text.
+nlohmann::json StateJson(const ForwardState& st) {
+  nlohmann::json h = nlohmann::json::array();
+  for (const auto& p : st.history) h.push_back(ParamsJson(p));
+  return {{"first", st.first},
+          {"frames", st.frames},
+          {"forward_done", st.done},
+          {"complete", st.complete},
+          {"second_attempt", st.second_attempt},
+          {"history", h},
+          {"recent_overlap", std::vector<double>(st.recent_overlap.begin(), st.recent_overlap.end())},
+          {"period_frames", st.period_frames},
+          {"last_cost", st.last_cost},
+          {"last_iou", st.last_iou},
+          {"psi_ref", {st.psi_ref[0], st.psi_ref[1]}},
+          {"start", ParamsJson(st.start_params)}};
+}
+
+ForwardState StateFromJson(const nlohmann::json& j, const std::string& origin) {
+  try {
+    ForwardState st;
+    st.first = j.at("first").get<int>();
+    st.frames = j.at("frames").get<size_t>();
+    st.done = j.at("forward_done").get<bool>();
+    st.complete = j.at("complete").get<bool>();
+    st.second_attempt = j.at("second_attempt").get<bool>();
+    for (const auto& h : j.at("history")) st.history.push_back(ParamsFromJson(h, origin));
+    for (const auto& v : j.at("recent_overlap")) st.recent_overlap.push_back(v.get<double>());
+    st.period_frames = j.at("period_frames").get<double>();
+    st.last_cost = j.at("last_cost").get<double>();
+    st.last_iou = j.at("last_iou").get<double>();
+    st.psi_ref[0] = j.at("psi_ref").at(0).get<double>();
+    st.psi_ref[1] = j.at("psi_ref").at(1).get<double>();
+    st.start_params = ParamsFromJson(j.at("start"), origin);
+    return st;
+  } catch (const nlohmann::json::exception& e) {
+    throw MakeError(origin, ": field 'resume' is not a resume state (", e.what(), ")");
+  }
+}
+
+// Refuses to resume a results file made from other inputs, naming each that differs.
+void CheckResumeInputs(const nlohmann::json& file, const std::map<std::string, std::string>& now,
+                       const std::string& origin) {
+  if (now.empty()) return;
+  if (!file.contains("inputs") || !file.at("inputs").is_object())
+    throw MakeError(origin, ": --resume: the file records no inputs (not written by a resumable "
+                            "run of this version); fit again with --force");
+  const nlohmann::json& was = file.at("inputs");
+  std::string diff;
+  for (const auto& [key, value] : now) {
+    const std::string old = was.contains(key) && was.at(key).is_string()
+                                ? was.at(key).get<std::string>() : std::string("(none)");
+    if (old != value) diff += "; " + key + " was " + old + ", now " + value;
+  }
+  for (auto it = was.begin(); it != was.end(); ++it)
+    if (!now.count(it.key())) diff += "; " + it.key() + " was " + it.value().dump() + ", now (none)";
+  if (!diff.empty())
+    throw MakeError(origin, ": --resume refused: the results were fitted from other inputs",
+                    diff, " (fit again with --force, or to another output)");
+}
+
+// The results file to resume, checked against the inputs and --first: its frames up to the
+// last checkpoint (those after it are fitted again) into *series, the file's JSON cut to them
+// into *checkpoint, and the forward state there.
+ForwardState ReadCheckpoint(const std::filesystem::path& output, const FitBatchOptions& options,
+                            KinematicSeries* series, nlohmann::json* checkpoint) {
+  nlohmann::json file = ReadJsonFile(output);
+  CheckResumeInputs(file, options.inputs, output.string());
+  if (!file.contains("resume"))
+    throw MakeError(output.string(), ": --resume: the file holds no resume state (not written by "
+                                     "a resumable run of this version); fit again with --force");
+  const ForwardState st = StateFromJson(file.at("resume"), output.string());
+  if (options.first_frame && *options.first_frame != st.first)
+    throw MakeError(output.string(), ": --resume: the interrupted run started at frame ", st.first,
+                    ", not --first ", *options.first_frame,
+                    "; resume without --first, or fit again with --force");
+  *series = KinematicSeries::FromJson(file, output.string());
+  if (st.complete) return st;
+  if (st.frames > series->frames.size())
+    throw MakeError(output.string(), ": resume state: ", st.frames, " frames, the file holds ",
+                    series->frames.size());
+  series->frames.resize(st.frames);
+  file["frames"].get_ref<nlohmann::json::array_t&>().resize(st.frames);
+  *checkpoint = std::move(file);
+  return st;
+}
+
+// A run stopped between checkpoints: the last checkpoint as written, and the frames fitted
+// since after it (a resume fits them again from the checkpoint's state).
+void WriteStopped(const std::filesystem::path& output, nlohmann::json checkpoint,
+                  const KinematicSeries& series) {
+  KinematicSeries tail = series;
+  const size_t kept = std::min(checkpoint["frames"].size(), tail.frames.size());
+  tail.frames.erase(tail.frames.begin(), tail.frames.begin() + kept);
+  for (auto& f : tail.ToJson()["frames"]) checkpoint["frames"].push_back(f);
+  WriteJsonFile(output, checkpoint);
+}
+
+// Writes the series with its inputs and the forward state, and returns the JSON written.
+nlohmann::json WriteResults(const std::filesystem::path& output, const KinematicSeries& series,
+                            const std::map<std::string, std::string>& inputs,
+                            const ForwardState& st) {
+  nlohmann::json j = series.ToJson();
+  if (!inputs.empty()) j["inputs"] = inputs;
+  j["resume"] = StateJson(st);
+  WriteJsonFile(output, j);
+  return j;
+}
+
+}  // namespace
+
 FrameKinematics FitBatch::AutoInitialFrame(std::optional<int> k, AutoInitResult* report) {
   const int requested = k.value_or(options_.first_frame.value_or(recording_->SyncBegin()));
   const Eigen::Vector3d up = -recording_->Manifest().gravity_W.normalized();
@@ -463,22 +615,36 @@ bool FitBatch::Redetect(int k, const ModelParameters& predicted, const Eigen::Ve
 KinematicSeries FitBatch::Run(const FrameKinematics& initial, const std::filesystem::path& output,
                               const Progress& progress) {
   both_ways_after_all_ = false;
-  KinematicSeries series = Track(initial, output, progress);
-  if (!both_ways_after_all_ || progress.StopRequested()) return series;
+  second_attempt_ = false;
+  // A run interrupted in its second attempt resumes there.
+  bool resume_second = false;
+  if (options_.resume && std::filesystem::exists(output)) {
+    const nlohmann::json file = ReadJsonFile(output);
+    resume_second = file.contains("resume") && file.at("resume").is_object() &&
+                    file.at("resume").value("second_attempt", false);
+  }
+  KinematicSeries series;
+  if (!resume_second) {
+    series = Track(initial, output, progress);
+    if (!both_ways_after_all_ || progress.StopRequested()) return series;
+  }
   // The quick forward pass lost wings: the whole run again as `wingbeat fit` runs by default,
   // both ways and every start (the frames are cached: it costs the fits alone).
   const FitBatchOptions asked = options_;
   options_.bidirectional = true;
   options_.backward_if_inconsistent = 0;
   options_.confident_cost_ratio = FitBatchOptions().confident_cost_ratio;
-  options_.resume = false;
+  options_.resume = resume_second;
+  second_attempt_ = true;
   try {
     series = Track(initial, output, progress);
   } catch (...) {
     options_ = asked;
+    second_attempt_ = false;
     throw;
   }
   options_ = asked;
+  second_attempt_ = false;
   // The first pass's notes on the start come again: once each.
   std::vector<std::string> once;
   for (const std::string& note : notes_)
@@ -501,7 +667,7 @@ KinematicSeries FitBatch::Track(const FrameKinematics& initial, const std::files
   series.frame_rate_hz = fps;
   series.wing_length_mm = fitter_.morphology().wing.WingLength();
 
-  const int first = options_.first_frame.value_or(recording_->SyncBegin());
+  int first = options_.first_frame.value_or(recording_->SyncBegin());
   const int end = std::min(options_.end_frame.value_or(recording_->SyncEnd()), recording_->SyncEnd());
   if (first < recording_->SyncBegin() || first >= end)
     throw MakeError("fit: first frame ", first, " is outside the synchronized range [",
@@ -510,25 +676,64 @@ KinematicSeries FitBatch::Track(const FrameKinematics& initial, const std::files
   std::vector<ModelParameters> history;  // valid fits, newest last
   std::deque<double> recent_overlap;  // mean over the views, of the last valid frames
   redetections_ = recoveries_ = reconciled_frames_ = ambiguous_frames_ = 0;
-  int start = first;
-  if (options_.resume && std::filesystem::exists(output)) {
-    series = KinematicSeries::Load(output);
-    if (!series.frames.empty()) {
-      start = series.frames.back().frame + 1;
-      for (const auto& f : series.frames)
-        if (f.valid) history.push_back(ModelParameters::FromFrame(f, series.beta_ref, up));
-    }
-  }
   ModelParameters start_params = ModelParameters::FromFrame(initial, beta, up);
   double psi_ref[2] = {initial.wings[0].psi, initial.wings[1].psi};
-  if (!series.frames.empty())
-    for (int w = 0; w < 2; ++w) psi_ref[w] = series.frames.back().wings[w].psi;
-
-  const long total = end - start;
   double period_frames = 0;  // from the wingbeats fitted so far (0: not known yet)
   double last_cost = 0, last_iou = 0;  // of the last valid frame's fit
-  for (int k = start; k < end; ++k) {
-    if (progress.StopRequested()) break;
+  // The forward state as of the last checkpoint, and the results JSON written with it.
+  auto state_now = [&](bool done) {
+    ForwardState st;
+    st.first = first;
+    st.frames = series.frames.size();
+    st.done = done;
+    st.second_attempt = second_attempt_;
+    st.history = history;
+    st.recent_overlap = recent_overlap;
+    st.period_frames = period_frames;
+    st.last_cost = last_cost;
+    st.last_iou = last_iou;
+    st.psi_ref[0] = psi_ref[0];
+    st.psi_ref[1] = psi_ref[1];
+    st.start_params = start_params;
+    return st;
+  };
+  // Writes a checkpoint and continues from what it wrote, as a resumed run reads it.
+  nlohmann::json checkpoint;
+  auto write_checkpoint = [&](bool done) {
+    checkpoint = WriteResults(output, series, options_.inputs, state_now(done));
+    series = KinematicSeries::FromJson(checkpoint, output.string());
+  };
+  bool forward_done = false;
+  if (options_.resume && std::filesystem::exists(output)) {
+    const ForwardState st = ReadCheckpoint(output, options_, &series, &checkpoint);
+    if (st.complete) {
+      notes_.push_back(output.string() + " is complete: nothing to resume");
+      return series;
+    }
+    first = st.first;
+    history = st.history;
+    recent_overlap = st.recent_overlap;
+    period_frames = st.period_frames;
+    last_cost = st.last_cost;
+    last_iou = st.last_iou;
+    psi_ref[0] = st.psi_ref[0];
+    psi_ref[1] = st.psi_ref[1];
+    start_params = st.start_params;
+    forward_done = st.done;
+  } else {
+    checkpoint = series.ToJson();  // nothing fitted yet: a resume starts from the beginning
+    if (!options_.inputs.empty()) checkpoint["inputs"] = options_.inputs;
+    checkpoint["resume"] = StateJson(state_now(false));
+  }
+  const int start = series.frames.empty() ? first : series.frames.back().frame + 1;
+
+  const long total = end - start;
+  bool stopped = false;
+  for (int k = start; k < end && !forward_done; ++k) {
+    if (progress.StopRequested()) {
+      stopped = true;
+      break;
+    }
     const ModelParameters predicted =
         history.empty() ? start_params
                         : PredictNext(history.back(),
@@ -592,7 +797,6 @@ KinematicSeries FitBatch::Track(const FrameKinematics& initial, const std::files
     }
     // Both ways: the backward pass reports the second half.
     progress.Report(k - start + 1, options_.bidirectional ? 2 * total - 1 : total, "fitting");
-    if ((k - start + 1) % options_.checkpoint_every == 0) series.Save(output);
 
     // Enough wingbeats? Count complete ones in the right wing's φ so far (and keep the
     // period for the periodic start).
@@ -614,7 +818,13 @@ KinematicSeries FitBatch::Track(const FrameKinematics& initial, const std::files
         // Too few frames yet to find a frequency: keep fitting.
       }
     }
+    if ((k - first + 1) % options_.checkpoint_every == 0) write_checkpoint(false);
   }
+  if (stopped || progress.StopRequested()) {
+    if (!forward_done) WriteStopped(output, checkpoint, series);
+    return series;
+  }
+  if (!forward_done) write_checkpoint(true);
   ran_backward_ = options_.bidirectional;
   bool reconciled = false;
   if (!ran_backward_ && options_.backward_if_inconsistent > 0 &&
@@ -635,19 +845,19 @@ KinematicSeries FitBatch::Track(const FrameKinematics& initial, const std::files
       return series;
     }
   }
-  if (ran_backward_ && !progress.StopRequested()) {
-    series.Save(output);  // the forward pass, should the backward one be interrupted
+  // From here the file holds the forward pass's checkpoint until the final results.
+  if (ran_backward_ && !progress.StopRequested())
     TrackBackwardAndMerge(&series, period_frames, up, progress);
-  }
   if (options_.wingbeat_consistency_deg > 0 && !reconciled && !progress.StopRequested())
     ReconcileWingbeats(&series, period_frames, up, /*flag_ambiguous=*/false, progress);
-  if (options_.temporal_sweeps > 0 && !progress.StopRequested()) {
-    series.Save(output);
+  if (options_.temporal_sweeps > 0 && !progress.StopRequested())
     RefineTemporally(&series, period_frames, up, progress);
-  }
   if (options_.wingbeat_consistency_deg > 0 && !progress.StopRequested())
     ReconcileWingbeats(&series, period_frames, up, /*flag_ambiguous=*/true, progress);
-  series.Save(output);
+  if (progress.StopRequested()) return series;  // the file keeps the forward checkpoint
+  ForwardState final_state = state_now(true);
+  final_state.complete = true;
+  WriteResults(output, series, options_.inputs, final_state);
   std::filesystem::path csv = output;
   csv.replace_extension(".csv");
   series.SaveCsv(csv);

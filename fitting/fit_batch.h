@@ -5,13 +5,17 @@
 // cost is kept; frames that still fit badly are flagged, never faked. The first frame comes
 // from a guess or the automatic search (auto_initialize.h). Optionally the frames are tracked
 // backward too and the two passes merged per frame (`bidirectional`), and then refined jointly
-// over time (`temporal_sweeps`). Resumable: the results file is written every
-// `checkpoint_every` frames, and a rerun with `resume` continues the forward pass from it (the
-// backward pass and the refinement then run over the whole range).
+// over time (`temporal_sweeps`). Resumable: every `checkpoint_every` frames (counted from the
+// range's first) and at the end of the forward pass the results file is written with the
+// forward pass's state (the last fits the prediction uses, the wingbeat period, the last
+// costs and overlaps); the run itself continues from what it wrote, as read back. A rerun
+// with `resume` continues from the last checkpoint (frames after it are fitted again), so an
+// interrupted and resumed run gives the same results as an uninterrupted one.
 
 #include <array>
 #include <deque>
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -42,6 +46,10 @@ struct FitBatchOptions {
   // cost. Six wingbeats of three 8-bit cameras at 896 × 488 take ≈ 236 MiB.
   int frame_cache_mb = 1024;
   bool resume = false;
+  // What the results depend on (the recording, calibration and morphology with digests of
+  // their content, the options that change results), stored in the results file: `resume`
+  // refuses a file whose entries differ, naming them. Empty: not stored, not checked.
+  std::map<std::string, std::string> inputs;
   // Also start from the wings of one wingbeat ago (period from the wingbeats fitted so far).
   // Sample (180 frames, 416 × 320): φ/ψ RMS 1.10°/3.19° without, 0.95°/2.78° with.
   bool periodic_start = true;
@@ -281,6 +289,7 @@ class FitBatch {
   std::deque<std::pair<int, int>> frame_cache_order_;   // oldest first, for eviction
   size_t frame_cache_bytes_ = 0;
   bool ran_backward_ = false, both_ways_after_all_ = false;
+  bool second_attempt_ = false;  // Run()'s second Track, both ways after all
   long frames_decoded_ = 0;
   int refinement_silhouettes_ = 0;
   int bit_depth_check_ = 0;

@@ -5,13 +5,17 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <map>
+#include <string>
 
 #include "app/cli/commands.h"
 #include "app/cli/progress_bar.h"
+#include "app/cli/validators.h"
 #include "calib/rig_alignment.h"
 #include "calib/rig_loader.h"
 #include "core/error.h"
 #include "core/morphology.h"
+#include "core/output_files.h"
 #include "core/recording.h"
 #include "core/truth_io.h"
 #include "fitting/accuracy.h"
@@ -30,7 +34,7 @@ void AddFitCommand(CLI::App& app) {
   struct Opts {
     std::string recording, output, guess, calibration, errors;
     bool guess_from_truth = false, resume = false, force = false, quiet = false;
-    int wingbeats = 6, threads = 2;
+    int wingbeats = 6, threads = 2, checkpoint_every = 20;
     std::optional<int> temporal;
     bool fast = false, one_way = false;
     std::optional<int> first, end;
@@ -50,12 +54,18 @@ void AddFitCommand(CLI::App& app) {
                 "start from the recording's ground truth (synthetic recordings)");
   cmd->add_option("--calibration", o->calibration, "calibration.json (default: the manifest's)");
   cmd->add_option("--wingbeats", o->wingbeats, "stop after this many complete wingbeats (0: all)")
+      ->check(IntIn(0, 100000, "the number of wingbeats"))
       ->capture_default_str();
-  cmd->add_option("--first", o->first, "first synchronized frame");
-  cmd->add_option("--end", o->end, "end frame (exclusive)");
+  cmd->add_option("--first", o->first, "first synchronized frame")
+      ->check(IntIn(-10000000, 100000000, "the first frame"));
+  cmd->add_option("--end", o->end, "end frame (exclusive)")
+      ->check(IntIn(-10000000, 100000000, "the end frame"));
   cmd->add_option("--beta", o->beta, "stroke plane (deg) the stored angles refer to")
+      ->check(FiniteIn(-90, 90, "the stroke-plane angle"))
       ->capture_default_str();
-  cmd->add_option("--threads", o->threads, "threads")->capture_default_str();
+  cmd->add_option("--threads", o->threads, "threads")
+      ->check(IntIn(1, 256, "the number of threads"))
+      ->capture_default_str();
   cmd->add_flag("--fast", o->fast,
                 "fast mode: forward only, and the other starts only where the prediction and the "
                 "last fit fail, then the temporal refinement (about 2x faster); both ways after "
@@ -64,11 +74,12 @@ void AddFitCommand(CLI::App& app) {
   cmd->add_option("--redetect", o->redetect,
                   "search the wings afresh where the mean overlap drops by more than this below "
                   "its recent best (e.g. 0.03; slow, for hard camera angles; 0: off)")
+      ->check(FiniteIn(0, 1, "the overlap drop"))
       ->capture_default_str();
   cmd->add_option("--wingbeat-consistency", o->wingbeat_consistency,
                   "refit frames whose wings differ by more than this (deg) from the same phase of "
                   "the other wingbeats; flag them 'ambiguous' where both fit about equally (0: off)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(FiniteIn(0, 180, "the consistency threshold"))
       ->capture_default_str();
   cmd->add_option("--edge-correction", o->edge_correction,
                   "where the membranes' thresholded edges are corrected for blur and the "
@@ -79,7 +90,7 @@ void AddFitCommand(CLI::App& app) {
   cmd->add_option("--optical-blur", o->optical_blur,
                   "the lens' blur (Gaussian sigma, px) that --edge-correction assumes")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, 20.0));
+      ->check(FiniteIn(0.0, 20.0, "the optical blur"));
   cmd->add_option("--body-edges", o->body_edges,
                   "what the body's outline is fitted to: located (the steepest fall of the "
                   "darkness near each contour point, whatever the blur and whatever lies beside "
@@ -107,17 +118,24 @@ void AddFitCommand(CLI::App& app) {
                   "outline's bias where the wing model matches the images; the marginal hairs it "
                   "lacks bias it then)")
       ->capture_default_str()
-      ->check(CLI::Range(0.01, 90.0));
+      ->check(FiniteIn(0.01, 90.0, "the roll sigma"));
   cmd->add_flag("--one-way", o->one_way,
                 "forward only: skip the backward pass and merge (about 2x faster; --fast "
                 "implies it)");
-  cmd->add_flag("--resume", o->resume, "continue an interrupted run from its results file");
+  cmd->add_flag("--resume", o->resume,
+                "continue an interrupted run from its results file (the same recording, "
+                "calibration, morphology and options; the same results as an uninterrupted run)");
+  cmd->add_option("--checkpoint-every", o->checkpoint_every,
+                  "write the results file (a resume point) every N frames")
+      ->check(IntIn(1, 100000, "the checkpoint interval"))
+      ->capture_default_str();
   cmd->add_flag("--force", o->force, "overwrite an existing results file");
   cmd->add_flag("-q,--quiet", o->quiet, "no progress bar");
   cmd->add_option("--temporal", o->temporal,
                   "temporal refinement: at most this many Gauss-Seidel sweeps refitting each "
                   "frame with its neighbours' smoothness prior, until no frame moves by more "
-                  "than 0.1 deg or 0.001 R (default 30; 0: off)");
+                  "than 0.1 deg or 0.001 R (default 30; 0: off)")
+      ->check(IntIn(0, 10000, "the number of sweeps"));
   cmd->add_option("--errors", o->errors,
                   "per-frame errors against the truth (CSV; synthetic recordings only)");
   cmd->callback([o] {
@@ -125,14 +143,22 @@ void AddFitCommand(CLI::App& app) {
     Recording rec = Recording::Open(o->recording);
     const RecordingManifest& m = rec.Manifest();
     const fs::path output = o->output.empty() ? m.Resolve("fits.json") : fs::path(o->output);
-    if (fs::exists(output) && !o->force && !o->resume)
-      throw MakeError(output.string(), ": exists; pass --resume to continue it or --force to replace it");
-    if (fs::exists(output) && o->force && !o->resume) fs::remove(output);
+    fs::path csv = output;
+    csv.replace_extension(".csv");
+    if (o->resume && o->force) throw Error("fit: --resume and --force exclude each other");
+    if (o->resume) {
+      // The run's own results file and the CSV made from it are continued and replaced.
+      CheckOutputFiles({output, csv}, /*force=*/true);
+    } else {
+      if (fs::exists(output) && !o->force && fs::is_regular_file(output))
+        throw MakeError(output.string(), ": exists; pass --resume to continue it or --force to replace it");
+      CheckOutputFiles({output, csv}, o->force);
+    }
+    if (!o->errors.empty()) CheckOutputFile(o->errors, o->force);
+    if (fs::exists(output) && o->force) fs::remove(output);
     // A results file in a folder not made yet: make it (as analyse and aero do).
     if (output.has_parent_path() && !fs::exists(output.parent_path()))
       fs::create_directories(output.parent_path());
-    if (!o->errors.empty() && fs::exists(o->errors) && !o->force)
-      throw MakeError(o->errors, ": exists; pass --force to replace it");
     RecordingManifest with_calibration = m;
     if (!o->calibration.empty()) {
       with_calibration.calibration = fs::absolute(o->calibration).string();
@@ -164,7 +190,50 @@ void AddFitCommand(CLI::App& app) {
     // --fast goes both ways after all where its forward pass left the other wingbeats.
     if (o->fast && !o->one_way) options.backward_if_inconsistent = 0.05;
     options.resume = o->resume;
+    {
+      // What the results depend on: a resume with any of these changed is refused.
+      std::map<std::string, std::string>& in = options.inputs;
+      std::string cams;
+      for (int c = 0; c < rec.NumCameras(); ++c) {
+        const RecordingCamera& cam = rec.camera(c);
+        const cv::Mat first_image = rec.Read(c, rec.SyncBegin());
+        cams += cam.name + " " + std::to_string(cam.source.num_frames) + " frames " +
+                TextDigest(std::string(reinterpret_cast<const char*>(first_image.data),
+                                       first_image.total() * first_image.elemSize())) + "; ";
+      }
+      in["recording"] = fs::absolute(m.manifest_path).lexically_normal().string() + " (" +
+                        TextDigest(FileDigest(m.manifest_path) + cams) + ")";
+      const fs::path calib = with_calibration.dlt.empty()
+                                 ? m.Resolve(with_calibration.calibration)
+                                 : m.Resolve(with_calibration.dlt);
+      in["calibration"] = FileDigest(calib);
+      in["morphology"] = FileDigest(m.Resolve(m.morphology));
+      if (!o->guess.empty()) in["guess"] = FileDigest(o->guess);
+      in["guess_from_truth"] = o->guess_from_truth ? "yes" : "no";
+      auto number = [](double v) {
+        char text[64];
+        std::snprintf(text, sizeof text, "%.17g", v);
+        return std::string(text);
+      };
+      auto frame = [](const std::optional<int>& k) { return k ? std::to_string(*k) : "(none)"; };
+      in["--wingbeats"] = std::to_string(o->wingbeats);
+      in["--first"] = frame(o->first);
+      in["--end"] = frame(o->end);
+      in["--beta"] = number(o->beta);
+      in["--fast"] = o->fast ? "yes" : "no";
+      in["--one-way"] = o->one_way ? "yes" : "no";
+      in["--temporal"] = std::to_string(o->temporal.value_or(30));
+      in["--redetect"] = number(o->redetect);
+      in["--wingbeat-consistency"] = number(o->wingbeat_consistency);
+      in["--edge-correction"] = o->edge_correction;
+      in["--optical-blur"] = number(o->optical_blur);
+      in["--body-edges"] = o->body_edges;
+      in["--membrane-steps"] = o->membrane_steps;
+      in["--roll-from-wings"] = o->roll_from_wings + " " + number(o->roll_from_wings_sigma);
+      in["--checkpoint-every"] = std::to_string(o->checkpoint_every);
+    }
     options.temporal_sweeps = o->temporal.value_or(30);
+    options.checkpoint_every = o->checkpoint_every;
     options.silhouette.optical_blur_px = o->optical_blur;
     options.silhouette.edge_correction = o->edge_correction == "all";
     options.temporal_edge_correction = o->edge_correction != "off";

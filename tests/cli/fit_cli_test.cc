@@ -450,9 +450,10 @@ TEST(FitCli, RedetectionDoesNotDisturbAGoodTrack) {
   EXPECT_NE(out.find("searched afresh"), std::string::npos) << out;
 }
 
-// (--temporal 0: the temporal refinement reruns over the whole range after a resume, and
-// refits the earlier frames with their new neighbours, as a straight run would.)
-TEST(FitCli, ResumeContinuesAnInterruptedRunAndRefusesToOverwrite) {
+// A resume continues an interrupted run with the same inputs (fault_injection_test.cc kills
+// and resumes; fit_resume_test.cc stops and resumes in the library): a complete run has nothing
+// to resume, and a resume with other options is refused naming them.
+TEST(FitCli, ResumeContinuesOnlyTheSameRunAndRefusesToOverwrite) {
   test::ScratchDir dir("fitresume");
   const fs::path out = dir.path() / "not_made_yet" / "fits.json";  // fit makes the folder
   ASSERT_EQ(test::RunCli("fit " + SampleArgs() + " --temporal 0 --end 4 -o " + out.string()).exit_code, 0);
@@ -461,16 +462,20 @@ TEST(FitCli, ResumeContinuesAnInterruptedRunAndRefusesToOverwrite) {
   const test::CommandResult again = test::RunCli("fit " + SampleArgs() + " --end 6 -o " + out.string());
   EXPECT_NE(again.exit_code, 0);
   EXPECT_NE(again.output.find(out.filename().string()), std::string::npos) << again.output;
-  const test::CommandResult resumed =
+  const test::CommandResult other =
       test::RunCli("fit " + SampleArgs() + " --temporal 0 --end 6 --resume -o " + out.string());
+  EXPECT_NE(other.exit_code, 0);
+  EXPECT_NE(other.output.find("--end was 4, now 6"), std::string::npos) << other.output;
+  const test::CommandResult resumed =
+      test::RunCli("fit " + SampleArgs() + " --temporal 0 --end 4 --resume -o " + out.string());
   ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_NE(resumed.output.find("is complete: nothing to resume"), std::string::npos) << resumed.output;
   const KinematicSeries both = KinematicSeries::Load(out);
-  ASSERT_EQ(both.frames.size(), 6u);
+  ASSERT_EQ(both.frames.size(), first.frames.size());
   for (size_t i = 0; i < first.frames.size(); ++i) {
     EXPECT_EQ(both.frames[i].frame, first.frames[i].frame);
-    EXPECT_DOUBLE_EQ(both.frames[i].wings[0].phi, first.frames[i].wings[0].phi);
+    EXPECT_EQ(both.frames[i].wings[0].phi, first.frames[i].wings[0].phi);
   }
-  EXPECT_EQ(both.frames[4].frame, 4);
 }
 
 // Issue 4's bad input on a recording of its own: no calibration yet (the manifest names
