@@ -334,6 +334,82 @@ ModelParameters ParamsFromJson(const nlohmann::json& j, const std::string& origi
   return p;
 }
 
+// NaN and infinities are not JSON: null and "inf" / "-inf", read back as they were.
+nlohmann::json Exact(double v) {
+  if (std::isnan(v)) return nullptr;
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  return v;
+}
+double Exact(const nlohmann::json& j) {
+  if (j.is_null()) return NAN;
+  if (j.is_string()) return j.get<std::string>() == "-inf" ? -INFINITY : INFINITY;
+  return j.get<double>();
+}
+
+// The frames as fitted, every number as it is in memory (the results' own fields are in
+// degrees and d_m / R, which do not convert back to the same doubles): what a resumed run
+// continues from, so that it computes exactly what an uninterrupted run does.
+nlohmann::json FramesExactJson(const std::vector<FrameKinematics>& frames) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const FrameKinematics& f : frames) {
+    const Eigen::Quaterniond& q = f.world_from_body.rotation;
+    const Eigen::Vector3d& t = f.world_from_body.translation;
+    const BodyUncertainty& b = f.body_sd;
+    nlohmann::json wings = nlohmann::json::array();
+    for (const WingFrame& w : f.wings)
+      wings.push_back({w.valid, Exact(w.phi), Exact(w.theta), Exact(w.psi), Exact(w.d_max_mm),
+                       Exact(w.sd_phi), Exact(w.sd_theta), Exact(w.sd_psi), Exact(w.sd_d_max_mm)});
+    nlohmann::json overlap = nlohmann::json::array();
+    for (double v : f.overlap_per_view) overlap.push_back(Exact(v));
+    out.push_back({{"frame", f.frame}, {"time_s", Exact(f.time_s)}, {"valid", f.valid},
+                   {"flag", f.flag}, {"cost", Exact(f.cost)},
+                   {"body", {Exact(q.w()), Exact(q.x()), Exact(q.y()), Exact(q.z()), Exact(t.x()),
+                             Exact(t.y()), Exact(t.z())}},
+                   {"body_sd", {Exact(b.translation_mm.x()), Exact(b.translation_mm.y()),
+                                Exact(b.translation_mm.z()), Exact(b.yaw), Exact(b.body_angle),
+                                Exact(b.roll)}},
+                   {"wings", wings}, {"overlap", overlap}});
+  }
+  return out;
+}
+
+std::vector<FrameKinematics> FramesExactFromJson(const nlohmann::json& j) {
+  std::vector<FrameKinematics> out;
+  for (const nlohmann::json& e : j) {
+    FrameKinematics f;
+    f.frame = e.at("frame").get<int>();
+    f.time_s = Exact(e.at("time_s"));
+    f.valid = e.at("valid").get<bool>();
+    f.flag = e.at("flag").get<std::string>();
+    f.cost = Exact(e.at("cost"));
+    const nlohmann::json& b = e.at("body");
+    f.world_from_body.rotation =
+        Eigen::Quaterniond(Exact(b.at(0)), Exact(b.at(1)), Exact(b.at(2)), Exact(b.at(3)));
+    f.world_from_body.translation = {Exact(b.at(4)), Exact(b.at(5)), Exact(b.at(6))};
+    const nlohmann::json& sd = e.at("body_sd");
+    f.body_sd.translation_mm = {Exact(sd.at(0)), Exact(sd.at(1)), Exact(sd.at(2))};
+    f.body_sd.yaw = Exact(sd.at(3));
+    f.body_sd.body_angle = Exact(sd.at(4));
+    f.body_sd.roll = Exact(sd.at(5));
+    for (int w = 0; w < 2; ++w) {
+      const nlohmann::json& x = e.at("wings").at(w);
+      WingFrame& wf = f.wings[w];
+      wf.valid = x.at(0).get<bool>();
+      wf.phi = Exact(x.at(1));
+      wf.theta = Exact(x.at(2));
+      wf.psi = Exact(x.at(3));
+      wf.d_max_mm = Exact(x.at(4));
+      wf.sd_phi = Exact(x.at(5));
+      wf.sd_theta = Exact(x.at(6));
+      wf.sd_psi = Exact(x.at(7));
+      wf.sd_d_max_mm = Exact(x.at(8));
+    }
+    for (const nlohmann::json& v : e.at("overlap")) f.overlap_per_view.push_back(Exact(v));
+    out.push_back(f);
+  }
+  return out;
+}
+
 // Doubles round-trip exactly through nlohmann::json's text.
 nlohmann::json StateJson(const ForwardState& st) {
   nlohmann::json h = nlohmann::json::array();
@@ -396,7 +472,7 @@ void CheckResumeInputs(const nlohmann::json& file, const std::map<std::string, s
 }
 
 // The results file to resume, checked against the inputs and --first: its frames up to the
-// last checkpoint (those after it are fitted again) into *series, the file's JSON cut to them
+// last checkpoint as fitted (those after it are fitted again) into *series, the file's JSON
 // into *checkpoint, and the forward state there.
 ForwardState ReadCheckpoint(const std::filesystem::path& output, const FitBatchOptions& options,
                             KinematicSeries* series, nlohmann::json* checkpoint) {
@@ -412,24 +488,27 @@ ForwardState ReadCheckpoint(const std::filesystem::path& output, const FitBatchO
                     "; resume without --first, or fit again with --force");
   *series = KinematicSeries::FromJson(file, output.string());
   if (st.complete) return st;
-  if (st.frames > series->frames.size())
-    throw MakeError(output.string(), ": resume state: ", st.frames, " frames, the file holds ",
-                    series->frames.size());
-  series->frames.resize(st.frames);
-  file["frames"].get_ref<nlohmann::json::array_t&>().resize(st.frames);
+  try {
+    series->frames = FramesExactFromJson(file.at("resume").at("frames_exact"));
+  } catch (const nlohmann::json::exception& e) {
+    throw MakeError(output.string(), ": field 'resume.frames_exact' is not a list of frames (",
+                    e.what(), ")");
+  }
+  if (series->frames.size() != st.frames)
+    throw MakeError(output.string(), ": resume state: ", st.frames, " frames, but ",
+                    series->frames.size(), " in 'resume.frames_exact'");
   *checkpoint = std::move(file);
   return st;
 }
 
-// A run stopped between checkpoints: the last checkpoint as written, and the frames fitted
-// since after it (a resume fits them again from the checkpoint's state).
-void WriteStopped(const std::filesystem::path& output, nlohmann::json checkpoint,
+// A run stopped between checkpoints: every frame fitted, with the last checkpoint's state (a
+// resume fits the frames after it again from there).
+void WriteStopped(const std::filesystem::path& output, const nlohmann::json& checkpoint,
                   const KinematicSeries& series) {
-  KinematicSeries tail = series;
-  const size_t kept = std::min(checkpoint["frames"].size(), tail.frames.size());
-  tail.frames.erase(tail.frames.begin(), tail.frames.begin() + kept);
-  for (auto& f : tail.ToJson()["frames"]) checkpoint["frames"].push_back(f);
-  WriteJsonFile(output, checkpoint);
+  nlohmann::json j = series.ToJson();
+  if (checkpoint.contains("inputs")) j["inputs"] = checkpoint.at("inputs");
+  j["resume"] = checkpoint.at("resume");
+  WriteJsonFile(output, j);
 }
 
 // Writes the series with its inputs and the forward state, and returns the JSON written.
@@ -439,6 +518,7 @@ nlohmann::json WriteResults(const std::filesystem::path& output, const Kinematic
   nlohmann::json j = series.ToJson();
   if (!inputs.empty()) j["inputs"] = inputs;
   j["resume"] = StateJson(st);
+  if (!st.complete) j["resume"]["frames_exact"] = FramesExactJson(series.frames);
   WriteJsonFile(output, j);
   return j;
 }
@@ -697,11 +777,10 @@ KinematicSeries FitBatch::Track(const FrameKinematics& initial, const std::files
     st.start_params = start_params;
     return st;
   };
-  // Writes a checkpoint and continues from what it wrote, as a resumed run reads it.
+  // The last checkpoint written (a resume continues from its state and frames).
   nlohmann::json checkpoint;
   auto write_checkpoint = [&](bool done) {
     checkpoint = WriteResults(output, series, options_.inputs, state_now(done));
-    series = KinematicSeries::FromJson(checkpoint, output.string());
   };
   bool forward_done = false;
   if (options_.resume && std::filesystem::exists(output)) {
@@ -721,9 +800,10 @@ KinematicSeries FitBatch::Track(const FrameKinematics& initial, const std::files
     start_params = st.start_params;
     forward_done = st.done;
   } else {
-    checkpoint = series.ToJson();  // nothing fitted yet: a resume starts from the beginning
+    // Nothing fitted yet: a resume starts from the beginning.
     if (!options_.inputs.empty()) checkpoint["inputs"] = options_.inputs;
     checkpoint["resume"] = StateJson(state_now(false));
+    checkpoint["resume"]["frames_exact"] = nlohmann::json::array();
   }
   const int start = series.frames.empty() ? first : series.frames.back().frame + 1;
 

@@ -7,10 +7,10 @@
 // backward too and the two passes merged per frame (`bidirectional`), and then refined jointly
 // over time (`temporal_sweeps`). Resumable: every `checkpoint_every` frames (counted from the
 // range's first) and at the end of the forward pass the results file is written with the
-// forward pass's state (the last fits the prediction uses, the wingbeat period, the last
-// costs and overlaps); the run itself continues from what it wrote, as read back. A rerun
-// with `resume` continues from the last checkpoint (frames after it are fitted again), so an
-// interrupted and resumed run gives the same results as an uninterrupted one.
+// forward pass's state (the frames and the last fits the prediction uses as computed, the
+// wingbeat period, the last costs and overlaps). A rerun with `resume` continues from the last
+// checkpoint (frames after it are fitted again), so an interrupted and resumed run gives the
+// same results as an uninterrupted one.
 
 #include <array>
 #include <deque>
