@@ -2,6 +2,7 @@
 // stroke plane, wingbeats, n, Φ, J, Re, smooth series and mean ± s.d. curves; writes
 // kinematics.json, kinematics.csv, curves.csv and plots/, and prints the Table-1-style summary.
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -47,6 +48,23 @@ std::optional<RecordingManifest> FindManifest(const AnalyseOpts& o, const Kinema
   return std::nullopt;
 }
 
+// The summary's physical numbers are finite and positive before anything is written.
+void CheckPhysical(const AnalysisResult& r, const std::string& input) {
+  const FlightNumbers& n = r.numbers;
+  const std::pair<const char*, double> positive[] = {
+      {"wing length R", n.wing_length_mm}, {"wing area S", n.wing_area_mm2},
+      {"mean chord", n.mean_chord_mm},     {"r2", n.r2_mm},
+      {"frequency n", n.frequency_hz},     {"amplitude Phi", n.amplitude_deg},
+      {"U", n.reference_velocity_m_s},     {"nu", n.nu_m2_s}};
+  for (const auto& [name, v] : positive)
+    if (!std::isfinite(v) || !(v > 0))
+      throw MakeError("analyse: ", input, ": the analysis gives ", name, " = ", v,
+                      ", not a finite positive number; nothing is written");
+  if (!std::isfinite(n.body_speed_m_s) || !std::isfinite(r.beta))
+    throw MakeError("analyse: ", input, ": the body speed or the stroke plane is not finite; "
+                                        "nothing is written");
+}
+
 void Run(const AnalyseOpts& o) {
   const KinematicSeries series = LoadKinematicsOrTruth(o.input);
   const std::optional<RecordingManifest> manifest = FindManifest(o, series);
@@ -81,6 +99,7 @@ void Run(const AnalyseOpts& o) {
   CheckOutputFiles(targets, o.force);
 
   const AnalysisResult r = Analyse(series, morphology, opt);
+  CheckPhysical(r, o.input);
   fs::create_directories(out);
   r.Save(out / "kinematics.json");
   WriteFramesCsv(r, out / "kinematics.csv");
