@@ -458,17 +458,27 @@ void CheckResumeInputs(const nlohmann::json& file, const std::map<std::string, s
     throw MakeError(origin, ": --resume: the file records no inputs (not written by a resumable "
                             "run of this version); fit again with --force");
   const nlohmann::json& was = file.at("inputs");
-  std::string diff;
+  auto old_value = [&](const std::string& key) {
+    return was.contains(key) && was.at(key).is_string() ? was.at(key).get<std::string>()
+                                                        : std::string("(none)");
+  };
+  // Keys "path: ..." name the files (a copy elsewhere is the same input): shown, not compared.
+  auto compared = [](const std::string& key) { return key.rfind("path: ", 0) != 0; };
+  std::string diff, paths;
   for (const auto& [key, value] : now) {
-    const std::string old = was.contains(key) && was.at(key).is_string()
-                                ? was.at(key).get<std::string>() : std::string("(none)");
-    if (old != value) diff += "; " + key + " was " + old + ", now " + value;
+    if (!compared(key)) {
+      if (old_value(key) != value)
+        paths += "; " + key.substr(6) + ": " + old_value(key) + " then, " + value + " now";
+      continue;
+    }
+    if (old_value(key) != value) diff += "; " + key + " was " + old_value(key) + ", now " + value;
   }
   for (auto it = was.begin(); it != was.end(); ++it)
-    if (!now.count(it.key())) diff += "; " + it.key() + " was " + it.value().dump() + ", now (none)";
+    if (!now.count(it.key()) && compared(it.key()))
+      diff += "; " + it.key() + " was " + it.value().dump() + ", now (none)";
   if (!diff.empty())
     throw MakeError(origin, ": --resume refused: the results were fitted from other inputs",
-                    diff, " (fit again with --force, or to another output)");
+                    diff, paths, " (fit again with --force, or to another output)");
 }
 
 // The results file to resume, checked against the inputs and --first: its frames up to the

@@ -201,8 +201,8 @@ void AddFitCommand(CLI::App& app) {
                 TextDigest(std::string(reinterpret_cast<const char*>(first_image.data),
                                        first_image.total() * first_image.elemSize())) + "; ";
       }
-      in["recording"] = fs::absolute(m.manifest_path).lexically_normal().string() + " (" +
-                        TextDigest(FileDigest(m.manifest_path) + cams) + ")";
+      in["recording"] = TextDigest(FileDigest(m.manifest_path) + cams);
+      in["path: recording"] = fs::absolute(m.manifest_path).lexically_normal().string();
       const fs::path calib = with_calibration.dlt.empty()
                                  ? m.Resolve(with_calibration.calibration)
                                  : m.Resolve(with_calibration.dlt);

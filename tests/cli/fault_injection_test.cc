@@ -276,7 +276,7 @@ std::vector<BadInput> BadInputs() {
       {"fit over its results", fit + "--end 8 --one-way --temporal 0 -o $F", "fits.json: exists; pass --resume"},
       {"fit over a fits.csv", fit + "--end 8 -o $E/fitsx.json", "fitsx.csv: exists; pass --force"},
       {"fit --resume --first 2", fit + "--end 8 --one-way --temporal 0 --first 2 --resume -o $F", "--first was (none), now 2"},
-      {"fit --resume another recording", "fit $S/m_other.json --calibration $S/truth/cameras_true.json --guess-from-truth -q --end 8 --one-way --temporal 0 --resume -o $F", "m_other.json"},
+      {"fit --resume another recording", "fit $S/m_other.json --calibration $S/truth/cameras_true.json --guess-from-truth -q --end 8 --one-way --temporal 0 --resume -o $F", "S/m_other.json now"},
       {"fit --resume other options", fit + "--end 9 --one-way --temporal 0 --resume -o $F", "--end was 8, now 9"},
       {"fit onto /dev/full", fit + "--end 4 -o /dev/full --force", "/dev/full: is a character device"},
       {"fit onto a non-empty folder", fit + "--end 4 -o $E --force", "E: is a directory"},

@@ -96,8 +96,8 @@ TEST(FitResume, ForwardOnlyResumedEqualsUninterrupted) {
   o.confident_cost_ratio = 1.3;  // the fast mode: its cost and overlap of the last frame
   o.redetect_overlap_drop = 0.05;  // the recent overlaps
   // Stopped after the checkpoint at frame 40, by when the first wingbeat has set the period of
-  // the periodic start (frame k - period's wings). Resumed without the period (as before the
-  // state was checkpointed), frames 40-55 differ by up to 0.15 rad.
+  // the periodic start (frame k - period's wings). Resumed without the period, frames
+  // 40-55 differ by up to 0.15 rad.
   ExpectResumeEqualsStraight(o, "fitresume_forward", {42});
 }
 
