@@ -2,6 +2,7 @@
 // stroke plane, wingbeats, n, Φ, J, Re, smooth series and mean ± s.d. curves; writes
 // kinematics.json, kinematics.csv, curves.csv and plots/, and prints the Table-1-style summary.
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -10,10 +11,12 @@
 #include <vector>
 
 #include "app/cli/commands.h"
+#include "app/cli/validators.h"
 #include "app/plots/plots.h"
 #include "core/analysis.h"
 #include "core/analysis_io.h"
 #include "core/error.h"
+#include "core/output_files.h"
 #include "core/recording_manifest.h"
 #include "core/truth_io.h"
 
@@ -43,6 +46,23 @@ std::optional<RecordingManifest> FindManifest(const AnalyseOpts& o, const Kinema
     if (fs::exists(p, ec)) return RecordingManifest::Load(p);
   }
   return std::nullopt;
+}
+
+// The summary's physical numbers are finite and positive before anything is written.
+void CheckPhysical(const AnalysisResult& r, const std::string& input) {
+  const FlightNumbers& n = r.numbers;
+  const std::pair<const char*, double> positive[] = {
+      {"wing length R", n.wing_length_mm}, {"wing area S", n.wing_area_mm2},
+      {"mean chord", n.mean_chord_mm},     {"r2", n.r2_mm},
+      {"frequency n", n.frequency_hz},     {"amplitude Phi", n.amplitude_deg},
+      {"U", n.reference_velocity_m_s},     {"nu", n.nu_m2_s}};
+  for (const auto& [name, v] : positive)
+    if (!std::isfinite(v) || !(v > 0))
+      throw MakeError("analyse: ", input, ": the analysis gives ", name, " = ", v,
+                      ", not a finite positive number; nothing is written");
+  if (!std::isfinite(n.body_speed_m_s) || !std::isfinite(r.beta))
+    throw MakeError("analyse: ", input, ": the body speed or the stroke plane is not finite; "
+                                        "nothing is written");
 }
 
 void Run(const AnalyseOpts& o) {
@@ -76,12 +96,10 @@ void Run(const AnalyseOpts& o) {
                                    out / "curves.csv"};
   for (const auto& stem : plots::AnalysisPlotStems())
     for (const char* ext : {".png", ".svg"}) targets.push_back(out / "plots" / (stem + ext));
-  if (!o.force)
-    for (const auto& t : targets)
-      if (fs::exists(t))
-        throw MakeError(t.string(), ": exists; pass --force to overwrite the analysis outputs");
+  CheckOutputFiles(targets, o.force);
 
   const AnalysisResult r = Analyse(series, morphology, opt);
+  CheckPhysical(r, o.input);
   fs::create_directories(out);
   r.Save(out / "kinematics.json");
   WriteFramesCsv(r, out / "kinematics.csv");
@@ -128,15 +146,19 @@ void AddAnalyseCommand(CLI::App& app) {
   cmd->add_option("--recording", o->recording,
                   "recording.json: morphology and air viscosity defaults");
   cmd->add_option("-o,--output", o->output, "output folder (default: <input folder>/analysis)");
-  cmd->add_option("--wingbeats", o->wingbeats, "wingbeats analysed (<= 0: all complete ones)")
+  cmd->add_option("--wingbeats", o->wingbeats, "wingbeats analysed (0: all complete ones)")
+      ->check(IntIn(0, 100000, "the number of wingbeats"))
       ->capture_default_str();
   cmd->add_option("--harmonics", o->harmonics, "Fourier harmonics (0: chosen by GCV)")
+      ->check(IntIn(0, 50, "the number of harmonics"))
       ->capture_default_str();
   cmd->add_option("--smoothing", o->smoothing, "fourier (in wingbeat phase) or spline (in t)")
       ->capture_default_str();
-  cmd->add_option("--nu", o->nu, "kinematic viscosity of air, m^2/s (default: manifest or 1.56e-5)");
+  cmd->add_option("--nu", o->nu, "kinematic viscosity of air, m^2/s (default: manifest or 1.56e-5)")
+      ->check(FinitePositive("the kinematic viscosity"));
   cmd->add_option("--stroke-plane", o->stroke_plane_deg,
-                  "impose the stroke-plane angle beta (deg) instead of regressing it");
+                  "impose the stroke-plane angle beta (deg) instead of regressing it")
+      ->check(FiniteIn(-90, 90, "the stroke-plane angle"));
   cmd->add_flag("--force", o->force, "overwrite existing outputs");
   cmd->callback([o] { Run(*o); });
 }

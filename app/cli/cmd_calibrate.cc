@@ -4,13 +4,16 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "app/cli/commands.h"
 #include "app/cli/progress_bar.h"
+#include "app/cli/validators.h"
 #include "calib/calibrate.h"
 #include "calib/dlt_export.h"
 #include "core/error.h"
+#include "core/output_files.h"
 #include "core/json_io.h"
 
 namespace wingbeat::cli {
@@ -27,7 +30,7 @@ void AddCalibrateCommand(CLI::App& app) {
   struct Opts {
     std::string manifest, output, dlt_out, dlt_origin = "dltdv";
     bool fix_distortion = false, force = false, quiet = false;
-    int reference_pose = -1;
+    std::optional<int> reference_pose;
     double focal_sigma = 0.02;
   };
   auto o = std::make_shared<Opts>();
@@ -35,9 +38,11 @@ void AddCalibrateCommand(CLI::App& app) {
   cmd->add_option("-o,--output", o->output, "calibration.json to write")->required();
   cmd->add_flag("--fix-distortion", o->fix_distortion, "hold lens distortion at zero");
   cmd->add_option("--reference-pose", o->reference_pose,
-                  "index of the pose that defines the world frame (default: first seen by all)");
+                  "index of the pose that defines the world frame (default: first seen by all)")
+      ->check(IntIn(0, 1000000, "the reference pose index"));
   cmd->add_option("--focal-prior-sigma", o->focal_sigma,
-                  "sigma of the prior on f around nominal_focal_px, relative (0 = none)");
+                  "sigma of the prior on f around nominal_focal_px, relative (0 = none)")
+      ->check(FiniteIn(0, 10, "the focal prior's sigma"));
   cmd->add_option("--dlt-out", o->dlt_out,
                   "also write the cameras as DLTdv/easyWand DLT coefficients (*_dltCoefs.csv)");
   cmd->add_option("--dlt-origin", o->dlt_origin,
@@ -51,13 +56,11 @@ void AddCalibrateCommand(CLI::App& app) {
     report.replace_filename(out.stem().string() + "_report.json");
     std::vector<std::filesystem::path> outputs = {out, report};
     if (!o->dlt_out.empty()) outputs.emplace_back(o->dlt_out);
-    for (const auto& p : outputs)
-      if (std::filesystem::exists(p) && !o->force)
-        throw MakeError(p.string(), ": exists; pass --force to overwrite");
+    CheckOutputFiles(outputs, o->force);
     const DltImageOrigin dlt_origin = DltImageOriginFromString(o->dlt_origin);
     CalibrationOptions opt;
     opt.fix_distortion = o->fix_distortion;
-    opt.reference_pose = o->reference_pose;
+    opt.reference_pose = o->reference_pose.value_or(-1);
     opt.focal_prior_sigma_rel = o->focal_sigma;
     opt.Check();
     CalibrationResult result;
@@ -68,6 +71,7 @@ void AddCalibrateCommand(CLI::App& app) {
       result = Calibrate(input, opt, bar.MakeProgress());
     }
     std::printf("%s", result.ReportTable().c_str());
+    if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
     result.rig.Save(out);
     WriteJsonFile(report, result.ReportJson());
     std::printf("wrote %s and %s\n", out.string().c_str(), report.string().c_str());
