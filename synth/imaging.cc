@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -60,6 +61,56 @@ const NormalTable& Normals() {
   return table;
 }
 
+// The sensor's fixed pattern: each pixel's gain (pixel gain × dust shadow) and each column's
+// offset (DN), drawn from `sensor_seed`.
+struct SensorPattern {
+  cv::Mat gain;                 // CV_32F, height × width
+  std::vector<float> offset;    // per column
+};
+SensorPattern MakeSensorPattern(int width, int height, const ImagingOptions& o, uint64_t sensor_seed) {
+  SensorPattern p;
+  p.gain.create(height, width, CV_32F);
+  const auto& normals = Normals().v;
+  uint64_t state = MixSeed(sensor_seed, 0x9a1);
+  uint64_t bits = 0;
+  int left = 0;
+  auto normal = [&] {
+    if (left == 0) {
+      bits = SplitMix(state);
+      left = 4;
+    }
+    const float n = normals[bits & 0xFFFF];
+    bits >>= 16;
+    --left;
+    return n;
+  };
+  const float g = static_cast<float>(o.pixel_gain_std);
+  for (int v = 0; v < height; ++v) {
+    float* row = p.gain.ptr<float>(v);
+    for (int u = 0; u < width; ++u) row[u] = g > 0 ? std::max(0.0f, 1.0f + g * normal()) : 1.0f;
+  }
+  const float c = static_cast<float>(o.column_offset_std * o.FullScale());
+  p.offset.assign(width, 0.0f);
+  if (c > 0)
+    for (int u = 0; u < width; ++u) p.offset[u] = c * normal();
+  uint64_t ds = MixSeed(sensor_seed, 0xd057);
+  auto uniform = [&ds] { return static_cast<double>(SplitMix(ds) >> 11) / static_cast<double>(1ull << 53); };
+  for (int i = 0; i < o.dust_spots; ++i) {
+    const double cx = uniform() * width, cy = uniform() * height;
+    const double radius = 1.0 + uniform() * (o.dust_max_radius_px - 1.0);
+    const double depth = o.dust_max_darkening * (0.15 + 0.85 * uniform());
+    const int reach = static_cast<int>(std::ceil(1.5 * radius));
+    for (int v = std::max(0, static_cast<int>(cy) - reach); v < std::min(height, static_cast<int>(cy) + reach + 1); ++v) {
+      float* row = p.gain.ptr<float>(v);
+      for (int u = std::max(0, static_cast<int>(cx) - reach); u < std::min(width, static_cast<int>(cx) + reach + 1); ++u) {
+        const double r2 = ((u - cx) * (u - cx) + (v - cy) * (v - cy)) / (radius * radius);
+        row[u] *= static_cast<float>(1.0 - depth * std::exp(-2.0 * r2));
+      }
+    }
+  }
+  return p;
+}
+
 }  // namespace
 
 void ImagingOptions::Check() const {
@@ -78,6 +129,17 @@ void ImagingOptions::Check() const {
   if (!(noise_scale >= 0)) throw MakeError("imaging: noise scale must be ≥ 0");
   if (!(full_well_electrons > 0)) throw MakeError("imaging: full well must be positive");
   if (!(read_noise_fraction >= 0)) throw MakeError("imaging: read noise must be ≥ 0");
+  if (!(pixel_gain_std >= 0 && pixel_gain_std < 0.2) || !(column_offset_std >= 0 && column_offset_std < 0.2))
+    throw MakeError("imaging: fixed-pattern noise must be in [0, 0.2)");
+  if (dust_spots < 0 || dust_spots > 1000 || !(dust_max_darkening >= 0 && dust_max_darkening < 1) ||
+      !(dust_max_radius_px >= 1 && dust_max_radius_px < 200))
+    throw MakeError("imaging: dust must be 0–1000 spots, darkening in [0, 1), radius in [1, 200) px");
+}
+
+uint64_t SensorSeed(const std::string& camera_name) {
+  uint64_t h = 1469598103934665603ull;  // FNV-1a
+  for (unsigned char c : camera_name) h = (h ^ c) * 1099511628211ull;
+  return MixSeed(0x5e5502, h);
 }
 
 double ImagingOptions::NoiseStdDn(double dn) const {
@@ -123,7 +185,9 @@ void BlurTransmittance(cv::Mat* t, double sigma_px) {
 
 cv::Mat ComposeFrame(int width, int height, const Backlight& light, const cv::Mat& transmittance,
                      const cv::Rect& roi_in, const ImagingOptions& options, uint64_t noise_seed,
-                     cv::Mat* signal) {
+                     cv::Mat* signal, uint64_t sensor_seed) {
+  SensorPattern sensor;
+  if (options.HasSensorDefects()) sensor = MakeSensorPattern(width, height, options, sensor_seed);
   const bool eight = options.bit_depth == 8;
   cv::Mat out(height, width, eight ? CV_8U : CV_16U);
   if (signal) signal->create(height, width, CV_32F);
@@ -145,11 +209,13 @@ cv::Mat ComposeFrame(int width, int height, const Backlight& light, const cv::Ma
     float* srow = signal ? signal->ptr<float>(v) : nullptr;
     uint8_t* o8 = eight ? out.ptr<uint8_t>(v) : nullptr;
     uint16_t* o16 = eight ? nullptr : out.ptr<uint16_t>(v);
+    const float* grow = sensor.gain.empty() ? nullptr : sensor.gain.ptr<float>(v);
     const double dv2 = (v - light.cy) * (v - light.cy);
     for (int u = 0; u < width; ++u) {
       const double r2 = ((u - light.cx) * (u - light.cx) + dv2) * light.inv_r2;
       float s = static_cast<float>(light.level_dn * (1.0 - light.vignetting * r2));
       if (trow && u >= roi.x && u < roi.x + roi.width) s *= trow[u - roi.x];
+      if (grow) s = s * grow[u] + sensor.offset[u];
       if (srow) srow[u] = s;
       if (noisy) {
         if (left == 0) {

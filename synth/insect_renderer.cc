@@ -24,6 +24,10 @@ double Hash01(uint64_t i) {
 
 }  // namespace
 
+const char* ImageFormationName(ImageFormation f) {
+  return f == ImageFormation::kLayered ? "layered" : "saturating";
+}
+
 void InsectAppearance::Check() const {
   auto unit = [](double v, const char* what) {
     if (!(v > 0 && v <= 1)) throw MakeError("insect appearance: ", what, " must be in (0, 1]");
@@ -38,6 +42,13 @@ void InsectAppearance::Check() const {
   if (!(hair_spacing_mm > 0) || !(hair_diameter_mm > 0) || hair_length_leading_mm < 0 ||
       hair_length_trailing_mm < 0 || !(vein_width_mm > 0))
     throw Error("insect appearance: hair and vein sizes must be positive");
+  if (formation == ImageFormation::kSaturating) {
+    if (!(membrane_max_darkening > 1 - membrane_transmittance && membrane_max_darkening < 1))
+      throw Error("insect appearance: the membrane's maximum darkening must lie between its "
+                  "face-on darkening and 1");
+    if (!(hair_line_opacity > 0 && hair_line_opacity < 1) || !(hair_jitter_deg >= 0 && hair_jitter_deg <= 45))
+      throw Error("insect appearance: hair line opacity must be in (0, 1), jitter in [0, 45] deg");
+  }
   if (ellipsoid_outline_vertices < 8 || span_stations < 4)
     throw Error("insect appearance: too few outline vertices or span stations");
   for (const auto& a : appendages)
@@ -53,7 +64,11 @@ nlohmann::json InsectAppearance::ToJson() const {
     for (const auto& p : a.points_b) pts.push_back(Vec3ToJson(p));
     apps.push_back({{"name", a.name}, {"points_b", pts}, {"radius_mm", a.radius_mm}});
   }
-  return {{"body_transmittance", body_transmittance},
+  return {{"formation", ImageFormationName(formation)},
+          {"membrane_max_darkening", membrane_max_darkening},
+          {"hair_line_opacity", hair_line_opacity},
+          {"hair_jitter_deg", hair_jitter_deg},
+          {"body_transmittance", body_transmittance},
           {"membrane_transmittance", membrane_transmittance},
           {"membrane_min_transmittance", membrane_min_transmittance},
           {"vein", {{"width_mm", vein_width_mm}, {"extent_R", vein_extent},
@@ -171,7 +186,11 @@ InsectRenderer::InsectRenderer(Morphology morphology, InsectAppearance appearanc
       const Eigen::Vector2d root = a + s * t;
       ++index;
       if (root.x() < appearance_.hair_start * r) continue;
-      const Eigen::Vector2d dir = HairDirection(appearance_, out);
+      Eigen::Vector2d dir = HairDirection(appearance_, out);
+      if (appearance_.formation == ImageFormation::kSaturating) {
+        const double a = DegToRad(appearance_.hair_jitter_deg) * (2 * Hash01(index ^ 0xa11e) - 1);
+        dir = Eigen::Rotation2Dd(a) * dir;
+      }
       const double ramp = std::clamp((root.x() / r - appearance_.hair_start) / 0.1, 0.0, 1.0);
       // Natural variation (deterministic) around the length that reaches the planform's edge.
       const double length = ramp * HairLength(appearance_, out) * (0.85 + 0.3 * Hash01(index));
@@ -180,6 +199,21 @@ InsectRenderer::InsectRenderer(Morphology morphology, InsectAppearance appearanc
     carry = appearance_.hair_spacing_mm - std::fmod(len - carry, appearance_.hair_spacing_mm);
     if (carry >= appearance_.hair_spacing_mm) carry = 0;
   }
+}
+
+void InsectRenderer::SetDefocus(const Eigen::Vector3d& focus_point_W, double px_per_mm) {
+  if (!(px_per_mm >= 0 && px_per_mm < 100) || !focus_point_W.allFinite())
+    throw Error("insect renderer: defocus must be in [0, 100) px per mm at a finite focus point");
+  focus_point_W_ = focus_point_W;
+  defocus_px_per_mm_ = px_per_mm;
+}
+
+double InsectRenderer::BlurSigmaPx(const Camera& camera,
+                                   const std::vector<InsectState>& instants) const {
+  const double optical = imaging_.blur_sigma_px;
+  if (defocus_px_per_mm_ <= 0 || instants.empty()) return optical;
+  const double dz = camera.Depth(instants[0].world_from_body.translation) - camera.Depth(focus_point_W_);
+  return std::hypot(optical, defocus_px_per_mm_ * dz);
 }
 
 std::vector<InsectState> InsectRenderer::ExposureInstants(const KinematicsModel& model,
@@ -216,7 +250,13 @@ void InsectRenderer::ProjectWing(const Camera& camera, const WingState& wing,
         (wing.axes_W.e_w - BendingSlope(xm, r, wing.d_max_mm) * wing.axes_W.e_r).normalized();
     const Eigen::Vector3d mid = 0.25 * (le3[i] + le3[i + 1] + te3[i] + te3[i + 1]);
     const double c = std::abs(normal.dot((mid - eye).normalized()));
-    const float density = static_cast<float>(d_face / std::max(c, cos_min));
+    float density = static_cast<float>(d_face / std::max(c, cos_min));
+    if (ap.formation == ImageFormation::kSaturating) {
+      const double d_max = ap.membrane_max_darkening;
+      const double k = -std::log(1.0 - (1.0 - ap.membrane_transmittance) / d_max);
+      const double dark = d_max * (1.0 - std::exp(-k / std::max(c, 1e-3)));
+      density = static_cast<float>(-std::log(1.0 - dark));
+    }
     const Eigen::Vector2d quad[4] = {le[i], le[i + 1], te[i + 1], te[i]};
     out->Add(quad, 4, density, 1);
   }
@@ -228,11 +268,13 @@ void InsectRenderer::ProjectWing(const Camera& camera, const WingState& wing,
     }
   }
   if (ap.draw_hairs) {
-    const float density = static_cast<float>(-std::log(ap.hair_transmittance));
+    const bool lines = ap.formation == ImageFormation::kSaturating;
+    const float density = static_cast<float>(
+        lines ? -std::log(1.0 - ap.hair_line_opacity) : -std::log(ap.hair_transmittance));
     for (const Hair& h : hairs_) {
       const Eigen::Vector3d a = wing.SurfacePoint(h.root.x(), h.root.y(), r);
       const Eigen::Vector3d b = wing.SurfacePoint(h.tip.x(), h.tip.y(), r);
-      const double w = ap.hair_diameter_mm * camera.PixelsPerMmAt(a);
+      const double w = lines ? 1.0 : ap.hair_diameter_mm * camera.PixelsPerMmAt(a);
       out->AddSegment(camera.Project(a), camera.Project(b), w, density, 1, 0.0);
     }
   }
@@ -304,7 +346,8 @@ cv::Rect InsectRenderer::RenderTransmittance(const Camera& camera,
   }
   transmittance->release();
   if (u0 > u1) return {};
-  const int margin = static_cast<int>(std::ceil(3.5 * imaging_.blur_sigma_px)) + 3;
+  const double sigma = BlurSigmaPx(camera, instants);
+  const int margin = static_cast<int>(std::ceil(3.5 * sigma)) + 3;
   const cv::Rect image(0, 0, camera.width, camera.height);
   const double big = 1e7;  // far outside: clamp before converting to int
   const int x0 = static_cast<int>(std::floor(std::clamp(u0, -big, big))) - margin;
@@ -343,7 +386,7 @@ cv::Rect InsectRenderer::RenderTransmittance(const Camera& camera,
       }
     }
   }
-  BlurTransmittance(&sum, imaging_.blur_sigma_px);
+  BlurTransmittance(&sum, sigma);
   *transmittance = sum;
   return roi;
 }
@@ -356,7 +399,7 @@ cv::Mat InsectRenderer::RenderFrame(const Camera& camera, const std::vector<Inse
       MakeBacklight(camera.width, camera.height, camera.intrinsics[kCx], camera.intrinsics[kCy],
                     imaging_, MixSeed(frame_seed, 1));
   return ComposeFrame(camera.width, camera.height, light, t, roi, imaging_,
-                      MixSeed(frame_seed, 2), signal);
+                      MixSeed(frame_seed, 2), signal, SensorSeed(camera.name));
 }
 
 }  // namespace wingbeat::synth

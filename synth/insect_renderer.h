@@ -28,6 +28,18 @@ struct Appendage {
   double radius_mm = 0.006;
 };
 
+// How membranes and marginal hairs form the image (two models, so that a fitting tested on both
+// learns neither):
+//  kLayered     a membrane's optical density grows as 1/|cos i| (i: the angle between the view
+//               ray and the wing normal), capped at membrane_min_transmittance; each hair is a
+//               fibre hair_diameter_mm thick of transmittance hair_transmittance.
+//  kSaturating  a membrane darkens by D = D_max (1 − exp(−k / |cos i|)), D_max =
+//               membrane_max_darkening and k such that face-on it darkens by
+//               1 − membrane_transmittance; each hair is a line one pixel wide of opacity
+//               hair_line_opacity, its direction jittered by up to hair_jitter_deg.
+enum class ImageFormation { kLayered, kSaturating };
+const char* ImageFormationName(ImageFormation f);
+
 // How the insect looks, beyond the morphology the fitting uses.
 struct InsectAppearance {
   bool draw_body = true;
@@ -51,6 +63,10 @@ struct InsectAppearance {
   double hair_start = 0.3;               // no hairs on the stalk (fraction of R)
   double hair_distal_lean = 0.35;        // hairs lean toward the tip
   std::vector<Appendage> appendages;
+  ImageFormation formation = ImageFormation::kLayered;
+  double membrane_max_darkening = 0.85;  // kSaturating only
+  double hair_line_opacity = 0.3;        // kSaturating only
+  double hair_jitter_deg = 8;            // kSaturating only
   int ellipsoid_outline_vertices = 72;
   int span_stations = 48;                // wing strips along the span (plus every outline ξ)
 
@@ -70,6 +86,12 @@ class InsectRenderer {
   const Morphology& morphology() const { return morphology_; }
   const InsectAppearance& appearance() const { return appearance_; }
   const ImagingOptions& imaging() const { return imaging_; }
+
+  // Depth defocus: the optical blur grows by `px_per_mm` (Gaussian sigma, px) per mm that the
+  // insect's body origin lies nearer or farther than `focus_point_W` along a camera's axis
+  // (added in quadrature to the imaging's blur; one blur per camera and frame). Off by default.
+  void SetDefocus(const Eigen::Vector3d& focus_point_W, double px_per_mm);
+  double BlurSigmaPx(const Camera& camera, const std::vector<InsectState>& instants) const;
 
   // The instants averaged over the exposure of a frame whose time stamp (the centre of the
   // exposure) is time_s.
@@ -112,6 +134,8 @@ class InsectRenderer {
   Morphology morphology_;
   InsectAppearance appearance_;
   ImagingOptions imaging_;
+  Eigen::Vector3d focus_point_W_ = Eigen::Vector3d::Zero();
+  double defocus_px_per_mm_ = 0;
   std::vector<Station> stations_;
   std::vector<Hair> hairs_;
 };

@@ -253,7 +253,7 @@ void KinematicsModel::Check() const {
 BodyAngles<double> KinematicsModel::BodyAnglesAt(double time_s) const {
   const double u = Phase(time_s);
   BodyAngles<double> a;
-  a.yaw = DegToRad(body.yaw_deg);
+  a.yaw = DegToRad(body.yaw_deg + body.yaw_rate_deg_s * time_s);
   a.body_angle = DegToRad(body.body_angle_deg + body.body_angle_oscillation_deg *
                                                     std::sin(kTwoPi * (u + body.body_angle_oscillation_phase)));
   a.roll = DegToRad(body.roll_deg);
@@ -312,6 +312,7 @@ nlohmann::json KinematicsModel::ToJson() const {
             {"oscillation_mm", Vec3ToJson(body.oscillation_mm)},
             {"oscillation_phase", body.oscillation_phase},
             {"yaw_deg", body.yaw_deg},
+            {"yaw_rate_deg_s", body.yaw_rate_deg_s},
             {"body_angle_deg", body.body_angle_deg},
             {"roll_deg", body.roll_deg},
             {"body_angle_oscillation_deg", body.body_angle_oscillation_deg},
@@ -341,6 +342,7 @@ KinematicsModel KinematicsModel::FromJson(const nlohmann::json& j, const std::st
       m.body.oscillation_mm = RequireVector3(b, "oscillation_mm", bo);
     m.body.oscillation_phase = NumberOr(b, "oscillation_phase", 0, bo);
     m.body.yaw_deg = NumberOr(b, "yaw_deg", 0, bo);
+    m.body.yaw_rate_deg_s = NumberOr(b, "yaw_rate_deg_s", 0, bo);
     m.body.body_angle_deg = NumberOr(b, "body_angle_deg", 45, bo);
     m.body.roll_deg = NumberOr(b, "roll_deg", 0, bo);
     m.body.body_angle_oscillation_deg = NumberOr(b, "body_angle_oscillation_deg", 0, bo);

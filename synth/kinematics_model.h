@@ -52,14 +52,15 @@ struct WingKinematics {
 
 // Body pose over time. The position is that of the body-frame origin (hinge midpoint, §2):
 //   p(t) = position_mm + velocity_mm_s · t + oscillation_mm ∘ sin(2π(u + oscillation_phase)),
-// with u the wingbeat phase. Orientation from yaw, body angle χ and roll (§2), χ oscillating
-// with the wingbeat by body_angle_oscillation_deg.
+// with u the wingbeat phase. Orientation from yaw (turning at yaw_rate_deg_s), body angle χ and
+// roll (§2), χ oscillating with the wingbeat by body_angle_oscillation_deg.
 struct BodyMotion {
   Eigen::Vector3d position_mm = Eigen::Vector3d::Zero();
   Eigen::Vector3d velocity_mm_s = Eigen::Vector3d::Zero();
   Eigen::Vector3d oscillation_mm = Eigen::Vector3d::Zero();
   double oscillation_phase = 0;  // in wingbeat cycles
   double yaw_deg = 0;
+  double yaw_rate_deg_s = 0;  // a slow turn: yaw(t) = yaw_deg + yaw_rate_deg_s · t
   double body_angle_deg = 45;
   double roll_deg = 0;
   double body_angle_oscillation_deg = 0;

@@ -224,6 +224,12 @@ void RigOptions::Check() const {
   if (!(std::abs(turn_deg) <= 180 && std::abs(tilt_deg) <= 30))
     throw MakeError("rig: turn ", turn_deg, " deg must be in [-180, 180] and tilt ", tilt_deg,
                     " deg in [-30, 30] (the top camera must stay above the insect)");
+  if (!(pixel_size_mm >= 0.001 && pixel_size_mm <= 0.05))
+    throw MakeError("rig: pixel size ", pixel_size_mm, " mm must be in [0.001, 0.05]");
+  for (const CameraOffset& o : offsets)
+    if (!(o.axis_turn_rad.norm() <= DegToRad(30) && std::abs(o.roll_deg) <= 45 &&
+          o.aim_offset_mm.norm() <= 2))
+      throw Error("rig: a camera offset exceeds 30 deg of turn, 45 deg of roll or 2 mm of aim");
 }
 
 CameraRig PresetRig(const RigOptions& options) {
@@ -246,16 +252,28 @@ CameraRig PresetRig(const RigOptions& options) {
       (Eigen::AngleAxisd(DegToRad(options.tilt_deg), Eigen::Vector3d::UnitX()) *
        Eigen::AngleAxisd(DegToRad(options.turn_deg), Eigen::Vector3d::UnitZ()))
           .toRotationMatrix();
-  for (const Spec& spec : specs) {
-    Spec s = spec;
+  for (int i = 0; i < 3; ++i) {
+    Spec s = specs[i];
+    const CameraOffset& off = options.offsets[i];
     s.direction = turn * s.direction;
     s.up = turn * s.up;
-    const Eigen::Vector3d eye = options.look_at_W + s.distance_mm * s.direction.normalized();
-    const double f = s.distance_mm / 0.008;  // 8 µm per pixel at the view centre
+    if (off.axis_turn_rad.norm() > 0) {
+      const Eigen::AngleAxisd r(off.axis_turn_rad.norm(), off.axis_turn_rad.normalized());
+      s.direction = r * s.direction;
+      s.up = r * s.up;
+    }
+    const Eigen::Vector3d aim = options.look_at_W + off.aim_offset_mm;
+    const Eigen::Vector3d eye = aim + s.distance_mm * s.direction.normalized();
+    const double f = s.distance_mm / options.pixel_size_mm;
+    Rigid3d cam_from_world = LookAt(eye, aim, s.up);
+    if (off.roll_deg != 0)  // about the optical axis (camera z)
+      cam_from_world = Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(DegToRad(off.roll_deg),
+                                                                    Eigen::Vector3d::UnitZ())),
+                               Eigen::Vector3d::Zero()) *
+                       cam_from_world;
     Camera c = Camera::Pinhole(s.name, options.width, options.height, f,
                                0.5 * (options.width - 1) + s.pp_offset.x(),
-                               0.5 * (options.height - 1) + s.pp_offset.y(),
-                               LookAt(eye, options.look_at_W, s.up));
+                               0.5 * (options.height - 1) + s.pp_offset.y(), cam_from_world);
     c.intrinsics[kFy] = f * 1.0004;  // square-ish pixels, not exactly
     c.intrinsics[kK1] = s.k1;
     c.intrinsics[kP1] = s.p1;

@@ -10,6 +10,7 @@
 //   horizontal stroke plane (β = 0), Φ = 130°, mid-stroke angle of attack 45°, wing rotation
 //   at the reversals, small deviation, no clap, J = 0.
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,15 @@ KinematicsModel HoverKinematics();
 void CentreTrajectory(KinematicsModel* model, const Eigen::Vector3d& centre_W, double t0,
                       double t1);
 
+// One camera moved off its nominal placement: its direction from the view centre turned by a
+// rotation vector (rad), the camera rolled about its optical axis, and aimed at a point off the
+// view centre.
+struct CameraOffset {
+  Eigen::Vector3d axis_turn_rad = Eigen::Vector3d::Zero();
+  double roll_deg = 0;
+  Eigen::Vector3d aim_offset_mm = Eigen::Vector3d::Zero();
+};
+
 struct RigOptions {
   int width = 896;   // the Photron FASTCAM Mini UX100 frame of the paper
   int height = 488;
@@ -52,6 +62,8 @@ struct RigOptions {
   // world X axis: other camera angles for the same insect (fitting robustness tests).
   double turn_deg = 0;
   double tilt_deg = 0;
+  double pixel_size_mm = 0.008;  // at the view centre (sets the focal lengths)
+  std::array<CameraOffset, 3> offsets{};  // cam1..cam3
   void Check() const;
 };
 

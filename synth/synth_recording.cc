@@ -29,7 +29,12 @@ nlohmann::json ImagingJson(const ImagingOptions& o) {
           {"motion_blur_samples", o.motion_blur_samples},
           {"noise_scale", o.noise_scale},
           {"full_well_electrons", o.full_well_electrons},
-          {"read_noise_fraction", o.read_noise_fraction}};
+          {"read_noise_fraction", o.read_noise_fraction},
+          {"pixel_gain_std", o.pixel_gain_std},
+          {"column_offset_std", o.column_offset_std},
+          {"dust_spots", o.dust_spots},
+          {"dust_max_darkening", o.dust_max_darkening},
+          {"dust_max_radius_px", o.dust_max_radius_px}};
 }
 
 }  // namespace
@@ -47,7 +52,15 @@ void SynthRecordingOptions::Check() const {
   RigOptions ro{width, height, Eigen::Vector3d::Zero()};
   ro.turn_deg = rig_turn_deg;
   ro.tilt_deg = rig_tilt_deg;
+  ro.pixel_size_mm = pixel_size_mm;
+  ro.offsets = camera_offsets;
   ro.Check();
+  if (!(defocus_px_per_mm >= 0 && defocus_px_per_mm < 100) || !(focus_offset_mm.norm() < 10))
+    throw Error("synth: defocus must be in [0, 100) px per mm, the focus offset under 10 mm");
+  if (custom_preset) {
+    custom_preset->appearance.Check();
+    custom_preset->kinematics.Check();
+  }
   if (frame_offsets.size() != 3) throw Error("synth: give one frame offset per camera (three)");
   for (int o : frame_offsets)
     if (std::abs(o) > 100000) throw Error("synth: frame offsets out of range");
@@ -61,7 +74,7 @@ int SynthRecordingOptions::NumFrames(double wingbeat_frequency_hz) const {
 
 SynthScene MakeSynthScene(const SynthRecordingOptions& options) {
   SynthScene s;
-  s.preset = MakePreset(options.preset);
+  s.preset = options.custom_preset ? *options.custom_preset : MakePreset(options.preset);
   if (!options.morphology_json.empty()) s.preset.morphology = Morphology::Load(options.morphology_json);
   const bool own_motion = !options.kinematics_json.empty();
   if (own_motion) s.preset.kinematics = KinematicsModel::Load(options.kinematics_json);
@@ -77,11 +90,22 @@ SynthScene MakeSynthScene(const SynthRecordingOptions& options) {
   const Eigen::Vector3d up = k.Up();
   // The reference target faces all three cameras (cameras on +X, +Y, +Z; its z axis points
   // away from them, −(1,1,1)/√3); the cameras aim at its centre, and so does the insect.
-  s.reference_target_pose = ReferenceTargetPose(-Eigen::Vector3d(1, 1, 1), up);
-  s.view_centre_W = s.reference_target_pose * options.target.Centre();
-  RigOptions ro{options.width, options.height, s.view_centre_W};
+  RigOptions ro{options.width, options.height, Eigen::Vector3d::Zero()};
   ro.turn_deg = options.rig_turn_deg;
   ro.tilt_deg = options.rig_tilt_deg;
+  ro.pixel_size_mm = options.pixel_size_mm;
+  ro.offsets = options.camera_offsets;
+  Eigen::Vector3d facing(1, 1, 1);
+  bool moved = false;
+  for (const CameraOffset& o : options.camera_offsets)
+    moved = moved || o.axis_turn_rad.norm() > 0 || o.roll_deg != 0 || o.aim_offset_mm.norm() > 0;
+  if (moved) {  // face the cameras' mean direction, so every camera sees the reference pose
+    facing.setZero();
+    for (const Camera& c : PresetRig(ro).cameras) facing += c.CenterInWorld().normalized();
+  }
+  s.reference_target_pose = ReferenceTargetPose(-facing.normalized(), up);
+  s.view_centre_W = s.reference_target_pose * options.target.Centre();
+  ro.look_at_W = s.view_centre_W;
   s.rig = PresetRig(ro);
 
   s.rig.gravity_W = k.gravity_W.normalized();
@@ -189,7 +213,9 @@ void WriteSynthRecording(const std::filesystem::path& dir, const SynthRecordingO
   }
 
   // Frames: camera c's frame i shows time (i − offset_c) / fps.
-  const InsectRenderer renderer(morph, scene.preset.appearance, options.imaging);
+  InsectRenderer renderer(morph, scene.preset.appearance, options.imaging);
+  if (options.defocus_px_per_mm > 0)
+    renderer.SetDefocus(scene.view_centre_W + options.focus_offset_mm, options.defocus_px_per_mm);
   const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, options.png_compression};
   const int jobs = n * nc;
   std::atomic<int> done{0};

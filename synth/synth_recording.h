@@ -10,6 +10,7 @@
 //   dir/truth/cameras_true.json   the true rig (CameraRig::Save)
 //   dir/truth/truth.json          kinematics description + per-frame truth
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -54,6 +55,16 @@ struct SynthRecordingOptions {
   // Leave parts of the insect's appearance out (ablation studies of what the fitting model
   // lacks): "appendages" (legs, antennae), "hairs" (the marginal fringe), "vein".
   std::vector<std::string> leave_out;
+  // A drawn condition (synth/random_scenario.h) in place of the preset: its insect, appearance
+  // and motion (the motion is centred in the view unless kinematics_json is given).
+  std::optional<Preset> custom_preset;
+  // The rig: pixel size at the view centre and each camera's offset from its nominal placement
+  // (RigOptions). With offsets, the reference target faces the cameras' mean direction.
+  double pixel_size_mm = 0.008;
+  std::array<CameraOffset, 3> camera_offsets{};
+  // Depth defocus (InsectRenderer::SetDefocus) about the view centre moved by focus_offset_mm.
+  double defocus_px_per_mm = 0;
+  Eigen::Vector3d focus_offset_mm = Eigen::Vector3d::Zero();
 
   void Check() const;
   int NumFrames(double wingbeat_frequency_hz) const;

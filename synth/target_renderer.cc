@@ -257,7 +257,7 @@ cv::Mat RenderTarget(const Camera& camera, const TargetSpec& spec,
   const Backlight light = MakeBacklight(camera.width, camera.height, camera.intrinsics[kCx],
                                         camera.intrinsics[kCy], imaging, MixSeed(seed, 1));
   return ComposeFrame(camera.width, camera.height, light, t, roi, imaging, MixSeed(seed, 2),
-                      signal);
+                      signal, SensorSeed(camera.name));
 }
 
 int WriteCalibrationImages(const std::filesystem::path& dir, const CameraRig& rig,

@@ -9,6 +9,7 @@
 #include "app/cli/commands.h"
 #include "app/cli/progress_bar.h"
 #include "core/error.h"
+#include "synth/random_scenario.h"
 #include "synth/synth_recording.h"
 
 namespace wingbeat::cli {
@@ -51,6 +52,7 @@ void AddSynthCommand(CLI::App& app) {
     int frames = 0, bits = 8, poses = 15, blur_samples = 6, png = 3;
     double wingbeats = 6.5, fps = 10000, noise = 1.0, shutter_us = 20, blur = 0.8, rig_turn = 0, rig_tilt = 0;
     std::optional<double> start_phase;
+    std::optional<unsigned long long> scenario;
     unsigned long long seed = 1;
     std::vector<int> offsets = {0, 0, 0};
     std::vector<std::string> leave_out;
@@ -103,6 +105,9 @@ void AddSynthCommand(CLI::App& app) {
       ->delimiter(',')
       ->check(CLI::IsMember({"appendages", "hairs", "vein"}));
   cmd->add_option("--png-compression", o->png, "PNG compression level 0-9")->capture_default_str();
+  cmd->add_option("--scenario", o->scenario,
+                  "render the randomized conditions of this seed (wingbeat benchmark's; uses only "
+                  "--size, --wingbeats and --poses besides)");
   cmd->add_option("--seed", o->seed, "random seed (noise, flicker, target poses)")->capture_default_str();
   cmd->add_flag("--force", o->force, "write into a non-empty out_dir (replaces earlier synth output)");
   cmd->add_flag("-q,--quiet", o->quiet, "no progress bar");
@@ -141,6 +146,15 @@ void AddSynthCommand(CLI::App& app) {
     opt.png_compression = o->png;
     opt.seed = o->seed;
     opt.leave_out = o->leave_out;
+    if (o->scenario) {
+      synth::ScenarioDrawOptions draw;
+      ParseSize(o->size, &draw.width, &draw.height);
+      draw.wingbeats = o->wingbeats;
+      draw.target_poses = o->poses;
+      const synth::RandomScenario sc = synth::DrawScenario(*o->scenario, draw);
+      opt = sc.recording;
+      if (!o->quiet) std::printf("scenario %llu: %s\n", *o->scenario, sc.values.Summary().c_str());
+    }
     ProgressBar bar(!o->quiet);
     const auto start = std::chrono::steady_clock::now();
     synth::WriteSynthRecording(dir, opt, bar.MakeProgress());

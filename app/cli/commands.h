@@ -15,5 +15,6 @@ void AddTriangulateCommand(CLI::App& app);
 void AddAnalyseCommand(CLI::App& app);
 void AddExportCommand(CLI::App& app);
 void AddAeroCommand(CLI::App& app);
+void AddBenchmarkCommand(CLI::App& app);
 
 }  // namespace wingbeat::cli

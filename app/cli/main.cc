@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   wingbeat::cli::AddAnalyseCommand(app);
   wingbeat::cli::AddExportCommand(app);
   wingbeat::cli::AddAeroCommand(app);
+  wingbeat::cli::AddBenchmarkCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
