@@ -149,7 +149,7 @@ void DrawKinematics(const Draws& d, const ScenarioRanges& rg, double r, Scenario
   b.oscillation_mm *= r / 0.61;
   v->frequency_hz = k->frequency_hz;
   v->stroke_plane_deg = k->stroke_plane_deg;
-  v->start_phase = k->start_phase = -0.25 + 0.5 * d.Uniform01(kStartPhase);
+  v->start_phase = k->start_phase = -0.3 + 0.25 * d.Uniform01(kStartPhase);
   k->name = v->kinematics;
   k->Check();
 }
@@ -293,7 +293,9 @@ RandomScenario DrawScenario(uint64_t seed, const ScenarioDrawOptions& options) {
   v.defocus_px_per_mm = o.defocus_px_per_mm = d.In(rg.defocus_px_per_mm, kDefocus);
   o.focus_offset_mm = 0.3 * d.Uniform01(kFocus) * d.UnitVector(kFocus + 1);
   o.custom_preset = p;
-  o.wingbeats = options.wingbeats + 0.8;  // the start phase lies in [−0.25, 0.25]
+  // The start phase lies in [−0.3, −0.05]: the first wingbeat is complete, and the record
+  // ends 0.5–0.75 wingbeats after the last.
+  o.wingbeats = options.wingbeats + 0.8;
 
   // The field of view grows with the insect (a lab picks the magnification), and with a smaller
   // image the same field is seen at a coarser pixel; the target scales with the field, its
@@ -388,5 +390,7 @@ std::vector<uint64_t> BenchmarkSeeds(BenchmarkSet set) {
   for (int i = 0; i < count; ++i) seeds.push_back(first + i);
   return seeds;
 }
+
+std::vector<uint64_t> QuickSeeds() { return {1095, 1021}; }
 
 }  // namespace wingbeat::synth

@@ -64,7 +64,7 @@ const ScenarioRanges& DefaultScenarioRanges();
 struct ScenarioDrawOptions {
   int width = 896;   // a smaller image sees the same field of view at a coarser pixel
   int height = 488;
-  double wingbeats = 6;  // complete wingbeats the recording holds (it is 0.8 wingbeats longer)
+  double wingbeats = 6;  // complete wingbeats the recording holds (from a start before the first)
   int target_poses = 15;
   void Check() const;
 };
@@ -105,5 +105,9 @@ enum class BenchmarkSet { kDev, kTest };
 BenchmarkSet BenchmarkSetFromName(const std::string& name);  // "dev" or "test"; else Error
 // dev: seeds 1000–1099 (tune on these only); test: seeds 2000–2015 (scored, never tuned on).
 std::vector<uint64_t> BenchmarkSeeds(BenchmarkSet set);
+// The CI subset (benchmark --quick): two dev seeds of moderate conditions, one hovering with the
+// layered image formation and one rowing with the saturating one, so that CI checks the whole
+// pipeline rather than the fitting's hardest cases.
+std::vector<uint64_t> QuickSeeds();
 
 }  // namespace wingbeat::synth

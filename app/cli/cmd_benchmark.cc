@@ -132,7 +132,7 @@ struct BenchmarkOpts {
   std::string set = "dev", out = "benchmark_out", size = "896x488";
   int count = 0, threads = 2, wingbeats = 6, poses = 15;
   std::vector<uint64_t> seeds;
-  bool quick = false, keep_frames = false;
+  bool quick = false, keep_frames = false, list = false;
   std::string fit_args;  // extra fit arguments, separated by spaces
 };
 
@@ -290,12 +290,18 @@ std::vector<uint64_t> ChooseSeeds(const BenchmarkOpts& o) {
 void Run(BenchmarkOpts o) {
   if (o.quick) {  // the CI subset: two dev recordings of one wingbeat, small images
     o.set = "dev";
-    if (o.count == 0 && o.seeds.empty()) o.count = 2;
+    if (o.count == 0 && o.seeds.empty()) o.seeds = synth::QuickSeeds();
     o.wingbeats = 1;
     o.size = "448x244";
     o.poses = 8;
   }
   const std::vector<uint64_t> seeds = ChooseSeeds(o);
+  if (o.list) {
+    for (uint64_t seed : seeds)
+      std::printf("  %-6llu %s\n", static_cast<unsigned long long>(seed),
+                  synth::DrawScenario(seed).values.Summary().c_str());
+    return;
+  }
   const fs::path out = o.out;
   fs::create_directories(out);
   std::printf("benchmark: %s set, %zu recordings of %d wingbeats at %s (%s)\n", o.set.c_str(),
@@ -339,7 +345,7 @@ void AddBenchmarkCommand(CLI::App& app) {
       "against the targets and writes OUT/benchmark.json.");
   auto o = std::make_shared<BenchmarkOpts>();
   cmd->add_option("--set", o->set, "dev or test")->check(CLI::IsMember({"dev", "test"}))->capture_default_str();
-  cmd->add_flag("--quick", o->quick, "two dev recordings of one wingbeat at 448x244 (for CI)");
+  cmd->add_flag("--quick", o->quick, "two dev recordings (seeds 1095, 1021) of one wingbeat at 448x244 (for CI)");
   cmd->add_option("--count", o->count, "only the set's first N recordings")->check(CLI::PositiveNumber);
   cmd->add_option("--seeds", o->seeds, "only these seeds of the set")->delimiter(',');
   cmd->add_option("-o,--output", o->out, "folder for the recordings and benchmark.json")->capture_default_str();
@@ -349,6 +355,7 @@ void AddBenchmarkCommand(CLI::App& app) {
   cmd->add_option("--threads", o->threads, "fit threads")->capture_default_str();
   cmd->add_option("--fit-args", o->fit_args,
                   "extra arguments for every fit, in quotes (e.g. \"--fast --redetect 0.03\")");
+  cmd->add_flag("--list", o->list, "print each recording's conditions and stop");
   cmd->add_flag("--keep-frames", o->keep_frames, "keep the rendered images (large)");
   cmd->callback([o] { Run(*o); });
 }

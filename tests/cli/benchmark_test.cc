@@ -38,8 +38,17 @@ TEST(CliBenchmark, QuickRunScoresEachRecordingAndPoolsThem) {
     EXPECT_TRUE(std::isfinite(v) && v >= 0) << k;
   }
   EXPECT_GT(p.at("frames_compared").get<int>(), 20);
-  EXPECT_TRUE(std::filesystem::exists(dir / "out" / "dev_1000" / "errors.csv"));
-  EXPECT_FALSE(std::filesystem::exists(dir / "out" / "dev_1000" / "cam1"));  // frames removed
+  EXPECT_TRUE(std::filesystem::exists(dir / "out" / "dev_1095" / "errors.csv"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "out" / "dev_1095" / "cam1"));  // frames removed
+}
+
+TEST(CliBenchmark, ListsTheTestSetsConditionsWithoutRunning) {
+  const test::CommandResult r = test::RunCli("benchmark --set test --list");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (int seed = 2000; seed < 2016; ++seed)
+    EXPECT_NE(r.output.find("  " + std::to_string(seed) + "   "), std::string::npos) << seed;
+  EXPECT_EQ(r.output.find("  2016 "), std::string::npos);
+  EXPECT_NE(r.output.find("LED"), std::string::npos);
 }
 
 TEST(CliBenchmark, RejectsSeedsOutsideTheSet) {

@@ -101,6 +101,7 @@ TEST(RandomScenario, DevAndTestSetsAreDisjoint) {
   EXPECT_EQ(d.size(), dev.size());
   EXPECT_EQ(t.size(), test.size());
   for (uint64_t s : test) EXPECT_EQ(d.count(s), 0u) << s;
+  for (uint64_t s : QuickSeeds()) EXPECT_EQ(d.count(s), 1u) << s;  // CI runs dev recordings
   EXPECT_EQ(BenchmarkSetFromName("dev"), BenchmarkSet::kDev);
   EXPECT_EQ(BenchmarkSetFromName("test"), BenchmarkSet::kTest);
   EXPECT_THROW(BenchmarkSetFromName("train"), Error);
