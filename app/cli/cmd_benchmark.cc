@@ -171,6 +171,7 @@ RecordingScore RunRecording(const BenchmarkOpts& o, uint64_t seed, const fs::pat
   const synth::RandomScenario sc = synth::DrawScenario(seed, draw);
   score.conditions = sc.values.Summary();
   if (fs::exists(dir)) fs::remove_all(dir);
+  bool scored = false;  // rendered, calibrated, fitted and scored; what fails after is analyse's
   try {
     synth::WriteSynthRecording(dir, sc.recording);
     nlohmann::json j = {{"seed", seed}, {"set", o.set}, {"values", sc.values.ToJson()}};
@@ -180,18 +181,15 @@ RecordingScore RunRecording(const BenchmarkOpts& o, uint64_t seed, const fs::pat
                 (dir / "calibration.json").string(), "--force", "-q"},
                dir / "calibrate.log");
     FitRecording(o, dir, &score);
-  } catch (const Error& e) {
-    score.failure = e.what();
-    return score;
-  }
-  try {
+    scored = true;
     RunCommand(AddAnalyseCommand,
                {"analyse", (dir / "fits.json").string(), "-o", (dir / "analysis").string(),
                 "--force", "--wingbeats", std::to_string(o.wingbeats)},
                dir / "analyse.log");
     score.analyse = "ok";
   } catch (const Error& e) {
-    score.analyse = std::string("failed: ") + e.what();
+    if (scored) score.analyse = std::string("failed: ") + e.what();
+    else score.failure = e.what();
   }
   if (!o.keep_frames) {
     for (const char* d : {"cam1", "cam2", "cam3", "calibration"}) fs::remove_all(dir / d);
@@ -201,7 +199,8 @@ RecordingScore RunRecording(const BenchmarkOpts& o, uint64_t seed, const fs::pat
 }
 
 const char* kHeader =
-    "  seed   phi    theta  psi    d_m/R   roll   fitted  >10deg  auto  frames/s  analyse\n";
+    "  seed   phi    theta  psi    d_m/R   roll   fitted  >10deg  auto  frames/s  analyse\n"
+    "         (RMS, deg; d_m/R; body roll deg; unflagged frames > 10 deg off; fit command's speed)\n";
 
 std::string Row(const RecordingScore& r) {
   char buf[512];
