@@ -107,7 +107,7 @@ void AddSynthCommand(CLI::App& app) {
   cmd->add_option("--png-compression", o->png, "PNG compression level 0-9")->capture_default_str();
   cmd->add_option("--scenario", o->scenario,
                   "render the randomized conditions of this seed (wingbeat benchmark's; uses only "
-                  "--size, --wingbeats and --poses besides)");
+                  "--size, --frames or --wingbeats, --poses and --no-calibration besides)");
   cmd->add_option("--seed", o->seed, "random seed (noise, flicker, target poses)")->capture_default_str();
   cmd->add_flag("--force", o->force, "write into a non-empty out_dir (replaces earlier synth output)");
   cmd->add_flag("-q,--quiet", o->quiet, "no progress bar");
@@ -153,6 +153,8 @@ void AddSynthCommand(CLI::App& app) {
       draw.target_poses = o->poses;
       const synth::RandomScenario sc = synth::DrawScenario(*o->scenario, draw);
       opt = sc.recording;
+      opt.frames = o->frames;
+      opt.calibration_images = !o->no_calibration;
       if (!o->quiet) std::printf("scenario %llu: %s\n", *o->scenario, sc.values.Summary().c_str());
     }
     ProgressBar bar(!o->quiet);
@@ -162,8 +164,10 @@ void AddSynthCommand(CLI::App& app) {
     const double s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (!o->quiet)
-      std::printf("wrote %s (preset %s, %s, %.1f s)\n", (dir / "recording.json").c_str(),
-                  o->preset.c_str(), o->size.c_str(), s);
+      std::printf("wrote %s (%s, %s, %.1f s)\n", (dir / "recording.json").c_str(),
+                  o->scenario ? ("scenario " + std::to_string(*o->scenario)).c_str()
+                              : ("preset " + o->preset).c_str(),
+                  o->size.c_str(), s);
   });
 }
 
