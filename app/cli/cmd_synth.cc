@@ -10,6 +10,7 @@
 #include "app/cli/progress_bar.h"
 #include "app/cli/validators.h"
 #include "core/error.h"
+#include "synth/random_scenario.h"
 #include "synth/synth_recording.h"
 
 namespace wingbeat::cli {
@@ -52,6 +53,7 @@ void AddSynthCommand(CLI::App& app) {
     int frames = 0, bits = 8, poses = 15, blur_samples = 6, png = 3;
     double wingbeats = 6.5, fps = 10000, noise = 1.0, shutter_us = 20, blur = 0.8, rig_turn = 0, rig_tilt = 0;
     std::optional<double> start_phase;
+    std::optional<unsigned long long> scenario;
     unsigned long long seed = 1;
     std::vector<int> offsets = {0, 0, 0};
     std::vector<std::string> leave_out;
@@ -120,6 +122,9 @@ void AddSynthCommand(CLI::App& app) {
   cmd->add_option("--png-compression", o->png, "PNG compression level 0-9")
       ->check(IntIn(0, 9, "the PNG compression level"))
       ->capture_default_str();
+  cmd->add_option("--scenario", o->scenario,
+                  "render the randomized conditions of this seed (wingbeat benchmark's; uses only "
+                  "--size, --frames or --wingbeats, --poses and --no-calibration besides)");
   cmd->add_option("--seed", o->seed, "random seed (noise, flicker, target poses)")->capture_default_str();
   cmd->add_flag("--force", o->force, "write into a non-empty out_dir (replaces earlier synth output)");
   cmd->add_flag("-q,--quiet", o->quiet, "no progress bar");
@@ -161,6 +166,17 @@ void AddSynthCommand(CLI::App& app) {
     opt.png_compression = o->png;
     opt.seed = o->seed;
     opt.leave_out = o->leave_out;
+    if (o->scenario) {
+      synth::ScenarioDrawOptions draw;
+      ParseSize(o->size, &draw.width, &draw.height);
+      draw.wingbeats = o->wingbeats;
+      draw.target_poses = o->poses;
+      const synth::RandomScenario sc = synth::DrawScenario(*o->scenario, draw);
+      opt = sc.recording;
+      opt.frames = o->frames;
+      opt.calibration_images = !o->no_calibration;
+      if (!o->quiet) std::printf("scenario %llu: %s\n", *o->scenario, sc.values.Summary().c_str());
+    }
     ProgressBar bar(!o->quiet);
     const auto start = std::chrono::steady_clock::now();
     synth::WriteSynthRecording(dir, opt, bar.MakeProgress());
@@ -168,8 +184,10 @@ void AddSynthCommand(CLI::App& app) {
     const double s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (!o->quiet)
-      std::printf("wrote %s (preset %s, %s, %.1f s)\n", (dir / "recording.json").c_str(),
-                  o->preset.c_str(), o->size.c_str(), s);
+      std::printf("wrote %s (%s, %s, %.1f s)\n", (dir / "recording.json").c_str(),
+                  o->scenario ? ("scenario " + std::to_string(*o->scenario)).c_str()
+                              : ("preset " + o->preset).c_str(),
+                  o->size.c_str(), s);
   });
 }
 
