@@ -1,9 +1,5 @@
 #include "core/phantom_cine.h"
 
-#include <fcntl.h>
-#include <sys/mman.h>
-#include <sys/stat.h>
-#include <unistd.h>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -14,6 +10,7 @@
 #include <opencv2/core.hpp>
 
 #include "core/error.h"
+#include "core/mapped_file.h"
 #include "core/photron.h"
 
 namespace wingbeat {
@@ -155,15 +152,6 @@ void CheckImageOffsets(const std::uint8_t* d, std::size_t size, const std::strin
   }
 }
 
-class DescriptorCloser {
- public:
-  explicit DescriptorCloser(int fd) : fd_(fd) {}
-  ~DescriptorCloser() { ::close(fd_); }
-
- private:
-  int fd_;
-};
-
 }  // namespace
 
 int CineHeader::StoredBits() const {
@@ -219,24 +207,12 @@ void Unpack10(const std::uint8_t* packed, std::uint16_t* pixels, long long num_p
 CineSource::CineSource(const std::filesystem::path& cine_path) : path_(cine_path) {
   const std::string name = path_.string();
   if (!std::filesystem::is_regular_file(path_)) throw MakeError(name, ": .cine file not found");
-  const int fd = ::open(name.c_str(), O_RDONLY);
-  if (fd < 0) throw MakeError(name, ": cannot open (", std::strerror(errno), ")");
-  DescriptorCloser closer(fd);  // the mapping outlives the descriptor
-  struct stat st {};
-  if (::fstat(fd, &st) != 0) throw MakeError(name, ": cannot stat (", std::strerror(errno), ")");
-  if (st.st_size == 0) throw MakeError(name, ": empty file, not a Phantom cine file");
-  mapped_bytes_ = static_cast<std::size_t>(st.st_size);
-  void* map = ::mmap(nullptr, mapped_bytes_, PROT_READ, MAP_PRIVATE, fd, 0);
-  if (map == MAP_FAILED) throw MakeError(name, ": cannot map (", std::strerror(errno), ")");
-  data_ = static_cast<const std::uint8_t*>(map);
-  try {
-    header_ = CineHeader::Parse(data_, mapped_bytes_, name);
-    ImagePixels(static_cast<int>(header_.image_count) - 1);  // a cut-off file loses its end
-  } catch (...) {
-    ::munmap(map, mapped_bytes_);
-    data_ = nullptr;
-    throw;
-  }
+  file_ = MappedFile(path_);
+  if (file_.size() == 0) throw MakeError(name, ": empty file, not a Phantom cine file");
+  data_ = file_.data();
+  mapped_bytes_ = file_.size();
+  header_ = CineHeader::Parse(data_, mapped_bytes_, name);
+  ImagePixels(static_cast<int>(header_.image_count) - 1);  // a cut-off file loses its end
   info_.kind = "cine";
   info_.description =
       name + " (" + std::to_string(header_.StoredBits()) +
@@ -253,9 +229,7 @@ CineSource::CineSource(const std::filesystem::path& cine_path) : path_(cine_path
   info_.trigger_time = header_.TriggerTimeText();
 }
 
-CineSource::~CineSource() {
-  if (data_ != nullptr) ::munmap(const_cast<std::uint8_t*>(data_), mapped_bytes_);
-}
+CineSource::~CineSource() = default;
 
 const std::uint8_t* CineSource::ImagePixels(int index) const {
   const std::string name = path_.string();

@@ -31,6 +31,7 @@
 #include <string>
 
 #include "core/frame_source.h"
+#include "core/mapped_file.h"
 
 namespace wingbeat {
 
@@ -97,8 +98,9 @@ class CineSource : public FrameSource {
   std::filesystem::path path_;
   CineHeader header_;
   FrameSourceInfo info_;
-  const std::uint8_t* data_ = nullptr;
-  std::size_t mapped_bytes_ = 0;
+  MappedFile file_;
+  const std::uint8_t* data_ = nullptr;  // file_.data()
+  std::size_t mapped_bytes_ = 0;        // file_.size()
 };
 
 }  // namespace wingbeat

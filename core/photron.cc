@@ -7,19 +7,16 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fcntl.h>
 #include <limits>
 #include <map>
 #include <optional>
 #include <sstream>
-#include <sys/mman.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include <opencv2/core.hpp>
 
 #include "core/error.h"
 #include "core/json_io.h"
+#include "core/mapped_file.h"
 
 namespace wingbeat {
 namespace {
@@ -152,15 +149,6 @@ std::string FormatNumber(double v) {
   std::snprintf(buf, sizeof(buf), "%.10g", v);
   return buf;
 }
-
-class DescriptorCloser {
- public:
-  explicit DescriptorCloser(int fd) : fd_(fd) {}
-  ~DescriptorCloser() { ::close(fd_); }
-
- private:
-  int fd_;
-};
 
 }  // namespace
 
@@ -299,23 +287,18 @@ MrawSource::MrawSource(const std::filesystem::path& mraw_path,
   const std::filesystem::path header_path = header.empty() ? FindCihHeader(path_) : header;
   header_ = PhotronHeader::Read(header_path);
 
-  const int fd = ::open(name.c_str(), O_RDONLY);
-  if (fd < 0) throw MakeError(name, ": cannot open (", std::strerror(errno), ")");
-  DescriptorCloser closer(fd);  // the mapping outlives the descriptor
-  struct stat st {};
-  if (::fstat(fd, &st) != 0) throw MakeError(name, ": cannot stat (", std::strerror(errno), ")");
+  file_ = MappedFile(path_);
   const long long expected = header_.total_frames * header_.FrameBytes();
-  if (static_cast<long long>(st.st_size) != expected)
-    throw MakeError(name, ": file is ", static_cast<long long>(st.st_size), " bytes but ",
+  if (static_cast<long long>(file_.size()) != expected)
+    throw MakeError(name, ": file is ", static_cast<long long>(file_.size()), " bytes but ",
                     header_path.string(), " describes ", header_.total_frames, " frames x ",
                     header_.FrameBytes(), " bytes = ", expected, " bytes",
-                    st.st_size < expected ? " (truncated recording?)" : "");
+                    static_cast<long long>(file_.size()) < expected ? " (truncated recording?)"
+                                                                    : "");
   if (header_.total_frames > std::numeric_limits<int>::max())
     throw MakeError(name, ": more frames than supported (", header_.total_frames, ")");
-  void* map = ::mmap(nullptr, static_cast<size_t>(expected), PROT_READ, MAP_PRIVATE, fd, 0);
-  if (map == MAP_FAILED) throw MakeError(name, ": cannot map (", std::strerror(errno), ")");
-  data_ = static_cast<const std::uint8_t*>(map);
-  mapped_bytes_ = static_cast<size_t>(expected);
+  data_ = file_.data();
+  mapped_bytes_ = file_.size();
 
   info_.kind = "mraw";
   info_.description = name + " (header " + header_path.filename().string() + ", " +
@@ -330,9 +313,7 @@ MrawSource::MrawSource(const std::filesystem::path& mraw_path,
   info_.start_frame = header_.start_frame;
 }
 
-MrawSource::~MrawSource() {
-  if (data_ != nullptr) ::munmap(const_cast<std::uint8_t*>(data_), mapped_bytes_);
-}
+MrawSource::~MrawSource() = default;
 
 cv::Mat MrawSource::Read(int index) {
   if (index < 0 || index >= info_.num_frames)

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "core/frame_source.h"
+#include "core/mapped_file.h"
 
 namespace wingbeat {
 
@@ -70,8 +71,9 @@ class MrawSource : public FrameSource {
   std::filesystem::path path_;
   PhotronHeader header_;
   FrameSourceInfo info_;
-  const std::uint8_t* data_ = nullptr;
-  std::size_t mapped_bytes_ = 0;
+  MappedFile file_;
+  const std::uint8_t* data_ = nullptr;  // file_.data()
+  std::size_t mapped_bytes_ = 0;        // file_.size()
 };
 
 struct MrawWriterOptions {

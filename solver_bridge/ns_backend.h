@@ -57,7 +57,7 @@ NsOptions NsPresetOptions(const AeroOptions& o);
 // Cells per mean chord below which the grid is too coarse for Re (warning): ≥ 3 cells across
 // the boundary layer δ ≈ 5 c̄/√Re gives c̄/h ≥ 0.6 √Re; and ≥ 8 because on the sample the
 // wings' mean vertical force still changes 3.6 % from c̄/6 to c̄/8 with the sharp plates and
-// the clap's contact (power 0.3 %; benchmarks/RESULTS.md, session 10).
+// the clap's contact (power 0.3 %).
 double NsMinCellsPerChord(double reynolds);
 
 struct NsRunInfo {

@@ -69,8 +69,7 @@ void AddFitCommand(CLI::App& app) {
   cmd->add_flag("--fast", o->fast,
                 "fast mode: forward only, and the other starts only where the prediction and the "
                 "last fit fail, then the temporal refinement (about 2x faster); both ways after "
-                "all where the forward pass leaves the other wingbeats in over 5% of the frames "
-                "(benchmarks/RESULTS.md)");
+                "all where the forward pass leaves the other wingbeats in over 5% of the frames");
   cmd->add_option("--redetect", o->redetect,
                   "search the wings afresh where the mean overlap drops by more than this below "
                   "its recent best (e.g. 0.03; slow, for hard camera angles; 0: off)")
@@ -84,7 +83,7 @@ void AddFitCommand(CLI::App& app) {
   cmd->add_option("--edge-correction", o->edge_correction,
                   "where the membranes' thresholded edges are corrected for blur and the "
                   "darkness behind them: off, refinement (the temporal refinement only), or all "
-                  "(the passes too: flips wings on blurry, turned rigs; benchmarks/RESULTS.md)")
+                  "(the passes too; this can flip wings on blurry, turned rigs)")
       ->capture_default_str()
       ->check(CLI::IsMember({"off", "refinement", "all"}));
   cmd->add_option("--optical-blur", o->optical_blur,
@@ -94,8 +93,7 @@ void AddFitCommand(CLI::App& app) {
   cmd->add_option("--body-edges", o->body_edges,
                   "what the body's outline is fitted to: located (the steepest fall of the "
                   "darkness near each contour point, whatever the blur and whatever lies beside "
-                  "it) or threshold (the body mask's boundary, which moves with both; "
-                  "benchmarks/RESULTS.md, session 15)")
+                  "it) or threshold (the body mask's boundary, which moves with both)")
       ->capture_default_str()
       ->check(CLI::IsMember({"located", "threshold"}));
   cmd->add_option("--membrane-steps", o->membrane_steps,
@@ -108,8 +106,7 @@ void AddFitCommand(CLI::App& app) {
   cmd->add_option("--roll-from-wings", o->roll_from_wings,
                   "where the body's roll is fitted with the wings (through their hinges) as well "
                   "as from its outline: off, refinement (the temporal refinement only) or all (the "
-                  "passes too, within --roll-from-wings-sigma of the outline's roll; "
-                  "benchmarks/RESULTS.md)")
+                  "passes too, within --roll-from-wings-sigma of the outline's roll)")
       ->capture_default_str()
       ->check(CLI::IsMember({"off", "refinement", "all"}));
   cmd->add_option("--roll-from-wings-sigma", o->roll_from_wings_sigma,

@@ -334,14 +334,12 @@ void ImmersedBoundary::AddSharpPlateRows(const Grid& grid,
               }
             // The nearest crossing of each segment over all sharp plates near the point, if it
             // is nearer this point than the neighbour (t <= 1/2). A point is forced only by a
-            // plate within half a grid step: forcing every point whose segment crosses (t < 1,
-            // before session 11) closed in the cells next to the plate with forced and cut
-            // faces on all six sides, whose interpolated values no divergence-free field
-            // matches; each projection then moved them off by ~0.1 U, the next step's forcing
-            // put them back, and that exchange (one per step) made forces and power drift
-            // like 1/dt. With t <= 1/2 the face of such a cell that looks away from the plate is
-            // free. The closed triangulated sphere at Re 10 then gives C_D 4.420 / 4.301 /
-            // 4.294 at D/6, D/8, D/12 (White 4.2415); the old rule gave 4.706 / 4.575 / 4.447.
+            // plate within half a grid step: forcing every point whose segment crosses (t < 1)
+            // would close in the cells next to the plate with forced and cut faces on all six
+            // sides, whose interpolated values no divergence-free field matches: each
+            // projection would move them off, the next step's forcing put them back, and that
+            // exchange (one per step) make forces and power drift like 1/dt. With t <= 1/2
+            // the face of such a cell that looks away from the plate is free.
             // A plate exactly midway (e.g. edge-on in a grid plane) forces both points.
             constexpr double kHalfStep = 0.5 + 1e-9;
             constexpr double kContactGap = 0.25;  // two plates nearer than this × h: in contact

@@ -35,7 +35,7 @@
 // and its forcing is split by the lines' weights. The solid momentum is that of the physical
 // thickness (0 for a wing).
 //
-// kSlab (the model before session 9): an immersed closed body with the level set
+// kSlab (the older model, kept for comparison): an immersed closed body with the level set
 //   phi(x) = d(x) - T_eff / 2,   d = unsigned distance to the mid-surface triangle mesh,
 //   T_eff = max(thickness, 1.05 h)   (h: the largest cell width around the plate),
 // so every grid line that crosses the plate has a solid point; the body velocity at x is the
@@ -43,7 +43,7 @@
 // the level-set union; a point inside both is shared with depth weights (ties half each).
 // It behaves as a one-cell slab: forces converge to the thin plate's only as h -> 0 (first
 // order in T_eff), and its interior rows are projected like fluid, so a pressure jump drives a
-// flux through it (benchmarks/RESULTS.md, session 9).
+// flux through it.
 //
 // Both: distance and crossing queries use a uniform bin grid of width T_eff/2 + 3 h (at least
 // 1/64 of the mesh extent), rebuilt whenever the mesh moves. Where a plate reaches into a

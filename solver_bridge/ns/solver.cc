@@ -395,9 +395,8 @@ const StepRecord& Solver::Step() {
   // over a closed domain; a cut face keeps the plate's velocity, so the projection gives the
   // fluid the net momentum (1 - kCutCoupling) sum_cut V G phi dt: a force of the plate on the
   // fluid (the pressure increment's jump across it), here added to the rows'. The body force
-  // is then the residual of the whole step's momentum equation at the IB rows. Left out
-  // (before session 11), the revolving plate's C_D went 0.440 / 0.360 / 0.112 at CFL 0.5 /
-  // 0.25 / 0.125 (tests/ns/plate_test.cc).
+  // is then the residual of the whole step's momentum equation at the IB rows. Without this
+  // term the revolving plate's C_D depends on the time step (tests/ns/plate_test.cc).
   UndoProjectionAtCutFaces(dt, [&](int c, const IbPoint& q, double grad_phi) {
     const PetscInt idx[3] = {q.i, q.j, q.k};
     double V = 1;
