@@ -9,8 +9,9 @@ what a user knows and, apart, the truth. This script writes, under OUT:
                     membrane polygon pushed out to the envelope of the marginal hairs' tips)
                     with the membrane polygon as wing.membrane_xi_eta_mm;
   calibration/calibration_images.json
-                    the board (10 x 7 inner corners, 0.30 mm), gravity in the board frame of
-                    pose_00 (the README's g_W), the calib/ images;
+                    the board (10 x 7 inner corners, 0.30 mm), gravity in cam1's frame (the
+                    README's g_W turned by the true cam1: a level beside the rig), the calib/
+                    images;
   recording.json    the frames, 10 kHz, 20 us shutter, 8 bit;
   truth/truth.json, truth/cameras_true.json
                     truth/kinematics.csv and truth/cameras.json in wingbeat's truth format, so
@@ -123,7 +124,16 @@ def morphology(truth_morph):
     }
 
 
-def calibration_images(src, out, g_w, cams):
+def gravity_in_cam1(src):
+    """g in cam1's frame, as a user measures it beside the rig (a level on the camera): the
+    README's g_W turned by the true cam1's rotation."""
+    t = json.load(open(os.path.join(src, "truth", "cameras.json")))
+    r = t["cameras"]["cam1"]["R_cam_from_world"]
+    g = t["gravity_W"]
+    return [sum(r[i][k] * g[k] for k in range(3)) for i in range(3)]
+
+
+def calibration_images(src, out, g_cam1, cams):
     poses = sorted({f for c in cams for f in os.listdir(os.path.join(src, "calib", c))
                     if f.endswith(".png")})
     return {
@@ -136,7 +146,7 @@ def calibration_images(src, out, g_w, cams):
                      "nominal_focal_px": 175.0 / (7.0 / 896)}
                     for c in cams],
         "target": {"type": "chessboard", "cols": 10, "rows": 7, "pitch_mm": 0.30},
-        "gravity": {"direction": g_w, "frame": "target"},
+        "gravity": {"direction": g_cam1, "frame": "cam1"},
         "poses": poses,
     }
 
@@ -213,7 +223,7 @@ def prepare(src, out):
     n_frames = len([f for f in os.listdir(os.path.join(src, "cam1")) if f.endswith(".png")])
     write_json(os.path.join(out, "morphology.json"), morphology(truth_morph))
     write_json(os.path.join(out, "calibration", "calibration_images.json"),
-               calibration_images(src, out, g_w, cams))
+               calibration_images(src, out, gravity_in_cam1(src), cams))
     rec = recording(src, out, cams, n_frames)
     rec.pop("frames")
     write_json(os.path.join(out, "recording.json"), rec)

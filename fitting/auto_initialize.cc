@@ -77,6 +77,43 @@ void StoreRotation(const Eigen::Matrix3d& r, std::array<double, 4>* q) {
   *q = {quat.x(), quat.y(), quat.z(), quat.w()};
 }
 
+
+// One body candidate per view, the combination whose centroids triangulate best: among those
+// within 1.5× (or 2 px) of the best RMS, the one with the most pixels (the body, not a patch
+// of overlapping membranes that happens to agree).
+std::vector<BodyBlob> ConsistentBlobs(const CameraRig& rig,
+                                      const std::vector<std::vector<BodyBlob>>& candidates) {
+  const size_t n = candidates.size();
+  std::vector<size_t> index(n, 0);
+  struct Combination {
+    std::vector<size_t> index;
+    double rms = 0;
+    long pixels = 0;
+  };
+  std::vector<Combination> all;
+  for (;;) {
+    std::vector<PointObservation> obs;
+    long pixels = 0;
+    for (size_t c = 0; c < n; ++c) {
+      obs.push_back({&rig.cameras[c], candidates[c][index[c]].centroid});
+      pixels += candidates[c][index[c]].pixels;
+    }
+    all.push_back({index, TriangulatePoint(obs).rms_px, pixels});
+    size_t c = 0;
+    while (c < n && ++index[c] == candidates[c].size()) index[c++] = 0;
+    if (c == n) break;
+  }
+  double best_rms = INFINITY;
+  for (const Combination& k : all) best_rms = std::min(best_rms, k.rms);
+  const Combination* chosen = nullptr;
+  for (const Combination& k : all)
+    if (k.rms <= std::max(1.5 * best_rms, best_rms + 2) && (!chosen || k.pixels > chosen->pixels))
+      chosen = &k;
+  std::vector<BodyBlob> out;
+  for (size_t c = 0; c < n; ++c) out.push_back(candidates[c][chosen->index[c]]);
+  return out;
+}
+
 }  // namespace
 
 void AutoInitOptions::Check() const {
@@ -93,6 +130,9 @@ void AutoInitOptions::Check() const {
     throw MakeError("auto-init: confident_overlap must be in [0, 1]");
   if (frames_ahead < 0) throw MakeError("auto-init: frames_ahead must be ≥ 0");
   if (!(hidden_residual_px >= 0)) throw MakeError("auto-init: hidden_residual_px must be ≥ 0");
+  if (!(roll_step_deg >= 0 && roll_search_deg >= 0 && roll_distinct_deg >= 0 &&
+        roll_ambiguity_margin >= 0 && max_abs_roll_deg > 0))
+    throw MakeError("auto-init: the roll hypotheses' steps, margins and max_abs_roll_deg must be ≥ 0 (max > 0)");
 }
 
 std::string AutoInitResult::Summary() const {
@@ -109,9 +149,10 @@ std::string AutoInitResult::Summary() const {
   return s.str();
 }
 
-BodyBlob DetectBodyBlob(const Silhouette& view, double opening_px, int min_pixels) {
-  BodyBlob blob;
-  if (view.body_mask.empty()) return blob;
+std::vector<BodyBlob> DetectBodyBlobs(const Silhouette& view, double opening_px, int min_pixels,
+                                      int count) {
+  std::vector<BodyBlob> blobs;
+  if (view.body_mask.empty()) return blobs;
   // A new image: opening into a header of the view's mask would change the caller's mask.
   cv::Mat opened;
   const int k = static_cast<int>(std::lround(opening_px)) | 1;  // odd kernel
@@ -122,22 +163,38 @@ BodyBlob DetectBodyBlob(const Silhouette& view, double opening_px, int min_pixel
     opened = view.body_mask.clone();
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(opened, labels, stats, centroids, 8, CV_32S);
-  int best = 0, best_area = 0;
+  std::vector<int> order;
   for (int i = 1; i < n; ++i)
-    if (stats.at<int>(i, cv::CC_STAT_AREA) > best_area) {
-      best_area = stats.at<int>(i, cv::CC_STAT_AREA);
-      best = i;
-    }
-  blob.pixels = best_area;
-  if (best == 0 || best_area < min_pixels) return blob;
-  const cv::Moments m = cv::moments(labels == best, true);
-  blob.centroid = Eigen::Vector2d(m.m10 / m.m00 + view.roi.x, m.m01 / m.m00 + view.roi.y);
-  Eigen::Matrix2d cov;
-  cov << m.mu20 / m.m00, m.mu11 / m.m00, m.mu11 / m.m00, m.mu02 / m.m00;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);  // ascending eigenvalues
-  blob.axis = eig.eigenvectors().col(1).normalized();
-  const double l1 = eig.eigenvalues()(1), l2 = eig.eigenvalues()(0);
-  blob.elongation = l1 > 0 ? std::clamp(1 - l2 / l1, 0.0, 1.0) : 0;
+    if (stats.at<int>(i, cv::CC_STAT_AREA) >= min_pixels) order.push_back(i);
+  std::sort(order.begin(), order.end(), [&](int a, int b) {
+    return stats.at<int>(a, cv::CC_STAT_AREA) > stats.at<int>(b, cv::CC_STAT_AREA);
+  });
+  if (static_cast<int>(order.size()) > count) order.resize(count);
+  for (int label : order) {
+    BodyBlob blob;
+    blob.pixels = stats.at<int>(label, cv::CC_STAT_AREA);
+    const cv::Moments m = cv::moments(labels == label, true);
+    blob.centroid = Eigen::Vector2d(m.m10 / m.m00 + view.roi.x, m.m01 / m.m00 + view.roi.y);
+    Eigen::Matrix2d cov;
+    cov << m.mu20 / m.m00, m.mu11 / m.m00, m.mu11 / m.m00, m.mu02 / m.m00;
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);  // ascending eigenvalues
+    blob.axis = eig.eigenvectors().col(1).normalized();
+    const double l1 = eig.eigenvalues()(1), l2 = eig.eigenvalues()(0);
+    blob.elongation = l1 > 0 ? std::clamp(1 - l2 / l1, 0.0, 1.0) : 0;
+    blobs.push_back(blob);
+  }
+  return blobs;
+}
+
+BodyBlob DetectBodyBlob(const Silhouette& view, double opening_px, int min_pixels) {
+  const std::vector<BodyBlob> blobs = DetectBodyBlobs(view, opening_px, 1, 1);
+  if (blobs.empty()) return {};
+  BodyBlob blob = blobs.front();
+  if (blob.pixels < min_pixels) {  // too small to trust: only its size is reported
+    const int pixels = blob.pixels;
+    blob = BodyBlob();
+    blob.pixels = pixels;
+  }
   return blob;
 }
 
@@ -295,12 +352,16 @@ AutoInitResult AutoInitialize(const FrameFitter& tracking_fitter,
   for (size_t c = 0; c < views.size(); ++c) {
     const Silhouette& s = views[c];
     const std::string& name = rig.cameras[c].name;
+    if (!s.insect_visible)
+      throw MakeError("auto-init: camera '", name, "' shows no insect: nothing in its frames is "
+                      "darker than its background by more than its noise allows (smoothed noise σ ",
+                      s.noise, " of the darkness 1 − I/B)");
     if (s.dark_pixels == 0 || s.body_mask.empty())
       throw MakeError("auto-init: camera '", name, "' sees nothing dark in this frame");
     const cv::Moments m = cv::moments(s.body_mask, true);
     if (m.m00 < options.min_body_pixels)
-      throw MakeError("auto-init: camera '", name, "' shows no opaque body (", m.m00,
-                      " pixels darker than the body threshold)");
+      throw MakeError("auto-init: camera '", name, "' shows no body in this frame (", m.m00,
+                      " pixels darker than its body threshold, darkness ", s.body_threshold, ")");
     raw.push_back({&rig.cameras[c], Eigen::Vector2d(m.m10 / m.m00 + s.roi.x, m.m01 / m.m00 + s.roi.y)});
   }
   const Eigen::Vector3d x_raw = TriangulatePoint(raw).point_W;
@@ -318,17 +379,19 @@ AutoInitResult AutoInitialize(const FrameFitter& tracking_fitter,
     }
   }
   center_b /= volume_sum;
-  std::vector<PointObservation> cores;
+  std::vector<std::vector<BodyBlob>> candidates;
   for (size_t c = 0; c < views.size(); ++c) {
     const double ppm = rig.cameras[c].PixelsPerMmAt(x_raw);
-    result.blobs.push_back(
-        DetectBodyBlob(views[c], options.opening_fraction * thickest_mm * ppm, options.min_body_pixels));
-    if (result.blobs.back().pixels < options.min_body_pixels)
+    candidates.push_back(DetectBodyBlobs(views[c], options.opening_fraction * thickest_mm * ppm,
+                                         options.min_body_pixels, options.body_candidates));
+    if (candidates.back().empty())
       throw MakeError("auto-init: camera '", rig.cameras[c].name,
-                      "': no opaque body left after removing thin parts (", result.blobs.back().pixels,
-                      " pixels)");
-    cores.push_back({&rig.cameras[c], result.blobs.back().centroid});
+                      "': no body left after removing thin parts (", DetectBodyBlob(views[c], 
+                      options.opening_fraction * thickest_mm * ppm, 1).pixels, " pixels)");
   }
+  result.blobs = ConsistentBlobs(rig, candidates);
+  std::vector<PointObservation> cores;
+  for (size_t c = 0; c < views.size(); ++c) cores.push_back({&rig.cameras[c], result.blobs[c].centroid});
   const TriangulatedPoint x0 = TriangulatePoint(cores);
   result.body_center_W = x0.point_W;
   result.body_center_rms_px = x0.rms_px;
@@ -415,8 +478,106 @@ AutoInitResult AutoInitialize(const FrameFitter& tracking_fitter,
         (best == fits.size() ||
          fits[i].cost + fits[i].body_cost < fits[best].cost + fits[best].body_cost))
       best = i;
-  result.fit = fits[best];
+  result.fit = options.roll_hypotheses
+                   ? ResolveRoll(fitter, views, fits[best], up, options, &result.roll_hypotheses)
+                   : fits[best];
   return result;
+}
+
+size_t ChooseRoll(const std::vector<RollCandidate>& candidates, const AutoInitOptions& options,
+                  bool* ambiguous) {
+  *ambiguous = false;
+  double best_overlap = -1;
+  for (const RollCandidate& c : candidates)
+    if (c.ok && std::abs(c.roll_deg) <= options.max_abs_roll_deg)
+      best_overlap = std::max(best_overlap, c.overlap);
+  auto eligible = [&](const RollCandidate& c) {
+    return c.ok && std::abs(c.roll_deg) <= options.max_abs_roll_deg &&
+           c.overlap >= best_overlap - options.overlap_tolerance;
+  };
+  size_t best = candidates.size();
+  for (size_t i = 0; i < candidates.size(); ++i)
+    if (eligible(candidates[i]) && (best == candidates.size() || candidates[i].cost < candidates[best].cost))
+      best = i;
+  if (best == candidates.size()) return best;
+  for (const RollCandidate& c : candidates) {
+    const double apart = std::abs(std::remainder(c.roll_deg - candidates[best].roll_deg, 360.0));
+    if (eligible(c) && apart > options.roll_distinct_deg &&
+        c.cost <= (1 + options.roll_ambiguity_margin) * candidates[best].cost)
+      *ambiguous = true;
+  }
+  return best;
+}
+
+namespace {
+
+double RollDeg(const ModelParameters& p, const Eigen::Vector3d& up) {
+  return RadToDeg(BodyAnglesFromPose<double>(p.WorldFromBody().RotationMatrix(), up).roll);
+}
+
+// `p` with the body turned about its long axis to `roll_deg` (yaw and body angle kept) about
+// the ellipsoids' volume centroid, so the outline stays and the hinges move; the wings keep
+// their orientations in the world.
+ModelParameters WithBodyRoll(const ModelParameters& p, const Eigen::Vector3d& centroid_b,
+                             double roll_deg, const Eigen::Vector3d& up) {
+  ModelParameters out = p;
+  const Rigid3d pose = p.WorldFromBody();
+  BodyAngles<double> a = BodyAnglesFromPose<double>(pose.RotationMatrix(), up);
+  a.roll = DegToRad(roll_deg);
+  const Eigen::Quaterniond q(WorldFromBodyRotation<double>(a, up));
+  const Eigen::Vector3d t = pose * centroid_b - q * centroid_b;
+  out.body_rotation = {q.x(), q.y(), q.z(), q.w()};
+  out.body_translation = {t.x(), t.y(), t.z()};
+  return out;
+}
+
+RollCandidate Describe(const FrameFitResult& f, const Eigen::Vector3d& up) {
+  return {RollDeg(f.parameters, up), f.cost + f.body_cost, MeanOverlap(f), f.flag.empty()};
+}
+
+}  // namespace
+
+FrameFitResult ResolveRoll(const FrameFitter& fitter, const std::vector<Silhouette>& views,
+                           const FrameFitResult& fit, const Eigen::Vector3d& up,
+                           const AutoInitOptions& options, std::vector<RollCandidate>* hypotheses) {
+  const BodyMorphology& body = fitter.morphology().body;
+  Eigen::Vector3d centroid_b = Eigen::Vector3d::Zero();
+  double volume = 0;
+  for (const Ellipsoid& e : body.ellipsoids) {
+    centroid_b += e.semi_axes.prod() * e.center_b;
+    volume += e.semi_axes.prod();
+  }
+  if (volume > 0) centroid_b /= volume;
+  const double roll = RollDeg(fit.parameters, up);
+  // Mirrored about the upright, then the rolls around the upright (a flier's roll stays
+  // within some ±15°); those near the fit's own roll or one already listed add nothing.
+  std::vector<double> rolls = {-roll};
+  if (options.roll_step_deg > 0)
+    for (double r = 0; r <= options.roll_search_deg + 1e-9; r += options.roll_step_deg)
+      for (double sign : {1.0, -1.0})
+        if (r > 0 || sign > 0) rolls.push_back(sign * r);
+  const double apart = 0.4 * std::max(options.roll_step_deg, 1.0);
+  std::vector<double> tries;
+  for (double t : rolls) {
+    t = std::remainder(t, 360.0);
+    bool near = std::abs(std::remainder(t - roll, 360.0)) <= apart || std::abs(t) > options.max_abs_roll_deg;
+    for (double d : tries) near = near || std::abs(t - d) <= apart;
+    if (!near) tries.push_back(t);
+  }
+  std::vector<FrameFitResult> fits(tries.size() + 1);
+  fits[0] = fit;
+#pragma omp parallel for num_threads(options.threads) schedule(dynamic)
+  for (size_t i = 0; i < tries.size(); ++i)
+    fits[i + 1] = fitter.Fit(views, WithBodyRoll(fit.parameters, centroid_b, tries[i], up), nullptr);
+  std::vector<RollCandidate> candidates;
+  for (const FrameFitResult& f : fits) candidates.push_back(Describe(f, up));
+  bool ambiguous = false;
+  size_t best = ChooseRoll(candidates, options, &ambiguous);
+  if (best == candidates.size()) best = 0;  // nothing fitted: the given fit and its flag
+  FrameFitResult out = fits[best];
+  if (ambiguous && out.flag.empty()) out.flag = "ambiguous_roll";
+  if (hypotheses) *hypotheses = candidates;
+  return out;
 }
 
 }  // namespace wingbeat::fitting

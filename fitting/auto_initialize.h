@@ -2,9 +2,11 @@
 // The first frame without a guess: the body from the silhouettes' opaque cores, the wings from a
 // coarse search over their orientations, then full fits from the best few combinations.
 //
-//   body   per view, the opaque region (the body mask opened to drop legs and antennae, its
-//          largest component): centroid c_v and long axis a_v from its second moments. The
-//          centroids are triangulated to X₀. The 3-D long axis d projects along a_v in every
+//   body   per view, the darkest region (the body mask, at a threshold relative to the
+//          camera's own background and noise, so a grey body counts: silhouette.h; opened to
+//          drop legs and antennae): its few largest components are candidates, and the one
+//          per view whose centroids triangulate best (the region all three views agree on)
+//          gives c_v and the long axis a_v from its second moments; X₀ triangulated. The 3-D long axis d projects along a_v in every
 //          view: with J_v the projection's Jacobian at X₀ and a_v⊥ the image normal of the
 //          axis, n_v·d = 0 for n_v = J_vᵀ a_v⊥, so d is the least singular vector of the stacked
 //          n_v (each weighted by the view's elongation 1 − λ₂/λ₁). Head-first and abdomen-first
@@ -22,6 +24,17 @@
 //          and the lowest body + wing cost kept among the fits whose overlap (IoU with the
 //          silhouettes) is within `overlap_tolerance` of the best: the cost alone favours a
 //          wing tucked behind the body, whose hidden outline points leave it.
+//   roll   the body's outline barely shows its roll; the hinges and wings do, but a fit can
+//          settle in a wrong minimum (each fit's roll stays near where its start put the
+//          body). The chosen fit is fitted again from its roll mirrored about the upright
+//          (−roll) and from every roll_step_deg of roll within ±roll_search_deg of the
+//          upright, each with both wings and the body jointly (ResolveRoll); the best is kept, and a
+//          frame where a hypothesis more than `roll_distinct_deg` away comes within
+//          `roll_ambiguity_margin` of its cost is flagged "ambiguous_roll" (the batch then
+//          starts at another frame). A fit rolled past `max_abs_roll_deg` is never kept: the
+//          insect upside down with its wings swapped (the hinges trade places) draws nearly
+//          the same silhouettes, at a lower cost where more of its outline hides behind the
+//          body, but a flier's roll stays well within ±90°.
 
 #include <array>
 #include <string>
@@ -52,6 +65,14 @@ struct AutoInitOptions {
   // projected width.
   double opening_fraction = 0.5;
   int min_body_pixels = 12;         // a smaller opaque core: the camera does not see the body
+  int body_candidates = 3;          // components per view tried for the consistent body
+  // Roll hypotheses (ResolveRoll; 0 roll_step_deg and no mirror: off).
+  bool roll_hypotheses = true;
+  double roll_step_deg = 10;
+  double roll_search_deg = 40;
+  double roll_distinct_deg = 20;  // nearer, two fits are one minimum (a frame shows roll to a few °)
+  double roll_ambiguity_margin = 0.05;  // relative to the best hypothesis' cost
+  double max_abs_roll_deg = 90;
   int threads = 2;
   void Check() const;
 };
@@ -64,6 +85,14 @@ struct BodyBlob {
   int pixels = 0;
 };
 
+// One roll hypothesis' full fit (ResolveRoll).
+struct RollCandidate {
+  double roll_deg = 0;   // the fit's body roll (BodyAnglesFromPose)
+  double cost = 0;       // wings + body
+  double overlap = 0;    // mean IoU
+  bool ok = false;       // the fit is not flagged
+};
+
 struct AutoInitResult {
   int frame = -1;                   // the synchronized frame searched (set by FitBatch)
   FrameFitResult fit;               // the chosen full fit; fit.flag set when it is poor
@@ -73,6 +102,7 @@ struct AutoInitResult {
   int body_hypotheses = 0;
   long orientations_scored = 0;
   int full_fits = 0;
+  std::vector<RollCandidate> roll_hypotheses;  // ResolveRoll's, the first fit's roll first
   std::string Summary() const;      // one line for the CLI
 };
 
@@ -91,7 +121,25 @@ std::array<std::vector<Eigen::Matrix3d>, 2> SearchWingOrientations(
     const FrameFitter& fitter, const std::vector<Silhouette>& views, const ModelParameters& p,
     const Eigen::Vector3d& up, const AutoInitOptions& options, long* evaluations = nullptr);
 
-// Per-view body detection (the first step above), exposed for tests and the GUI.
+// Per-view body detection (the first step above), exposed for tests and the GUI: the largest
+// component, or the `count` largest (largest first, each at least `min_pixels`).
 BodyBlob DetectBodyBlob(const Silhouette& view, double opening_px, int min_pixels);
+std::vector<BodyBlob> DetectBodyBlobs(const Silhouette& view, double opening_px, int min_pixels,
+                                      int count);
+
+// Which candidate to keep: the lowest cost among those (rolled at most max_abs_roll_deg) whose
+// overlap is within `overlap_tolerance` of the best overlap; `ambiguous` when another such candidate with a roll
+// more than roll_distinct_deg away costs at most (1 + roll_ambiguity_margin) times as much.
+// Returns the index (candidates.size() when none is ok).
+size_t ChooseRoll(const std::vector<RollCandidate>& candidates, const AutoInitOptions& options,
+                  bool* ambiguous);
+
+// The roll hypotheses above from `fit`: returns the best full fit, flagged "ambiguous_roll"
+// where ChooseRoll finds the roll ambiguous. `hypotheses` (optional) receives every tried
+// hypothesis' outcome, the given fit first.
+FrameFitResult ResolveRoll(const FrameFitter& fitter, const std::vector<Silhouette>& views,
+                           const FrameFitResult& fit, const Eigen::Vector3d& up,
+                           const AutoInitOptions& options,
+                           std::vector<RollCandidate>* hypotheses = nullptr);
 
 }  // namespace wingbeat::fitting

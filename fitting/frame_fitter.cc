@@ -659,7 +659,8 @@ double OutlineSmearOffset(const OutlineSmear& smear, const Silhouette& view, con
   const cv::Point2f at = px - cv::Point2f(view.roi.tl());
   const int x = std::clamp(cvRound(at.x), 0, view.edge_darkness.cols - 1);
   const int y = std::clamp(cvRound(at.y), 0, view.edge_darkness.rows - 1);
-  const SilhouetteOptions& so = smear.silhouette;
+  SilhouetteOptions so = smear.silhouette;
+  so.wing_threshold = view.wing_threshold;  // the view's own (EffectiveThresholds)
   const double d = EdgeCorrectionDarkness(view.edge_darkness.at<float>(y, x), so);
   const double sigma = EdgeCorrectionSigma(so);
   return SmearedCrossingOffset(so.wing_threshold, d, sigma, along_normal) -

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 
 #include <Eigen/Dense>
 #include <opencv2/imgproc.hpp>
@@ -21,6 +22,48 @@ void SilhouetteOptions::Check() const {
         edge_darkness_cap > wing_threshold && edge_darkness_cap <= 1))
     throw MakeError("silhouette options: need optical_blur_px in [0, 20), "
                     "edge_darkness_smoothing_px ≥ 0 and wing_threshold < edge_darkness_cap ≤ 1");
+  if (!(body_fraction > 0 && body_fraction <= 1 && wing_fraction > 0 && wing_fraction <= 1 &&
+        noise_sigmas >= 0 && smoothed_noise > 0 && insect_sigmas >= 0 && min_insect_darkness >= 0))
+    throw MakeError("silhouette options: need body_fraction and wing_fraction in (0, 1], "
+                    "smoothed_noise > 0 and noise_sigmas, insect_sigmas, min_insect_darkness ≥ 0");
+}
+
+namespace {
+
+constexpr double kDarknessSmoothingPx = 0.7;
+constexpr double kMaxSmoothingPx = 2.0;
+constexpr double kMinWingThreshold = 0.03;
+constexpr double kMinBodyAboveWing = 0.1;  // τ_body − τ_wing at least
+// D_b: the darkness of a frame's 200th darkest pixel, inside the body's core in every view at
+// macro scale (the thorax alone is some 25 px across), and past the few pixels where both
+// wings lie over the body (darker than a grey body alone).
+constexpr int kBodyCorePixels = 200;
+
+// White noise of σ after a 2-D Gaussian of σ_s px: σ / (2√π σ_s).
+double SmoothedNoise(double sigma, double smoothing_px) {
+  return sigma / (2 * std::sqrt(M_PI) * smoothing_px);
+}
+
+}  // namespace
+
+DarknessThresholds EffectiveThresholds(const SilhouetteOptions& o, const DarknessLevels& l) {
+  DarknessThresholds t;
+  t.body = o.body_threshold;
+  t.wing = o.wing_threshold;
+  t.smoothed_noise = SmoothedNoise(l.noise, t.smoothing_px);
+  if (!o.adaptive_thresholds) return t;
+  t.smoothing_px = std::clamp(l.noise / (2 * std::sqrt(M_PI) * o.smoothed_noise), kDarknessSmoothingPx,
+                              kMaxSmoothingPx);
+  t.smoothed_noise = SmoothedNoise(l.noise, t.smoothing_px);
+  const double floor = std::max(o.noise_sigmas * t.smoothed_noise, kMinWingThreshold);
+  t.wing = std::isfinite(l.membrane) ? std::max(o.wing_fraction * l.membrane, floor) : floor;
+  t.wing = std::min(t.wing, o.wing_threshold);
+  if (std::isfinite(l.body)) {
+    t.insect_visible = l.body >= std::max(o.min_insect_darkness, o.insect_sigmas * t.smoothed_noise);
+    t.body = std::min(o.body_threshold, o.body_fraction * l.body);
+  }
+  t.body = std::max(t.body, std::min(t.wing + kMinBodyAboveWing, o.body_threshold));
+  return t;
 }
 
 namespace {
@@ -71,6 +114,95 @@ cv::Mat SmoothSurface(const cv::Mat& image, const cv::Mat& use) {
   return out;
 }
 
+// Frame / background over the roi, normalised by the frame's light level (median ratio of the
+// clearly bright pixels of the whole frame: robust to the insect, follows LED flicker).
+double LightGain(const cv::Mat& frame, const cv::Mat& background) {
+  std::vector<float> bright;
+  bright.reserve(frame.total() / 16);
+  for (int v = 0; v < frame.rows; v += 4) {
+    const float* f = frame.ptr<float>(v);
+    const float* b = background.ptr<float>(v);
+    for (int u = 0; u < frame.cols; u += 4) {
+      const float r = f[u] / std::max(b[u], 1e-3f);
+      if (r > 0.85f) bright.push_back(r);
+    }
+  }
+  if (bright.empty()) return 1.0;
+  std::nth_element(bright.begin(), bright.begin() + bright.size() / 2, bright.end());
+  return bright[bright.size() / 2];
+}
+
+cv::Mat Darkness(const cv::Mat& frame, const cv::Mat& background, double gain) {
+  cv::Mat ratio;
+  cv::divide(frame, cv::max(background, 1e-3) * gain, ratio);
+  cv::Mat d = 1.0 - ratio;
+  cv::max(d, 0.0, d);
+  cv::min(d, 1.0, d);
+  return d;
+}
+
+
+// 1.4826 · MAD of the signed darkness 1 − I/(g·B) over every other pixel of a frame (the
+// insect covers a few per cent of them at most, so the median and MAD are the background's).
+double FrameNoise(const cv::Mat& frame, const cv::Mat& background, double gain) {
+  std::vector<float> r;
+  r.reserve(frame.total() / 4);
+  for (int v = 0; v < frame.rows; v += 2) {
+    const float* f = frame.ptr<float>(v);
+    const float* b = background.ptr<float>(v);
+    for (int u = 0; u < frame.cols; u += 2)
+      if (b[u] > 0.02f) r.push_back(1 - f[u] / (static_cast<float>(gain) * b[u]));
+  }
+  if (r.size() < 16) return 0;
+  auto mid = r.begin() + r.size() / 2;
+  std::nth_element(r.begin(), mid, r.end());
+  const float median = *mid;
+  for (float& x : r) x = std::abs(x - median);
+  std::nth_element(r.begin(), mid, r.end());
+  return 1.4826 * *mid;
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+// DarknessLevels of a camera from its background frames: the noise first (it sets the
+// smoothing), then per frame the core's darkness (the 200th darkest smoothed pixel) and the
+// pixels between the noise floor and the body threshold, whose median is the membranes'.
+DarknessLevels MeasureLevels(const std::vector<cv::Mat>& frames, const cv::Mat& background,
+                             const SilhouetteOptions& options) {
+  DarknessLevels levels;
+  std::vector<double> gains, noise, body;
+  for (const cv::Mat& f : frames) {
+    gains.push_back(LightGain(f, background));
+    noise.push_back(FrameNoise(f, background, gains.back()));
+  }
+  levels.noise = Median(noise);
+  const DarknessThresholds t0 = EffectiveThresholds(options, levels);
+  std::vector<cv::Mat> smoothed;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    cv::Mat d = Darkness(frames[i], background, gains[i]);
+    cv::GaussianBlur(d, d, cv::Size(0, 0), t0.smoothing_px);
+    std::vector<float> values(d.begin<float>(), d.end<float>());
+    const int k = std::min<int>(kBodyCorePixels, static_cast<int>(values.size()) - 1);
+    std::nth_element(values.begin(), values.begin() + k, values.end(), std::greater<float>());
+    body.push_back(values[k]);
+    smoothed.push_back(d);
+  }
+  levels.body = Median(body);
+  const DarknessThresholds t1 = EffectiveThresholds(options, levels);
+  const float lo = static_cast<float>(std::max(options.noise_sigmas * t1.smoothed_noise, kMinWingThreshold));
+  const float hi = static_cast<float>(t1.body);
+  std::vector<double> membrane;
+  for (const cv::Mat& d : smoothed)
+    for (auto it = d.begin<float>(); it != d.end<float>(); ++it)
+      if (*it > lo && *it < hi) membrane.push_back(*it);
+  if (membrane.size() >= 50) levels.membrane = Median(membrane);
+  return levels;
+}
+
 }  // namespace
 
 BackgroundModel BackgroundModel::Estimate(const std::vector<cv::Mat>& frames,
@@ -108,6 +240,7 @@ BackgroundModel BackgroundModel::Estimate(const std::vector<cv::Mat>& frames,
       const float s = smooth.at<float>(v, u);
       if (b < 0.95f * s) b = s;
     }
+  model.levels_ = MeasureLevels(frames, model.background_, options);
   return model;
 }
 
@@ -156,8 +289,6 @@ double SmearedCrossingOffset(double threshold, double darkness, double sigma_px,
 
 namespace {
 
-constexpr double kDarknessSmoothingPx = 0.7;
-
 // SDF += x_T(D_local) near the boundary (SilhouetteOptions::edge_correction). D_local: the
 // smoothed darkness' maximum nearby, so a pixel just outside an edge sees the darkness behind
 // it; x_T tabulated over D.
@@ -203,33 +334,6 @@ double EdgeCorrectionDarkness(double darkness, const SilhouetteOptions& options)
 
 namespace {
 
-// Frame / background over the roi, normalised by the frame's light level (median ratio of the
-// clearly bright pixels of the whole frame: robust to the insect, follows LED flicker).
-double LightGain(const cv::Mat& frame, const cv::Mat& background) {
-  std::vector<float> bright;
-  bright.reserve(frame.total() / 16);
-  for (int v = 0; v < frame.rows; v += 4) {
-    const float* f = frame.ptr<float>(v);
-    const float* b = background.ptr<float>(v);
-    for (int u = 0; u < frame.cols; u += 4) {
-      const float r = f[u] / std::max(b[u], 1e-3f);
-      if (r > 0.85f) bright.push_back(r);
-    }
-  }
-  if (bright.empty()) return 1.0;
-  std::nth_element(bright.begin(), bright.begin() + bright.size() / 2, bright.end());
-  return bright[bright.size() / 2];
-}
-
-cv::Mat Darkness(const cv::Mat& frame, const cv::Mat& background, double gain) {
-  cv::Mat ratio;
-  cv::divide(frame, cv::max(background, 1e-3) * gain, ratio);
-  cv::Mat d = 1.0 - ratio;
-  cv::max(d, 0.0, d);
-  cv::min(d, 1.0, d);
-  return d;
-}
-
 void CheckFrame(const cv::Mat& frame, const BackgroundModel& background) {
   if (background.empty()) throw MakeError("silhouette: no background model");
   if (frame.size() != background.image().size() || frame.type() != CV_32F)
@@ -252,17 +356,26 @@ Silhouette MakeSilhouette(const cv::Mat& frame, const BackgroundModel& backgroun
   if (roi.empty()) return s;
   s.light_gain = LightGain(frame, background.image());
   s.darkness = Darkness(frame(roi), background.image()(roi), s.light_gain);
-  // Smooth first so single noisy pixels don't make mask speckle.
+  // Smooth first (by the noise: EffectiveThresholds) so single noisy pixels don't make mask
+  // speckle.
+  const DarknessThresholds t = EffectiveThresholds(options, background.levels());
   cv::Mat smoothed;
-  cv::GaussianBlur(s.darkness, smoothed, cv::Size(0, 0), kDarknessSmoothingPx);
-  s.body_threshold = options.body_threshold;
+  cv::GaussianBlur(s.darkness, smoothed, cv::Size(0, 0), t.smoothing_px);
+  s.body_threshold = t.body;
+  s.wing_threshold = t.wing;
+  s.noise = t.smoothed_noise;
+  s.insect_visible = t.insect_visible;
   s.optical_blur_px = options.optical_blur_px;
-  s.body_mask = smoothed > options.body_threshold;
-  s.wing_mask = smoothed > options.wing_threshold;
+  s.body_mask = smoothed > t.body;
+  s.wing_mask = smoothed > t.wing;
   s.dark_pixels = cv::countNonZero(s.wing_mask);
   s.body_sdf = SignedDistance(s.body_mask, options.sdf_clamp_px);
   s.wing_sdf = SignedDistance(s.wing_mask, options.sdf_clamp_px);
-  if (options.edge_correction) CorrectEdgeOffsets(smoothed, options, &s.wing_sdf, &s.edge_darkness);
+  if (options.edge_correction) {
+    SilhouetteOptions at = options;
+    at.wing_threshold = t.wing;
+    CorrectEdgeOffsets(smoothed, at, &s.wing_sdf, &s.edge_darkness);
+  }
   if (options.sdf_smoothing_px > 0) {
     cv::GaussianBlur(s.body_sdf, s.body_sdf, cv::Size(0, 0), options.sdf_smoothing_px);
     cv::GaussianBlur(s.wing_sdf, s.wing_sdf, cv::Size(0, 0), options.sdf_smoothing_px);
@@ -274,8 +387,9 @@ cv::Rect DarkRegion(const cv::Mat& frame, const BackgroundModel& background,
                     const SilhouetteOptions& options, int padding_px) {
   CheckFrame(frame, background);
   cv::Mat d = Darkness(frame, background.image(), LightGain(frame, background.image()));
-  cv::GaussianBlur(d, d, cv::Size(0, 0), 1.0);
-  cv::Mat mask = d > options.wing_threshold;
+  const DarknessThresholds t = EffectiveThresholds(options, background.levels());
+  cv::GaussianBlur(d, d, cv::Size(0, 0), std::max(1.0, t.smoothing_px));
+  cv::Mat mask = d > t.wing;
   if (cv::countNonZero(mask) < 20) return {};
   cv::Rect box = cv::boundingRect(mask);
   box.x -= padding_px;

@@ -7,9 +7,21 @@
 //               insect never left a pixel (slow bodies), since vignetting is smooth.
 //   darkness    D(x) = clamp(1 − I(x) / (g · B(x)), 0, 1), g the frame's light level relative
 //               to B (LED flicker), estimated from the bright pixels of the frame.
+//   levels      measured per camera from the background frames: the darkness' noise σ_D
+//               (1.4826 · MAD of 1 − I/(g·B) over the frames, where the insect covers a few
+//               per cent of the pixels at most), the insect's core darkness D_b (the body; its
+//               darkest pixels) and its membranes' D_m (the median of the darkened pixels
+//               paler than the body): no level depends on the bit depth or the LED's DN.
 //   masks       body: D > τ_body (opaque body, legs); wing: D > τ_wing (membrane; hairs and
-//               noise stay below it). Semi-transparent membranes never need a perfect binary
-//               mask: the costs use smooth signed distances and darkness values.
+//               noise stay below it). With adaptive thresholds (the default) τ_body and
+//               τ_wing follow the measured levels: τ_body = min(body_threshold,
+//               body_fraction · D_b) (a grey body's core is its own reference), τ_wing =
+//               min(wing_threshold, max(wing_fraction · D_m, noise_sigmas · σ_D,s)), σ_D,s
+//               the noise left after the smoothing, which grows with σ_D so that σ_D,s stays
+//               near `smoothed_noise`. On clean video with an opaque body the caps hold and
+//               the masks are the fixed thresholds'. Semi-transparent membranes never need
+//               a perfect binary mask: the costs use smooth signed distances and darkness
+//               values.
 //   SDF         signed distance (px) to the mask boundary, negative inside, Gaussian-smoothed so
 //               a bicubic interpolant has continuous derivatives.
 
@@ -47,8 +59,35 @@ struct SilhouetteOptions {
   double sdf_clamp_px = 40;      // distances saturate beyond this (keeps far pixels from pulling)
   int background_frames = 25;
   double background_percentile = 0.5;  // the median: unbiased by noise; insect-free repair below
+  // The thresholds from the measured levels (see the top of this file); false: the fixed
+  // body_threshold and wing_threshold above.
+  bool adaptive_thresholds = true;
+  double body_fraction = 0.8;     // τ_body / D_b: 0.7 at D_b = 0.875, the fixed cap's
+  double wing_fraction = 0.55;    // τ_wing / D_m
+  double noise_sigmas = 5;        // τ_wing ≥ this many σ of the smoothed darkness
+  double smoothed_noise = 0.012;  // the smoothing's σ grows (0.7 … 2 px) to keep σ_D,s near this
+  // An insect is seen where its core is this many smoothed-noise σ darker than the background
+  // (and at least `min_insect_darkness`): below it the camera shows only background.
+  double insect_sigmas = 8;
+  double min_insect_darkness = 0.08;
   void Check() const;
 };
+
+// What a camera's background frames show (BackgroundModel::Estimate): all relative darkness.
+struct DarknessLevels {
+  double noise = 0;          // σ of a pixel's darkness 1 − I/(g·B) (unsmoothed)
+  double body = NAN;         // the insect's core darkness D_b (NaN: not measured)
+  double membrane = NAN;     // the membranes' typical darkness D_m (NaN: none seen)
+};
+
+// The thresholds and smoothing a silhouette uses (SilhouetteOptions, DarknessLevels).
+struct DarknessThresholds {
+  double body = 0.7, wing = 0.2;
+  double smoothing_px = 0.7;   // Gaussian σ of the darkness before thresholding
+  double smoothed_noise = 0;   // σ of the darkness after that smoothing
+  bool insect_visible = true;  // the core stands out of the noise (SilhouetteOptions)
+};
+DarknessThresholds EffectiveThresholds(const SilhouetteOptions& options, const DarknessLevels& levels);
 
 // x_T = −σ Φ⁻¹(T / D) for D in (T, 1): the offset (px, positive outward) of the threshold
 // crossing of a Gaussian-blurred straight edge from the true edge (SilhouetteOptions).
@@ -79,9 +118,12 @@ class BackgroundModel {
                                   const SilhouetteOptions& options);
   const cv::Mat& image() const { return background_; }  // CV_32F
   bool empty() const { return background_.empty(); }
+  const DarknessLevels& levels() const { return levels_; }
+  void set_levels(const DarknessLevels& levels) { levels_ = levels; }
 
  private:
   cv::Mat background_;
+  DarknessLevels levels_;
 };
 
 // One camera's frame prepared for the costs, over a region of interest (the insect's
@@ -98,7 +140,10 @@ struct Silhouette {
   cv::Mat edge_darkness;
   cv::Mat body_mask, wing_mask;  // CV_8U, 255 inside
   double light_gain = 1;
-  double body_threshold = 0.7;   // what body_mask was thresholded at (SilhouetteOptions)
+  double body_threshold = 0.7;   // what body_mask was thresholded at (EffectiveThresholds)
+  double wing_threshold = 0.2;   // ... and wing_mask
+  double noise = 0;              // σ of `darkness` (the smoothed noise, EffectiveThresholds)
+  bool insect_visible = true;    // the camera's core darkness stands out of its noise
   double optical_blur_px = 0.8;  // the lens' blur the options assume (SilhouetteOptions)
   int dark_pixels = 0;           // pixels in the wing mask (0: the camera sees nothing)
 };
@@ -108,7 +153,7 @@ Silhouette MakeSilhouette(const cv::Mat& frame, const BackgroundModel& backgroun
                           const SilhouetteOptions& options, cv::Rect roi = {});
 
 // The bounding box of the dark pixels of a whole frame (padded, clipped to the frame); empty
-// when the camera sees nothing dark.
+// when the camera sees nothing dark (darker than the wing threshold EffectiveThresholds gives).
 cv::Rect DarkRegion(const cv::Mat& frame, const BackgroundModel& background,
                     const SilhouetteOptions& options, int padding_px);
 

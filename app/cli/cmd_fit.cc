@@ -215,6 +215,17 @@ void AddFitCommand(CLI::App& app) {
     }
 
     fitting::FitBatch batch(&rec, rig, morphology, options);
+    {
+      // What the silhouettes are thresholded at, from each camera's own background and noise.
+      for (size_t c = 0; c < batch.backgrounds().size(); ++c) {
+        const fitting::DarknessLevels& l = batch.backgrounds()[c].levels();
+        const fitting::DarknessThresholds t = fitting::EffectiveThresholds(options.silhouette, l);
+        std::printf("camera %s: darkness noise %.4f, insect core %.2f, membranes %.2f -> "
+                    "thresholds body %.2f, wing %.2f (smoothing %.2f px)%s\n",
+                    rec.camera(static_cast<int>(c)).name.c_str(), l.noise, l.body, l.membrane, t.body,
+                    t.wing, t.smoothing_px, t.insect_visible ? "" : "; no insect visible");
+      }
+    }
     const bool resuming = o->resume && fs::exists(output);
     if (o->guess.empty() && !o->guess_from_truth && !resuming) {
       const auto t0 = std::chrono::steady_clock::now();
