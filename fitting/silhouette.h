@@ -63,7 +63,7 @@ struct SilhouetteOptions {
   // body_threshold and wing_threshold above.
   bool adaptive_thresholds = true;
   double body_fraction = 0.8;     // τ_body / D_b: 0.7 at D_b = 0.875, the fixed cap's
-  double wing_fraction = 0.55;    // τ_wing / D_m
+  double wing_fraction = 0.7;     // τ_wing / D_m: the fixed 0.2 down to D_m ≈ 0.29
   double noise_sigmas = 5;        // τ_wing ≥ this many σ of the smoothed darkness
   double smoothed_noise = 0.012;  // the smoothing's σ grows (0.7 … 2 px) to keep σ_D,s near this
   // An insect is seen where its core is this many smoothed-noise σ darker than the background
