@@ -478,7 +478,13 @@ AutoInitResult AutoInitialize(const FrameFitter& tracking_fitter,
         (best == fits.size() ||
          fits[i].cost + fits[i].body_cost < fits[best].cost + fits[best].body_cost))
       best = i;
-  result.fit = options.roll_hypotheses
+  // The roll hypotheses for a fit that rolled well away from the upright start: on frames
+  // whose fit stays near it, the cost's differences between rolls are the model's bias, not the
+  // roll (the renderer's frames: 14° off where the fit alone was within 4°).
+  const bool rolled = std::abs(RadToDeg(BodyAnglesFromPose<double>(
+                          fits[best].parameters.WorldFromBody().RotationMatrix(), up).roll)) >
+                      0.5 * options.roll_search_deg;
+  result.fit = options.roll_hypotheses && rolled
                    ? ResolveRoll(fitter, views, fits[best], up, options, &result.roll_hypotheses)
                    : fits[best];
   return result;
@@ -574,6 +580,12 @@ FrameFitResult ResolveRoll(const FrameFitter& fitter, const std::vector<Silhouet
   bool ambiguous = false;
   size_t best = ChooseRoll(candidates, options, &ambiguous);
   if (best == candidates.size()) best = 0;  // nothing fitted: the given fit and its flag
+  // The given fit stays unless another roll is clearly cheaper: fits from different rolls end
+  // a few per cent apart in cost by where each stopped, not by which roll is right.
+  if (best != 0 && candidates[0].ok && std::abs(candidates[0].roll_deg) <= options.max_abs_roll_deg &&
+      candidates[0].overlap >= candidates[best].overlap - options.overlap_tolerance &&
+      candidates[best].cost > (1 - options.roll_ambiguity_margin) * candidates[0].cost)
+    best = 0;
   FrameFitResult out = fits[best];
   if (ambiguous && out.flag.empty()) out.flag = "ambiguous_roll";
   if (hypotheses) *hypotheses = candidates;

@@ -26,7 +26,9 @@
 //          wing tucked behind the body, whose hidden outline points leave it.
 //   roll   the body's outline barely shows its roll; the hinges and wings do, but a fit can
 //          settle in a wrong minimum (each fit's roll stays near where its start put the
-//          body). The chosen fit is fitted again from its roll mirrored about the upright
+//          body). A chosen fit rolled more than roll_search_deg / 2 from the upright start
+//          (on frames whose fit stays near it the cost's differences between rolls are the
+//          model's bias, not the roll) is fitted again from its roll mirrored about the upright
 //          (−roll) and from every roll_step_deg of roll within ±roll_search_deg of the
 //          upright, each with both wings and the body jointly (ResolveRoll); the best is kept, and a
 //          frame where a hypothesis more than `roll_distinct_deg` away comes within
@@ -134,7 +136,8 @@ std::vector<BodyBlob> DetectBodyBlobs(const Silhouette& view, double opening_px,
 size_t ChooseRoll(const std::vector<RollCandidate>& candidates, const AutoInitOptions& options,
                   bool* ambiguous);
 
-// The roll hypotheses above from `fit`: returns the best full fit, flagged "ambiguous_roll"
+// The roll hypotheses above from `fit`: returns the best full fit (`fit` itself unless another
+// is cheaper by more than roll_ambiguity_margin), flagged "ambiguous_roll"
 // where ChooseRoll finds the roll ambiguous. `hypotheses` (optional) receives every tried
 // hypothesis' outcome, the given fit first.
 FrameFitResult ResolveRoll(const FrameFitter& fitter, const std::vector<Silhouette>& views,

@@ -55,13 +55,15 @@ DarknessThresholds EffectiveThresholds(const SilhouetteOptions& o, const Darknes
   t.smoothing_px = std::clamp(l.noise / (2 * std::sqrt(M_PI) * o.smoothed_noise), kDarknessSmoothingPx,
                               kMaxSmoothingPx);
   t.smoothed_noise = SmoothedNoise(l.noise, t.smoothing_px);
-  const double floor = std::max(o.noise_sigmas * t.smoothed_noise, kMinWingThreshold);
-  t.wing = std::isfinite(l.membrane) ? std::max(o.wing_fraction * l.membrane, floor) : floor;
-  t.wing = std::min(t.wing, o.wing_threshold);
-  if (std::isfinite(l.body)) {
+  // Frames that show no insect (or backgrounds estimated from insect-free frames) measure no
+  // insect to scale by: the fixed thresholds then.
+  if (std::isfinite(l.body))
     t.insect_visible = l.body >= std::max(o.min_insect_darkness, o.insect_sigmas * t.smoothed_noise);
-    t.body = std::min(o.body_threshold, o.body_fraction * l.body);
-  }
+  if (!std::isfinite(l.body) || !t.insect_visible) return t;
+  const double floor = std::max(o.noise_sigmas * t.smoothed_noise, kMinWingThreshold);
+  if (std::isfinite(l.membrane))
+    t.wing = std::min(o.wing_threshold, std::max(o.wing_fraction * l.membrane, floor));
+  t.body = std::min(o.body_threshold, o.body_fraction * l.body);
   t.body = std::max(t.body, std::min(t.wing + kMinBodyAboveWing, o.body_threshold));
   return t;
 }
