@@ -27,7 +27,7 @@ struct FitAccuracy {
   int frames_over_10deg = 0;       // valid frames with any angle error > 10°
   double rms_body_position_um = 0;
   double rms_body_angle_deg = 0;   // long-axis direction error
-  double rms_body_roll_deg = 0;    // roll about the long axis (barely observable: see RESULTS)
+  double rms_body_roll_deg = 0;    // roll about the long axis (barely observable in the outline)
   std::vector<FrameError> frames;  // every compared frame, in the fit's order
   std::string Table() const;
   // frame,time_s,right_dphi_deg,...,left_ddm_over_R,body_position_um,body_axis_deg,body_roll_deg

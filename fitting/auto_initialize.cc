@@ -331,8 +331,8 @@ AutoInitResult AutoInitialize(const FrameFitter& tracking_fitter,
                               const std::vector<Silhouette>& views, const Eigen::Vector3d& up,
                               const AutoInitOptions& options) {
   options.Check();
-  // The search fits its rough starts (roll 0, the axis from the blobs) as the tracker did
-  // before session 15: the body on its threshold's boundary, contour points up to 3 px inside
+  // The search fits its rough starts (roll 0, the axis from the blobs) with the simpler body
+  // terms: the body on its threshold's boundary, contour points up to 3 px inside
   // another ellipsoid kept. The tracker's exact visibility and located edges
   // (FrameFitterOptions) are for the last fraction of a pixel and the roll; from the search's
   // starts the 0 px margin lost the sample's frame 50 (mean overlap 0.59 instead of 0.75) and

@@ -30,7 +30,7 @@ constexpr double kMergeApartDeg = 5;
 constexpr double kTemporalSecondStartDeg = 3;
 // ... and keeps a frame's own fit where the refit's mean overlap is this much lower (a guard
 // against spreading a neighbour's tracking error: rig turned 40°, 180 frames, φ 16.8° RMS
-// without it, 7.2° with it; benchmarks/RESULTS.md).
+// without it, 7.2° with it).
 constexpr double kTemporalOverlapGuard = 0.03;
 
 Eigen::Quaterniond Quat(const std::array<double, 4>& q) {
@@ -138,7 +138,7 @@ ModelParameters PredictNext(const ModelParameters& last, const ModelParameters* 
   // frame (the body angle's oscillation with the wingbeat) while the outline shows its roll
   // only to σ ≈ 2° a frame, so the difference of two fits is their noise, and a constant-
   // velocity step doubles it. Carried on, the roll wandered ±15° within a wingbeat and the
-  // wings were lost (heavy rig with less noise: 60 frames flagged; RESULTS.md, session 14).
+  // wings were lost (heavy rig with less noise: 60 frames flagged).
   store(extrapolate(last.body_rotation, before_last->body_rotation, body_rotation_damping),
         &p.body_rotation);
   for (int k = 0; k < 3; ++k)
@@ -1598,7 +1598,7 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
         // Frames whose cached silhouettes do not cover the prior's roi are read here, their
         // views made below, in parallel over frames and cameras. (The widened roi leaves the
         // fits as they were on the sample, at 416 × 320 and 896 × 488; on one heavy rig a few
-        // clap frames moved, ψ 2.004° → 1.95° RMS: benchmarks/RESULTS.md, session 19.)
+        // clap frames moved, ψ 2.004° → 1.95° RMS.)
         std::vector<int> misses;
         std::vector<std::vector<cv::Mat>> images(m);
         std::vector<std::vector<cv::Rect>> rois(m);

@@ -42,7 +42,7 @@ struct FitBatchOptions {
   int threads = 2;
   // The frames read are kept up to this much memory (MiB; 0: each read decodes), the oldest
   // dropped first: the passes, the merge and the refinement read each frame again, and a PNG
-  // at 896 × 488 takes 3 ms to decode (benchmarks/RESULTS.md), a third of the silhouettes'
+  // at 896 × 488 takes 3 ms to decode, a third of the silhouettes'
   // cost. Six wingbeats of three 8-bit cameras at 896 × 488 take ≈ 236 MiB.
   int frame_cache_mb = 1024;
   bool resume = false;
@@ -79,9 +79,7 @@ struct FitBatchOptions {
   // (wingbeat_consistency_deg) refits, or the pass flagged, more than this fraction of the
   // frames, the forward pass lost wings somewhere, and the run starts again both ways with
   // every start (confident_cost_ratio 0; a note says so); 0: never. `wingbeat fit --fast`
-  // sets 0.05. Refitted after the forward pass: the
-  // sample 4–5 frames of 180, hover 3–4; rigs turned 20–40° 21–70, where the forward pass
-  // alone leaves 30–100 frames > 10° mostly unflagged (benchmarks/RESULTS.md, session 19).
+  // sets 0.05: on turned rigs the forward pass alone leaves many frames far off and unflagged.
   double backward_if_inconsistent = 0;
   // The merge's weight on departures from constant angular velocity (per deg² of each wing's
   // turn away from the constant-velocity prediction), against the fit cost.
@@ -89,17 +87,14 @@ struct FitBatchOptions {
   // Re-detect the wings (SearchWingOrientations over the whole dark region, then full fits)
   // in a frame whose mean overlap falls more than this below its best of the last 10 valid
   // frames, in both passes (0: never). Off by default: it re-detects in most frames of a
-  // hard sequence (3× slower) and never helps the sample rig; on the 84-frame heavy sequence
-  // (noise, blur, rig turned 40° and tilted 12°) 0.05 brings φ from 41° to 5.7° RMS and ψ from
-  // 33° to 15° (benchmarks/RESULTS.md). `wingbeat fit --redetect 0.05`.
+  // hard sequence (3× slower) and does not help an easy one; it rescues sequences where the
+  // tracker loses the wings. `wingbeat fit --redetect 0.05`.
   double redetect_overlap_drop = 0;
   bool recover_bad_guess = true;
   // Consistency with the other wingbeats (FitBatch::ReconcileWingbeats; 0: off). Where the
   // tracker takes a wrong branch for a few frames (both wings turned 60–85° about their spans
   // at the clap of a blurred, turned and tilted rig, unflagged) the other wingbeats at that
-  // phase mostly did not. Measured (session 14, benchmarks/RESULTS.md): on four heavy-rig
-  // sequences the frames over 10° go from 18 to 5 (with the body's rotation held in the
-  // prediction); the sample and hover are unchanged (no frame deviates).
+  // phase mostly did not, so they show the branch to refit from.
   double wingbeat_consistency_deg = 8;
   double wingbeat_overlap_tolerance = 0.005;
   double ambiguity_cost_ratio = 2;
@@ -109,27 +104,20 @@ struct FitBatchOptions {
   // quantity below). A frame whose images say little (a wing edge-on in one view and behind
   // the other wing in the next) takes its neighbours' interpolation; a well-seen frame keeps
   // its own fit. 0 sweeps: off.
-  // Measured (both ways, 4 sweeps; benchmarks/RESULTS.md): sample ψ 2.04° → 1.97°, d_m/R
-  // 0.0167 → 0.0136; hovering, 180 frames, ψ 1.73° → 1.04°. `wingbeat fit` runs up to 30
-  // unless --fast.
+  // `wingbeat fit` runs up to 30 unless --fast.
   // `temporal_sweeps` is the most it runs. Gauss–Seidel carries a correction only a few frames
   // a sweep where the prior is strong and the images weak (the clap), so it needs many sweeps
   // there and few elsewhere: after the first, a frame is refitted only while it or a frame
   // that shares a Δ³ window with it (within 3) moved by more than `temporal_tolerance_deg`
   // (either wing's rotation) or `temporal_tolerance_bend_over_r` (d_m / R) in the sweep
   // before, and the refinement ends when none did. 0 refits every frame every sweep.
-  // Measured (benchmarks/RESULTS.md, session 18): four sweeps left d_m / R on the heavy rigs
-  // 0.015–0.018 where the converged refinement reaches 0.010–0.011, and ψ 0.1–0.3° worse;
-  // the sample's d_m / R 0.0070 → 0.0049. Most frames settle within 5 sweeps, the clap's in
-  // 20–30.
+  // Most frames settle within 5 sweeps, the clap's in 20–30.
   int temporal_sweeps = 0;
   double temporal_tolerance_deg = 0.1;
   double temporal_tolerance_bend_over_r = 0.001;
   double temporal_wing_rotation_deg = 2;
   // d_m's scale: the Encarsia-like kinematics' own Δ³ reaches 0.017 R per frame at 10 000 fps
-  // (RMS 0.006 R), and 0.01 R flattened the bend at the clap (sample d_m/R 0.0109; 0.015 R:
-  // 0.0098; 0.02–0.03 R: 0.0095) while the noisier heavy sequence prefers 0.01 R (0.0219;
-  // 0.015 R: 0.0231; 0.02 R: 0.0250).
+  // (RMS 0.006 R); a tighter σ flattens the bend at the clap, a looser one lets noise through.
   double temporal_bend_over_r = 0.015;
   double temporal_body_rotation_deg = 0.5;
   double temporal_body_translation_mm = 0.002;
@@ -146,8 +134,6 @@ struct FitBatchOptions {
   // In the refinement, the σ by which the wings may move a frame's roll off that prior
   // (FrameFitterOptions::roll_from_wings_deg in the passes): each frame's wings place the
   // hinges to ±1.6° (rig turned 40°), a wingbeat's mean to a fraction of that. 0: off.
-  // Measured (session 12, RMS roll °): sample 0.49 → 0.42, hover 1.55 → 1.33, rig turned 40°
-  // 3.31 → 3.15, heavy 6.00 → 5.71, the wing angles equal or slightly better.
   double temporal_roll_from_wings_deg = 0.5;
   // The refinement starts near the right branch and its prior carries a wing through frames
   // that say little, so it can use the sharper, less forgiving image terms the passes cannot:
@@ -166,17 +152,13 @@ struct FitBatchOptions {
   //    body_hidden_margin_px). The body's blurred edge spreads its dark beyond the ellipsoid's
   //    outline, so near it the mask's boundary is the body's, not the wing's: it pulled d_m
   //    (measured at 0.3 R, where the wing passes the thorax) and, at the clap, the tips lying
-  //    against the head. In the passes as well it cost the sample's ψ (1.02° → 1.53° at 1.5 px)
-  //    and the roll, which the wings' hinges set there (benchmarks/RESULTS.md, session 17);
+  //    against the head. In the passes it costs the wings' ψ and the roll, which the wings'
+  //    hinges set there;
   //  - the stalk's outline (ξ < `temporal_outline_min_span` R) is left out. It runs along the
   //    dark leading-edge vein and into the body's shadow: at the truth the mask lies ≈ 1 px
   //    beyond it on the sample and 1.1–1.6 px on the heavy sequence (the tip and most of the
-  //    trailing edge: within ±0.4 px), and that pulled d_m. Left out in
-  //    the passes as well, the rig turned 40° lost its wings (ψ 20° RMS, 84 frames).
-  // Measured with all four, and temporal_bend_over_r 0.015 instead of 0.01 (benchmarks/RESULTS.md,
-  // session 8): sample ψ 2.00° → 1.12°, d_m/R 0.0132 → 0.0082; at 896 × 488 ψ 1.91° → 1.19°; rig
-  // turned 40° ψ 2.73° → 2.13°; heavy, 84 frames, d_m/R 0.0219 → 0.0178. Losses: hover ψ
-  // (+0.1°) and heavy's frames > 10° (see RESULTS).
+  //    trailing edge: within ±0.4 px), and that pulled d_m. Left out in the passes as well,
+  //    a turned rig loses its wings.
   double temporal_wing_hidden_margin_px = 0;
   double temporal_body_hidden_margin_px = -2.5;
   bool temporal_edge_correction = true;
@@ -184,13 +166,11 @@ struct FitBatchOptions {
   double temporal_outline_min_span = 0.25;
   // A wing's outline point on the body mask is hidden (FrameFitterOptions::
   // hide_outline_on_body_mask): the legs, antennae and the body's blur are darker than any
-  // single membrane. With the converged refinement (session 18): ψ on the heavy rigs 2.05–2.31°
-  // → 1.99–2.02°, the rig turned 40° 1.87° → 1.72°, the sample 1.06° → 1.04°.
+  // single membrane.
   bool temporal_hide_outline_on_body_mask = true;
   // The exposed membranes' edges are fitted nearer the clap than in the passes (FrameFitter-
   // Options::membrane_edges_min_tip_distance_over_r, 0.6 there), where the prior holds the
-  // branch: the heavy rigs' ψ 0.02–0.05° better at 0.3 (session 18). Everywhere (0): heavy
-  // rigs better still, but the sample's ψ 1.04° → 1.09° and V1's 2.02° → 2.15°.
+  // branch; everywhere (0) they pull the wings at the clap itself.
   double temporal_membrane_edges_min_tip_distance_over_r = 0.3;
   // The refinement keeps each frame's silhouettes from sweep to sweep, up to this much memory
   // in all (MiB; 0: none kept, each refit makes its own). Six wingbeats of the sample take

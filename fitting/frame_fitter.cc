@@ -19,7 +19,7 @@ namespace wingbeat::fitting {
 namespace {
 
 constexpr int kProjectedContourPoints = 32;
-// Two membranes over one: the darkness rises by 0.1–0.3 (benchmarks/RESULTS.md, session 15);
+// Two membranes over one: the darkness rises by 0.1–0.3;
 // a step below this is noise, a vein or the other wing's hairs.
 constexpr double kMinMembraneStep = 0.05;
 // A membrane (D 0.3–0.7) against its own hair brim (≈ 0.1–0.25) and the background beyond.

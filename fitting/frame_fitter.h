@@ -53,8 +53,8 @@ struct FrameFitterOptions {
   // outline point deeper than `wing_hidden_margin_px` inside the other wing. The body's parts
   // move as one, so the others' outlines are exact at the linearisation point and the margin
   // is 0: a point just inside the head or abdomen lies inside the union's mask, and at 3 px
-  // those points pulled the body's roll by −3° to −7° on turned rigs (benchmarks/RESULTS.md,
-  // session 15). The wings' margin allows for the other wing's own error where the two lie
+  // those points pulled the body's roll by −3° to −7° on turned rigs
+  //. The wings' margin allows for the other wing's own error where the two lie
   // over each other (the clap): at 0 the passes lost both wings at the clap of the heavy
   // sequence (ψ −30°…−45°). The temporal refinement, whose prior holds the wings there, uses 0
   // (FitBatchOptions).
@@ -73,12 +73,12 @@ struct FrameFitterOptions {
   // antenna, the body's blurred edge), or the other wing's membrane over this one (its points
   // there are hidden anyway with a margin of 0). For the temporal refinement
   // (FitBatchOptions::temporal_hide_outline_on_body_mask); in the passes, whose other wing is
-  // less certain, it cost the sample's ψ (benchmarks/RESULTS.md, session 17).
+  // less certain, it cost the sample's ψ.
   bool hide_outline_on_body_mask = false;
   // The body's contour points are fitted to its edge as the darkness shows it, not to the
   // threshold's boundary (LocateBodyEdge): a blurred edge crosses body_threshold 0.6–1 px inside
   // the body against the bright background but outside it beside a membrane, so which sides a
-  // wing lay beside set the body's position and roll (benchmarks/RESULTS.md, session 15).
+  // wing lay beside set the body's position and roll.
   // From the second outer pass on (the first brings a rough start near on the threshold's);
   // a body paler than opaque in a view keeps the threshold's boundary there.
   bool body_edge_from_darkness = true;
@@ -100,7 +100,7 @@ struct FrameFitterOptions {
   // edges everywhere lost a heavy rig's wings at the clap (32 frames over 10°), gated at 1.0 R
   // or with the steps also gated at 0.6 R a validation rig's left wing went 10–15° off there
   // in every wingbeat; these values gave 5 frames over 10° in all (the mask's boundary alone:
-  // 9; benchmarks/RESULTS.md, session 16).
+  // 9).
   double membrane_steps_min_tip_distance_over_r = 0;
   double membrane_edges_min_tip_distance_over_r = 0.6;
   double collision_weight = 20;     // wing inside a body ellipsoid (normalised depth)
@@ -116,13 +116,12 @@ struct FrameFitterOptions {
   // hinges they hang from, with this σ toward the body stage's roll; 0: the body stage's roll
   // is kept. The body's outline barely shows roll (σ ≈ 1.7–2.2° per frame from its residuals)
   // and what it showed was biased (a rig turned 40°, rendered without noise or blur: roll 3.6°
-  // off; with 10° here: 0.6°; since session 15's located edges the outline alone gets 0.5°
-  // there, and its mean error on the heavy rig went −6.7° → −1.4°). The wings place the hinges
+  // off; with 10° here: 0.6°; the outline's located edges alone get 0.5° there). The wings place the hinges
   // only as well as the wing model
   // matches the image: the marginal hairs the model lacks bias them as much (sample, 10°:
   // roll 3.9°), so the default 1° lets them correct the outline by about a degree a frame,
   // which holds the roll where the outline alone lets it wander (heavy sequence with less
-  // noise: ±15° within a wingbeat, then the wings lost; benchmarks/RESULTS.md, session 13).
+  // noise: ±15° within a wingbeat, then the wings lost).
   double roll_from_wings_deg = 1;
   // ... where the wing tips are at least this far apart (fraction of R). Nearer, the wings
   // approach or leave the clap, their outlines merge and the roll they set flipped them there
@@ -131,12 +130,11 @@ struct FrameFitterOptions {
   // false: stage 1 is skipped and the body pose kept as given (only its roll may move, through
   // the wings, as above), for refitting the wings of a frame whose body is already known
   // (FitBatch::ReconcileWingbeats: a fresh body stage there turned single frames' roll by
-  // 5–10° on the heavy rigs; benchmarks/RESULTS.md, session 18).
+  // 5–10° on the heavy rigs).
   bool fit_body = true;
   int max_iterations = 30;
   // Ceres stops when the cost changes by less than this fraction. 1e-5 instead of 1e-7: the
-  // sample fits 1.3× faster with the same accuracy (1e-4 lost 0.2° of φ at 896 × 488;
-  // benchmarks/RESULTS.md).
+  // sample fits 1.3× faster with the same accuracy (1e-4 loses a fraction of a degree of φ).
   double function_tolerance = 1e-5;
   int outer_passes = 2;
   int num_threads = 1;

@@ -33,7 +33,7 @@ namespace wingbeat::fitting {
 
 struct SilhouetteOptions {
   double body_threshold = 0.7;   // opaque body ≈ 0.9–0.95; two membranes over each other
-                                 // mostly < 0.7, but 0.8–0.9 seen obliquely (RESULTS, session 15)
+                                 // mostly < 0.7, but 0.8–0.9 seen obliquely
   double wing_threshold = 0.2;   // membranes (transmit 50–70 %) ≈ 0.3–0.5; the hair brim, part
                                  // of the model planform (seed §2.2), ≈ 0.2–0.3 face-on
   // Where a blurred edge crosses the threshold depends on the darkness D behind it: for a
@@ -46,7 +46,7 @@ struct SilhouetteOptions {
   // (FitBatchOptions::temporal_edge_correction; `wingbeat fit --edge-correction
   // off|refinement|all`). In the passes it biased the left wing's ψ at the rear reversal
   // (t/T 0.41–0.49) by +6°…12° in every wingbeat of the sample, and with the heavy sequence's
-  // true blur it turned wings over (benchmarks/RESULTS.md). 0.8 px suits the project's
+  // true blur it turned wings over. 0.8 px suits the project's
   // renderer; set it for the lens (`--optical-blur`).
   bool edge_correction = false;
   double optical_blur_px = 0.8;

@@ -10,6 +10,7 @@
 
 #include "calib/camera.h"
 #include "calib/dlt.h"
+#include "calib/dlt_export.h"
 #include "core/json_io.h"
 #include "tests/calib/render_chessboard.h"
 #include "tests/calib/synthetic_rig.h"
@@ -65,9 +66,26 @@ test::SyntheticRig* CalibrateCli::rig_ = nullptr;
 TEST_F(CalibrateCli, CalibratesFromImagesAndRefusesOverwrite) {
   const auto manifest = dir_->path() / "calibration" / "calibration_images.json";
   const auto out = dir_->path() / "calibration.json";
-  const auto r = test::RunCli("calibrate '" + manifest.string() + "' -o '" + out.string() + "' -q");
+  const auto dlt = dir_->path() / "cams_dltCoefs.csv";
+  const auto r = test::RunCli("calibrate '" + manifest.string() + "' -o '" + out.string() +
+                              "' --dlt-out '" + dlt.string() + "' -q");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("(reference)"), std::string::npos) << r.output;
+  // --dlt-out: the calibrated cameras as DLT coefficients, residuals printed; each camera's
+  // coefficients project a point as its calibrated model does, within those residuals.
+  EXPECT_NE(r.output.find("DLT vs camera model"), std::string::npos) << r.output;
+  {
+    const std::vector<DltCoefficients> c = ReadDltFile(dlt);
+    const CameraRig calibrated = CameraRig::Load(out);
+    ASSERT_EQ(c.size(), calibrated.cameras.size());
+    const Eigen::Vector3d x = NearestPointToOpticalAxes(calibrated);
+    for (size_t k = 0; k < c.size(); ++k) {
+      const Camera& cam = calibrated.cameras[k];
+      const Eigen::Vector2d model =
+          OpenCvToDltPixel(cam.Project(x), cam.height, DltImageOrigin::kDltdv);
+      EXPECT_LT((DltProject(c[k], x) - model).norm(), 0.5) << cam.name;
+    }
+  }
   // The 9 x 7-square board is symmetric under a half turn: the image rule, said and warned.
   EXPECT_NE(r.output.find("labelled by image rule (board symmetric under a half turn)"),
             std::string::npos) << r.output;

@@ -549,10 +549,11 @@ class GuiTest : public QObject {
     const AnalysisResult r = AnalysisResult::Load(out / "kinematics.json");
     const nlohmann::json truth = ReadJsonFile(kSample / "truth" / "truth.json");
     const SyntheticTruthSummary ts = SyntheticTruthSummaryFromJson(truth, "truth.json");
+    // Φ in the stroke plane of conventions §4, as the analysis reports it.
     qInfo("n = %.2f Hz (truth %.2f), Phi = %.2f deg (truth %.2f)", r.frequency_hz.mean, ts.frequency_hz,
-          r.wings[0].amplitude_deg.mean, ts.amplitude_right_deg);
+          r.wings[0].amplitude_deg.mean, ts.amplitude_right_rule_deg);
     QVERIFY(std::abs(r.frequency_hz.mean - ts.frequency_hz) < 0.02 * ts.frequency_hz);
-    QVERIFY(std::abs(r.wings[0].amplitude_deg.mean - ts.amplitude_right_deg) < 3);
+    QVERIFY(std::abs(r.wings[0].amplitude_deg.mean - ts.amplitude_right_rule_deg) < 3);
   }
 
   // Fit one frame from the truth pose with the fitting library in the worker thread.
