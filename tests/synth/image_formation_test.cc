@@ -8,22 +8,15 @@
 #include "core/error.h"
 #include "synth/insect_renderer.h"
 #include "synth/presets.h"
+#include "tests/synth/synth_test_support.h"
 
 namespace wingbeat::synth {
 namespace {
 
-Camera DownCamera() {
-  return Camera::Pinhole("down", 400, 300, 25000, 202.5, 147.5,
-                         LookAt({0, 0, 200}, {0, 0, 0}, {1, 0, 0}));
-}
+using render_test::DownCamera;
 
 ImagingOptions Clean() {
-  ImagingOptions o;
-  o.noise_scale = 0;
-  o.flicker = 0;
-  o.vignetting = 0;
-  o.motion_blur_samples = 1;
-  o.shutter_s = 0;
+  ImagingOptions o = render_test::CleanImaging();
   o.blur_sigma_px = 0;
   return o;
 }

@@ -7,25 +7,13 @@
 #include <gtest/gtest.h>
 
 #include "synth/presets.h"
+#include "tests/synth/synth_test_support.h"
 
 namespace wingbeat::synth {
 namespace {
 
-// A camera 200 mm above the origin looking down, ≈ 8 µm per pixel.
-Camera DownCamera() {
-  return Camera::Pinhole("down", 400, 300, 25000, 202.5, 147.5,
-                         LookAt({0, 0, 200}, {0, 0, 0}, {1, 0, 0}));
-}
-
-ImagingOptions Clean() {
-  ImagingOptions o;
-  o.noise_scale = 0;
-  o.flicker = 0;
-  o.vignetting = 0;
-  o.motion_blur_samples = 1;
-  o.shutter_s = 0;
-  return o;
-}
+using render_test::DownCamera;
+ImagingOptions Clean() { return render_test::CleanImaging(); }
 
 InsectAppearance Only(bool body, bool wings) {
   InsectAppearance a;
