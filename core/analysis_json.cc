@@ -257,6 +257,30 @@ AngleSeries* AngleByName(WingAnalysis& w, const std::string& name) {
   return nullptr;
 }
 
+// The stroke plane's foremost and rearmost positions (§4), as kinematics.json holds them.
+nlohmann::json TipExtremesJson(const std::vector<TipExtreme>& extremes) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& e : extremes)
+    out.push_back({{"wing", e.wing}, {"foremost", e.foremost}, {"t_s", e.t},
+                   {"tip_xz_mm", {e.xz.x(), e.xz.y()}}});
+  return out;
+}
+
+std::vector<TipExtreme> ReadTipExtremes(const nlohmann::json& ex, const std::string& origin) {
+  if (!ex.is_array()) throw MakeError(origin, " must be an array");
+  std::vector<TipExtreme> out;
+  for (size_t i = 0; i < ex.size(); ++i) {
+    const std::string eo = origin + "[" + std::to_string(i) + "]";
+    TipExtreme e;
+    e.wing = ReadInt(ex[i], "wing", eo);
+    e.foremost = RequireField(ex[i], "foremost", eo).get<bool>();
+    e.t = RequireNumber(ex[i], "t_s", eo);
+    e.xz = RequireVector(ex[i], "tip_xz_mm", 2, eo);
+    out.push_back(e);
+  }
+  return out;
+}
+
 }  // namespace
 
 nlohmann::json AnalysisResult::ToJson() const {
@@ -301,10 +325,6 @@ nlohmann::json AnalysisResult::ToJson() const {
 
   nlohmann::json tips = nlohmann::json::array();
   for (const auto& p : stroke_plane.tip_points_xz) tips.push_back({p.x(), p.y()});
-  nlohmann::json extremes = nlohmann::json::array();
-  for (const auto& e : stroke_plane.extremes)
-    extremes.push_back({{"wing", e.wing}, {"foremost", e.foremost}, {"t_s", e.t},
-                        {"tip_xz_mm", {e.xz.x(), e.xz.y()}}});
   const nlohmann::json plane = {
       {"beta_deg", RadToDeg(beta)},
       {"imposed", options.stroke_plane_deg.has_value()},
@@ -320,7 +340,7 @@ nlohmann::json AnalysisResult::ToJson() const {
       {"rule", "foremost and rearmost tip positions (minima and maxima of X), least squares "
                "Z = a + bX, beta = atan(-b)"},
       {"tip_points_xz_mm", tips},
-      {"extremes", extremes},
+      {"extremes", TipExtremesJson(stroke_plane.extremes)},
       {"wingbeats", WingbeatsJson(stroke_plane.wingbeats)}};
 
   // Smooth body motion at the frames.
@@ -449,19 +469,8 @@ AnalysisResult AnalysisResult::FromJson(const nlohmann::json& j, const std::stri
     r.stroke_plane.tip_points_xz.emplace_back(tips[i][0].get<double>(), tips[i][1].get<double>());
   }
   r.stroke_plane.wingbeats = ReadWingbeats(plane, "wingbeats", po);
-  if (plane.contains("extremes")) {
-    const auto& ex = plane.at("extremes");
-    if (!ex.is_array()) throw MakeError(po, ": 'extremes' must be an array");
-    for (size_t i = 0; i < ex.size(); ++i) {
-      const std::string eo = po + ".extremes[" + std::to_string(i) + "]";
-      TipExtreme e;
-      e.wing = ReadInt(ex[i], "wing", eo);
-      e.foremost = RequireField(ex[i], "foremost", eo).get<bool>();
-      e.t = RequireNumber(ex[i], "t_s", eo);
-      e.xz = RequireVector(ex[i], "tip_xz_mm", 2, eo);
-      r.stroke_plane.extremes.push_back(e);
-    }
-  }
+  if (plane.contains("extremes"))  // absent in a version-1 file
+    r.stroke_plane.extremes = ReadTipExtremes(plane.at("extremes"), po + ".extremes");
 
   const auto& wings = RequireField(j, "wings", origin);
   for (int w = 0; w < 2; ++w) {
