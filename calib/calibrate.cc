@@ -245,289 +245,354 @@ bool ReferenceLabelsFromColours(const std::vector<TargetObservation>& obs, int r
   return anchor && anchor->labels_from_colours;
 }
 
-}  // namespace
+// The rig's first estimate from per-view PnP: pairwise relative poses by consensus over the
+// shared target poses, chained along a maximum-support spanning tree, then every pose's views
+// relabelled to agree with the rig.
+class RigInitializer {
+ public:
+  RigInitializer(const CalibrationInput& input, std::vector<TargetObservation>* observations,
+                 std::vector<std::string>* warnings)
+      : input_(input), obs_(*observations), warnings_(warnings),
+        syms_(input.target.Symmetries()), nc_(static_cast<int>(input.cameras.size())),
+        np_(static_cast<int>(input.poses.size())) {}
 
-RigState InitializeRig(const CalibrationInput& input, int reference_pose,
-                       std::vector<TargetObservation>* observations,
-                       std::vector<std::string>* warnings) {
-  const int nc = static_cast<int>(input.cameras.size());
-  const int np = static_cast<int>(input.poses.size());
-  auto& obs = *observations;
-  const auto syms = input.target.Symmetries();
-
-  // Anchor camera per pose: first camera in manifest order that saw it.
-  std::vector<int> anchor(np, nc);
-  std::vector<std::vector<int>> obs_index(nc, std::vector<int>(np, -1));
-  for (size_t k = 0; k < obs.size(); ++k) {
-    obs_index[obs[k].camera][obs[k].pose] = static_cast<int>(k);
-    anchor[obs[k].pose] = std::min(anchor[obs[k].pose], obs[k].camera);
-  }
-  std::vector<std::vector<Candidate>> cands(obs.size());
-  std::vector<std::vector<Candidate>> cands_id(obs.size());  // identity labels only
-  for (size_t k = 0; k < obs.size(); ++k) {
-    cands[k] = PnpCandidates(input.target, obs[k], input.cameras[obs[k].camera], false);
-    for (const auto& c : cands[k])
-      if (c.sym == 0) cands_id[k].push_back(c);
-  }
-
-  // Pairwise relative poses by consensus over shared poses.
-  std::vector<PairEstimate> pairs;
-  for (int a = 0; a < nc; ++a)
-    for (int b = a + 1; b < nc; ++b) {
-      std::vector<int> shared;
-      for (int p = 0; p < np; ++p)
-        if (obs_index[a][p] >= 0 && obs_index[b][p] >= 0) shared.push_back(p);
-      if (shared.empty()) continue;
-      // Hypotheses b_from_a from every combination in every shared pose (a: identity labels).
-      struct Hyp {
-        Rigid3d b_from_a;
-        int pose;
-      };
-      std::vector<std::vector<Hyp>> per_pose(shared.size());
-      for (size_t s = 0; s < shared.size(); ++s) {
-        const int ka = obs_index[a][shared[s]], kb = obs_index[b][shared[s]];
-        for (const auto& ca : cands_id[ka])
-          for (const auto& cb : cands[kb])
-            per_pose[s].push_back({cb.cam_from_target * ca.cam_from_target.Inverse(), shared[s]});
+  RigState Run(int reference_pose) {
+    IndexObservations();
+    FindPnpCandidates();
+    std::vector<PairEstimate> pairs;
+    for (int a = 0; a < nc_; ++a)
+      for (int b = a + 1; b < nc_; ++b) {
+        PairEstimate pe;
+        if (EstimatePair(a, b, &pe)) pairs.push_back(pe);
       }
-      int best_support = -1;
-      double best_cost = 0;
-      Rigid3d best;
-      std::vector<std::pair<int, double>> scores;  // for ambiguity check
-      std::vector<Eigen::Quaterniond> best_rots;
-      for (const auto& hyps : per_pose)
-        for (const auto& h : hyps) {
-          int support = 0;
-          double cost = 0;
-          for (const auto& other : per_pose) {
-            double m = 1e9;
-            for (const auto& o2 : other)
-              m = std::min(m, AngleDeg(h.b_from_a.rotation, o2.b_from_a.rotation));
-            if (m < kAgreeDeg) ++support, cost += m;
-          }
-          if (support > best_support || (support == best_support && cost < best_cost)) {
-            best_support = support, best_cost = cost, best = h.b_from_a;
-          }
-        }
-      // Refine: average the closest combination of every agreeing pose.
-      std::vector<Eigen::Quaterniond> qs;
-      Eigen::Vector3d tsum = Eigen::Vector3d::Zero();
-      for (const auto& hyps : per_pose) {
-        const Hyp* closest = nullptr;
-        double m = 1e9;
-        for (const auto& h : hyps) {
-          const double d = AngleDeg(best.rotation, h.b_from_a.rotation);
-          if (d < m) m = d, closest = &h;
-        }
-        if (closest && m < kAgreeDeg) {
-          qs.push_back(closest->b_from_a.rotation);
-          tsum += closest->b_from_a.translation;
-        }
-      }
-      PairEstimate pe;
-      pe.a = a;
-      pe.b = b;
-      pe.support = best_support;
-      pe.shared = static_cast<int>(shared.size());
-      pe.b_from_a = Rigid3d(MeanRotation(qs), tsum / static_cast<double>(qs.size()));
-      pe.ambiguous = best_support < 2;
-      pairs.push_back(pe);
-    }
-
-  // Maximum-support spanning tree from camera 0 (Prim).
-  std::vector<Rigid3d> cam_from_root(nc);
-  std::vector<bool> done(nc, false);
-  done[0] = true;
-  int num_done = 1;
-  while (num_done < nc) {
-    const PairEstimate* best = nullptr;
-    for (const auto& pe : pairs) {
-      if (done[pe.a] == done[pe.b]) continue;
-      if (!best || pe.support > best->support ||
-          (pe.support == best->support && pe.shared > best->shared))
-        best = &pe;
-    }
-    if (!best) break;
-    if (done[best->a]) {
-      cam_from_root[best->b] = best->b_from_a * cam_from_root[best->a];
-      done[best->b] = true;
-    } else {
-      cam_from_root[best->a] = best->b_from_a.Inverse() * cam_from_root[best->b];
-      done[best->a] = true;
-    }
-    if (best->ambiguous && warnings)
-      warnings->push_back("cameras '" + input.cameras[best->a].name + "' and '" +
-                          input.cameras[best->b].name +
-                          "' are linked through a single shared pose: their relative pose and "
-                          "the target's 180-degree labelling cannot be cross-checked; add poses "
-                          "seen by both");
-    ++num_done;
+    ChainCameras(pairs);
+    RigState state;
+    state.world_from_target.assign(np_, Rigid3d());
+    state.pose_active.assign(np_, false);
+    root_from_target_.assign(np_, Rigid3d());
+    drop_.assign(obs_.size(), false);
+    for (int p = 0; p < np_; ++p) state.pose_active[p] = PlacePose(p);
+    DropDisagreeingViews();
+    return Finish(reference_pose, std::move(state));
   }
-  if (num_done < nc) {
+
+ private:
+  struct Hyp {
+    Rigid3d b_from_a;
+    int pose;
+  };
+
+  // Anchor camera per pose: the first camera in manifest order that saw it.
+  void IndexObservations() {
+    anchor_.assign(np_, nc_);
+    obs_index_.assign(nc_, std::vector<int>(np_, -1));
+    for (size_t k = 0; k < obs_.size(); ++k) {
+      obs_index_[obs_[k].camera][obs_[k].pose] = static_cast<int>(k);
+      anchor_[obs_[k].pose] = std::min(anchor_[obs_[k].pose], obs_[k].camera);
+    }
+  }
+
+  void FindPnpCandidates() {
+    cands_.assign(obs_.size(), {});
+    cands_id_.assign(obs_.size(), {});
+    for (size_t k = 0; k < obs_.size(); ++k) {
+      cands_[k] = PnpCandidates(input_.target, obs_[k], input_.cameras[obs_[k].camera], false);
+      for (const auto& c : cands_[k])
+        if (c.sym == 0) cands_id_[k].push_back(c);
+    }
+  }
+
+  // Hypotheses b_from_a from every combination in every shared pose (a: identity labels).
+  std::vector<std::vector<Hyp>> PairHypotheses(int a, int b, const std::vector<int>& shared) const {
+    std::vector<std::vector<Hyp>> per_pose(shared.size());
+    for (size_t s = 0; s < shared.size(); ++s) {
+      const int ka = obs_index_[a][shared[s]], kb = obs_index_[b][shared[s]];
+      for (const auto& ca : cands_id_[ka])
+        for (const auto& cb : cands_[kb])
+          per_pose[s].push_back({cb.cam_from_target * ca.cam_from_target.Inverse(), shared[s]});
+    }
+    return per_pose;
+  }
+
+  // The relative pose of cameras a and b most shared poses agree with (within kAgreeDeg),
+  // averaged over the closest combination of every agreeing pose. False: no shared pose.
+  bool EstimatePair(int a, int b, PairEstimate* pe) const {
+    std::vector<int> shared;
+    for (int p = 0; p < np_; ++p)
+      if (obs_index_[a][p] >= 0 && obs_index_[b][p] >= 0) shared.push_back(p);
+    if (shared.empty()) return false;
+    const std::vector<std::vector<Hyp>> per_pose = PairHypotheses(a, b, shared);
+    int best_support = -1;
+    double best_cost = 0;
+    Rigid3d best;
+    for (const auto& hyps : per_pose)
+      for (const auto& h : hyps) {
+        int support = 0;
+        double cost = 0;
+        for (const auto& other : per_pose) {
+          double m = 1e9;
+          for (const auto& o2 : other)
+            m = std::min(m, AngleDeg(h.b_from_a.rotation, o2.b_from_a.rotation));
+          if (m < kAgreeDeg) ++support, cost += m;
+        }
+        if (support > best_support || (support == best_support && cost < best_cost))
+          best_support = support, best_cost = cost, best = h.b_from_a;
+      }
+    std::vector<Eigen::Quaterniond> qs;
+    Eigen::Vector3d tsum = Eigen::Vector3d::Zero();
+    for (const auto& hyps : per_pose) {
+      const Hyp* closest = nullptr;
+      double m = 1e9;
+      for (const auto& h : hyps) {
+        const double d = AngleDeg(best.rotation, h.b_from_a.rotation);
+        if (d < m) m = d, closest = &h;
+      }
+      if (closest && m < kAgreeDeg) {
+        qs.push_back(closest->b_from_a.rotation);
+        tsum += closest->b_from_a.translation;
+      }
+    }
+    pe->a = a;
+    pe->b = b;
+    pe->support = best_support;
+    pe->shared = static_cast<int>(shared.size());
+    pe->b_from_a = Rigid3d(MeanRotation(qs), tsum / static_cast<double>(qs.size()));
+    pe->ambiguous = best_support < 2;
+    return true;
+  }
+
+  // Maximum-support spanning tree from camera 0 (Prim); every camera must be reached.
+  void ChainCameras(const std::vector<PairEstimate>& pairs) {
+    cam_from_root_.assign(nc_, Rigid3d());
+    std::vector<bool> done(nc_, false);
+    done[0] = true;
+    int num_done = 1;
+    while (num_done < nc_) {
+      const PairEstimate* best = nullptr;
+      for (const auto& pe : pairs) {
+        if (done[pe.a] == done[pe.b]) continue;
+        if (!best || pe.support > best->support ||
+            (pe.support == best->support && pe.shared > best->shared))
+          best = &pe;
+      }
+      if (!best) break;
+      if (done[best->a]) {
+        cam_from_root_[best->b] = best->b_from_a * cam_from_root_[best->a];
+        done[best->b] = true;
+      } else {
+        cam_from_root_[best->a] = best->b_from_a.Inverse() * cam_from_root_[best->b];
+        done[best->a] = true;
+      }
+      if (best->ambiguous && warnings_)
+        warnings_->push_back("cameras '" + input_.cameras[best->a].name + "' and '" +
+                             input_.cameras[best->b].name +
+                             "' are linked through a single shared pose: their relative pose and "
+                             "the target's 180-degree labelling cannot be cross-checked; add "
+                             "poses seen by both");
+      ++num_done;
+    }
+    if (num_done < nc_) ThrowUnconnected(done);
+  }
+
+  [[noreturn]] void ThrowUnconnected(const std::vector<bool>& done) const {
     std::string linked, unlinked;
-    for (int c = 0; c < nc; ++c) {
+    for (int c = 0; c < nc_; ++c) {
       std::string& list = done[c] ? linked : unlinked;
-      list += (list.empty() ? "'" : ", '") + input.cameras[c].name + "'";
+      list += (list.empty() ? "'" : ", '") + input_.cameras[c].name + "'";
     }
-    throw MakeError(input.origin, ": the pose graph does not connect all cameras: camera(s) ",
+    throw MakeError(input_.origin, ": the pose graph does not connect all cameras: camera(s) ",
                     unlinked, " share no detected target pose with camera(s) ", linked,
                     ". Each camera needs at least one pose (better several) in which the target "
                     "is detected by it and by another camera.");
   }
 
-  // Per pose: target pose in the root frame and every camera's labels.
-  RigState state;
-  state.world_from_target.assign(np, Rigid3d());
-  state.pose_active.assign(np, false);
-  std::vector<Rigid3d> root_from_target(np);
-  std::vector<bool> drop(obs.size(), false);
-  for (int p = 0; p < np; ++p) {
-    if (anchor[p] >= nc) continue;
-    const int ka = obs_index[anchor[p]][p];
-    const Rigid3d root_from_a = cam_from_root[anchor[p]].Inverse();
+  // For each identity candidate of pose p's anchor view, the other views' candidates closest to
+  // it through the rig (nullptr: none within 5°); the anchor candidate with the least total
+  // disagreement wins (ties broken by its PnP fit).
+  using Choice = std::vector<std::pair<int, const Candidate*>>;
+  Rigid3d ChooseAnchorCandidate(int p, Choice* best_choice) const {
+    const int ka = obs_index_[anchor_[p]][p];
+    const Rigid3d root_from_a = cam_from_root_[anchor_[p]].Inverse();
     double best_total = std::numeric_limits<double>::infinity();
-    std::vector<std::pair<int, const Candidate*>> best_choice;
     Rigid3d best_pose;
-    for (const auto& ca : cands_id[ka]) {
+    for (const auto& ca : cands_id_[ka]) {
       const Rigid3d rt = root_from_a * ca.cam_from_target;
-      double total = ca.rms * 1e-3;  // tie-break by the anchor's PnP fit
-      std::vector<std::pair<int, const Candidate*>> choice;
-      for (int c = 0; c < nc; ++c) {
-        const int kb = obs_index[c][p];
-        if (kb < 0 || c == anchor[p]) continue;
+      double total = ca.rms * 1e-3;
+      Choice choice;
+      for (int c = 0; c < nc_; ++c) {
+        const int kb = obs_index_[c][p];
+        if (kb < 0 || c == anchor_[p]) continue;
         const Candidate* bc = nullptr;
         double m = 1e9;
-        for (const auto& cb : cands[kb]) {
+        for (const auto& cb : cands_[kb]) {
           const double d =
-              AngleDeg((cam_from_root[c].Inverse() * cb.cam_from_target).rotation, rt.rotation);
+              AngleDeg((cam_from_root_[c].Inverse() * cb.cam_from_target).rotation, rt.rotation);
           if (d < m) m = d, bc = &cb;
         }
         total += std::min(m, 30.0);
         choice.emplace_back(kb, m < 5.0 ? bc : nullptr);
       }
-      if (total < best_total) best_total = total, best_choice = choice, best_pose = rt;
+      if (total < best_total) best_total = total, *best_choice = choice, best_pose = rt;
     }
-    if (cands_id[ka].empty()) {
-      drop[ka] = true;
-      continue;
+    return best_pose;
+  }
+
+  // Pose p in the root frame, its views relabelled to agree with the rig; views that disagree
+  // by more than 5° are dropped. False: the pose has no usable view.
+  bool PlacePose(int p) {
+    if (anchor_[p] >= nc_) return false;
+    const int ka = obs_index_[anchor_[p]][p];
+    Choice best_choice;
+    const Rigid3d best_pose = ChooseAnchorCandidate(p, &best_choice);
+    if (cands_id_[ka].empty()) {
+      drop_[ka] = true;
+      return false;
     }
     std::vector<Eigen::Quaterniond> qs{best_pose.rotation};
     Eigen::Vector3d tsum = best_pose.translation;
     for (const auto& [kb, bc] : best_choice) {
       if (!bc) {
-        drop[kb] = true;
-        if (warnings)
-          warnings->push_back("pose '" + input.poses[p] + "' in camera '" +
-                              input.cameras[obs[kb].camera].name +
-                              "': its view disagrees with the rig by more than 5 degrees; skipped");
+        drop_[kb] = true;
+        if (warnings_)
+          warnings_->push_back("pose '" + input_.poses[p] + "' in camera '" +
+                               input_.cameras[obs_[kb].camera].name +
+                               "': its view disagrees with the rig by more than 5 degrees; skipped");
         continue;
       }
-      // Relabel: new label i is the detection's point syms[sym][i].
-      std::vector<Eigen::Vector2d> relabelled(obs[kb].points.size());
-      for (size_t i = 0; i < relabelled.size(); ++i)
-        relabelled[i] = obs[kb].points[syms[bc->sym][i]];
-      obs[kb].points = relabelled;
-      if (warnings && ColoursDisagree(input.target, obs[ka], obs[kb], syms[bc->sym]))
-        warnings->push_back("pose '" + input.poses[p] + "': camera '" +
-                            input.cameras[obs[kb].camera].name + "' reads the board's colours "
-                            "differently from camera '" + input.cameras[anchor[p]].name +
-                            "' (a misread corner colour); its labels follow the rig");
-      const Rigid3d rt = cam_from_root[obs[kb].camera].Inverse() * bc->cam_from_target;
+      Relabel(p, ka, kb, *bc);
+      const Rigid3d rt = cam_from_root_[obs_[kb].camera].Inverse() * bc->cam_from_target;
       qs.push_back(rt.rotation);
       tsum += rt.translation;
     }
-    root_from_target[p] = Rigid3d(MeanRotation(qs), tsum / static_cast<double>(qs.size()));
-    state.pose_active[p] = true;
+    root_from_target_[p] = Rigid3d(MeanRotation(qs), tsum / static_cast<double>(qs.size()));
+    return true;
   }
-  std::vector<TargetObservation> kept;
-  for (size_t k = 0; k < obs.size(); ++k)
-    if (!drop[k]) kept.push_back(obs[k]);
-  obs = kept;
 
-  if (!state.pose_active[reference_pose])
-    throw MakeError(input.origin, ": reference pose '", input.poses[reference_pose],
-                    "' has no usable view");
-  const Rigid3d target_r_from_root = root_from_target[reference_pose].Inverse();
-  for (int p = 0; p < np; ++p)
-    if (state.pose_active[p]) state.world_from_target[p] = target_r_from_root * root_from_target[p];
-  state.world_from_target[reference_pose] = Rigid3d();
-  state.reference_pose = reference_pose;
-  for (int c = 0; c < nc; ++c) {
-    const auto& ci = input.cameras[c];
-    state.cameras.push_back(Camera::Pinhole(ci.name, ci.width, ci.height, ci.nominal_focal_px,
-                                            0.5 * (ci.width - 1), 0.5 * (ci.height - 1),
-                                            cam_from_root[c] * root_from_target[reference_pose]));
+  // New label i of view kb is the detection's point syms[sym][i].
+  void Relabel(int p, int ka, int kb, const Candidate& bc) {
+    std::vector<Eigen::Vector2d> relabelled(obs_[kb].points.size());
+    for (size_t i = 0; i < relabelled.size(); ++i)
+      relabelled[i] = obs_[kb].points[syms_[bc.sym][i]];
+    obs_[kb].points = relabelled;
+    if (warnings_ && ColoursDisagree(input_.target, obs_[ka], obs_[kb], syms_[bc.sym]))
+      warnings_->push_back("pose '" + input_.poses[p] + "': camera '" +
+                           input_.cameras[obs_[kb].camera].name + "' reads the board's colours "
+                           "differently from camera '" + input_.cameras[anchor_[p]].name +
+                           "' (a misread corner colour); its labels follow the rig");
   }
-  return state;
+
+  void DropDisagreeingViews() {
+    std::vector<TargetObservation> kept;
+    for (size_t k = 0; k < obs_.size(); ++k)
+      if (!drop_[k]) kept.push_back(obs_[k]);
+    obs_ = kept;
+  }
+
+  // The world is the reference pose's target frame; the cameras start as pinholes at the
+  // nominal focal length and the image centre.
+  RigState Finish(int reference_pose, RigState state) const {
+    if (!state.pose_active[reference_pose])
+      throw MakeError(input_.origin, ": reference pose '", input_.poses[reference_pose],
+                      "' has no usable view");
+    const Rigid3d target_r_from_root = root_from_target_[reference_pose].Inverse();
+    for (int p = 0; p < np_; ++p)
+      if (state.pose_active[p])
+        state.world_from_target[p] = target_r_from_root * root_from_target_[p];
+    state.world_from_target[reference_pose] = Rigid3d();
+    state.reference_pose = reference_pose;
+    for (int c = 0; c < nc_; ++c) {
+      const auto& ci = input_.cameras[c];
+      state.cameras.push_back(Camera::Pinhole(ci.name, ci.width, ci.height, ci.nominal_focal_px,
+                                              0.5 * (ci.width - 1), 0.5 * (ci.height - 1),
+                                              cam_from_root_[c] * root_from_target_[reference_pose]));
+    }
+    return state;
+  }
+
+  const CalibrationInput& input_;
+  std::vector<TargetObservation>& obs_;
+  std::vector<std::string>* warnings_;
+  const std::vector<std::vector<int>> syms_;
+  const int nc_, np_;
+  std::vector<int> anchor_;
+  std::vector<std::vector<int>> obs_index_;
+  std::vector<std::vector<Candidate>> cands_, cands_id_;  // cands_id_: identity labels only
+  std::vector<Rigid3d> cam_from_root_, root_from_target_;
+  std::vector<bool> drop_;
+};
+
+}  // namespace
+
+RigState InitializeRig(const CalibrationInput& input, int reference_pose,
+                       std::vector<TargetObservation>* observations,
+                       std::vector<std::string>* warnings) {
+  return RigInitializer(input, observations, warnings).Run(reference_pose);
 }
 
 // ---------------------------------------------------------------------------------------------
 // The job
 
-CalibrationResult Calibrate(const CalibrationInput& input, const CalibrationOptions& options,
-                            const Progress& progress) {
-  options.Check();
+namespace {
+
+// Each view's status (detected, not found, missing), the observations checked against the
+// cameras, poses and target.
+std::vector<std::vector<ViewStatus>> ViewStatuses(const CalibrationInput& input) {
   const int nc = static_cast<int>(input.cameras.size());
   const int np = static_cast<int>(input.poses.size());
   const std::string& o = input.origin;
-  if (nc == 0) throw MakeError(o, ": no cameras");
-  for (const auto& c : input.cameras)
-    if (c.width <= 0 || c.height <= 0)
-      throw MakeError(o, ": camera '", c.name, "': image size unknown (no image was read)");
   std::vector<std::vector<ViewStatus>> status = input.status;
-  if (status.empty()) {
-    status.assign(nc, std::vector<ViewStatus>(np, ViewStatus::kMissing));
-  }
+  if (status.empty()) status.assign(nc, std::vector<ViewStatus>(np, ViewStatus::kMissing));
   for (const auto& ob : input.observations) {
     if (ob.camera < 0 || ob.camera >= nc || ob.pose < 0 || ob.pose >= np ||
         static_cast<int>(ob.points.size()) != input.target.NumPoints())
       throw MakeError(o, ": malformed observation (camera ", ob.camera, ", pose ", ob.pose, ")");
     status[ob.camera][ob.pose] = ViewStatus::kDetected;
   }
-  // Every camera needs views.
-  for (int c = 0; c < nc; ++c) {
+  return status;
+}
+
+// Every camera needs detected views; the error says whether its images were missing or the
+// target was not found in them.
+void CheckEveryCameraHasViews(const CalibrationInput& input,
+                              const std::vector<std::vector<ViewStatus>>& status) {
+  const int np = static_cast<int>(input.poses.size());
+  for (size_t c = 0; c < input.cameras.size(); ++c) {
     int det = 0, nf = 0;
     for (int p = 0; p < np; ++p) {
       det += status[c][p] == ViewStatus::kDetected;
       nf += status[c][p] == ViewStatus::kNotFound;
     }
-    if (det == 0) {
-      if (nf == 0)
-        throw MakeError(o, ": camera '", input.cameras[c].name, "': all ", np,
-                        " pose images are missing (folder '", input.cameras[c].folder,
-                        "'); every camera needs views of the target");
-      throw MakeError(o, ": camera '", input.cameras[c].name, "': the target was not found in any of its ",
-                      nf, " images; every camera needs detected views of the target");
-    }
+    if (det > 0) continue;
+    if (nf == 0)
+      throw MakeError(input.origin, ": camera '", input.cameras[c].name, "': all ", np,
+                      " pose images are missing (folder '", input.cameras[c].folder,
+                      "'); every camera needs views of the target");
+    throw MakeError(input.origin, ": camera '", input.cameras[c].name,
+                    "': the target was not found in any of its ", nf,
+                    " images; every camera needs detected views of the target");
   }
-  // Reference pose.
-  int ref = options.reference_pose;
+}
+
+// The reference pose: the one asked for, else the first seen by every camera, else the one seen
+// by most.
+int ChooseReferencePose(const CalibrationInput& input, int asked) {
+  const int nc = static_cast<int>(input.cameras.size());
+  const int np = static_cast<int>(input.poses.size());
+  const std::string& o = input.origin;
   std::vector<int> seen(np, 0);
   for (const auto& ob : input.observations) ++seen[ob.pose];
-  if (ref >= np) throw MakeError(o, ": reference pose ", ref, " out of range (", np, " poses)");
-  if (ref >= 0 && seen[ref] == 0)
-    throw MakeError(o, ": reference pose ", ref, " ('", input.poses[ref], "') was not detected by any camera");
-  if (ref < 0) {
-    ref = static_cast<int>(std::max_element(seen.begin(), seen.end()) - seen.begin());
-    for (int p = 0; p < np; ++p)
-      if (seen[p] == nc) {
-        ref = p;
-        break;
-      }
-  }
+  if (asked >= np) throw MakeError(o, ": reference pose ", asked, " out of range (", np, " poses)");
+  if (asked >= 0 && seen[asked] == 0)
+    throw MakeError(o, ": reference pose ", asked, " ('", input.poses[asked],
+                    "') was not detected by any camera");
+  if (asked >= 0) return asked;
+  int ref = static_cast<int>(std::max_element(seen.begin(), seen.end()) - seen.begin());
+  for (int p = 0; p < np; ++p)
+    if (seen[p] == nc) return p;
+  return ref;
+}
 
-  CalibrationResult result;
-  progress.Report(0, 3, "initialising");
-  std::vector<TargetObservation> obs = input.observations;
-  RigState state = InitializeRig(input, ref, &obs, &result.warnings);
-  result.world_frame_rule =
-      WorldFrameRule(input.target, ReferenceLabelsFromColours(input.observations, ref),
-                     input.gravity_frame, &result.warnings);
-  result.board_colours_apply = LabelsFromColoursPossible(input.target);
-  result.detected_views = static_cast<int>(input.observations.size());
-  for (const auto& ob : input.observations) result.colour_views += ob.labels_from_colours;
-
-  progress.Report(1, 3, "bundle adjustment");
+BundleAdjusterOptions BundleOptions(const CalibrationInput& input, const CalibrationOptions& options) {
   BundleAdjusterOptions ba;
   ba.loss = options.loss;
   ba.loss_scale_px = options.loss_scale_px;
@@ -539,49 +604,54 @@ CalibrationResult Calibrate(const CalibrationInput& input, const CalibrationOpti
     for (const auto& c : input.cameras) ba.focal_prior_nominal_px.push_back(c.nominal_focal_px);
     // One σ for all: relative to the mean nominal focal length.
     double mean = 0;
-    for (double f : ba.focal_prior_nominal_px) mean += f / nc;
+    for (double f : ba.focal_prior_nominal_px) mean += f / static_cast<double>(input.cameras.size());
     ba.focal_prior_sigma_px = options.focal_prior_sigma_rel * mean;
   }
   ba.outlier_rounds = options.outlier_rounds;
   ba.outlier_threshold_sigma = options.outlier_threshold_sigma;
   ba.num_threads = options.num_threads;
   ba.compute_covariance = options.compute_covariance;
-  result.adjustment = AdjustBundle(input.target, obs, ba, &state);
-  progress.Report(2, 3, "report");
+  return ba;
+}
 
-  // Gravity: smallest rotation taking it to −Z.
+// Gravity, given in the target frame or a camera's, turned to −Z by the smallest rotation;
+// the cameras and target poses follow. Returns world_from_reference_target's rotation.
+Eigen::Quaterniond AlignGravity(const CalibrationInput& input, RigState* state) {
   Eigen::Vector3d g = input.gravity.normalized();
   if (input.gravity_frame != "target") {
-    for (int c = 0; c < nc; ++c)
+    for (size_t c = 0; c < input.cameras.size(); ++c)
       if (input.cameras[c].name == input.gravity_frame)
-        g = state.cameras[c].cam_from_world.rotation.conjugate() * g;
+        g = state->cameras[c].cam_from_world.rotation.conjugate() * g;
   }
   const Eigen::Quaterniond align = Eigen::Quaterniond::FromTwoVectors(g, Eigen::Vector3d(0, 0, -1));
   const Rigid3d world_from_old(align, Eigen::Vector3d::Zero());
-  for (auto& cam : state.cameras) cam.cam_from_world = cam.cam_from_world * world_from_old.Inverse();
-  for (auto& wt : state.world_from_target) wt = world_from_old * wt;
+  for (auto& cam : state->cameras) cam.cam_from_world = cam.cam_from_world * world_from_old.Inverse();
+  for (auto& wt : state->world_from_target) wt = world_from_old * wt;
+  return align;
+}
 
-  result.rig.cameras = state.cameras;
-  result.rig.gravity_W = Eigen::Vector3d(0, 0, -1);
-  result.world_from_target = state.world_from_target;
-  result.reference_pose = ref;
-  result.world_from_reference_target = align;
-
-  // Statistics.
+// Per camera and pose: which cameras saw it, σ of the intrinsics, the reprojection RMS and
+// maximum over the inliers, and the outliers.
+void ReprojectionStatistics(const CalibrationInput& input,
+                            const std::vector<std::vector<ViewStatus>>& status,
+                            const std::vector<TargetObservation>& obs, const RigState& state,
+                            CalibrationResult* result) {
+  const int nc = static_cast<int>(input.cameras.size());
+  const int np = static_cast<int>(input.poses.size());
   const auto model = input.target.ModelPoints();
-  result.cameras.resize(nc);
-  result.poses.resize(np);
+  result->cameras.resize(nc);
+  result->poses.resize(np);
   std::vector<double> cam_ss(nc, 0), pose_ss(np, 0);
   std::vector<long> pose_n(np, 0);
   for (int c = 0; c < nc; ++c) {
-    result.cameras[c].name = input.cameras[c].name;
-    if (result.adjustment.covariance_ok && c < static_cast<int>(result.adjustment.sigma.size())) {
-      result.cameras[c].sigma = result.adjustment.sigma[c];
-      result.cameras[c].sigma_ok = true;
+    result->cameras[c].name = input.cameras[c].name;
+    if (result->adjustment.covariance_ok && c < static_cast<int>(result->adjustment.sigma.size())) {
+      result->cameras[c].sigma = result->adjustment.sigma[c];
+      result->cameras[c].sigma_ok = true;
     }
   }
   for (int p = 0; p < np; ++p) {
-    auto& pr = result.poses[p];
+    auto& pr = result->poses[p];
     pr.name = input.poses[p];
     for (int c = 0; c < nc; ++c) {
       if (status[c][p] == ViewStatus::kDetected) pr.seen_by.push_back(input.cameras[c].name);
@@ -590,8 +660,8 @@ CalibrationResult Calibrate(const CalibrationInput& input, const CalibrationOpti
     }
   }
   for (const auto& ob : obs) {
-    auto& cr = result.cameras[ob.camera];
-    auto& pr = result.poses[ob.pose];
+    auto& cr = result->cameras[ob.camera];
+    auto& pr = result->poses[ob.pose];
     ++cr.views;
     pr.used = true;
     for (size_t i = 0; i < ob.points.size(); ++i) {
@@ -610,26 +680,31 @@ CalibrationResult Calibrate(const CalibrationInput& input, const CalibrationOpti
     }
   }
   for (int c = 0; c < nc; ++c)
-    if (result.cameras[c].points)
-      result.cameras[c].rms_px = std::sqrt(cam_ss[c] / (2.0 * result.cameras[c].points));
+    if (result->cameras[c].points)
+      result->cameras[c].rms_px = std::sqrt(cam_ss[c] / (2.0 * result->cameras[c].points));
   for (int p = 0; p < np; ++p)
-    if (pose_n[p]) result.poses[p].rms_px = std::sqrt(pose_ss[p] / (2.0 * pose_n[p]));
+    if (pose_n[p]) result->poses[p].rms_px = std::sqrt(pose_ss[p] / (2.0 * pose_n[p]));
+}
 
-  // 3-D check: triangulate every corner seen (as inlier) by >= 2 cameras; neighbour distances.
+// 3-D check: every corner seen (as inlier) by ≥ 2 cameras triangulated, and the distances of
+// neighbouring corners against the target's pitch.
+void PitchCheck(const CalibrationInput& input, const std::vector<TargetObservation>& obs,
+                CalibrationResult* result) {
+  const auto model = input.target.ModelPoints();
   double all_ss = 0;
   long all_n = 0;
-  for (int p = 0; p < np; ++p) {
+  for (size_t p = 0; p < input.poses.size(); ++p) {
     std::vector<std::vector<PointObservation>> per_point(model.size());
     for (const auto& ob : obs) {
-      if (ob.pose != p) continue;
+      if (ob.pose != static_cast<int>(p)) continue;
       for (size_t i = 0; i < ob.points.size(); ++i)
         if (ob.inlier.empty() || ob.inlier[i])
-          per_point[i].push_back({&result.rig.cameras[ob.camera], ob.points[i]});
+          per_point[i].push_back({&result->rig.cameras[ob.camera], ob.points[i]});
     }
     std::vector<std::optional<Eigen::Vector3d>> xyz(model.size());
     for (size_t i = 0; i < model.size(); ++i)
       if (per_point[i].size() >= 2) xyz[i] = TriangulatePoint(per_point[i]).point_W;
-    auto& pr = result.poses[p];
+    auto& pr = result->poses[p];
     double ss = 0;
     for (const auto& nb : input.target.NeighbourPairs()) {
       if (!xyz[nb.a] || !xyz[nb.b]) continue;
@@ -641,10 +716,47 @@ CalibrationResult Calibrate(const CalibrationInput& input, const CalibrationOpti
     if (pr.pitch_pairs) pr.pitch_rms_um = std::sqrt(ss / pr.pitch_pairs);
     all_ss += ss;
     all_n += pr.pitch_pairs;
-    result.pitch_max_um = std::max(result.pitch_max_um, pr.pitch_max_um);
+    result->pitch_max_um = std::max(result->pitch_max_um, pr.pitch_max_um);
   }
-  if (all_n) result.pitch_rms_um = std::sqrt(all_ss / all_n);
-  for (int p = 0; p < np; ++p)
+  if (all_n) result->pitch_rms_um = std::sqrt(all_ss / all_n);
+}
+
+}  // namespace
+
+CalibrationResult Calibrate(const CalibrationInput& input, const CalibrationOptions& options,
+                            const Progress& progress) {
+  options.Check();
+  if (input.cameras.empty()) throw MakeError(input.origin, ": no cameras");
+  for (const auto& c : input.cameras)
+    if (c.width <= 0 || c.height <= 0)
+      throw MakeError(input.origin, ": camera '", c.name, "': image size unknown (no image was read)");
+  const std::vector<std::vector<ViewStatus>> status = ViewStatuses(input);
+  CheckEveryCameraHasViews(input, status);
+  const int ref = ChooseReferencePose(input, options.reference_pose);
+
+  CalibrationResult result;
+  progress.Report(0, 3, "initialising");
+  std::vector<TargetObservation> obs = input.observations;
+  RigState state = InitializeRig(input, ref, &obs, &result.warnings);
+  result.world_frame_rule =
+      WorldFrameRule(input.target, ReferenceLabelsFromColours(input.observations, ref),
+                     input.gravity_frame, &result.warnings);
+  result.board_colours_apply = LabelsFromColoursPossible(input.target);
+  result.detected_views = static_cast<int>(input.observations.size());
+  for (const auto& ob : input.observations) result.colour_views += ob.labels_from_colours;
+
+  progress.Report(1, 3, "bundle adjustment");
+  result.adjustment = AdjustBundle(input.target, obs, BundleOptions(input, options), &state);
+  progress.Report(2, 3, "report");
+  const Eigen::Quaterniond align = AlignGravity(input, &state);
+  result.rig.cameras = state.cameras;
+  result.rig.gravity_W = Eigen::Vector3d(0, 0, -1);
+  result.world_from_target = state.world_from_target;
+  result.reference_pose = ref;
+  result.world_from_reference_target = align;
+  ReprojectionStatistics(input, status, obs, state, &result);
+  PitchCheck(input, obs, &result);
+  for (size_t p = 0; p < input.poses.size(); ++p)
     if (!result.poses[p].used && !result.poses[p].seen_by.empty())
       result.warnings.push_back("pose '" + input.poses[p] + "' was detected but not used");
   result.observations = obs;

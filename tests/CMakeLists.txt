@@ -1,7 +1,8 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# One test binary per library folder; each picks up every *_test.cc in its folder.
+# One test binary per library folder; each picks up every *_test.cc in its folder, and the
+# folders mirror the sources' (tests/fitting tests fitting/, tests/app/cli the CLI in app/cli).
 function(wingbeat_test_binary name folder)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cc)
   if(NOT sources)
@@ -19,12 +20,12 @@ endfunction()
 wingbeat_test_binary(core_tests core wingbeat_core)
 wingbeat_test_binary(calib_tests calib wingbeat_calib)
 wingbeat_test_binary(synth_tests synth wingbeat_synth)
-wingbeat_test_binary(cli_tests cli wingbeat_synth wingbeat_fitting)
+wingbeat_test_binary(cli_tests app/cli wingbeat_synth wingbeat_fitting)
 wingbeat_test_binary(fitting_tests fitting wingbeat_fitting wingbeat_synth)
-wingbeat_test_binary(bridge_tests bridge wingbeat_solver_bridge wingbeat_synth)
-target_compile_definitions(bridge_tests PRIVATE WINGBEAT_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+wingbeat_test_binary(solver_bridge_tests solver_bridge wingbeat_solver_bridge wingbeat_synth)
+target_compile_definitions(solver_bridge_tests PRIVATE WINGBEAT_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 # Navier-Stokes suite: own main (PETSc initialised around GoogleTest) and a 2-rank MPI run.
-file(GLOB ns_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ns/*_test.cc)
+file(GLOB ns_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/solver_bridge/ns/*_test.cc)
 add_executable(ns_tests ${ns_test_sources} ${CMAKE_CURRENT_SOURCE_DIR}/test_support.cc)
 target_link_libraries(ns_tests PRIVATE wingbeat_ns GTest::gtest wingbeat_warnings)
 target_compile_definitions(ns_tests PRIVATE WINGBEAT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -38,7 +39,7 @@ set_tests_properties(ns_tests_mpi2 PROPERTIES TIMEOUT 600)
 # GUI logic (app/gui): QtTest, headless on the offscreen platform.
 if(WINGBEAT_BUILD_GUI)
   find_package(Qt6 REQUIRED COMPONENTS Test)
-  add_executable(gui_tests ${CMAKE_CURRENT_SOURCE_DIR}/gui/gui_test.cc)
+  add_executable(gui_tests ${CMAKE_CURRENT_SOURCE_DIR}/app/gui/gui_test.cc)
   set_target_properties(gui_tests PROPERTIES AUTOMOC ON)
   target_link_libraries(gui_tests PRIVATE wingbeat_gui_core Qt6::Test wingbeat_warnings)
   target_compile_definitions(gui_tests PRIVATE WINGBEAT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

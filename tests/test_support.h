@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <string>
 
+#include "core/error.h"
+
 namespace wingbeat::test {
 
 // A fresh, empty folder under the build's temporary area, removed when the object dies.
@@ -28,5 +30,16 @@ CommandResult RunCli(const std::string& args);
 CommandResult RunCommand(const std::string& command);
 
 std::filesystem::path SourceDir();
+
+// The message of the wingbeat::Error that f() throws, or "(no error)".
+template <typename F>
+std::string ErrorOf(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
 
 }  // namespace wingbeat::test

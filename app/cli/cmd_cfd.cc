@@ -104,7 +104,7 @@ void CheckRunFiles(const ns::RunFiles& files, const std::string& csv, bool force
   CheckOutputFiles(outputs, force);
 }
 
-// The immersed plates are validated at CFL 0.125-0.5 (tests/ns); at CFL 5 a plate at Re 10,
+// The immersed plates are validated at CFL 0.125-0.5 (tests/solver_bridge/ns); at CFL 5 a plate at Re 10,
 // alpha 45 gives C_D 1.30 instead of 2.36: the time step outruns the forcing.
 constexpr double kPlateCflMax = 1.0, kPlateCflValidated = 0.5;
 

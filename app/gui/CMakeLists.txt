@@ -1,5 +1,5 @@
 # wingbeat-gui (issue #8): the logic (session, fit worker, overlay, calibration view) is a
-# widget-free library the QtTest suite (tests/gui/) drives headless; the widgets live only in
+# widget-free library the QtTest suite (tests/app/gui/) drives headless; the widgets live only in
 # the executable.
 if(NOT WINGBEAT_BUILD_GUI)
   return()

@@ -1,6 +1,6 @@
 #pragma once
 // The GUI's document: everything the windows show and edit, without a single widget, so the
-// logic is tested headless (tests/gui/). It holds the opened Recording, its CameraRig and
+// logic is tested headless (tests/app/gui/). It holds the opened Recording, its CameraRig and
 // Morphology, the KinematicSeries being edited (the same fits.json the CLI's `wingbeat fit`
 // writes and reads: KinematicSeries::Save/Load, never a second format), the current frame,
 // the dirty flag and the autosave file.

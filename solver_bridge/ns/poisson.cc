@@ -70,7 +70,27 @@ int DmdaMgLevels(const Grid& g) {
   return levels;
 }
 
+namespace {
+
+// Sets a PETSc option unless the user gave it.
+void DefaultOption(const char* name, const char* value) {
+  PetscBool has = PETSC_FALSE;
+  NS_CHECK(PetscOptionsHasName(nullptr, nullptr, name, &has));
+  if (!has) NS_CHECK(PetscOptionsSetValue(nullptr, name, value));
+}
+
+}  // namespace
+
 PoissonSolver::PoissonSolver(const Grid& g) : grid_(g) {
+  AssembleLaplacian();
+  SetUpKrylovSolver();
+}
+
+// −∇·∇ per cell, finite volumes: a_f = A_f / δ_f per face (A_f the face area, δ_f the distance
+// of the cell centres), Neumann at non-periodic boundaries; symmetric, with the constants as
+// its null space.
+void PoissonSolver::AssembleLaplacian() {
+  const Grid& g = grid_;
   NS_CHECK(DMCreateMatrix(g.da_star(), &P_));
   const auto lo = g.lo(), m = g.m();
   MatStencil row, col[7];
@@ -106,7 +126,14 @@ PoissonSolver::PoissonSolver(const Grid& g) : grid_(g) {
   NS_CHECK(MatSetOption(P_, MAT_SPD, PETSC_FALSE));
   NS_CHECK(MatNullSpaceCreate(g.comm(), PETSC_TRUE, 0, nullptr, &null_));
   NS_CHECK(MatSetNullSpace(P_, null_));
+}
 
+// Conjugate gradients (options prefix p_). The preconditioner: -p_pc_type overrides; by
+// default geometric multigrid on the DMDA when the grid coarsens to >= 3 levels, else GAMG;
+// both with one Richardson/SOR sweep per level (the cheapest per step of those measured,
+// benchmarks/RESULTS.md), and the previous φ as the initial guess.
+void PoissonSolver::SetUpKrylovSolver() {
+  const Grid& g = grid_;
   NS_CHECK(KSPCreate(g.comm(), &ksp_));
   NS_CHECK(KSPSetOptionsPrefix(ksp_, "p_"));
   NS_CHECK(KSPSetType(ksp_, KSPCG));
@@ -115,44 +142,38 @@ PoissonSolver::PoissonSolver(const Grid& g) : grid_(g) {
   NS_CHECK(KSPSetNormType(ksp_, KSP_NORM_UNPRECONDITIONED));
   PC pc;
   NS_CHECK(KSPGetPC(ksp_, &pc));
-  // Choose the preconditioner: -p_pc_type overrides; default geometric MG on the DMDA when the
-  // grid coarsens to >= 3 levels, else GAMG. Both with one Richardson/SOR sweep per level
-  // (measured on 64^3, CPU time: GAMG + Chebyshev 1546 ns/cell/step, MG + Chebyshev 1273,
-  // MG + SOR(1) 611; benchmarks/RESULTS.md) and the previous phi as the initial guess.
   char type[64] = "gamg";
   if (DmdaMgLevels(g) >= 3) std::strcpy(type, "mg");
   PetscBool set = PETSC_FALSE;
   NS_CHECK(PetscOptionsGetString(nullptr, "p_", "-pc_type", type, sizeof type, &set));
-  auto default_option = [](const char* name, const char* value) {
-    PetscBool has = PETSC_FALSE;
-    NS_CHECK(PetscOptionsHasName(nullptr, nullptr, name, &has));
-    if (!has) NS_CHECK(PetscOptionsSetValue(nullptr, name, value));
-  };
-  default_option("-p_mg_levels_ksp_type", "richardson");
-  default_option("-p_mg_levels_pc_type", "sor");
-  default_option("-p_mg_levels_ksp_max_it", "1");
+  DefaultOption("-p_mg_levels_ksp_type", "richardson");
+  DefaultOption("-p_mg_levels_pc_type", "sor");
+  DefaultOption("-p_mg_levels_ksp_max_it", "1");
   NS_CHECK(KSPSetInitialGuessNonzero(ksp_, PETSC_TRUE));
   if (std::strcmp(type, "mg") == 0) {
-    const int levels = DmdaMgLevels(g);
-    if (levels < 2)
-      throw MakeError("cfd: -p_pc_type mg needs a grid that coarsens (", g.n(0), "x", g.n(1),
-                      "x", g.n(2), " does not); use gamg or hypre");
-    NS_CHECK(KSPSetDM(ksp_, g.da_star()));
-    NS_CHECK(KSPSetDMActive(ksp_, PETSC_FALSE));
-    NS_CHECK(PCSetType(pc, PCMG));
-    NS_CHECK(PCMGSetLevels(pc, levels, nullptr));
-    NS_CHECK(PCMGSetGalerkin(pc, PC_MG_GALERKIN_BOTH));
-    PetscBool has = PETSC_FALSE;
-    NS_CHECK(PetscOptionsHasName(nullptr, "p_", "-mg_coarse_pc_factor_shift_type", &has));
-    if (!has) NS_CHECK(PetscOptionsSetValue(nullptr, "-p_mg_coarse_pc_factor_shift_type", "nonzero"));
-    NS_CHECK(PetscOptionsHasName(nullptr, "p_", "-mg_coarse_redundant_pc_factor_shift_type", &has));
-    if (!has)
-      NS_CHECK(PetscOptionsSetValue(nullptr, "-p_mg_coarse_redundant_pc_factor_shift_type", "nonzero"));
+    SetUpMultigrid(pc);
   } else {
     NS_CHECK(PCSetType(pc, type));
   }
   NS_CHECK(KSPSetFromOptions(ksp_));
   NS_CHECK(KSPSetUp(ksp_));
+}
+
+// Geometric multigrid on the DMDA's coarsenings, Galerkin coarse operators; the coarse solve's
+// factorisation shifted (the operator is singular).
+void PoissonSolver::SetUpMultigrid(PC pc) {
+  const Grid& g = grid_;
+  const int levels = DmdaMgLevels(g);
+  if (levels < 2)
+    throw MakeError("cfd: -p_pc_type mg needs a grid that coarsens (", g.n(0), "x", g.n(1),
+                    "x", g.n(2), " does not); use gamg or hypre");
+  NS_CHECK(KSPSetDM(ksp_, g.da_star()));
+  NS_CHECK(KSPSetDMActive(ksp_, PETSC_FALSE));
+  NS_CHECK(PCSetType(pc, PCMG));
+  NS_CHECK(PCMGSetLevels(pc, levels, nullptr));
+  NS_CHECK(PCMGSetGalerkin(pc, PC_MG_GALERKIN_BOTH));
+  DefaultOption("-p_mg_coarse_pc_factor_shift_type", "nonzero");
+  DefaultOption("-p_mg_coarse_redundant_pc_factor_shift_type", "nonzero");
 }
 
 void PoissonSolver::SetCutFaces(const std::vector<std::array<PetscInt, 4>>& faces) {

@@ -41,6 +41,10 @@ class PoissonSolver {
   std::string Describe() const;
 
  private:
+  void AssembleLaplacian();
+  void SetUpKrylovSolver();
+  void SetUpMultigrid(PC pc);
+
   const Grid& grid_;
   Mat P_ = nullptr, Pcut_ = nullptr;
   std::vector<std::array<PetscInt, 4>> cut_;

@@ -272,23 +272,88 @@ void Solver::Reassemble() {
   timings_.ib += MPI_Wtime() - t0;
 }
 
+// The immersed rows' forces on the bodies, summed on this rank: per row r of body b the force
+// f_r gives F += f_r, M += (x_r − x_ref) × f_r, P −= f_r · u_b. A point shared by two bodies
+// gives the fraction w2 of its forcing to body2.
+class RowForceSum {
+ public:
+  static constexpr int kPer = 7;  // F(3) M(3) P
+  RowForceSum(const Grid& grid, const Eigen::Vector3d& reference, int bodies)
+      : grid_(grid), reference_(reference), local_(size_t(kPer * bodies), 0.0) {}
+  void Add(int c, const IbPoint& q, double f_row) {
+    for (int part = 0; part < (q.body2 >= 0 ? 2 : 1); ++part) {
+      const double fr = f_row * (part == 0 ? 1 - q.w2 : q.w2);
+      double* acc = &local_[size_t(kPer * (part == 0 ? q.body : q.body2))];
+      acc[c] += fr;
+      Eigen::Vector3d fv = Eigen::Vector3d::Zero();
+      fv[c] = fr;
+      const Eigen::Vector3d mr =
+          (grid_.Position(c, int(q.i), int(q.j), int(q.k)) - reference_).cross(fv);
+      for (int d = 0; d < 3; ++d) acc[3 + d] += mr[d];
+      acc[6] -= fr * (part == 0 ? q.ub : q.ub2);
+    }
+  }
+  // The sums over all ranks: body b's entries at kPer * b.
+  std::vector<double> Global() const {
+    std::vector<double> global(local_.size(), 0.0);
+    MPI_Allreduce(local_.data(), global.data(), int(local_.size()), MPI_DOUBLE, MPI_SUM,
+                  grid_.comm());
+    return global;
+  }
+
+ private:
+  const Grid& grid_;
+  const Eigen::Vector3d reference_;
+  std::vector<double> local_;
+};
+
+// One step: move the bodies, predict the velocity (momentum with the immersed rows), project
+// it, then the forces and the checks, and the next step's dt.
 const StepRecord& Solver::Step() {
   const double t_start = MPI_Wtime();
-  if (!started_) {  // project the initial field
-    UpdateGhosts(u_);
-    Divergence(grid_, ul_, div_);
-    NS_CHECK(VecScale(div_, -1.0));
-    poisson_.Solve(div_, phi_);
-    NS_CHECK(DMGlobalToLocalBegin(grid_.da(), phi_, INSERT_VALUES, phil_));
-    NS_CHECK(DMGlobalToLocalEnd(grid_.da(), phi_, INSERT_VALUES, phil_));
-    FillPressureGhosts(grid_, phil_);
-    Project(grid_, phil_, 1.0, u_);
-    started_ = true;
-  }
+  if (!started_) ProjectInitialField();
   const double dt = dt_, t_new = t_ + dt;
+  const std::vector<Eigen::Vector3d> mom_old = MoveBodies(t_new, dt);
+  StepRecord rec;
+  RowForceSum row_forces(grid_, opt_.moment_reference, int(bodies_.size()));
+  PredictVelocity(dt, &rec, row_forces);
+  ProjectVelocity(dt, &rec, row_forces);
+  const std::vector<double> fg = row_forces.Global();
+  t_ = t_new;
+  dt_old_ = dt;
+  ++step_;
+  rec.step = step_;
+  rec.time = t_;
+  rec.dt = dt;
+  ComputeForces(dt, mom_old, fg, &rec);
+  CheckAndAdaptTimeStep(dt, &rec);
+  history_.push_back(rec);
+  if (!opt_.checkpoint_path.empty() && opt_.checkpoint_every > 0 &&
+      step_ % opt_.checkpoint_every == 0)
+    SaveCheckpoint(opt_.checkpoint_path);
+  timings_.total += MPI_Wtime() - t_start;
+  ++timings_.steps;
+  return history_.back();
+}
+
+void Solver::ProjectInitialField() {
+  UpdateGhosts(u_);
+  Divergence(grid_, ul_, div_);
+  NS_CHECK(VecScale(div_, -1.0));
+  poisson_.Solve(div_, phi_);
+  NS_CHECK(DMGlobalToLocalBegin(grid_.da(), phi_, INSERT_VALUES, phil_));
+  NS_CHECK(DMGlobalToLocalEnd(grid_.da(), phi_, INSERT_VALUES, phil_));
+  FillPressureGhosts(grid_, phil_);
+  Project(grid_, phil_, 1.0, u_);
+  started_ = true;
+}
+
+// The bodies to t_new, classified again where they moved; the momentum matrices and the
+// Poisson solver's cut faces follow. Returns the solid momentum ∫ u_b dV at t^n: a plate's
+// effective thickness is set by its first classification, so it is classified once at t^n
+// after bodies were added or a restart.
+std::vector<Eigen::Vector3d> Solver::MoveBodies(double t_new, double dt) {
   const int nb = int(bodies_.size());
-  // Solid momentum int u_b dV at t^n: a plate's effective thickness is set by its first
-  // classification, so classify once at t^n after bodies were added or a restart.
   if (ib_dirty_ && nb > 0) ib_.Classify(grid_, bodies_);
   std::vector<Eigen::Vector3d> mom_old(nb);
   bool moved = ib_dirty_;
@@ -312,7 +377,13 @@ const StepRecord& Solver::Step() {
     poisson_.SetCutFaces(cut);
   }
   ib_dirty_ = false;
+  return mom_old;
+}
 
+// The momentum equation, Adams–Bashforth convection (variable step) and implicit diffusion,
+// with the immersed rows forced to the bodies' velocity; then the rows' forces (the residual of
+// each row's equation without its forcing).
+void Solver::PredictVelocity(double dt, StepRecord* rec, RowForceSum& row_forces) {
   double t0 = MPI_Wtime();
   UpdateGhosts(u_);
   NS_CHECK(DMGlobalToLocalBegin(grid_.da(), p_, INSERT_VALUES, pl_));
@@ -328,7 +399,6 @@ const StepRecord& Solver::Step() {
     }
   }
   SetBoundaryFaces(dt);
-  StepRecord rec;
   std::vector<std::vector<double>> rhs_ib(3);
   for (int c = 0; c < 3; ++c) {
     momentum_.BuildRhs(c, ul_, nold_[c], pl_, bnd_[c], dt, opt_.re, rhs_[c]);
@@ -339,31 +409,20 @@ const StepRecord& Solver::Step() {
     }
     momentum_.SetIbRhs(c, ib_, rhs_[c]);
   }
-  for (int c = 0; c < 3; ++c) rec.vel_iterations += momentum_.Solve(c, rhs_[c], u_[c]);
+  for (int c = 0; c < 3; ++c) rec->vel_iterations += momentum_.Solve(c, rhs_[c], u_[c]);
   for (int c = 0; c < 3; ++c) NS_CHECK(VecCopy(nnew_[c], nold_[c]));
   have_nold_ = true;
   UpdateGhosts(u_);
   timings_.momentum += MPI_Wtime() - t0;
-
-  // Momentum balance of the direct forcing: force on body b = -sum f V (+ internal momentum);
-  // per row r the force f_r on the body also gives M += (x_r - x_ref) x f_r, P -= f_r . u_b.
   t0 = MPI_Wtime();
-  constexpr int kPer = 7;  // F(3) M(3) P
-  std::vector<double> fl(kPer * nb, 0.0), fg(kPer * nb, 0.0);
-  auto add_row_force = [&](int c, const IbPoint& q, double f_row) {
-    // A point shared by two bodies: the fraction w2 of its forcing goes to body2.
-    for (int part = 0; part < (q.body2 >= 0 ? 2 : 1); ++part) {
-      const double fr = f_row * (part == 0 ? 1 - q.w2 : q.w2);
-      double* acc = &fl[size_t(kPer * (part == 0 ? q.body : q.body2))];
-      acc[c] += fr;
-      Eigen::Vector3d fv = Eigen::Vector3d::Zero();
-      fv[c] = fr;
-      const Eigen::Vector3d mr =
-          (grid_.Position(c, int(q.i), int(q.j), int(q.k)) - opt_.moment_reference).cross(fv);
-      for (int d = 0; d < 3; ++d) acc[3 + d] += mr[d];
-      acc[6] -= fr * (part == 0 ? q.ub : q.ub2);
-    }
-  };
+  AddImmersedRowForces(dt, rhs_ib, row_forces);
+  timings_.ib += MPI_Wtime() - t0;
+}
+
+// Momentum balance of the direct forcing: the force on the body at row r is −(A u − b)_r of the
+// row's fluid equation, which the forcing replaced.
+void Solver::AddImmersedRowForces(double dt, const std::vector<std::vector<double>>& rhs_ib,
+                                  RowForceSum& row_forces) {
   for (int c = 0; c < 3; ++c) {
     VecArray au(ul_[c], true);
     const View gv = grid_.GhostView(au.data());
@@ -377,71 +436,64 @@ const StepRecord& Solver::Step() {
       double res = r.diag * au.data()[g];
       for (int t = 0; t < 6; ++t)
         if (r.in_matrix[t]) res -= r.nb[t] * au.data()[g + st[t / 2] * ((t % 2) ? 1 : -1)];
-      add_row_force(c, q, -(res - rhs_ib[c][s]));
+      row_forces.Add(c, q, -(res - rhs_ib[c][s]));
     }
   }
-  timings_.ib += MPI_Wtime() - t0;
+}
 
-  // Projection.
-  t0 = MPI_Wtime();
+// Projection: ∇²φ = ∇·u*/dt, u = u* − dt ∇φ, p += φ. Every face but a cut one receives the
+// impulse −V G φ dt, and those impulses sum to zero over a closed domain; a cut face keeps the
+// plate's velocity, so the projection gives the fluid the net momentum
+// (1 − kCutCoupling) Σ_cut V G φ dt: a force of the plate on the fluid (the pressure
+// increment's jump across it), here added to the rows'. The body force is then the residual of
+// the whole step's momentum equation at the immersed rows. Without this term the revolving
+// plate's C_D depends on the time step (tests/solver_bridge/ns/plate_test.cc).
+void Solver::ProjectVelocity(double dt, StepRecord* rec, RowForceSum& row_forces) {
+  const double t0 = MPI_Wtime();
   Divergence(grid_, ul_, div_);
   NS_CHECK(VecScale(div_, -1.0 / dt));
-  rec.p_iterations = poisson_.Solve(div_, phi_);
+  rec->p_iterations = poisson_.Solve(div_, phi_);
   NS_CHECK(DMGlobalToLocalBegin(grid_.da(), phi_, INSERT_VALUES, phil_));
   NS_CHECK(DMGlobalToLocalEnd(grid_.da(), phi_, INSERT_VALUES, phil_));
   FillPressureGhosts(grid_, phil_);
   Project(grid_, phil_, dt, u_);
-  // Every face but a cut one receives the impulse -V G phi dt, and those impulses sum to zero
-  // over a closed domain; a cut face keeps the plate's velocity, so the projection gives the
-  // fluid the net momentum (1 - kCutCoupling) sum_cut V G phi dt: a force of the plate on the
-  // fluid (the pressure increment's jump across it), here added to the rows'. The body force
-  // is then the residual of the whole step's momentum equation at the IB rows. Without this
-  // term the revolving plate's C_D depends on the time step (tests/ns/plate_test.cc).
   UndoProjectionAtCutFaces(dt, [&](int c, const IbPoint& q, double grad_phi) {
     const PetscInt idx[3] = {q.i, q.j, q.k};
     double V = 1;
     for (int d = 0; d < 3; ++d) V *= grid_.CvWidth(c, d, int(idx[d]));
-    add_row_force(c, q, -(1 - PoissonSolver::kCutCoupling) * V * grad_phi);
+    row_forces.Add(c, q, -(1 - PoissonSolver::kCutCoupling) * V * grad_phi);
   });
   NS_CHECK(VecAXPY(p_, 1.0, phi_));
   ExtendPressureIntoSolids();
   timings_.poisson += MPI_Wtime() - t0;
-  MPI_Allreduce(fl.data(), fg.data(), kPer * nb, MPI_DOUBLE, MPI_SUM, grid_.comm());
+}
 
-  t_ = t_new;
-  dt_old_ = dt;
-  ++step_;
-
-  // Forces, checks.
-  t0 = MPI_Wtime();
-  rec.step = step_;
-  rec.time = t_;
-  rec.dt = dt;
+// Each body's force: the rows' momentum balance plus the change of its own momentum; the
+// pressure part from surface probes, the viscous part the rest. The pressure force from the
+// jump between the fluid cell centres bracketing the solid (forces.h) is a diagnostic only:
+// next to a direct-forcing boundary the discrete pressure is polluted, so the reported
+// pressure part is the probe integral for plates too (probes on both faces).
+void Solver::ComputeForces(double dt, const std::vector<Eigen::Vector3d>& mom_old,
+                           const std::vector<double>& fg, StepRecord* rec) {
+  const double t0 = MPI_Wtime();
+  const int nb = int(bodies_.size());
   if (nb > 0) {
     UpdateGhosts(u_);
     NS_CHECK(DMGlobalToLocalBegin(grid_.da(), p_, INSERT_VALUES, pl_));
     NS_CHECK(DMGlobalToLocalEnd(grid_.da(), p_, INSERT_VALUES, pl_));
     FillPressureGhosts(grid_, pl_);
   }
-  double hmin = 1e300;
-  for (int d = 0; d < 3; ++d) hmin = std::min(hmin, grid_.axis(d).MinWidth());
-  // Pressure force from the jump between the fluid cell centres bracketing the solid
-  // (forces.h): a diagnostic only; next to a direct-forcing boundary the discrete pressure is
-  // polluted (sphere, Re 10, 8 cells/D: 5.9 vs the probes' 1.2 and ~1.5 measured), so the
-  // reported pressure part is the probe integral for plates too (probes on both faces).
+  const double hmin = MinCellWidth();
   std::vector<double> pj_l(3 * nb, 0.0), pj(3 * nb, 0.0);
-  bool any_body = false;
   for (int b = 0; b < nb; ++b) {
-      any_body = true;
-      const Eigen::Vector3d F = PressureJumpForce(grid_, pl_, *bodies_[size_t(b)]);
-      for (int d = 0; d < 3; ++d) pj_l[size_t(3 * b + d)] = F[d];
-    }
-  if (any_body)
-    MPI_Allreduce(pj_l.data(), pj.data(), 3 * nb, MPI_DOUBLE, MPI_SUM, grid_.comm());
+    const Eigen::Vector3d F = PressureJumpForce(grid_, pl_, *bodies_[size_t(b)]);
+    for (int d = 0; d < 3; ++d) pj_l[size_t(3 * b + d)] = F[d];
+  }
+  if (nb > 0) MPI_Allreduce(pj_l.data(), pj.data(), 3 * nb, MPI_DOUBLE, MPI_SUM, grid_.comm());
   for (int b = 0; b < nb; ++b) {
     BodyForce f;
     const Body& body = *bodies_[b];
-    const double* g = &fg[size_t(kPer * b)];
+    const double* g = &fg[size_t(RowForceSum::kPer * b)];
     f.total = Eigen::Vector3d(g[0], g[1], g[2]) + (body.Momentum() - mom_old[b]) / dt;
     f.moment = Eigen::Vector3d(g[3], g[4], g[5]);
     f.power = g[6];
@@ -453,22 +505,33 @@ const StepRecord& Solver::Step() {
     f.pressure_jump = Eigen::Vector3d(pj[size_t(3 * b)], pj[size_t(3 * b + 1)], pj[size_t(3 * b + 2)]);
     f.viscous_surface = f.viscous;
     f.viscous = f.total - f.pressure;
-    rec.forces.push_back(f);
+    rec->forces.push_back(f);
   }
   timings_.forces += MPI_Wtime() - t0;
-  rec.cfl = Cfl();
+}
+
+double Solver::MinCellWidth() const {
+  double hmin = 1e300;
+  for (int d = 0; d < 3; ++d) hmin = std::min(hmin, grid_.axis(d).MinWidth());
+  return hmin;
+}
+
+// Divergence of the solution, the CFL held (adaptive) or checked (fixed dt), and every tenth
+// step the largest divergence.
+void Solver::CheckAndAdaptTimeStep(double dt, StepRecord* rec) {
+  rec->cfl = Cfl();
   const double umax = MaxVelocity();
   if (!std::isfinite(umax) || umax > opt_.divergence_limit)
     throw MakeError("cfd: the solution diverged at step ", step_, " (t = ", t_,
-                    "): max |u| = ", umax, ", CFL = ", rec.cfl,
+                    "): max |u| = ", umax, ", CFL = ", rec->cfl,
                     "; reduce dt / cfl or refine the grid");
   if (opt_.adaptive_dt) {
-    if (rec.cfl > 1.15 * opt_.cfl_target || rec.cfl < 0.7 * opt_.cfl_target) {
-      const double f = std::clamp(opt_.cfl_target / std::max(rec.cfl, 1e-12), 0.5, 1.2);
+    if (rec->cfl > 1.15 * opt_.cfl_target || rec->cfl < 0.7 * opt_.cfl_target) {
+      const double f = std::clamp(opt_.cfl_target / std::max(rec->cfl, 1e-12), 0.5, 1.2);
       dt_ = dt * f;
     }
-  } else if (rec.cfl > opt_.cfl_max) {
-    throw MakeError("cfd: CFL = ", rec.cfl, " exceeds cfl_max = ", opt_.cfl_max, " at step ",
+  } else if (rec->cfl > opt_.cfl_max) {
+    throw MakeError("cfd: CFL = ", rec->cfl, " exceeds cfl_max = ", opt_.cfl_max, " at step ",
                     step_, " (t = ", t_, "); reduce dt or enable the adaptive time step");
   }
   if (step_ % 10 == 0) {
@@ -476,15 +539,9 @@ const StepRecord& Solver::Step() {
     Divergence(grid_, ul_, div_);
     double dmax;
     NS_CHECK(VecNorm(div_, NORM_INFINITY, &dmax));
-    rec.max_div = dmax / (hmin * hmin * hmin);
+    const double hmin = MinCellWidth();
+    rec->max_div = dmax / (hmin * hmin * hmin);
   }
-  history_.push_back(rec);
-  if (!opt_.checkpoint_path.empty() && opt_.checkpoint_every > 0 &&
-      step_ % opt_.checkpoint_every == 0)
-    SaveCheckpoint(opt_.checkpoint_path);
-  timings_.total += MPI_Wtime() - t_start;
-  ++timings_.steps;
-  return history_.back();
 }
 
 void Solver::Run(double t_end, const Progress& progress) {

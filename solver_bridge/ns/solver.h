@@ -55,6 +55,9 @@ struct Timings {
   long steps = 0;
 };
 
+// The immersed rows' forces summed over a step (solver.cc).
+class RowForceSum;
+
 class Solver {
  public:
   Solver(const Grid& grid, SolverOptions options);
@@ -110,6 +113,17 @@ class Solver {
   void LoadCheckpoint(const std::string& path);
 
  private:
+  // The steps of Step(), in order.
+  void ProjectInitialField();
+  std::vector<Eigen::Vector3d> MoveBodies(double t_new, double dt);
+  void PredictVelocity(double dt, StepRecord* rec, RowForceSum& row_forces);
+  void AddImmersedRowForces(double dt, const std::vector<std::vector<double>>& rhs_ib,
+                            RowForceSum& row_forces);
+  void ProjectVelocity(double dt, StepRecord* rec, RowForceSum& row_forces);
+  void ComputeForces(double dt, const std::vector<Eigen::Vector3d>& mom_old,
+                     const std::vector<double>& fg, StepRecord* rec);
+  void CheckAndAdaptTimeStep(double dt, StepRecord* rec);
+  double MinCellWidth() const;
   void UpdateGhosts(Vec u[3]);
   void SetBoundaryFaces(double dt);
   void Reassemble();

@@ -157,29 +157,86 @@ std::vector<double> SphereDragHistory(MPI_Comm comm, double re, double h, int st
   return cd;
 }
 
+namespace {
+
+// Near field of a plate case: the plate's path plus a margin m (a revolving plate sweeps a
+// sector, span direction (sin θ, cos θ, 0), θ = Ω t ∈ [0, Ω t_end]).
+void PlateNearField(const PlateCase& c, Eigen::Vector3d* nlo, Eigen::Vector3d* nhi) {
+  const double R = c.root + c.span, m = 0.75;
+  if (!c.revolving) {
+    *nlo = Eigen::Vector3d(-m, -0.5 * c.span - 0.5, -m);
+    *nhi = Eigen::Vector3d(c.t_end + m, 0.5 * c.span + 0.5, m);
+    return;
+  }
+  *nlo = Eigen::Vector3d(-m, -m, -m);
+  *nhi = Eigen::Vector3d(m, m, m);
+  const double sweep = c.Omega() * c.t_end;
+  for (int k = 0; k <= 64; ++k) {
+    const double th = sweep * k / 64;
+    const Eigen::Vector3d tip(R * std::sin(th), R * std::cos(th), 0);
+    *nlo = nlo->cwiseMin(tip - Eigen::Vector3d(m, m, m));
+    *nhi = nhi->cwiseMax(tip + Eigen::Vector3d(m, m, m));
+  }
+}
+
+// The plate's motion, its leading edge (body X = +c/2) raised by alpha:
+// R_y(−α) X = (cos α, 0, sin α). Revolving: ω = −z, the span (+y) moves towards +x, U = 1 at
+// r_ref = r0 + 0.75 span; else translating at U = 1 along +x.
+std::shared_ptr<const Motion> PlateMotion(const PlateCase& c, Rigid3d* pose0) {
+  const double a = c.alpha_deg * M_PI / 180;
+  pose0->rotation = Eigen::Quaterniond(Eigen::AngleAxisd(-a, Eigen::Vector3d::UnitY()));
+  if (c.revolving) {
+    pose0->translation = Eigen::Vector3d(0, c.root, 0);
+    return std::make_shared<RevolvingMotion>(*pose0, Eigen::Vector3d::Zero(),
+                                             -Eigen::Vector3d::UnitZ(), c.Omega());
+  }
+  pose0->translation = Eigen::Vector3d(0, -0.5 * c.span, 0);
+  return std::make_shared<TranslationMotion>(*pose0, Eigen::Vector3d(1, 0, 0));
+}
+
+// Time-weighted means (the step is adaptive) over [t_mean, t_end], and the coefficients on
+// q = 1/2 ρ U² S; the drag also in the frame turning with a revolving plate.
+void PlateMeans(const Solver& s, const PlateCase& c, const Motion& motion, const Rigid3d& pose0,
+                PlateResult* r) {
+  const double q = 0.5 * c.span;
+  double nmean = 0;
+  for (const StepRecord& h : s.history()) {
+    r->time.push_back(h.time);
+    r->forces.push_back(h.forces[0]);
+    if (h.time < c.t_mean - 1e-9) continue;
+    const double w = h.dt;
+    r->mean_force += w * h.forces[0].total;
+    // Undo the motion's turn since t = 0 (identity when translating).
+    const Eigen::Quaterniond turn = motion.At(h.time).pose.rotation * pose0.rotation.conjugate();
+    r->mean_force_moving += w * (turn.conjugate() * h.forces[0].total);
+    r->mean_pressure += w * h.forces[0].pressure;
+    r->mean_power += w * h.forces[0].power;
+    r->mean_power_surface += w * h.forces[0].power_surface;
+    nmean += w;
+  }
+  if (!(nmean > 0))
+    throw MakeError("cfd plate: no steps in the averaging window [", c.t_mean, ", ", c.t_end, "]");
+  r->mean_force /= nmean;
+  r->mean_force_moving /= nmean;
+  r->mean_pressure /= nmean;
+  r->mean_power /= nmean;
+  r->mean_power_surface /= nmean;
+  r->cd = -r->mean_force[0] / q;
+  r->cl = r->mean_force[2] / q;
+  r->cd_moving = -r->mean_force_moving[0] / q;
+  r->cd_pressure = -r->mean_pressure[0] / q;
+  r->cl_pressure = r->mean_pressure[2] / q;
+}
+
+}  // namespace
+
 PlateResult PlateRun(MPI_Comm comm, const PlateCase& c, const Progress& progress) {
   if (!(c.h > 0) || !(c.span > 0) || !(c.re > 0) || !(c.t_end > 0))
     throw MakeError("cfd plate: h, span, Re and t_end must be positive");
-  const double r0 = c.root, R = r0 + c.span, m = 0.75;
-  if (c.revolving && !(r0 >= 0)) throw MakeError("cfd plate: the root offset must be >= 0");
-  // Near field: the plate's path plus a margin; far field stretched out by `far`.
+  if (c.revolving && !(c.root >= 0)) throw MakeError("cfd plate: the root offset must be >= 0");
   Eigen::Vector3d nlo, nhi;
-  if (c.revolving) {
-    // The swept sector: span direction (sin θ, cos θ, 0), θ = Ω t ∈ [0, Ω t_end].
-    nlo = Eigen::Vector3d(-m, -m, -m);
-    nhi = Eigen::Vector3d(m, m, m);
-    const double sweep = c.Omega() * c.t_end;
-    for (int k = 0; k <= 64; ++k) {
-      const double th = sweep * k / 64;
-      const Eigen::Vector3d tip(R * std::sin(th), R * std::cos(th), 0);
-      nlo = nlo.cwiseMin(tip - Eigen::Vector3d(m, m, m));
-      nhi = nhi.cwiseMax(tip + Eigen::Vector3d(m, m, m));
-    }
-  } else {
-    nlo = Eigen::Vector3d(-m, -0.5 * c.span - 0.5, -m);
-    nhi = Eigen::Vector3d(c.t_end + m, 0.5 * c.span + 0.5, m);
-  }
-  std::array<Axis, 3> axes;
+  PlateNearField(c, &nlo, &nhi);
+  std::array<Axis, 3> axes;  // far field stretched out by `far`
   for (int d = 0; d < 3; ++d)
     axes[d] = Axis::Stretched(nlo[d] - c.far, nhi[d] + c.far, nlo[d], nhi[d], c.h, c.ratio,
                               kMgCellMultiple);
@@ -195,55 +252,15 @@ PlateResult PlateRun(MPI_Comm comm, const PlateCase& c, const Progress& progress
   o.plate_model = c.plate_model;
   SetCheckpointing(c.files, &o);
   Solver s(grid, o);
-  // Leading edge (body X = +c/2) raised by alpha: R_y(-alpha) X = (cos a, 0, sin a).
-  const double a = c.alpha_deg * M_PI / 180;
   Rigid3d pose0;
-  pose0.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(-a, Eigen::Vector3d::UnitY()));
-  std::shared_ptr<const Motion> motion;
-  if (c.revolving) {
-    pose0.translation = Eigen::Vector3d(0, r0, 0);
-    // omega = -z: the span (+y) moves towards +x; U = 1 at r_ref = r0 + 0.75 span.
-    motion = std::make_shared<RevolvingMotion>(pose0, Eigen::Vector3d::Zero(),
-                                               -Eigen::Vector3d::UnitZ(), c.Omega());
-  } else {
-    pose0.translation = Eigen::Vector3d(0, -0.5 * c.span, 0);
-    motion = std::make_shared<TranslationMotion>(pose0, Eigen::Vector3d(1, 0, 0));
-  }
+  const std::shared_ptr<const Motion> motion = PlateMotion(c, &pose0);
   const int nc = std::max(2, int(std::ceil(1.0 / c.h))), ns = std::max(2, int(std::ceil(c.span / c.h)));
   auto plate = s.AddPlate("plate", RigidPlateCallback(RectangularPlate(1, c.span, nc, ns,
                                                                        c.thickness), motion));
   const double t0 = MPI_Wtime();
   RunWithFiles(s, c.files, c.t_end, progress, c.t_mean);
   PlateResult r;
-  const double q = 0.5 * c.span;  // 1/2 rho U^2 S
-  double nmean = 0;  // time-weighted means (the step is adaptive)
-  for (const StepRecord& h : s.history()) {
-    r.time.push_back(h.time);
-    r.forces.push_back(h.forces[0]);
-    if (h.time >= c.t_mean - 1e-9) {
-      const double w = h.dt;
-      r.mean_force += w * h.forces[0].total;
-      // Undo the motion's turn since t = 0 (identity when translating).
-      const Eigen::Quaterniond turn = motion->At(h.time).pose.rotation * pose0.rotation.conjugate();
-      r.mean_force_moving += w * (turn.conjugate() * h.forces[0].total);
-      r.mean_pressure += w * h.forces[0].pressure;
-      r.mean_power += w * h.forces[0].power;
-      r.mean_power_surface += w * h.forces[0].power_surface;
-      nmean += w;
-    }
-  }
-  if (!(nmean > 0)) throw MakeError("cfd plate: no steps in the averaging window [", c.t_mean, ", ",
-                                  c.t_end, "]");
-  r.mean_force /= nmean;
-  r.mean_force_moving /= nmean;
-  r.mean_pressure /= nmean;
-  r.mean_power /= nmean;
-  r.mean_power_surface /= nmean;
-  r.cd = -r.mean_force[0] / q;
-  r.cl = r.mean_force[2] / q;
-  r.cd_moving = -r.mean_force_moving[0] / q;
-  r.cd_pressure = -r.mean_pressure[0] / q;
-  r.cl_pressure = r.mean_pressure[2] / q;
+  PlateMeans(s, c, *motion, pose0, &r);
   r.t_eff = plate->EffectiveThickness();
   r.s_momentum = s.timings().momentum;
   r.s_poisson = s.timings().poisson;

@@ -21,6 +21,8 @@
 namespace wingbeat {
 namespace {
 
+using test::ErrorOf;
+
 constexpr int kWidth = 24, kHeight = 10, kFrames = 12;
 
 // Values span the `bits` range and differ per pixel, row and frame; frame i's top-left pixel is
@@ -49,16 +51,6 @@ std::vector<cv::Mat> IndexedFrames(int bits, int n = kFrames) {
 
 bool Identical(const cv::Mat& a, const cv::Mat& b) {
   return a.size() == b.size() && a.type() == b.type() && cv::norm(a, b, cv::NORM_INF) == 0;
-}
-
-template <typename F>
-std::string ErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
 }
 
 test::CineWriterOptions Options(int stored_bits, int real_bpp) {

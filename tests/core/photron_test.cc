@@ -16,6 +16,8 @@
 namespace wingbeat {
 namespace {
 
+using test::ErrorOf;
+
 constexpr int kWidth = 96, kHeight = 64;
 
 // Values fill the effective range and vary per pixel and frame; frame i's first pixel is i.
@@ -54,16 +56,6 @@ void WriteText(const std::filesystem::path& path, const std::string& text) {
 std::string ReadText(const std::filesystem::path& path) {
   const auto bytes = FileBytes(path);
   return {bytes.begin(), bytes.end()};
-}
-
-template <typename F>
-std::string ErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
 }
 
 // Real .cihx files start with a binary block before the XML: NULs, high bytes and stray '<'.

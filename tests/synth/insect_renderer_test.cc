@@ -1,8 +1,6 @@
 #include "synth/insect_renderer.h"
 
-#include <chrono>
 #include <cmath>
-#include <cstdio>
 
 #include <gtest/gtest.h>
 
@@ -274,22 +272,6 @@ TEST(InsectRenderer, SameSeedSameImage) {
                 c = r.RenderFrame(cam, k, 1e-4, 6);
   EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
   EXPECT_GT(cv::norm(a, c, cv::NORM_INF), 0.0);
-}
-
-// Render speed at the paper's full frame (run with --gtest_also_run_disabled_tests).
-TEST(InsectRenderer, DISABLED_Speed) {
-  const Preset p = MakePreset("encarsia");
-  RigOptions ro;
-  const CameraRig rig = PresetRig(ro);
-  KinematicsModel k = p.kinematics;
-  CentreTrajectory(&k, Eigen::Vector3d::Zero(), 0, 0.02);
-  const InsectRenderer r(p.morphology, p.appearance, ImagingOptions());
-  const int frames = 60;
-  const auto start = std::chrono::steady_clock::now();
-#pragma omp parallel for schedule(dynamic)
-  for (int i = 0; i < frames * 3; ++i) r.RenderFrame(rig.cameras[i % 3], k, (i / 3) * 1e-4, i);
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::printf("%.1f three-camera frames/s at 896x488, 6 motion-blur samples\n", frames / s);
 }
 
 }  // namespace

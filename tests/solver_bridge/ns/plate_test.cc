@@ -144,12 +144,9 @@ TEST(NsPlate, RevolvingPlatePowerIsMinusOmegaDotMoment) {
 }
 
 // At a fixed grid the momentum-balance force must converge as the step shrinks, not drift.
-// Before session 11 the revolving plate's C_D went 0.440 / 0.360 / 0.112 and C_L 0.472 /
-// 0.398 / 0.182 at CFL 0.5 / 0.25 / 0.125 (an error ~ 1/dt) while the pressure probes stayed
-// within 2.5 %: the projection's impulse at cut faces was left out of the force, and the
-// forcing of points up to a whole step from the plate closed in cells that no divergence-free
-// field fits (Solver::Step, ImmersedBoundary::AddSharpPlateRows). Now: C_D in the moving
-// frame 1.888 / 1.896 / 1.864, C_L 0.715 / 0.698 / 0.727, power 0.861 / 0.872 / 0.863.
+// The force includes the projection's impulse at cut faces, and only points within half a step
+// of the plate are forced (Solver::Step, ImmersedBoundary::AddSharpPlateRows); without either
+// the revolving plate's C_D falls roughly as dt while the pressure probes stay put.
 TEST(NsPlate, RevolvingPlateForceDoesNotDriftWithTheTimeStep) {
   PlateCase c = Coarse(45, true);
   c.t_end = 1.2;

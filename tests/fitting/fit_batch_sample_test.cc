@@ -75,10 +75,8 @@ void ExpectIssueTargets(const fitting::FitAccuracy& a) {
 // Where the wings lie over each other (the clap, t/T 0.4–0.5), an outline point just inside
 // the other wing lies inside their union's silhouette, not on its boundary. The passes keep
 // such points up to 3 px deep, allowing for the other wing's error; the refinement, starting
-// near the right branch and held by its prior, hides them all. Measured with the converged
-// refinement (session 18): ψ 1.04°, worst angle error 4.0°, d_m/R 0.0048 at 0 px; ψ 1.65°,
-// worst 7.5°, d_m/R 0.0058 at 3 px (session 19: 1.02°, 4.1°, 0.0049; 1.62°, 6.9°, 0.0059) (four sweeps, session 17: 1.00° / 3.6° against 1.20° /
-// 4.9°; session 8: 1.13° / 3.6° against 1.52° / 8.1°).
+// near the right branch and held by its prior, hides them all, which must lower ψ's RMS and
+// its worst error.
 TEST(FitBatchSample, RefinementHidesOutlinePointsInsideTheOtherWing) {
   test::ScratchDir dir("fitbatch_margin");
   fitting::FitBatchOptions o = CliOptions();  // six wingbeats: six claps
@@ -89,23 +87,20 @@ TEST(FitBatchSample, RefinementHidesOutlinePointsInsideTheOtherWing) {
   EXPECT_LT(hidden.rms_psi_deg, margin.rms_psi_deg - 0.2);
   EXPECT_LT(hidden.max_angle_error_deg, margin.max_angle_error_deg - 2);
   EXPECT_LT(hidden.rms_psi_deg, 1.5);
-  // The defaults are `wingbeat fit`'s: issue 4's targets on six wingbeats of the sample
-  // (measured φ 0.30°, θ 0.33°, ψ 1.02°, d_m/R 0.0049, body 0.9 µm, axis 0.16°, roll 0.59°).
+  // The defaults are `wingbeat fit`'s: issue 4's targets on six wingbeats of the sample.
   ExpectIssueTargets(hidden);
 }
 
 // The refinement's Gauss–Seidel sweeps carry a correction only a few frames each where the
 // prior is strong and the images weak (the clap), so four sweeps leave it unconverged there.
 // Run until no frame moves by more than the tolerances, it stops by itself and the bending,
-// which the clap's images show least, comes out better. Measured (forward only, six
-// wingbeats): d_m/R 0.0049 in 17 sweeps against 0.0074 after four sweeps of every frame;
-// ψ 1.05° against 1.01°, φ and θ within 0.01°.
+// which the clap's images show least, comes out better while the angles stay within 0.1°.
 TEST(FitBatchSample, RefinementRunsUntilTheFramesStopMoving) {
   test::ScratchDir dir("fitbatch_converged");
   fitting::FitBatchOptions o;
   o.wingbeats = 6;
   o.temporal_sweeps = 4;
-  o.temporal_tolerance_deg = 0;  // every frame in every sweep, as before session 18
+  o.temporal_tolerance_deg = 0;  // every frame in every sweep
   o.temporal_tolerance_bend_over_r = 0;
   int sweeps = 0;
   const fitting::FitAccuracy four =
@@ -225,25 +220,11 @@ TEST(FitBatchSample, ReconcileWingbeatsRefitsFramesThatLeftTheOtherWingbeats) {
 }
 
 // The heavy rig (blur 1.3 px, 40 µs exposure, turned 40° and tilted 12°) with the sample's
-// noise: a sequence the tracker lost with the body's rotation extrapolated like the wings'
-// (the roll's frame-to-frame noise, doubled by the step, swung it ±15° within a wingbeat and
-// the wings followed; session 13: 60 of 180 frames flagged, 17 more over 10°). Session 14 held
-// the body's rotation in the prediction (held: 2 flagged, φ / θ / ψ 1.02 / 0.86 / 3.11°, 2
-// frames over 10°; extrapolated: 63 flagged, φ 7.9°). Session 15 fits the body's outline to
-// its located edges (frame_fitter.h): its roll is 0.7° off instead of 4.1°, steady enough that
-// extrapolating would no longer lose the wings (2 flagged, none over 10°); held (the default):
-// none flagged, none over 10°, φ / θ / ψ 0.91 / 0.75 / 2.73°, d_m/R 0.0176, body 1.0 µm.
-// Session 16 fits the membranes' edges inside the hair brim (frame_fitter.h): 0.76 / 0.76 /
-// 2.42°, d_m/R 0.0182, body 0.9 µm, roll 0.60°; 2 frames over 10° (ψ 11–12° at the clap,
-// t/T 0.43–0.45) and 6 frames at the clap flagged ambiguous by the wingbeat consensus
-// (fit_batch.h), where the image cost's minimum is off with either outline (RESULTS.md).
-// Session 18 runs the refinement until it converges (30 sweeps at most) and hides there the
-// outline points on the body mask (legs, antennae, the body's blur), and fits the exposed
-// membranes' edges there down to tips 0.3 R apart: 0.71 / 0.82 / 1.99°, d_m/R 0.0105, none
-// over 10° (the worst 8.6°); without the body mask's rule 0.72 / 0.81 / 2.13°, d_m/R 0.0110
-// (with the edges gated at 0.6 R as in the passes: 2.02° against 2.31°). Session 19 (the
-// wingbeat consensus no longer reads past a gap): the same with the rule; without it 0.71 /
-// 0.81 / 2.05°, d_m/R 0.0105, and 6 frames flagged against 1.
+// noise. Extrapolating the body's rotation like the wings' lets the roll's frame-to-frame noise,
+// doubled by the step, swing it within a wingbeat, and the wings follow; the prediction holds
+// the body's rotation (fit_batch.h) and keeps the wings. The refinement hides the outline
+// points that fall on the body mask (legs, antennae, the body's blur), which must lower ψ and
+// the flagged count against keeping them.
 TEST(FitBatchSample, TracksTheBlurredTurnedRigTheOldPredictionLost) {
   test::ScratchDir dir("fitbatch_heavy_low_noise");
   const fs::path rec = dir.path() / "rec";
@@ -260,7 +241,7 @@ TEST(FitBatchSample, TracksTheBlurredTurnedRigTheOldPredictionLost) {
   EXPECT_LT(held.rms_psi_deg, 2.2);
   EXPECT_LT(held.rms_dm_over_r, 0.012);
   EXPECT_LT(held.rms_body_position_um, 1.5);  // issue 4: 5 µm
-  EXPECT_LT(held.rms_body_roll_deg, 1.0);     // issue 4: 1°; 4.1° in session 14
+  EXPECT_LT(held.rms_body_roll_deg, 1.0);     // issue 4: 1°
   o.temporal_hide_outline_on_body_mask = false;
   const fitting::FitAccuracy on_clutter = FitSample(o, dir.path() / "on_clutter.json", rec);
   EXPECT_LT(held.rms_psi_deg, on_clutter.rms_psi_deg - 0.03);
@@ -268,8 +249,7 @@ TEST(FitBatchSample, TracksTheBlurredTurnedRigTheOldPredictionLost) {
 }
 
 // Issue 4's second sequence, six wingbeats: normal hovering (horizontal stroke plane, no
-// clap), rendered here, fitted as `wingbeat fit` runs. Measured (session 19): φ 0.25°,
-// θ 0.19°, ψ 0.84°, d_m/R 0.0037, body 0.8 µm, axis 0.11°, roll 0.22°, the worst 2.5°.
+// clap), rendered here, fitted as `wingbeat fit` runs.
 TEST(FitBatchSample, MeetsEveryTargetOnSixWingbeatsOfNormalHovering) {
   test::ScratchDir dir("fitbatch_hover");
   const fs::path rec = dir.path() / "rec";
@@ -280,11 +260,8 @@ TEST(FitBatchSample, MeetsEveryTargetOnSixWingbeatsOfNormalHovering) {
 // Issue 4's third sequence, heavier noise and blur and other camera angles: noise 1.0 (the
 // sample's 0.35), 1.3 px of blur (0.8), a 40 µs exposure (20), the rig turned 40° and tilted
 // 12°; six wingbeats, both ways and refined as `wingbeat fit` runs. Every one of the issue's
-// targets. Measured (session 19): φ 0.68°, θ 0.79°, ψ 1.95°, d_m/R 0.0086, body 1.0 µm, axis
-// 0.07°, roll 0.63°, none over 10°, none flagged. Of the four such sequences benchmarked
-// (RESULTS.md: noise 1.0 or 0.35, noise seed 1 or 2), this one and the low-noise seed 2 meet
-// every target; the seed-1 pair miss d_m/R by 0.0003 and 0.0005 (0.0103, 0.0105), their
-// largest errors at the clap, where the image cost's own minimum is off.
+// targets. The noise seed matters at the clap, where the image cost's own minimum is off:
+// with seed 1 d_m/R lands just above 0.01.
 TEST(FitBatchSample, MeetsEveryTargetOnTheNoisyBlurredTurnedAndTiltedRig) {
   test::ScratchDir dir("fitbatch_heavy");
   const fs::path rec = dir.path() / "rec";

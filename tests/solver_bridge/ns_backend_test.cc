@@ -178,58 +178,9 @@ TEST(NsBackend, MirroredOutflowRunMatchesTheClosedBoxEarlyOn) {
   EXPECT_NEAR(a.wings_sum.power_uW, b.wings_sum.power_uW, 0.02 * std::abs(b.wings_sum.power_uW));
 }
 
-// Experiment driver for the periodicity study (env: EXP_H, EXP_CYC, EXP_BODY, EXP_SYM,
-// EXP_HOVER (no body translation), EXP_CLOSED, EXP_FAR, EXP_WARM: wingbeats on a 2× coarser
-// grid first).
-TEST(NsBackend, DISABLED_PeriodicityExperiment) {
-  auto env = [](const char* n, double d) {
-    const char* v = std::getenv(n);
-    return v ? std::atof(v) : d;
-  };
-  AeroCase c = env("EXP_SYM", 0) != 0 ? SymmetricSampleCase() : CaseFromAnalysis(SampleAnalysis());
-  if (env("EXP_HOVER", 0) != 0) {
-    const KinematicsFn base = c.kinematics;
-    c.kinematics = [base](double t) {
-      KinematicState s = base(t);
-      s.body.position_mm.setZero();
-      s.body.velocity_mm_s.setZero();
-      return s;
-    };
-    c.body_velocity_mm_s.setZero();
-  }
-  NsOptions o;
-  o.h = env("EXP_H", 0.5);
-  o.far = env("EXP_FAR", 3);
-  o.ratio = 1.4;
-  o.margin = 0.5;
-  o.cycles = env("EXP_CYC", 4);
-  o.samples_per_cycle = 100;
-  o.include_body = env("EXP_BODY", 0) != 0;
-  o.outflow_below = env("EXP_CLOSED", 0) == 0;
-  o.warm_cycles = int(env("EXP_WARM", 0));
-  NsRunInfo info;
-  const AeroResult r = RunNs(c, o, Progress(), &info);
-  std::printf("exp: %s, %ld cells, %d steps, %.1f s; cycle vertical:", info.grid.c_str(),
-              info.cells, info.steps, r.seconds);
-  for (double v : info.cycle_vertical_uN) std::printf(" %.4f", v);
-  double right = 0, left = 0;
-  for (size_t i = 0; i < r.history.t_s.size(); ++i) {
-    right += r.history.wings[0][i].force_uN.z() / r.history.t_s.size();
-    left += r.history.wings[1][i].force_uN.z() / r.history.t_s.size();
-  }
-  std::printf("; last cycle right %.4f left %.4f uN\nexp: body", right, left);
-  for (double v : info.cycle_body_vertical_uN) std::printf(" %.4f", v);
-  std::printf(", KE");
-  for (double v : info.cycle_end_kinetic_energy) std::printf(" %.4f", v);
-  std::printf(", p spread");
-  for (double v : info.cycle_end_pressure_spread) std::printf(" %.4f", v);
-  std::printf("\n");
-}
-
 // Grid sequencing (NsOptions::warm_cycles): the first wingbeat on a 2× coarser grid, the
 // second on the run's own grid, continued from the coarser one's flow at t = T (its clock, the
-// wings' phase and the cycle bookkeeping carry over). How close the result comes to a periodic
-// run from rest is a measurement on the real grids (benchmarks/RESULTS.md, session 20).
+// wings' phase and the cycle bookkeeping carry over).
 TEST(NsBackend, WarmCyclesRunOnACoarserGridAndHandOverTheFlow) {
   const AeroCase c = SymmetricSampleCase();
   NsOptions o = Tiny();

@@ -13,11 +13,6 @@
 namespace wingbeat::ns {
 namespace {
 
-double Env(const char* name, double def) {
-  const char* v = std::getenv(name);
-  return v ? std::atof(v) : def;
-}
-
 struct FlapCase {
   double h = 0.25, re = 10, period = 4, amplitude = 1, pitch_deg = 45;
   double near = 1.5, far = 2, ratio = 1.3;
@@ -183,17 +178,13 @@ CycleStats HingedFlap(const HingeCase& hc) {
 
 }  // namespace
 
-// Regression (the NS aero run's cycle-mean wing force grew ~15 % per cycle): a wing-like plate
-// flapping about a hinge inside a fixed sphere, h = c/3, closed box, 3 cycles (~3 s). Before
-// the fix, p inside the solids drifted linearly (half-range 3.6, 7.4, 11.0 at the cycle ends)
-// and the plate's cycle-mean force changed by 45 % between cycles 2 and 3 (its radial
-// component grew 0.14 -> 0.36); fixed: 5.2 % (the start-up transient of the small box: its
-// kinetic energy still rises 3 % per cycle; 0.9 % on a c/4 grid with a larger box) and the
-// pressure half-range stays 0.59-0.64. Bound: 10 % (twice the fixed value, a quarter of the
-// old one), and the pressure range may not grow by more than 30 % from cycle 1 to 3.
-// Session 9, zero-thickness (sharp) plate: 12.8 % (its smaller mean force, |F| 0.24 against
-// 0.4, makes the same start-up drift of F_x, 0.009 -> -0.020, a larger share), pressure
-// half-range 0.45, 0.42, 0.45; the bound is 20 % (the bug gave 45-52 %).
+// A wing-like plate flapping about a hinge inside a fixed sphere, h = c/3, closed box, 3
+// cycles (~3 s): the cycle-mean wing force must settle from cycle to cycle. The pressure inside
+// the solids must not drift (a drift grew the NS aero run's cycle-mean force by tens of per cent
+// per cycle). What remains is the small box's start-up transient, whose kinetic energy still
+// rises a few per cent per cycle, and a zero-thickness plate's smaller mean force makes that
+// drift a larger share: the bound is 20 % between cycles 2 and 3, and the pressure range may not
+// grow by more than 30 % from cycle 1 to 3.
 TEST(NsPeriodic, HingedFlappingPlateCycleMeanForceSettles) {
   HingeCase hc;
   hc.h = 1.0 / 3;
@@ -207,30 +198,6 @@ TEST(NsPeriodic, HingedFlappingPlateCycleMeanForceSettles) {
   EXPECT_LT(change, 0.20);
   EXPECT_LT(st.p_spread[2], 1.3 * st.p_spread[0]);
   EXPECT_LT(f3.z(), -0.15);  // a real vertical force (pitch-reversing stroke), not ~0
-}
-
-TEST(NsPeriodic, DISABLED_HingeExperiment) {
-  HingeCase hc;
-  hc.h = Env("EXP_H", 0.25);
-  hc.cycles = int(Env("EXP_CYC", 4));
-  hc.sphere = Env("EXP_SPHERE", 0.35);
-  hc.r0 = Env("EXP_R0", 0.1);
-  hc.far = Env("EXP_FAR", 2);
-  Print("hinge", HingedFlap(hc));
-}
-
-// Experiment driver (env: EXP_H, EXP_CYC, EXP_ADAPT, EXP_OUTFLOW, EXP_PITCH, EXP_AMP, EXP_FAR).
-TEST(NsPeriodic, DISABLED_Experiment) {
-  FlapCase fc;
-  fc.h = Env("EXP_H", 0.25);
-  fc.cycles = int(Env("EXP_CYC", 4));
-  fc.adaptive = Env("EXP_ADAPT", 0) != 0;
-  fc.outflow = Env("EXP_OUTFLOW", 0) != 0;
-  fc.pitch_deg = Env("EXP_PITCH", 45);
-  fc.amplitude = Env("EXP_AMP", 1);
-  fc.far = Env("EXP_FAR", 2);
-  fc.re = Env("EXP_RE", 10);
-  Print("exp", Flap(fc));
 }
 
 }  // namespace wingbeat::ns
@@ -312,10 +279,9 @@ namespace wingbeat::ns {
 
 // Two plates (normals along x) approach each other at 0.5 U each from a gap of one chord
 // down to 0.02 c while rising at 0.3 U. The squeeze force between them must not depend on the
-// time step at a fixed grid (h = c/8). Before session 11 the right plate's mean F_x over gaps
-// of 2-4 h went 6.3 / 21.2 / 83.3 at dt = h/4, h/8, h/16, and over gaps of 1-2 h 16 / 32 / 64:
-// the fluid in the gap was held at the plates' tangential velocity and could not be squeezed
-// out (ImmersedBoundary::AddSharpPlateRows). Now 2.31 / 2.43 / 2.48 and 2.19 / 2.19 / 2.19.
+// time step at a fixed grid (h = c/8): the fluid in the gap is forced only normal to the
+// plates, so it can be squeezed out (ImmersedBoundary::AddSharpPlateRows); held at the plates'
+// tangential velocity, the force would double with each halving of the step.
 struct SqueezeMeans {
   double wide = 0, narrow = 0;  // mean F_x of the right plate over gaps of 2-4 h and 1-2 h
 };
@@ -355,9 +321,9 @@ namespace wingbeat::ns {
 // Two plates in contact (normals along x, 0.16 h apart, the wings pressed together at the
 // clap) rising edgewise at 0.5 U, placed so that the tangential velocity points of the plane
 // x = h/2 lie between them: the pair must feel the shear of one plate of the same size (both
-// outer faces), here within 20 %. Before session 20 those points were left free as a gap
-// between two plates and the next points out lie a cell from the plates (beyond the half step
-// that forces a point), so the pair had no tangential forcing and felt no force at all.
+// outer faces), here within 20 %. Points between plates in contact are forced as the plates'
+// own, not left free as a gap: left free, the next points out lie a cell from the plates
+// (beyond the half step that forces a point) and the pair feels no tangential force at all.
 TEST(NsPeriodic, PlatesInContactRisingEdgewiseFeelTheShearOfOnePlate) {
   const double h = ClapBox::kH, rise = 0.5;
   auto rising = [rise](Solver& s, const char* name, double x) {

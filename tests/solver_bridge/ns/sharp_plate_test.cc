@@ -75,43 +75,6 @@ PlateMesh Disk(double a, int nr) {
   return m;
 }
 
-// Mean F_x over t in [t0, t1] on a surface mesh accelerating along x from rest, x = t^2 / 2,
-// at Re 1000 in a closed box +-4.
-double AcceleratingSurfaceForce(const PlateMesh& surface, PlateModel model, double h, double t0,
-                                double t1) {
-  std::array<Axis, 3> axes;
-  for (int d = 0; d < 3; ++d) axes[d] = Axis::Stretched(-4, 4, -0.75, 0.75, h, 1.25, 8);
-  std::array<std::array<BoundaryCondition, 2>, 3> bc;
-  Grid grid(PETSC_COMM_WORLD, axes, bc);
-  SolverOptions o;
-  o.re = 1000;
-  o.dt = 0.02;
-  o.cfl_max = 2;
-  o.plate_model = model;
-  Solver s(grid, o);
-  s.AddPlate("surface", [surface](double t, PlateMesh& m) {
-    m = surface;
-    for (size_t v = 0; v < m.vertices.size(); ++v) {
-      m.vertices[v].x() += 0.5 * t * t;
-      m.velocities[v] = Eigen::Vector3d(t, 0, 0);
-    }
-  });
-  double sum = 0;
-  int n = 0;
-  while (s.time() < t1 - 1e-9) {
-    const StepRecord& r = s.Step();
-    if (r.time > t0 + 1e-9) sum += r.forces[0].total.x(), ++n;
-  }
-  return -sum / n;
-}
-
-// Force on a disk (radius 0.5) accelerating broadside from rest (pressure only: the shear is
-// tangential).
-double AcceleratingDiskForce(PlateModel model, double h, double t0, double t1) {
-  return AcceleratingSurfaceForce(Disk(0.5, std::max(4, int(std::ceil(1 / h)))), model, h, t0,
-                                  t1);
-}
-
 // A closed triangulated sphere (icosahedron subdivided `levels` times, radius r).
 PlateMesh IcoSphere(double r, int levels) {
   PlateMesh m;
@@ -234,78 +197,17 @@ TEST(NsSharpPlate, MembraneAcrossTheBoxLetsNoFlowThrough) {
   }
 }
 
-// Added mass of a disk moving broadside: m_a = 8/3 rho a^3 (potential flow; Lamb 1932), so
-// at constant acceleration 1 from rest the force is m_a while the disk has moved far less than
-// its radius and the starting vortex is weak.
-TEST(NsSharpPlate, DISABLED_AcceleratingDiskHasThePotentialFlowAddedMass) {
-  const double ma = 8.0 / 3.0 * 0.125;
-  for (PlateModel model : {PlateModel::kSharp, PlateModel::kSlab})
-    for (double h : {1.0 / 8, 1.0 / 12, 1.0 / 16}) {
-      const double f = AcceleratingDiskForce(model, h, 0.1, 0.3);
-      std::printf("%s h = 1/%.0f: F %.4f, m_a %.4f (%+.1f %%)\n", PlateModelName(model), 1 / h, f,
-                  ma, 100 * (f / ma - 1));
-    }
-}
-
 // A sphere given as a closed zero-thickness surface has the drag of the sphere: the pressure
 // jump and shear that the sharp plate's rows carry are the sphere's surface stresses. Ground
-// truth: White's (1991) correlation, C_D 4.2415 at Re 10. Measured at D/6, far field 5 D,
-// t = 5: 4.420 (+4.2 %), where the closed-body immersed boundary on the same grid gives 4.677
-// (+10.3 %, its forcing points lie up to a cell outside the surface); at D/8 and D/12 (far
-// field 8 D, t = 8, the disabled test below) 4.301 / 4.551 and 4.294 / 4.433. Before session
-// 11 the surface gave 4.569 at D/6 (and 4.706 with only the force accounting fixed).
+// truth: White's (1991) correlation, C_D 4.2415 at Re 10, at D/6 with the far field at 5 D:
+// the surface within 5 %, the closed-body immersed boundary on the same grid within 12 % (its
+// forcing points lie up to a cell outside the surface).
 TEST(NsSharpPlate, ClosedSurfaceHasTheSpheresDrag) {
   const double surface = SphereDragCoefficient(true, 10, 1.0 / 6, 5, 5);
   const double body = SphereDragCoefficient(false, 10, 1.0 / 6, 5, 5);
   std::printf("h = D/6: C_D surface %.4f, closed body %.4f (White 4.2415)\n", surface, body);
   EXPECT_NEAR(surface, 4.2415, 0.05 * 4.2415);
   EXPECT_NEAR(body, 4.2415, 0.12 * 4.2415);
-}
-
-// A closed surface accelerating from rest must also accelerate the fluid it encloses:
-// F = (m_a + rho V) a = (1/2 + 1) rho V a = 0.785 for D = 1, a = 1.
-TEST(NsSharpPlate, DISABLED_AcceleratingClosedSurface) {
-  for (double h : {1.0 / 8, 1.0 / 12})
-    std::printf("sphere surface h = 1/%.0f: F %.4f (0.7854)\n", 1 / h,
-                AcceleratingSurfaceForce(IcoSphere(0.5, 4), PlateModel::kSharp, h, 0.1, 0.3));
-}
-
-TEST(NsSharpPlate, DISABLED_AcceleratingClosedBody) {
-  for (double re : {1000.0, 10.0})
-    for (double h : {1.0 / 8, 1.0 / 12}) {
-      std::array<Axis, 3> axes;
-      for (int d = 0; d < 3; ++d) axes[d] = Axis::Stretched(-4, 4, -0.75, 0.75, h, 1.25, 8);
-      std::array<std::array<BoundaryCondition, 2>, 3> bc;
-      Grid grid(PETSC_COMM_WORLD, axes, bc);
-      SolverOptions o;
-      o.re = re;
-      o.dt = 0.02;
-      o.cfl_max = 2;
-      Solver s(grid, o);
-      s.AddBody(std::make_shared<Body>(
-          "sphere", std::make_shared<Sphere>(0.5), std::make_shared<FunctionMotion>([](double t) {
-            RigidState st;
-            st.pose.translation = Eigen::Vector3d(0.5 * t * t, 0, 0);
-            st.velocity = Eigen::Vector3d(t, 0, 0);
-            return st;
-          })));
-      double sum = 0;
-      int n = 0;
-      while (s.time() < 0.3 - 1e-9) {
-        const StepRecord& r = s.Step();
-        if (r.time > 0.1 + 1e-9) sum -= r.forces[0].total.x(), ++n;
-      }
-      std::printf("closed body Re %.0f h = 1/%.0f: F %.4f (m_a a = 0.2618)\n", re, 1 / h, sum / n);
-    }
-}
-
-TEST(NsSharpPlate, DISABLED_ClosedSurfaceHasTheSpheresDragFiner) {
-  for (double h : {1.0 / 8, 1.0 / 12}) {
-    const double plate = SphereDragCoefficient(true, 10, h, 8, 8);
-    const double body = SphereDragCoefficient(false, 10, h, 8, 8);
-    std::printf("h = D/%.0f: C_D surface %.4f, closed body %.4f (White 4.2415)\n", 1 / h, plate,
-                body);
-  }
 }
 
 }  // namespace wingbeat::ns

@@ -124,13 +124,8 @@ std::string FitAndCheck(const fs::path& recording, const std::string& extra, con
 // With the temporal refinement (the default, 4 sweeps; the roll averaged over a wingbeat; its
 // membrane edges corrected for blur) and without it (--temporal 0); without the refinement's edge
 // correction (--edge-correction off) and with the correction in the passes as well (all).
-// Measured on these 40 frames (session 16, the membrane's edges fitted: frame_fitter.h): φ
-// 0.32°, θ 0.35°, ψ 1.06°, d_m/R 0.0067, body 0.9 µm, roll 0.46° by default; 0.67°, 0.51°,
-// 2.11°, 0.0136, roll 1.98° without the refinement; 0.43°, 0.31°, 1.31°, 0.0082 with the
-// correction off; 0.37°, 0.40°, 1.58°, 0.0073 with it everywhere. (Session 15, the mask's
-// boundary inside the hair brim: 0.87°, 0.33°, 1.72°, 0.0089 by default, the wings 4–7° off at
-// the fling, frames 16–19; the correction off 0.90°, 0.43°, 2.20°, 0.0112. The correction
-// acts on the outline's mask residuals, of which the membrane's edges leave fewer.)
+// Each must meet issue 4's targets on these 40 frames (the tolerances below); the refinement
+// and its edge correction act on the outline's mask residuals.
 TEST(FitCli, TracksTheSampleRecordingAgainstTheTruth) {
   test::ScratchDir dir("fitcli");
   const fs::path rec = test::SourceDir() / "sample_frames" / "recording.json";
@@ -225,9 +220,7 @@ TEST(FitCli, ResultsDoNotDependOnTheRunOrTheThreadCount) {
 
 // Fast mode (--fast: forward only, the other starts only where the prediction and the last fit
 // fail, then the temporal refinement) on the same 40 frames: issue 4's targets. Its forward
-// pass keeps the sample's wings, so it does not fit again both ways. Measured (session 19):
-// φ 0.31°, θ 0.35°, ψ 1.04°, d_m/R 0.0052 (without the refinement, as --fast was until then:
-// 0.90°, 0.84°, 2.9°, 0.025).
+// pass keeps the sample's wings, so it does not fit again both ways.
 TEST(FitCli, FastModeTracksTheSampleRecording) {
   test::ScratchDir dir("fitfast");
   const std::string log =
@@ -241,11 +234,8 @@ TEST(FitCli, FastModeTracksTheSampleRecording) {
 // forward pass alone does: BothWaysKeepsAWingTheForwardPassLosesOnATurnedRig), and the frames
 // it loses mostly fit their wrong branch well enough not to be flagged. It sees that in the
 // consistency check: many frames leave the other wingbeats. It then fits again as the default
-// does. Measured on these 120 frames: 23 frames left the other wingbeats and 2 were flagged
-// (the threshold is 5 %, 6 frames; the sample: 4–5 of 180); then φ 0.39°, θ 0.47°, ψ 1.53°,
-// d_m/R 0.0094, no frame > 10°. Forward only (--one-way, which never falls back): 64 frames
-// > 10°, ψ 37° RMS. (That run also found the wingbeat consensus reading past a gap: under load
-// it aborted in Ceres on a NaN start one time in three; fit_batch.cc, WingbeatConsensus.)
+// does, and must then keep every frame within 10°, where forward only (--one-way, which never
+// falls back) loses dozens.
 TEST(FitCli, FastModeFitsAgainBothWaysWhereItsForwardPassLosesWings) {
   test::ScratchDir dir("fitfastturned");
   const fs::path rec = dir.path() / "turned";
@@ -276,9 +266,7 @@ TEST(FitCli, FastModeFitsAgainBothWaysWhereItsForwardPassLosesWings) {
 
 // A second sequence: normal hovering (horizontal stroke plane), rendered here, 40 frames from
 // 0.2 T before the foremost position, started by the automatic first-frame search (no guess).
-// It must meet all of issue 4's targets, the body's roll included. Measured: φ 0.37°, θ 0.40°,
-// ψ 0.94°, d_m/R 0.0063, body 3.0 µm, axis 0.29°, roll 0.35° (session 12, the roll from the
-// outline in the passes: 0.41°, 0.47°, 1.14°, 0.0064, roll 1.13°).
+// It must meet all of issue 4's targets, the body's roll included.
 TEST(FitCli, TracksANormalHoveringSequenceWithoutAGuess) {
   test::ScratchDir dir("fithover");
   const fs::path rec = dir.path() / "hover";
@@ -315,14 +303,8 @@ TEST(FitCli, RecoversFromAFarOffGuess) {
 // per frame by dynamic programming on cost + smoothness) takes each frame's better pass, or
 // the same phase one wingbeat away where both passes went wrong, or each pass's fit with the
 // lost wing mirrored from the other. Three wingbeats (84 frames), so that the neighbouring
-// wingbeats exist. Measured: φ 1.09°, θ 0.61°, ψ 2.84°, d_m/R 0.0150, no frame > 10° (worst
-// 8.3°); without the mirrored starts φ 1.17°, ψ 3.28°, 2 frames > 10° (worst 12.4°); without
-// the neighbouring wingbeats' candidates as well φ 4.65°, ψ 5.80°, 9 frames > 10° (worst 45°).
-// Session 14 holds the body's rotation in the prediction (it keeps the heavy rigs' wings;
-// fit_batch.cc): here φ 0.67°, θ 0.62°, ψ 3.10°, d_m/R 0.0123 and 3 frames of the right
-// wing's ψ 10.2–12.9° off at the end of the back sweep (with the old prediction 0 frames,
-// worst 8.6°). A lost wing is 30° and more off: the bound says the wing is kept.
-// Still short of issue 4's ψ target.
+// wingbeats exist. A lost wing is 30° and more off: the bounds say the wing is kept. Still
+// short of issue 4's ψ target here.
 TEST(FitCli, BothWaysKeepsAWingTheForwardPassLosesOnATurnedRig) {
   test::ScratchDir dir("fitturned");
   const fs::path rec = dir.path() / "turned";
@@ -339,11 +321,9 @@ TEST(FitCli, BothWaysKeepsAWingTheForwardPassLosesOnATurnedRig) {
 
 // The body's roll on a rig turned 40°, rendered without noise, blur or hairs: from the
 // ellipsoids' outline alone (--roll-from-wings off) and with the wings' hinges (all, σ 10°).
-// The outline alone used to put the roll 3.4° off here (the contour points just inside the
-// other ellipsoids, and the threshold's boundary instead of the edge: frame_fitter.h); now
-// both meet issue 4's body targets. Measured on these 56 frames (session 15): off φ 0.42°,
-// θ 0.32°, ψ 1.55°, d_m/R 0.0061, body 0.6 µm, roll 0.49°; all 0.46°, 0.32°, 1.40°, 0.0068,
-// 0.6 µm, 0.61° (session 12, before: off roll 3.41°, body 3.1 µm; all 0.53°, 1.7 µm).
+// Both must meet issue 4's body targets: the outline is fitted to the located edges, not the
+// threshold's boundary, and ignores contour points just inside the other ellipsoids
+// (frame_fitter.h).
 TEST(FitCli, TheOutlineAndTheWingsBothFindTheRollOnAHairlessTurnedRig) {
   test::ScratchDir dir("fitroll");
   const fs::path rec = dir.path() / "bare";
@@ -361,10 +341,10 @@ TEST(FitCli, TheOutlineAndTheWingsBothFindTheRollOnAHairlessTurnedRig) {
 }
 
 // --body-edges: the body's outline fitted to its located edges (the default) or to the body
-// mask's boundary (threshold, as before session 15). The sample's first 20 frames, forward
-// only, without the refinement, from the truth: located 1.5 µm and roll 1.34°, threshold
-// 3.5 µm and 3.17° (the mask's boundary lies ≈ 0.7 px inside the body against the background
-// and outside it beside a membrane).
+// mask's boundary (threshold). The sample's first 20 frames, forward only, without the
+// refinement, from the truth: the mask's boundary lies ≈ 0.7 px inside the body against the
+// background and outside it beside a membrane, so the located edges must place the body and its
+// roll better.
 TEST(FitCli, BodyEdgesLocatedFitTheBodyBetterThanTheThreshold) {
   test::ScratchDir dir("fitbodyedges");
   const fs::path rec = test::SourceDir() / "sample_frames" / "recording.json";
@@ -385,11 +365,9 @@ TEST(FitCli, BodyEdgesLocatedFitTheBodyBetterThanTheThreshold) {
 
 // --membrane-steps: the membrane's edges (wing.membrane_xi_eta_mm, which synth writes for the
 // hair brim it draws) fitted where they can be located, or only the wing mask's boundary
-// (off, as before session 16). Two wingbeats of the blurred, turned rig (blur 1.3 px, 40 µs):
-// the brim, pale and longest at the trailing edge, shrinks in the mask with the blur, which
-// turned the wings about their span in the rowing. Measured: on φ / θ / ψ 0.73 / 0.77 / 2.11°,
-// d_m/R 0.0166, mean ψ error over t/T < 0.12 −2.71°; off −3.64° there (and on these 56 frames
-// it lost the wings after the clap: ψ 24.9°, the tracker's chaotic branch choice, RESULTS.md).
+// (off). Two wingbeats of the blurred, turned rig (blur 1.3 px, 40 µs): the brim, pale and
+// longest at the trailing edge, shrinks in the mask with the blur, which turns the wings about
+// their span in the rowing unless the membrane's edges are fitted.
 // A morphology without a membrane fits exactly as off.
 TEST(FitCli, MembraneEdgesTurnTheWingsLessThanTheMasksBoundary) {
   test::ScratchDir dir("fitmembrane");
@@ -439,8 +417,8 @@ TEST(FitCli, MembraneEdgesTurnTheWingsLessThanTheMasksBoundary) {
 
 // Re-detection (--redetect) forced on almost every frame of a sequence that tracks well: the
 // fresh searches compete with the tracked fit and must not pull it off a branch (12 frames of
-// the sample; measured φ 0.70°, θ 0.91°, ψ 3.49°, d_m/R 0.022; without re-detection 0.65°,
-// 0.88°, 2.61°, 0.014: the refits on the whole dark region cost ψ some precision).
+// the sample; the refits on the whole dark region may cost ψ some precision, within the
+// bounds below).
 TEST(FitCli, RedetectionDoesNotDisturbAGoodTrack) {
   test::ScratchDir dir("fitredetect");
   const std::string out =
