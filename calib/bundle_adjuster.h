@@ -48,7 +48,9 @@ struct BundleAdjusterOptions {
   double outlier_threshold_sigma = 5;
   double outlier_min_threshold_px = 0.5;
   int max_iterations = 100;
-  int num_threads = 2;
+  // Ceres threads. More than one sums the Schur complement in a varying order, so the result
+  // then differs between runs in its last bits; one repeats a calibration exactly.
+  int num_threads = 1;
   bool compute_covariance = true;
 };
 

@@ -72,7 +72,7 @@ struct CalibrationOptions {
   int outlier_rounds = 2;
   double outlier_threshold_sigma = 5;
   bool compute_covariance = true;
-  int num_threads = 2;
+  int num_threads = 1;  // the adjustment's Ceres threads (BundleAdjusterOptions::num_threads)
   DetectionOptions detection;
   void Check() const;  // throws wingbeat::Error on a bad value
 };

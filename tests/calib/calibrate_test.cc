@@ -100,6 +100,23 @@ TEST(Calibrate, SyntheticRigMatchesTruth) {
   EXPECT_EQ(r.reference_pose, 0);
 }
 
+// The same input calibrates to the same bits (a fit's resume digest and a user's comparison of
+// two runs rely on it).
+TEST(Calibrate, RepeatsBitForBit) {
+  SyntheticRig s = MakeSyntheticRig(12, 0.15, 3);
+  UsePosesForCalibration(s, 12);
+  const CalibrationResult a = Calibrate(s.input, CalibrationOptions());
+  const CalibrationResult b = Calibrate(s.input, CalibrationOptions());
+  ASSERT_EQ(a.rig.cameras.size(), b.rig.cameras.size());
+  for (size_t c = 0; c < a.rig.cameras.size(); ++c) {
+    const Camera &ca = a.rig.cameras[c], &cb = b.rig.cameras[c];
+    for (size_t k = 0; k < ca.intrinsics.size(); ++k)
+      EXPECT_EQ(ca.intrinsics[k], cb.intrinsics[k]) << "camera " << c << ", intrinsic " << k;
+    EXPECT_EQ(ca.cam_from_world.rotation.coeffs(), cb.cam_from_world.rotation.coeffs());
+    EXPECT_EQ(ca.cam_from_world.translation, cb.cam_from_world.translation);
+  }
+}
+
 TEST(Calibrate, RelabelsViewsRotatedBy180Degrees) {
   // Camera 2 reports every view with the reversed (180°) labelling: calibration must undo it.
   SyntheticRig s = MakeSyntheticRig(16, 0.1, 3);
