@@ -218,12 +218,68 @@ T BendingDisplacement(const T& xi, const T& wing_length, const T& d_max) {
   return d_max * (T(1) - v * v);
 }
 
-// point(ξ, η) = base + ξ e_r + η e_c + d(ξ) e_w, in the frame the axes are expressed in.
+// ---------------------------------------------------------------------------------------------
+// §6b The hindwing fold γ. The fore/hindwing boundary runs through a and b in (ξ, η);
+// l = unit(b − a), n = the in-plane unit normal of l toward the trailing edge (+η). A point with
+// s = (w − a)·n > 0 lies on the hindwing and turns by γ about the boundary toward the dorsal
+// side:  w' = a + ((w − a)·l) l + s (cos γ n + sin γ ẑ).
+// `has_boundary` false (no boundary in the morphology) or γ = 0 leaves the flat wing of §6.
+template <typename T>
+struct HindwingFold {
+  bool has_boundary = false;
+  Vec2<T> a = Vec2<T>::Zero();  // boundary points (ξ, η), mm; a ≠ b, a.x() ≠ b.x()
+  Vec2<T> b = Vec2<T>::Zero();
+  T gamma = T(0);               // fold angle (rad), > 0 toward the dorsal side
+
+  static HindwingFold None() { return HindwingFold(); }
+};
+
+// The boundary's direction l and its normal n toward the trailing edge (n_η ≥ 0).
+template <typename T>
+void HindwingBoundaryAxes(const Vec2<T>& a, const Vec2<T>& b, Vec2<T>* l, Vec2<T>* n) {
+  *l = (b - a) / (b - a).norm();
+  *n = Vec2<T>(-l->y(), l->x());
+  if (n->y() < T(0)) *n = -*n;
+}
+
+// s = (w − a)·n: the signed distance of (ξ, η) from the boundary, > 0 on the hindwing.
+template <typename T>
+T HindwingDistance(const Vec2<T>& a, const Vec2<T>& b, const T& xi, const T& eta) {
+  Vec2<T> l, n;
+  HindwingBoundaryAxes(a, b, &l, &n);
+  return (Vec2<T>(xi, eta) - a).dot(n);
+}
+
+// w' = (ξ', η', ζ') of §6b: the folded flat-wing coordinates of (ξ, η), ζ' along e_w.
+template <typename T>
+Vec3<T> FoldedWingCoordinates(const HindwingFold<T>& fold, const T& xi, const T& eta) {
+  if (!fold.has_boundary) return Vec3<T>(xi, eta, T(0));
+  using std::cos;
+  using std::sin;
+  Vec2<T> l, n;
+  HindwingBoundaryAxes(fold.a, fold.b, &l, &n);
+  const Vec2<T> w = Vec2<T>(xi, eta) - fold.a;
+  const T s = w.dot(n);
+  if (!(s > T(0))) return Vec3<T>(xi, eta, T(0));
+  const Vec2<T> in_plane = fold.a + w.dot(l) * l + s * cos(fold.gamma) * n;
+  return Vec3<T>(in_plane.x(), in_plane.y(), s * sin(fold.gamma));
+}
+
+// point(ξ, η) = base + ξ' e_r + η' e_c + (ζ' + d(ξ)) e_w: the folded, bent surface (§6, §6b),
+// in the frame the axes are expressed in. The one surface the fitter, renderer and solver share.
+template <typename T>
+Vec3<T> WingSurfacePoint(const Vec3<T>& base, const WingAxes<T>& axes, const T& xi, const T& eta,
+                         const T& wing_length, const T& d_max, const HindwingFold<T>& fold) {
+  const Vec3<T> w = FoldedWingCoordinates(fold, xi, eta);
+  return base + w.x() * axes.e_r + w.y() * axes.e_c +
+         (w.z() + BendingDisplacement(xi, wing_length, d_max)) * axes.e_w;
+}
+
+// point(ξ, η) = base + ξ e_r + η e_c + d(ξ) e_w: the unfolded wing of §6.
 template <typename T>
 Vec3<T> WingSurfacePoint(const Vec3<T>& base, const WingAxes<T>& axes, const T& xi, const T& eta,
                          const T& wing_length, const T& d_max) {
-  return base + xi * axes.e_r + eta * axes.e_c +
-         BendingDisplacement(xi, wing_length, d_max) * axes.e_w;
+  return WingSurfacePoint(base, axes, xi, eta, wing_length, d_max, HindwingFold<T>::None());
 }
 
 }  // namespace wingbeat

@@ -2,6 +2,9 @@
 
 #include "core/conventions.h"
 
+#include <algorithm>
+#include <utility>
+
 #include <gtest/gtest.h>
 
 #include <ceres/jet.h>
@@ -136,6 +139,103 @@ TEST(Conventions, JetsPassThrough) {
   const J d = BendingDisplacement<J>(J(0.1, 0), J(0.6), J(0.05));
   EXPECT_NEAR(d.v[0], (BendingDisplacement(0.1 + h, 0.6, 0.05) -
                        BendingDisplacement(0.1 - h, 0.6, 0.05)) / (2 * h), 1e-6);
+}
+
+// §6b: R = 1, boundary a = (0, 0.1), b = (1, 0.1), γ = 90°, d_m = 0, all angles 0.
+HindwingFold<double> Section6bFold(double gamma_deg) {
+  HindwingFold<double> fold;
+  fold.has_boundary = true;
+  fold.a = Eigen::Vector2d(0, 0.1);
+  fold.b = Eigen::Vector2d(1, 0.1);
+  fold.gamma = DegToRad(gamma_deg);
+  return fold;
+}
+
+TEST(Conventions, FoldTestVectorOfSection6b) {
+  const Eigen::Vector3d base(0.3, -0.2, 0.1);
+  for (Side side : {Side::kRight, Side::kLeft}) {
+    const auto axes = WingAxesInInsect(0.0, 0.0, 0.0, 0.0, side);
+    const double y = side == Side::kRight ? 1 : -1;  // the left wing mirrors Y (§5)
+    for (bool reversed : {false, true}) {
+      HindwingFold<double> fold = Section6bFold(90);
+      if (reversed) std::swap(fold.a, fold.b);  // n points toward the trailing edge either way
+      const Eigen::Vector3d hind = WingSurfacePoint(base, axes, 0.5, 0.3, 1.0, 0.0, fold);
+      const Eigen::Vector3d fore = WingSurfacePoint(base, axes, 0.5, 0.05, 1.0, 0.0, fold);
+      EXPECT_LT((hind - (base + Eigen::Vector3d(0.1, 0.5 * y, 0.2))).norm(), 1e-12)
+          << SideName(side) << " hindwing " << (hind - base).transpose();
+      EXPECT_LT((fore - (base + Eigen::Vector3d(0.05, 0.5 * y, 0))).norm(), 1e-12)
+          << SideName(side) << " forewing " << (fore - base).transpose();
+    }
+  }
+}
+
+TEST(Conventions, ZeroFoldIsTheSection6Surface) {
+  const Eigen::Vector3d base(0.1, 0.2, 0.3);
+  const double R = 0.6, dm = 0.03;
+  HindwingFold<double> fold;
+  fold.has_boundary = true;
+  fold.a = Eigen::Vector2d(0.05, 0.04);
+  fold.b = Eigen::Vector2d(0.55, 0.09);
+  HindwingFold<double> no_boundary = fold;
+  no_boundary.has_boundary = false;
+  no_boundary.gamma = DegToRad(80);  // γ without a boundary folds nothing
+  for (Side side : {Side::kRight, Side::kLeft}) {
+    const auto a = WingAxesInInsect(0.3, 0.1, 1.2, 0.2, side);
+    for (double xi = 0; xi <= R; xi += 0.05)
+      for (double eta = -0.05; eta <= 0.25; eta += 0.02) {
+        const Eigen::Vector3d flat = WingSurfacePoint(base, a, xi, eta, R, dm);
+        EXPECT_LT((WingSurfacePoint(base, a, xi, eta, R, dm, fold) - flat).norm(), 1e-12);
+        EXPECT_LT((WingSurfacePoint(base, a, xi, eta, R, dm, no_boundary) - flat).norm(), 1e-15);
+      }
+  }
+}
+
+TEST(Conventions, FoldAndBendingTogether) {
+  const Eigen::Vector3d base(0, 0, 0);
+  const auto flat_axes = WingAxesInInsect(0.0, 0.0, 0.0, 0.0, Side::kRight);
+  // The §6b vector with d_m = 0.1: the bending d(0.5) = 0.1 (1 − (0.2/0.7)²) adds along e_w.
+  const double d = 0.1 * (1 - (0.2 / 0.7) * (0.2 / 0.7));
+  const Eigen::Vector3d hind =
+      WingSurfacePoint(base, flat_axes, 0.5, 0.3, 1.0, 0.1, Section6bFold(90));
+  EXPECT_LT((hind - Eigen::Vector3d(0.1, 0.5, 0.2 + d)).norm(), 1e-12) << hind.transpose();
+  // In general: the folded flat wing plus d(ξ) of the unfolded ξ along e_w; the hindwing keeps
+  // its distance s from the boundary and rises at γ from the forewing's plane.
+  const auto a = WingAxesInInsect(0.7, -0.2, 2.0, 0.3, Side::kLeft);
+  const double R = 1.0, dm = 0.08, gamma = DegToRad(35);
+  for (double xi : {0.1, 0.3, 0.55, 0.9})
+    for (double eta : {0.0, 0.08, 0.15, 0.3}) {
+      const HindwingFold<double> fold = Section6bFold(35);
+      const Eigen::Vector3d p = WingSurfacePoint(base, a, xi, eta, R, dm, fold);
+      const Eigen::Vector3d unbent = WingSurfacePoint(base, a, xi, eta, R, 0.0, fold);
+      EXPECT_LT((p - unbent - BendingDisplacement(xi, R, dm) * a.e_w).norm(), 1e-12);
+      const double s = std::max(eta - 0.1, 0.0);
+      const Eigen::Vector3d foot = base + xi * a.e_r + 0.1 * a.e_c;
+      if (s > 0) {
+        EXPECT_NEAR((unbent - foot).norm(), s, 1e-12);
+        EXPECT_NEAR((unbent - foot).dot(a.e_w), s * std::sin(gamma), 1e-12);  // dorsal
+      }
+    }
+}
+
+TEST(Conventions, FoldJetsPassThrough) {
+  using J = ceres::Jet<double, 1>;
+  const auto axes = WingAxesInInsect<J>(J(0.4), J(0.1), J(0.7), J(0.2), Side::kRight);
+  HindwingFold<J> fold;
+  fold.has_boundary = true;
+  fold.a = Vec2<J>(J(0.0), J(0.1));
+  fold.b = Vec2<J>(J(1.0), J(0.15));
+  fold.gamma = J(0.6, 0);
+  const Vec3<J> p =
+      WingSurfacePoint<J>(Vec3<J>::Zero(), axes, J(0.5), J(0.3), J(1.0), J(0.05), fold);
+  auto at = [&](double gamma) {
+    HindwingFold<double> f{true, {0.0, 0.1}, {1.0, 0.15}, gamma};
+    const auto ax = WingAxesInInsect(0.4, 0.1, 0.7, 0.2, Side::kRight);
+    return WingSurfacePoint<double>(Eigen::Vector3d::Zero(), ax, 0.5, 0.3, 1.0, 0.05, f);
+  };
+  const double h = 1e-7;
+  const Eigen::Vector3d numeric = (at(0.6 + h) - at(0.6 - h)) / (2 * h);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(p(i).v[0], numeric(i), 1e-6);
+  EXPECT_GT(numeric.norm(), 0.1);  // the hindwing point does move with γ
 }
 
 TEST(Conventions, BodyFrameFromLines) {
