@@ -301,6 +301,62 @@ void BodyMorphology::Check(const std::string& origin) const {
       throw MakeError(origin, ": body ellipsoid '", e.name, "' needs positive semi-axes");
 }
 
+void HindwingBoundary::Check(const Planform& wing, const std::string& origin) const {
+  const std::string field = origin + ": wing.hindwing_boundary_xi_eta_mm";
+  if (!a.allFinite() || !b.allFinite())
+    throw MakeError(field, ": the boundary points must be finite numbers");
+  const double r = wing.WingLength(), tol = 1e-6 * r;
+  for (const Eigen::Vector2d* p : {&a, &b})
+    if (p->x() < -tol || p->x() > r + tol)
+      throw MakeError(field, ": the point (", p->x(), ", ", p->y(),
+                      ") lies outside the planform's span 0 ≤ ξ ≤ R = ", r, " mm");
+  if ((b - a).norm() < tol) throw MakeError(field, ": the two points must differ");
+  if (std::abs(b.x() - a.x()) < tol)
+    throw MakeError(field, ": the two points lie on one chord line (same ξ); the boundary "
+                    "runs along the span");
+}
+
+std::vector<Eigen::Vector2d> OutlineSplitAtHindwingBoundary(
+    const std::vector<Eigen::Vector2d>& outline, const HindwingBoundary& boundary) {
+  std::vector<Eigen::Vector2d> out;
+  const size_t n = outline.size();
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector2d& p = outline[i];
+    const Eigen::Vector2d& q = outline[(i + 1) % n];
+    out.push_back(p);
+    const double sp = HindwingDistance<double>(boundary.a, boundary.b, p.x(), p.y());
+    const double sq = HindwingDistance<double>(boundary.a, boundary.b, q.x(), q.y());
+    if ((sp > 0 && sq < 0) || (sp < 0 && sq > 0)) out.push_back(p + sp / (sp - sq) * (q - p));
+  }
+  return out;
+}
+
+HindwingFold<double> Morphology::Fold(double gamma) const {
+  if (!hindwing_boundary) return HindwingFold<double>::None();
+  return {true, hindwing_boundary->a, hindwing_boundary->b, gamma};
+}
+
+namespace {
+
+std::optional<HindwingBoundary> ReadHindwingBoundary(const nlohmann::json& wing,
+                                                     const Planform& planform,
+                                                     const std::string& origin) {
+  if (!wing.contains("hindwing_boundary_xi_eta_mm")) return std::nullopt;
+  const auto& j = wing.at("hindwing_boundary_xi_eta_mm");
+  auto number_pair = [](const nlohmann::json& p) {
+    return p.is_array() && p.size() == 2 && p[0].is_number() && p[1].is_number();
+  };
+  if (!j.is_array() || j.size() != 2 || !number_pair(j[0]) || !number_pair(j[1]))
+    throw MakeError(origin, ": wing.hindwing_boundary_xi_eta_mm must be two [ξ, η] pairs (mm)");
+  HindwingBoundary h;
+  h.a = {j[0][0].get<double>(), j[0][1].get<double>()};
+  h.b = {j[1][0].get<double>(), j[1][1].get<double>()};
+  h.Check(planform, origin);
+  return h;
+}
+
+}  // namespace
+
 Morphology Morphology::FromJson(const nlohmann::json& j, const std::string& origin) {
   Morphology m;
   m.name = j.value("name", std::string());
@@ -333,6 +389,8 @@ Morphology Morphology::FromJson(const nlohmann::json& j, const std::string& orig
                         ") lies outside the planform");
     }
   }
+
+  m.hindwing_boundary = ReadHindwingBoundary(wing, m.wing, origin);
 
   const auto& body = RequireField(j, "body", origin);
   const std::string bo = origin + ": body";
@@ -371,6 +429,10 @@ nlohmann::json Morphology::ToJson() const {
     for (const auto& p : membrane.outline())
       membrane_outline.push_back(nlohmann::json::array({p.x(), p.y()}));
     wing_json["membrane_xi_eta_mm"] = membrane_outline;
+  }
+  if (hindwing_boundary) {
+    const HindwingBoundary& h = *hindwing_boundary;
+    wing_json["hindwing_boundary_xi_eta_mm"] = {{h.a.x(), h.a.y()}, {h.b.x(), h.b.y()}};
   }
   nlohmann::json ellipsoids = nlohmann::json::array();
   for (const auto& e : body.ellipsoids)

@@ -3,12 +3,15 @@
 // JSON in and out; the planform also from CSV or from a microscope image of a cut-off wing.
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <nlohmann/json_fwd.hpp>
+
+#include "core/conventions.h"
 
 namespace wingbeat {
 
@@ -101,6 +104,22 @@ struct BodyMorphology {
   void Check(const std::string& origin) const;
 };
 
+// The fore/hindwing boundary of §6b: two points (ξ, η) in mm on the line about which the
+// hindwing folds (the hindwing's leading edge). Valid when both are finite, within the
+// planform's span 0 ≤ ξ ≤ R, distinct and not on one chord line (ξ differs, so the normal
+// toward the trailing edge is defined); Check throws naming wing.hindwing_boundary_xi_eta_mm.
+struct HindwingBoundary {
+  Eigen::Vector2d a{0, 0};
+  Eigen::Vector2d b{0, 0};
+  void Check(const Planform& wing, const std::string& origin) const;
+};
+
+// The outline with a vertex inserted wherever an edge crosses the boundary line, so every edge
+// lies on one side of it: mapped through the folded surface (§6b) its vertices give the folded
+// outline exactly.
+std::vector<Eigen::Vector2d> OutlineSplitAtHindwingBoundary(
+    const std::vector<Eigen::Vector2d>& outline, const HindwingBoundary& boundary);
+
 struct Morphology {
   std::string name;
   Planform wing;  // right wing; the left is its mirror
@@ -109,8 +128,12 @@ struct Morphology {
   // the model's shape. The membrane's edge is what shows where a wing lies over the other.
   Planform membrane;
   BodyMorphology body;
+  // Where the hindwing folds (§6b); without it the wing does not fold whatever γ.
+  std::optional<HindwingBoundary> hindwing_boundary;
 
   bool HasMembrane() const { return !membrane.outline().empty(); }
+  // The §6b fold of either wing at γ (rad); HindwingFold::None() without a boundary.
+  HindwingFold<double> Fold(double gamma) const;
 
   static Morphology FromJson(const nlohmann::json& j, const std::string& origin);
   nlohmann::json ToJson() const;

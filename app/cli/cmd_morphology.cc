@@ -23,6 +23,20 @@ void PrintMorphology(const Morphology& m) {
   std::printf("hinge distance l_r %.4f mm\n", m.body.HingeDistance());
   std::printf("body length        %.4f mm, %zu ellipsoids\n", m.body.BodyLength(),
               m.body.ellipsoids.size());
+  if (m.hindwing_boundary)
+    std::printf("hindwing boundary  (%.4f, %.4f) - (%.4f, %.4f) mm (xi, eta)\n",
+                m.hindwing_boundary->a.x(), m.hindwing_boundary->a.y(),
+                m.hindwing_boundary->b.x(), m.hindwing_boundary->b.y());
+}
+
+// The --hindwing-boundary values (ξ1, η1, ξ2, η2) on m's planform, validated.
+void SetHindwingBoundary(const std::vector<double>& v, Morphology* m) {
+  if (v.size() != 4) throw Error("morphology: --hindwing-boundary takes xi1,eta1,xi2,eta2 (mm)");
+  HindwingBoundary h;
+  h.a = {v[0], v[1]};
+  h.b = {v[2], v[3]};
+  h.Check(m->wing, "morphology --hindwing-boundary");
+  m->hindwing_boundary = h;
 }
 
 }  // namespace
@@ -31,11 +45,13 @@ void AddMorphologyCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "morphology",
       "Create or inspect morphology.json (wing planform + body). With --planform-csv or\n"
-      "--wing-image a new file is written from --template (body, hinges) and the new planform.");
+      "--wing-image a new file is written from --template (body, hinges) and the new planform.\n"
+      "--hindwing-boundary adds the fore/hindwing boundary (the line the hindwing folds about)\n"
+      "to the new file, or with a morphology.json and --output to a copy of it.");
   struct Opts {
     std::string input, output, csv, image, templ;
     double mm_per_px = 0;
-    std::vector<double> base, tip;
+    std::vector<double> base, tip, hindwing;
     int trailing_side = 0;
     double hair_opening = 0;
     bool force = false;
@@ -58,13 +74,27 @@ void AddMorphologyCommand(CLI::App& app) {
                   "morphological opening by a disk this wide (px) keeps: wider than a hair, "
                   "narrower than the stalk; 0 = none")
       ->check(FiniteIn(0, 10000, "the hair opening"));
+  cmd->add_option("--hindwing-boundary", o->hindwing,
+                  "the fore/hindwing boundary, about which the hindwing folds by gamma: two "
+                  "points xi1,eta1,xi2,eta2 (mm) on the hindwing's leading edge "
+                  "(wing.hindwing_boundary_xi_eta_mm)")
+      ->delimiter(',')
+      ->expected(4);
   cmd->add_option("--template", o->templ, "existing morphology.json to take the body from");
   cmd->add_option("-o,--output", o->output, "where to write the new morphology.json");
   cmd->add_flag("--force", o->force, "overwrite an existing output file");
   cmd->callback([o] {
     if (o->csv.empty() && o->image.empty()) {
       if (o->input.empty()) throw Error("morphology: give a morphology.json, or a planform source");
-      PrintMorphology(Morphology::Load(o->input));
+      Morphology m = Morphology::Load(o->input);
+      if (!o->hindwing.empty()) {
+        if (o->output.empty())
+          throw Error("morphology: --hindwing-boundary needs --output (a copy with the boundary)");
+        CheckOutputFile(o->output, o->force);
+        SetHindwingBoundary(o->hindwing, &m);
+        m.Save(o->output);
+      }
+      PrintMorphology(m);
       return;
     }
     if (o->output.empty()) throw Error("morphology: --output is required when creating one");
@@ -75,6 +105,10 @@ void AddMorphologyCommand(CLI::App& app) {
       std::printf("the template's wing.membrane_xi_eta_mm is not kept (it belongs to its "
                   "planform)\n");
     m.membrane = Planform();
+    if (m.hindwing_boundary && o->hindwing.empty())
+      std::printf("the template's wing.hindwing_boundary_xi_eta_mm is not kept (it belongs to "
+                  "its planform)\n");
+    m.hindwing_boundary.reset();
     if (!o->csv.empty()) {
       if (o->hair_opening > 0) throw Error("morphology: --hair-opening needs --wing-image");
       m.wing = Planform::FromCsv(o->csv);
@@ -91,6 +125,7 @@ void AddMorphologyCommand(CLI::App& app) {
       m.wing = std::move(outlines.planform);
       m.membrane = std::move(outlines.membrane);
     }
+    if (!o->hindwing.empty()) SetHindwingBoundary(o->hindwing, &m);
     const std::filesystem::path out(o->output);
     if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
     m.Save(out);

@@ -288,6 +288,51 @@ TEST(Morphology, MembraneOutlineIsOptionalAndMustLieInsideThePlanform) {
   }
 }
 
+// The §6b boundary is optional (no fold without it); when given it round-trips, folds the
+// hindwing through Morphology::Fold, and a bad one is an error naming the field.
+TEST(Morphology, HindwingBoundaryIsOptionalValidatedAndRoundTrips) {
+  ScratchDir dir("morph_hindwing");
+  const Morphology plain = Morphology::FromJson(ValidMorphologyJson(), "m.json");
+  EXPECT_FALSE(plain.hindwing_boundary.has_value());
+  EXPECT_FALSE(plain.Fold(1.0).has_boundary);
+  auto j = ValidMorphologyJson();
+  j["wing"]["hindwing_boundary_xi_eta_mm"] = {{0.0, 0.08}, {0.6, 0.1}};
+  const Morphology m = Morphology::FromJson(j, "m.json");
+  ASSERT_TRUE(m.hindwing_boundary.has_value());
+  m.Save(dir / "m.json");
+  const Morphology back = Morphology::Load(dir / "m.json");
+  ASSERT_TRUE(back.hindwing_boundary.has_value());
+  EXPECT_LT((back.hindwing_boundary->a - Eigen::Vector2d(0.0, 0.08)).norm(), 1e-15);
+  EXPECT_LT((back.hindwing_boundary->b - Eigen::Vector2d(0.6, 0.1)).norm(), 1e-15);
+  const HindwingFold<double> fold = back.Fold(DegToRad(90));
+  EXPECT_TRUE(fold.has_boundary);
+  EXPECT_NEAR(FoldedWingCoordinates(fold, 0.3, 0.19).z(),
+              HindwingDistance(fold.a, fold.b, 0.3, 0.19), 1e-12);  // γ = 90°: straight up
+  EXPECT_NEAR(FoldedWingCoordinates(fold, 0.3, 0.05).z(), 0.0, 1e-15);  // the forewing stays
+
+  const std::vector<std::pair<nlohmann::json, std::string>> bad = {
+      {{{0.0, 0.08}, {0.7, 0.1}}, "outside the planform's span"},  // R = 0.6
+      {{{0.2, 0.08}, {0.2, 0.08}}, "must differ"},
+      {{{0.2, 0.0}, {0.2, 0.2}}, "same ξ"},
+      {{{0.0, 0.08}}, "two [ξ, η] pairs"},
+      {{{0.0, "x"}, {0.6, 0.1}}, "two [ξ, η] pairs"},
+  };
+  for (const auto& [value, message] : bad) {
+    auto k = ValidMorphologyJson();
+    k["wing"]["hindwing_boundary_xi_eta_mm"] = value;
+    try {
+      Morphology::FromJson(k, "m.json");
+      ADD_FAILURE() << value.dump();
+    } catch (const Error& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("m.json: wing.hindwing_boundary_xi_eta_mm"), std::string::npos) << what;
+      EXPECT_NE(what.find(message), std::string::npos) << what;
+    }
+  }
+  HindwingBoundary nan_point{{NAN, 0.1}, {0.5, 0.1}};
+  EXPECT_THROW(nan_point.Check(m.wing, "m.json"), Error);
+}
+
 TEST(Morphology, RejectsBodyInconsistentWithFrameDefinition) {
   auto j = ValidMorphologyJson();
   j["body"]["left_hinge_b"] = {0.0, -0.105, 0.01};  // hinge line tilted out of the x_b–y_b plane
