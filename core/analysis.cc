@@ -31,13 +31,13 @@ void ComputeWingAngles(const KinematicSeries& series, const std::vector<WingSpan
   const size_t n = series.frames.size();
   for (int w = 0; w < 2; ++w) {
     WingAnalysis& wa = r->wings[w];
-    for (AngleSeries* a : {&wa.phi, &wa.theta, &wa.psi, &wa.dm_over_r}) a->raw.clear();
+    for (AngleSeries* a : wa.Series()) a->raw.clear();
     wa.tip_insect_mm.clear();
     double psi_prev = NAN;
     for (size_t i = 0; i < n; ++i) {
       const Eigen::Vector3d& e_r = spans[w].e_r[i];
       if (!e_r.allFinite()) {
-        for (AngleSeries* a : {&wa.phi, &wa.theta, &wa.psi, &wa.dm_over_r}) a->raw.push_back(NAN);
+        for (AngleSeries* a : wa.Series()) a->raw.push_back(NAN);
         wa.tip_insect_mm.push_back(Eigen::Vector3d::Constant(NAN));
         continue;
       }
@@ -51,6 +51,7 @@ void ComputeWingAngles(const KinematicSeries& series, const std::vector<WingSpan
       wa.theta.raw.push_back(RadToDeg(ang.theta));
       wa.psi.raw.push_back(RadToDeg(psi));
       wa.dm_over_r.raw.push_back(series.frames[i].Wing(wa.side).d_max_mm / wing_length);
+      wa.gamma.raw.push_back(RadToDeg(series.frames[i].Wing(wa.side).gamma));
       wa.tip_insect_mm.push_back(wing_length * e_r);
     }
   }
@@ -76,7 +77,7 @@ void FitSmooth(const AnalysisOptions& options, bool both, AnalysisResult* r) {
   const bool spline = both || options.smoothing == SmoothingMethod::kSpline;
   const double t_begin = r->SpanBegin(), t_end = r->SpanEnd();
   for (auto& wa : r->wings)
-    for (AngleSeries* a : {&wa.phi, &wa.theta, &wa.psi, &wa.dm_over_r}) {
+    for (AngleSeries* a : wa.Series()) {
       std::vector<double> u, t, y;
       for (size_t i = 0; i < r->time_s.size(); ++i) {
         if (r->time_s[i] < t_begin - 1e-12 || r->time_s[i] > t_end + 1e-12) continue;
@@ -336,6 +337,7 @@ AnalysisResult Analyse(const KinematicSeries& series, const Morphology& morpholo
     wa.theta.name = "theta";
     wa.psi.name = "psi";
     wa.dm_over_r.name = "dm_over_R";
+    wa.gamma.name = "gamma";
   }
 
   // β: imposed, or §4's regression. The first estimate (EstimateStrokePlane) locates the
@@ -404,7 +406,7 @@ AnalysisResult Analyse(const KinematicSeries& series, const Morphology& morpholo
   const double t_begin = r.SpanBegin();
   const double t_end = r.SpanEnd();
   for (auto& wa : r.wings) {
-    for (AngleSeries* a : {&wa.phi, &wa.theta, &wa.psi, &wa.dm_over_r}) {
+    for (AngleSeries* a : wa.Series()) {
       a->curve_mean.assign(options.curve_points, 0);
       a->curve_std.assign(options.curve_points, 0);
       for (int k = 0; k < options.curve_points; ++k) {

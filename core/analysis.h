@@ -7,6 +7,7 @@
 // linear in between), so a frequency that drifts between wingbeats does not smear harmonics;
 // d/dt = (du/dt)·d/du. Or a P-spline in t. Flagged frames are gaps.
 
+#include <array>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -39,7 +40,7 @@ struct AnalysisOptions {
 // One angle of one wing: raw per-frame values at β, the smooth representation, and the
 // mean ± s.d. over wingbeats as a function of t/T.
 struct AngleSeries {
-  std::string name;                 // "phi", "theta", "psi", "dm_over_R"
+  std::string name;                 // "phi", "theta", "psi", "dm_over_R", "gamma"
   std::vector<double> raw;          // per frame (deg, or d_m/R); NaN = gap
   std::vector<double> curve_mean;   // over t/T
   std::vector<double> curve_std;
@@ -52,7 +53,14 @@ struct WingAnalysis {
   std::vector<Wingbeat> wingbeats;  // the analysed ones
   MeanStd frequency_hz, amplitude_deg;
   AngleSeries phi, theta, psi, dm_over_r;
+  AngleSeries gamma;  // the hindwing fold γ (deg, §6b), as d_m: per frame, mean ± s.d.
   std::vector<Eigen::Vector3d> tip_insect_mm;  // per frame, relative to the wing base
+
+  // Every series of the wing in file order: φ, θ, ψ, d_m/R, γ.
+  std::array<AngleSeries*, 5> Series() { return {&phi, &theta, &psi, &dm_over_r, &gamma}; }
+  std::array<const AngleSeries*, 5> Series() const {
+    return {&phi, &theta, &psi, &dm_over_r, &gamma};
+  }
 };
 
 struct BodyAnalysis {

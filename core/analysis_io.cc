@@ -13,12 +13,11 @@
 namespace wingbeat {
 namespace {
 
-const AngleSeries* Angles(const WingAnalysis& w, int k) {
-  const AngleSeries* a[4] = {&w.phi, &w.theta, &w.psi, &w.dm_over_r};
-  return a[k];
-}
-const char* kAngleNames[4] = {"phi", "theta", "psi", "dm_over_R"};
-const char* kAngleUnits[4] = {"deg", "deg", "deg", ""};
+constexpr int kNumSeries = 5;  // φ, θ, ψ, d_m/R, γ (WingAnalysis::Series)
+const AngleSeries* Angles(const WingAnalysis& w, int k) { return w.Series()[k]; }
+const char* kAngleNames[kNumSeries] = {"phi", "theta", "psi", "dm_over_R", "gamma"};
+const char* kAngleUnits[kNumSeries] = {"deg", "deg", "deg", "", "deg"};
+bool IsAngle(int k) { return kAngleUnits[k][0] != 0; }
 
 bool InSpan(const AnalysisResult& r, double t) {
   return t >= r.SpanBegin() - 1e-12 && t <= r.SpanEnd() + 1e-12;
@@ -40,11 +39,12 @@ void WriteFramesCsv(const AnalysisResult& r, const std::filesystem::path& path) 
   out << "frame,time_s,valid,phase,x_mm,y_mm,z_mm,yaw_deg,body_angle_deg,roll_deg";
   for (const auto& w : r.wings) {
     const std::string s = SideName(w.side);
-    for (int k = 0; k < 4; ++k) {
-      const std::string u = kAngleUnits[k][0] ? std::string("_") + kAngleUnits[k] : "";
+    for (int k = 0; k < kNumSeries; ++k) {
+      const std::string u = IsAngle(k) ? std::string("_") + kAngleUnits[k] : "";
       const std::string name = s + "_" + kAngleNames[k];
       out << "," << name << "_raw" << u << "," << name << "_smooth" << u << "," << name << "_d1"
-          << (k < 3 ? "_deg_s" : "_per_s") << "," << name << "_d2" << (k < 3 ? "_deg_s2" : "_per_s2");
+          << (IsAngle(k) ? "_deg_s" : "_per_s") << "," << name << "_d2"
+          << (IsAngle(k) ? "_deg_s2" : "_per_s2");
     }
   }
   out << "\n";
@@ -57,7 +57,7 @@ void WriteFramesCsv(const AnalysisResult& r, const std::filesystem::path& path) 
     out << "," << CsvNumber(r.body.yaw_deg[i]) << "," << CsvNumber(r.body.body_angle_deg[i])
         << "," << CsvNumber(r.body.roll_deg[i]);
     for (const auto& w : r.wings)
-      for (int k = 0; k < 4; ++k) {
+      for (int k = 0; k < kNumSeries; ++k) {
         const AngleSeries& a = *Angles(w, k);
         const SmoothValue v = in ? r.Smooth(a, t) : SmoothValue{NAN, NAN, NAN};
         out << "," << CsvNumber(a.raw[i]) << "," << CsvNumber(v.value) << "," << CsvNumber(v.d1)
@@ -72,8 +72,8 @@ void WriteCurvesCsv(const AnalysisResult& r, const std::filesystem::path& path) 
   std::ostringstream out;
   out << "t_over_T";
   for (const auto& w : r.wings)
-    for (int k = 0; k < 4; ++k) {
-      const std::string u = kAngleUnits[k][0] ? std::string("_") + kAngleUnits[k] : "";
+    for (int k = 0; k < kNumSeries; ++k) {
+      const std::string u = IsAngle(k) ? std::string("_") + kAngleUnits[k] : "";
       const std::string name = std::string(SideName(w.side)) + "_" + kAngleNames[k];
       out << "," << name << "_mean" << u << "," << name << "_sd" << u;
     }
@@ -82,7 +82,7 @@ void WriteCurvesCsv(const AnalysisResult& r, const std::filesystem::path& path) 
   for (int i = 0; i < cp; ++i) {
     out << CsvNumber(static_cast<double>(i) / (cp - 1));
     for (const auto& w : r.wings)
-      for (int k = 0; k < 4; ++k) {
+      for (int k = 0; k < kNumSeries; ++k) {
         const AngleSeries& a = *Angles(w, k);
         out << "," << CsvNumber(a.curve_mean[i]) << "," << CsvNumber(a.curve_std[i]);
       }
@@ -121,6 +121,7 @@ ResampledKinematics ResampleSmooth(const AnalysisResult& r, double dt, double t0
       k.wings[w].theta.push_back(r.Smooth(wa.theta, t));
       k.wings[w].psi.push_back(r.Smooth(wa.psi, t));
       k.wings[w].dm_over_r.push_back(r.Smooth(wa.dm_over_r, t));
+      k.wings[w].gamma.push_back(r.Smooth(wa.gamma, t));
     }
     Eigen::Vector3d p, v;
     for (int c = 0; c < 3; ++c) {
@@ -156,7 +157,8 @@ nlohmann::json ResampledKinematics::ToJson() const {
     wings_json[SideName(w.side)] = {{"phi", series(w.phi, true)},
                                     {"theta", series(w.theta, true)},
                                     {"psi", series(w.psi, true)},
-                                    {"dm_over_R", series(w.dm_over_r, false)}};
+                                    {"dm_over_R", series(w.dm_over_r, false)},
+                                    {"gamma", series(w.gamma, true)}};
   nlohmann::json pos = nlohmann::json::array(), vel = nlohmann::json::array();
   for (size_t i = 0; i < time_s.size(); ++i) {
     pos.push_back(Vec3ToJson(body_position_mm[i]));
@@ -203,12 +205,13 @@ void ResampledKinematics::SaveCsv(const std::filesystem::path& path) const {
       out << "," << s << "_" << a << "_deg," << s << "_" << a << "_d1_deg_s," << s << "_" << a
           << "_d2_deg_s2";
     out << "," << s << "_dm_over_R," << s << "_dm_over_R_d1_per_s," << s << "_dm_over_R_d2_per_s2";
+    out << "," << s << "_gamma_deg," << s << "_gamma_d1_deg_s," << s << "_gamma_d2_deg_s2";
   }
   out << ",x_mm,y_mm,z_mm,vx_mm_s,vy_mm_s,vz_mm_s,yaw_deg,body_angle_deg,roll_deg\n";
   for (size_t i = 0; i < time_s.size(); ++i) {
     out << CsvNumber(time_s[i]) << "," << CsvNumber(phase[i]);
     for (const auto& w : wings)
-      for (const auto* v : {&w.phi, &w.theta, &w.psi, &w.dm_over_r})
+      for (const auto* v : {&w.phi, &w.theta, &w.psi, &w.dm_over_r, &w.gamma})
         out << "," << CsvNumber((*v)[i].value) << "," << CsvNumber((*v)[i].d1) << ","
             << CsvNumber((*v)[i].d2);
     for (int c = 0; c < 3; ++c) out << "," << CsvNumber(body_position_mm[i](c));

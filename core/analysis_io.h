@@ -21,16 +21,18 @@
 namespace wingbeat {
 
 // Per frame: frame, time, validity, wingbeat phase, body position and angles, and per wing the
-// raw angles at β and the smooth φ θ ψ d_m/R with first and second time derivatives
+// raw angles at β and the smooth φ θ ψ d_m/R γ with first and second time derivatives
 // (NaN outside the analysed span and at gaps of the raw values).
 void WriteFramesCsv(const AnalysisResult& r, const std::filesystem::path& path);
-// Per t/T sample: mean and s.d. over the analysed wingbeats of φ θ ψ (deg) and d_m/R per wing.
+// Per t/T sample: mean and s.d. over the analysed wingbeats of φ θ ψ (deg), d_m/R and γ (deg)
+// per wing.
 void WriteCurvesCsv(const AnalysisResult& r, const std::filesystem::path& path);
 
 struct ResampledWing {
   Side side = Side::kRight;
   // value (deg or d_m/R), d1 (per s), d2 (per s²) at each time.
   std::vector<SmoothValue> phi, theta, psi, dm_over_r;
+  std::vector<SmoothValue> gamma;  // the hindwing fold γ (deg, §6b)
 };
 
 struct ResampledKinematics {

@@ -251,8 +251,19 @@ FlightNumbers ReadNumbers(const nlohmann::json& j, const std::string& o) {
   return f;
 }
 
+// γ = 0 throughout (a file from before the hindwing fold), with φ's gaps and span.
+void FlatGamma(const AngleSeries& phi, int curve_points, AngleSeries* gamma) {
+  gamma->raw.clear();
+  for (double v : phi.raw) gamma->raw.push_back(std::isfinite(v) ? 0.0 : NAN);
+  gamma->curve_mean.assign(curve_points, 0.0);
+  gamma->curve_std.assign(curve_points, 0.0);
+  gamma->fourier = FourierSeries(1.0, 0.0, {0.0}, {0.0});
+  gamma->spline = PenalizedSpline::FromCoefficients(
+      phi.spline.t_min(), phi.spline.t_max(), Eigen::VectorXd::Zero(phi.spline.coefficients().size()));
+}
+
 AngleSeries* AngleByName(WingAnalysis& w, const std::string& name) {
-  for (AngleSeries* a : {&w.phi, &w.theta, &w.psi, &w.dm_over_r})
+  for (AngleSeries* a : w.Series())
     if (a->name == name) return a;
   return nullptr;
 }
@@ -290,7 +301,7 @@ nlohmann::json AnalysisResult::ToJson() const {
   nlohmann::json wings_json;
   for (const auto& wa : wings) {
     nlohmann::json angles;
-    for (const AngleSeries* a : {&wa.phi, &wa.theta, &wa.psi, &wa.dm_over_r}) {
+    for (const AngleSeries* a : wa.Series()) {
       const bool is_angle = a->name != "dm_over_R";
       std::vector<double> v(n, NAN), d1(n, NAN), d2(n, NAN);
       for (size_t i = 0; i < n; ++i) {
@@ -489,9 +500,14 @@ AnalysisResult AnalysisResult::FromJson(const nlohmann::json& j, const std::stri
     wa.theta.name = "theta";
     wa.psi.name = "psi";
     wa.dm_over_r.name = "dm_over_R";
+    wa.gamma.name = "gamma";
     const auto& angles = RequireField(wj, "angles", wo);
-    for (const char* name : {"phi", "theta", "psi", "dm_over_R"}) {
+    for (const char* name : {"phi", "theta", "psi", "dm_over_R", "gamma"}) {
       AngleSeries* a = AngleByName(wa, name);
+      if (a == &wa.gamma && !angles.contains(name)) {  // written before the fold (§6b)
+        FlatGamma(wa.phi, r.options.curve_points, a);
+        continue;
+      }
       const std::string ao = wo + ".angles." + name;
       const auto& aj = RequireField(angles, name, wo + ".angles");
       a->raw = ReadVector(aj, "raw", ao);

@@ -54,11 +54,13 @@ nlohmann::json KinematicSeries::ToJson() const {
           {"theta_deg", RadToDeg(w.theta)},
           {"psi_deg", RadToDeg(w.psi)},
           {"dm_over_R", w.d_max_mm / wing_length_mm},
+          {"gamma_deg", RadToDeg(w.gamma)},
           {"sd",
            {{"phi_deg", NumberOrNull(RadToDeg(w.sd_phi))},
             {"theta_deg", NumberOrNull(RadToDeg(w.sd_theta))},
             {"psi_deg", NumberOrNull(RadToDeg(w.sd_psi))},
-            {"dm_over_R", NumberOrNull(w.sd_d_max_mm / wing_length_mm)}}}};
+            {"dm_over_R", NumberOrNull(w.sd_d_max_mm / wing_length_mm)},
+            {"gamma_deg", NumberOrNull(RadToDeg(w.sd_gamma))}}}};
     }
     nlohmann::json overlap = nlohmann::json::array();
     for (double v : f.overlap_per_view) overlap.push_back(NumberOrNull(v));
@@ -153,15 +155,18 @@ KinematicSeries KinematicSeries::FromJson(const nlohmann::json& j, const std::st
       w.theta = AngleOrNan(wj, "theta_deg", wo, f.frame);
       w.psi = AngleOrNan(wj, "psi_deg", wo, f.frame);
       w.d_max_mm = NumberOrNan(wj, "dm_over_R", wo) * s.wing_length_mm;
+      // γ (§6b) is absent from files written before the fold: those wings are flat.
+      w.gamma = wj.contains("gamma_deg") ? AngleOrNan(wj, "gamma_deg", wo, f.frame) : 0.0;
       if (w.valid && !(std::isfinite(w.phi) && std::isfinite(w.theta) && std::isfinite(w.psi) &&
-                       std::isfinite(w.d_max_mm)))
-        throw MakeError(wo, ": marked valid but an angle or dm_over_R is missing");
+                       std::isfinite(w.d_max_mm) && std::isfinite(w.gamma)))
+        throw MakeError(wo, ": marked valid but an angle, dm_over_R or gamma_deg is missing");
       if (wj.contains("sd")) {
         const auto& sd = wj.at("sd");
         w.sd_phi = AngleOrNan(sd, "phi_deg", wo + ".sd", f.frame);
         w.sd_theta = AngleOrNan(sd, "theta_deg", wo + ".sd", f.frame);
         w.sd_psi = AngleOrNan(sd, "psi_deg", wo + ".sd", f.frame);
         w.sd_d_max_mm = NumberOrNan(sd, "dm_over_R", wo + ".sd") * s.wing_length_mm;
+        w.sd_gamma = AngleOrNan(sd, "gamma_deg", wo + ".sd", f.frame);
       }
     }
     f.cost = NumberOrNan(fj, "cost", fo);
@@ -193,6 +198,8 @@ void KinematicSeries::SaveCsv(const std::filesystem::path& path) const {
   for (const char* side : {"right", "left"})
     out << "," << side << "_sd_phi_deg," << side << "_sd_theta_deg," << side << "_sd_psi_deg,"
         << side << "_sd_dm_over_R";
+  for (const char* side : {"right", "left"})
+    out << "," << side << "_gamma_deg," << side << "_sd_gamma_deg";
   out << "\n";
   auto num = [&](double v) {
     if (std::isfinite(v)) out << v; else out << "NaN";
@@ -232,6 +239,11 @@ void KinematicSeries::SaveCsv(const std::filesystem::path& path) const {
       out << ",";
       num(w.sd_d_max_mm / wing_length_mm);
     }
+    for (Side s : {Side::kRight, Side::kLeft})
+      for (double a : {f.Wing(s).gamma, f.Wing(s).sd_gamma}) {
+        out << ",";
+        num(RadToDeg(a));
+      }
     out << "\n";
   }
   WriteTextFileAtomically(path, out.str());

@@ -23,8 +23,9 @@ struct WingFrame {
   bool valid = false;
   double phi = 0, theta = 0, psi = 0;  // rad, relative to the series' β_ref
   double d_max_mm = 0;                 // bending d_m
+  double gamma = 0;                    // hindwing fold γ (rad, §6b); 0 where a file lacks it
   // One-σ uncertainties (rad, mm) from the fit's covariance; NaN when unknown.
-  double sd_phi = NAN, sd_theta = NAN, sd_psi = NAN, sd_d_max_mm = NAN;
+  double sd_phi = NAN, sd_theta = NAN, sd_psi = NAN, sd_d_max_mm = NAN, sd_gamma = NAN;
 };
 
 // One-σ uncertainties of the body pose from the fit's covariance (the outline's evidence
@@ -68,7 +69,8 @@ struct KinematicSeries {
   static KinematicSeries FromJson(const nlohmann::json& j, const std::string& origin);
   static KinematicSeries Load(const std::filesystem::path& path);
   void Save(const std::filesystem::path& path) const;
-  // One row per frame: body pose and angles, per wing φ θ ψ (deg) d_m/R, flags.
+  // One row per frame: body pose and angles, per wing φ θ ψ (deg) d_m/R, flags; γ (deg) and
+  // its σ last.
   void SaveCsv(const std::filesystem::path& path) const;
 };
 

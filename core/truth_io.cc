@@ -110,7 +110,10 @@ KinematicSeries SyntheticTruthFromJson(const nlohmann::json& j, const std::strin
       w.theta = DegToRad(RequireAngleDeg(wj, "theta_deg", wo, f.frame));
       w.psi = DegToRad(RequireAngleDeg(wj, "psi_deg", wo, f.frame));
       w.d_max_mm = RequireNumber(wj, "dm_over_R", wo) * s.wing_length_mm;
-      w.sd_phi = w.sd_theta = w.sd_psi = w.sd_d_max_mm = 0;  // exact
+      // γ (§6b): a truth written before the fold has flat wings.
+      w.gamma = wj.contains("gamma_deg") ? DegToRad(RequireAngleDeg(wj, "gamma_deg", wo, f.frame))
+                                         : 0.0;
+      w.sd_phi = w.sd_theta = w.sd_psi = w.sd_d_max_mm = w.sd_gamma = 0;  // exact
     }
     s.frames.push_back(f);
   }

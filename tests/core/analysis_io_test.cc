@@ -3,6 +3,7 @@
 
 #include "core/analysis_io.h"
 
+#include <algorithm>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -25,6 +26,7 @@ double PhiDeg(double u) { return 4 + 72 * std::cos(2 * kPi * u) + 5 * std::sin(4
 double ThetaDeg(double u) { return 10 * std::sin(2 * kPi * u); }
 double PsiDeg(double u) { return 95 + 50 * std::sin(2 * kPi * u + 0.4); }
 double DmOverR(double u) { return 0.05 + 0.03 * std::cos(2 * kPi * u); }
+double GammaDeg(double u) { return 20 + 20 * std::cos(2 * kPi * (u - 0.1)); }  // §6b fold
 
 Morphology TestMorphology() {
   nlohmann::json j = {
@@ -65,6 +67,7 @@ KinematicSeries MakeSeries(int frames, double noise_deg, unsigned seed) {
       w.theta = at_ref.theta;
       w.psi = at_ref.psi;
       w.d_max_mm = DmOverR(u) * 0.6;
+      w.gamma = DegToRad(GammaDeg(u));
     }
     s.frames.push_back(f);
   }
@@ -225,6 +228,52 @@ std::vector<std::string> ReadLines(const std::filesystem::path& p) {
 }
 size_t Columns(const std::string& line) { return std::count(line.begin(), line.end(), ',') + 1; }
 
+// γ (§6b) goes through the analysis like d_m: raw per frame, the smooth series with its
+// derivatives, mean ± s.d. over t/T and the CFD export; a file without it reads as γ = 0.
+TEST(AnalysisExport, FoldAngleIsAnalysedExportedAndAbsentMeansZero) {
+  const AnalysisResult r = Analyse(MakeSeries(240, 0, 5), TestMorphology(), AnalysisOptions());
+  const WingAnalysis& w = r.wings[1];
+  for (size_t i = 0; i < r.time_s.size(); ++i)
+    ASSERT_NEAR(w.gamma.raw[i], GammaDeg(0.3 + kFreq * r.time_s[i]), 1e-9);
+  const double dt = 2e-6;
+  const ResampledKinematics k = ResampleSmooth(r, dt, r.SpanBegin(), r.SpanEnd());
+  double e = 0, e1 = 0, ref1 = 0;
+  for (size_t i = 0; i < k.time_s.size(); i += 7) {
+    const double u = 0.3 + kFreq * k.time_s[i];
+    const double d1 = -20 * 2 * kPi * kFreq * std::sin(2 * kPi * (u - 0.1));  // deg/s
+    e = std::max(e, std::abs(k.wings[1].gamma[i].value - GammaDeg(u)));
+    e1 += std::pow(k.wings[1].gamma[i].d1 - d1, 2);
+    ref1 += d1 * d1;
+  }
+  EXPECT_LT(e, 0.05);
+  EXPECT_LT(std::sqrt(e1 / ref1), 0.01);
+  const auto [lo, hi] = std::minmax_element(w.gamma.curve_mean.begin(), w.gamma.curve_mean.end());
+  EXPECT_NEAR(*lo, 0, 0.3);
+  EXPECT_NEAR(*hi, 40, 0.3);
+  for (double sd : w.gamma.curve_std) EXPECT_LT(sd, 0.3);  // the same every wingbeat
+  const nlohmann::json cfd = k.ToJson();
+  EXPECT_EQ(cfd["wings"]["left"]["gamma"]["unit"], "deg");
+  EXPECT_EQ(cfd["wings"]["left"]["gamma"]["d1"].size(), k.time_s.size());
+  EXPECT_EQ(cfd["wings"]["left"]["gamma"]["d2"].size(), k.time_s.size());
+
+  nlohmann::json j = r.ToJson();
+  EXPECT_EQ(j["wings"]["right"]["angles"]["gamma"]["unit"], "deg");
+  for (const char* side : {"right", "left"}) j["wings"][side]["angles"].erase("gamma");
+  const AnalysisResult old = AnalysisResult::FromJson(j, "old.json");
+  for (const auto& wa : old.wings) {
+    for (double v : wa.gamma.raw) EXPECT_EQ(v, 0.0);
+    for (double v : wa.gamma.curve_mean) EXPECT_EQ(v, 0.0);
+    const SmoothValue s = old.Smooth(wa.gamma, 0.5 * (old.SpanBegin() + old.SpanEnd()));
+    EXPECT_EQ(s.value, 0.0);
+    EXPECT_EQ(s.d1, 0.0);
+  }
+  for (SmoothingMethod m : {SmoothingMethod::kFourier, SmoothingMethod::kSpline}) {
+    AnalysisResult o = old;
+    o.options.smoothing = m;
+    EXPECT_EQ(o.Smooth(o.wings[0].gamma, o.SpanBegin()).value, 0.0);
+  }
+}
+
 TEST(AnalysisExport, CsvFilesHaveOneRowPerFrameAndPerCurveSample) {
   KinematicSeries s = MakeSeries(200, 0, 2);
   s.frames[33].valid = false;
@@ -235,7 +284,7 @@ TEST(AnalysisExport, CsvFilesHaveOneRowPerFrameAndPerCurveSample) {
   const auto frames = ReadLines(dir / "kinematics.csv");
   ASSERT_EQ(frames.size(), 201u);
   EXPECT_EQ(frames[0].rfind("frame,time_s,valid,phase,x_mm", 0), 0u);
-  EXPECT_EQ(Columns(frames[0]), 10u + 2 * 4 * 4);
+  EXPECT_EQ(Columns(frames[0]), 10u + 2 * 5 * 4);  // φ θ ψ d_m/R γ: raw, smooth, d1, d2
   for (const auto& l : frames) EXPECT_EQ(Columns(l), Columns(frames[0]));
   EXPECT_NE(frames[34].find("NaN"), std::string::npos);  // the flagged frame's raw values
   EXPECT_EQ(frames[34].rfind("133,", 0), 0u);
@@ -287,7 +336,7 @@ TEST(AnalysisExport, ResampledSeriesMatchesTheSmoothSeriesAndItsDerivatives) {
   k.SaveJson(dir / "cfd.json");
   const auto lines = ReadLines(dir / "cfd.csv");
   EXPECT_EQ(lines.size(), expected + 1);
-  EXPECT_EQ(Columns(lines[0]), 2u + 2 * 12 + 9);
+  EXPECT_EQ(Columns(lines[0]), 2u + 2 * 15 + 9);
   EXPECT_EQ(ReadJsonFile(dir / "cfd.json")["time_s"].size(), expected);
   EXPECT_THROW(ResampleSmooth(r, dt, r.SpanBegin() - 1e-3, r.SpanEnd()), Error);
   EXPECT_THROW(ResampleSmooth(r, 0, r.SpanBegin(), r.SpanEnd()), Error);
