@@ -18,6 +18,15 @@ double BendingSlope(double xi, double wing_length, double d_max) {
   return -d_max * 2.0 * (xi - knee) / (0.49 * wing_length * wing_length);
 }
 
+// η of the hindwing boundary (§6b) at a station, held within the station's chord.
+template <typename Station>
+double BoundaryEta(const HindwingFold<double>& fold, const Station& s) {
+  Eigen::Vector2d l, n;
+  HindwingBoundaryAxes(fold.a, fold.b, &l, &n);  // n_η > 0: the boundary is not along a chord
+  const double eta = fold.a.y() - (s.xi - fold.a.x()) * n.x() / n.y();
+  return std::clamp(eta, s.eta_lo, s.eta_hi);
+}
+
 double Hash01(uint64_t i) {
   return static_cast<double>(MixSeed(0x5eed, i) >> 11) / static_cast<double>(1ull << 53);
 }
@@ -156,7 +165,11 @@ InsectRenderer::InsectRenderer(Morphology morphology, InsectAppearance appearanc
   // only, the surface is straight along η at each station, so strips between stations are
   // exact for planforms whose every station cuts one chord interval.
   std::vector<double> xs;
-  for (const auto& p : wing.outline()) xs.push_back(p.x());
+  // With a hindwing boundary (§6b), also where it crosses the outline: between stations the
+  // boundary then cuts every chord or none, so the strips split exactly into fore- and hindwing.
+  const auto& h = morphology_.hindwing_boundary;
+  for (const auto& p : h ? OutlineSplitAtHindwingBoundary(wing.outline(), *h) : wing.outline())
+    xs.push_back(p.x());
   for (int i = 0; i <= appearance_.span_stations; ++i)
     xs.push_back(r * i / appearance_.span_stations);
   const double eps = 1e-6 * r;
@@ -227,11 +240,65 @@ std::vector<InsectState> InsectRenderer::ExposureInstants(const KinematicsModel&
   return out;
 }
 
+// Membrane strips between the span stations; optical density grows with the obliquity of the
+// local surface.
+void InsectRenderer::ProjectMembrane(const Camera& camera, const WingState& wing,
+                                     const std::vector<Eigen::Vector3d>& le3,
+                                     const std::vector<Eigen::Vector3d>& te3,
+                                     const std::vector<Eigen::Vector2d>& le,
+                                     const std::vector<Eigen::Vector2d>& te,
+                                     Projected* out) const {
+  const InsectAppearance& ap = appearance_;
+  const double r = morphology_.wing.WingLength();
+  const Eigen::Vector3d eye = camera.CenterInWorld();
+  const int ns = static_cast<int>(stations_.size());
+  const double d_face = -std::log(ap.membrane_transmittance);
+  const double cos_min = std::log(ap.membrane_transmittance) / std::log(ap.membrane_min_transmittance);
+  auto density_of = [&](const Eigen::Vector3d& normal, const Eigen::Vector3d& mid) {
+    const double c = std::abs(normal.dot((mid - eye).normalized()));
+    float density = static_cast<float>(d_face / std::max(c, cos_min));
+    if (ap.formation == ImageFormation::kSaturating) {
+      const double d_max = ap.membrane_max_darkening;
+      const double k = -std::log(1.0 - (1.0 - ap.membrane_transmittance) / d_max);
+      const double dark = d_max * (1.0 - std::exp(-k / std::max(c, 1e-3)));
+      density = static_cast<float>(-std::log(1.0 - dark));
+    }
+    return density;
+  };
+  // A folded wing (§6b): each strip splits at the boundary into a forewing quad (le → b) and a
+  // hindwing quad (b → te) turned by γ, whose normal is the quad's own.
+  const bool folded = wing.fold.has_boundary && wing.gamma != 0;
+  std::vector<Eigen::Vector3d> crease3(folded ? ns : 0);
+  std::vector<Eigen::Vector2d> crease(folded ? ns : 0);
+  for (int i = 0; folded && i < ns; ++i) {
+    crease3[i] = wing.SurfacePoint(stations_[i].xi, BoundaryEta(wing.fold, stations_[i]), r);
+    crease[i] = camera.Project(crease3[i]);
+  }
+  for (int i = 0; i + 1 < ns; ++i) {
+    const double xm = 0.5 * (stations_[i].xi + stations_[i + 1].xi);
+    const Eigen::Vector3d normal =
+        (wing.axes_W.e_w - BendingSlope(xm, r, wing.d_max_mm) * wing.axes_W.e_r).normalized();
+    if (!folded) {
+      const Eigen::Vector3d mid = 0.25 * (le3[i] + le3[i + 1] + te3[i] + te3[i + 1]);
+      const Eigen::Vector2d quad[4] = {le[i], le[i + 1], te[i + 1], te[i]};
+      out->Add(quad, 4, density_of(normal, mid), 1);
+      continue;
+    }
+    const Eigen::Vector3d fore_mid = 0.25 * (le3[i] + le3[i + 1] + crease3[i] + crease3[i + 1]);
+    const Eigen::Vector2d fore[4] = {le[i], le[i + 1], crease[i + 1], crease[i]};
+    out->Add(fore, 4, density_of(normal, fore_mid), 1);
+    const Eigen::Vector3d hind_normal = (te3[i + 1] - crease3[i]).cross(te3[i] - crease3[i + 1]);
+    if (!(hind_normal.norm() > 0)) continue;  // no hindwing at these stations
+    const Eigen::Vector3d hind_mid = 0.25 * (crease3[i] + crease3[i + 1] + te3[i] + te3[i + 1]);
+    const Eigen::Vector2d hind[4] = {crease[i], crease[i + 1], te[i + 1], te[i]};
+    out->Add(hind, 4, density_of(hind_normal.normalized(), hind_mid), 1);
+  }
+}
+
 void InsectRenderer::ProjectWing(const Camera& camera, const WingState& wing,
                                  Projected* out) const {
   const InsectAppearance& ap = appearance_;
   const double r = morphology_.wing.WingLength();
-  const Eigen::Vector3d eye = camera.CenterInWorld();
   const int ns = static_cast<int>(stations_.size());
   std::vector<Eigen::Vector3d> le3(ns), te3(ns);
   std::vector<Eigen::Vector2d> le(ns), te(ns);
@@ -241,25 +308,7 @@ void InsectRenderer::ProjectWing(const Camera& camera, const WingState& wing,
     le[i] = camera.Project(le3[i]);
     te[i] = camera.Project(te3[i]);
   }
-  // Membrane strips; optical density grows with the obliquity of the local surface.
-  const double d_face = -std::log(ap.membrane_transmittance);
-  const double cos_min = std::log(ap.membrane_transmittance) / std::log(ap.membrane_min_transmittance);
-  for (int i = 0; i + 1 < ns; ++i) {
-    const double xm = 0.5 * (stations_[i].xi + stations_[i + 1].xi);
-    const Eigen::Vector3d normal =
-        (wing.axes_W.e_w - BendingSlope(xm, r, wing.d_max_mm) * wing.axes_W.e_r).normalized();
-    const Eigen::Vector3d mid = 0.25 * (le3[i] + le3[i + 1] + te3[i] + te3[i + 1]);
-    const double c = std::abs(normal.dot((mid - eye).normalized()));
-    float density = static_cast<float>(d_face / std::max(c, cos_min));
-    if (ap.formation == ImageFormation::kSaturating) {
-      const double d_max = ap.membrane_max_darkening;
-      const double k = -std::log(1.0 - (1.0 - ap.membrane_transmittance) / d_max);
-      const double dark = d_max * (1.0 - std::exp(-k / std::max(c, 1e-3)));
-      density = static_cast<float>(-std::log(1.0 - dark));
-    }
-    const Eigen::Vector2d quad[4] = {le[i], le[i + 1], te[i + 1], te[i]};
-    out->Add(quad, 4, density, 1);
-  }
+  ProjectMembrane(camera, wing, le3, te3, le, te, out);
   if (ap.draw_vein) {
     const float density = static_cast<float>(-std::log(ap.vein_transmittance));
     for (int i = 0; i + 1 < ns && stations_[i].xi < ap.vein_extent * r; ++i) {

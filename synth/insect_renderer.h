@@ -130,6 +130,13 @@ class InsectRenderer {
   };
   void Project(const Camera& camera, const InsectState& state, Projected* out) const;
   void ProjectWing(const Camera& camera, const WingState& wing, Projected* out) const;
+  // The membrane between the stations' leading (le) and trailing (te) edge points; a folded
+  // wing's strips split at the hindwing boundary (§6b).
+  void ProjectMembrane(const Camera& camera, const WingState& wing,
+                       const std::vector<Eigen::Vector3d>& le3,
+                       const std::vector<Eigen::Vector3d>& te3,
+                       const std::vector<Eigen::Vector2d>& le,
+                       const std::vector<Eigen::Vector2d>& te, Projected* out) const;
 
   Morphology morphology_;
   InsectAppearance appearance_;

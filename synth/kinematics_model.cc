@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -98,14 +99,18 @@ WingKinematics WingFromJson(const nlohmann::json& j, const std::string& o) {
   w.theta_deg = CurveField(j, "theta_deg", o);
   w.psi_deg = CurveField(j, "psi_deg", o);
   w.dm_over_r = j.contains("dm_over_R") ? CurveField(j, "dm_over_R", o) : PeriodicCurve{};
+  w.gamma_deg = j.contains("gamma_deg") ? CurveField(j, "gamma_deg", o) : PeriodicCurve{};
   return w;
 }
 
 nlohmann::json WingToJson(const WingKinematics& w) {
-  return {{"phi_deg", CurveOrNull(w.phi_deg)},
-          {"theta_deg", CurveOrNull(w.theta_deg)},
-          {"psi_deg", CurveOrNull(w.psi_deg)},
-          {"dm_over_R", CurveOrNull(w.dm_over_r)}};
+  nlohmann::json j = {{"phi_deg", CurveOrNull(w.phi_deg)},
+                      {"theta_deg", CurveOrNull(w.theta_deg)},
+                      {"psi_deg", CurveOrNull(w.psi_deg)},
+                      {"dm_over_R", CurveOrNull(w.dm_over_r)}};
+  const bool folds = w.gamma_deg.mean != 0 || w.gamma_deg.Harmonics() > 0;
+  if (folds) j["gamma_deg"] = CurveOrNull(w.gamma_deg);  // absent: no fold
+  return j;
 }
 
 }  // namespace
@@ -235,8 +240,9 @@ PeriodicCurve PeriodicCurve::FromJson(const nlohmann::json& j, const std::string
 // ---------------------------------------------------------------------------------------------
 Eigen::Vector3d WingState::SurfacePoint(double xi, double eta, double wing_length) const {
   const double xb = std::clamp(xi, 0.0, wing_length);
-  return base_W + xi * axes_W.e_r + eta * axes_W.e_c +
-         BendingDisplacement(xb, wing_length, d_max_mm) * axes_W.e_w;
+  const Eigen::Vector3d w = FoldedWingCoordinates(fold, xi, eta);
+  return base_W + w.x() * axes_W.e_r + w.y() * axes_W.e_c +
+         (w.z() + BendingDisplacement(xb, wing_length, d_max_mm)) * axes_W.e_w;
 }
 
 void KinematicsModel::Check() const {
@@ -285,6 +291,8 @@ InsectState KinematicsModel::Evaluate(double time_s, const Morphology& morpholog
     w.theta = DegToRad(k.theta_deg(s.phase));
     w.psi = DegToRad(k.psi_deg(s.phase));
     w.d_max_mm = k.dm_over_r(s.phase) * wing_length;
+    w.gamma = DegToRad(k.gamma_deg(s.phase));
+    w.fold = morphology.Fold(w.gamma);
     w.base_W = s.world_from_body *
                (side == Side::kRight ? morphology.body.right_hinge_b : morphology.body.left_hinge_b);
     const WingAxes<double> a = WingAxesInInsect(w.phi, w.theta, w.psi, beta, side);
@@ -458,6 +466,34 @@ WingKinematics WingInPlane(const KinematicsModel& m, Side side, double beta) {
 
 }  // namespace
 
+void AddFlingFold(KinematicsModel* model, double peak_deg) {
+  if (!(peak_deg > 0 && peak_deg <= 90))
+    throw MakeError("kinematics '", model->name, "': the fling fold must be in (0, 90] deg, got ",
+                    peak_deg);
+  for (Side side : {Side::kRight, Side::kLeft}) {
+    const double u_c = PhaseOfMinPhi(*model, side);
+    // Key-points relative to the clap; the flat part holds γ = 0 over the rest of the cycle.
+    PeriodicCurve fold = PeriodicCurve::FromKeyPoints(
+        {{0.0, 0.0}, {0.11, peak_deg}, {0.27, 0.0}, {0.6, 0.0}}, 24);
+    const double start = u_c - 0.05;
+    WingKinematics& w = side == Side::kRight ? model->right : model->left;
+    w.gamma_deg = fold.Shifted(-start);
+  }
+}
+
+HindwingBoundary DefaultHindwingBoundary(const Planform& planform) {
+  const double r = planform.WingLength();
+  HindwingBoundary h;
+  for (auto [frac, point] : {std::pair{0.2, &h.a}, std::pair{0.85, &h.b}}) {
+    double lo = 0, hi = 0;
+    if (!planform.ChordAt(frac * r, &lo, &hi))
+      throw MakeError("hindwing boundary: the planform has no chord at ", frac, " R");
+    *point = Eigen::Vector2d(frac * r, lo + 0.55 * (hi - lo));
+  }
+  h.Check(planform, "default hindwing boundary");
+  return h;
+}
+
 KinematicsModel InStrokePlane(const KinematicsModel& model, double beta_deg) {
   KinematicsModel m = model;
   m.right = WingInPlane(model, Side::kRight, DegToRad(beta_deg));
@@ -466,8 +502,7 @@ KinematicsModel InStrokePlane(const KinematicsModel& model, double beta_deg) {
   // Re-origin the phase at the right wing's maximum of φ in the new plane (§7).
   const double du = PhaseOfMaxPhi(m, Side::kRight);
   for (WingKinematics* w : {&m.right, &m.left})
-    for (PeriodicCurve* c : {&w->phi_deg, &w->theta_deg, &w->psi_deg, &w->dm_over_r})
-      *c = c->Shifted(du);
+    for (PeriodicCurve* c : w->Curves()) *c = c->Shifted(du);
   m.start_phase -= du;
   m.body.oscillation_phase += du;
   m.body.body_angle_oscillation_phase += du;

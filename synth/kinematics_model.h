@@ -3,6 +3,7 @@
 // d_m per wing (CONVENTIONS §4–§6), and the body pose over time (§2, §3). Evaluated at any time;
 // JSON in and out so users can describe their own insects.
 
+#include <array>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -42,12 +43,19 @@ struct PeriodicCurve {
   static PeriodicCurve FromJson(const nlohmann::json& j, const std::string& origin);
 };
 
-// One wing's angles relative to the stroke plane (degrees) and bending d_m / R.
+// One wing's angles relative to the stroke plane (degrees), bending d_m / R and the hindwing
+// fold γ (degrees, §6b; zero unless a fold is asked for, and only a morphology with a
+// hindwing boundary folds).
 struct WingKinematics {
   PeriodicCurve phi_deg;
   PeriodicCurve theta_deg;
   PeriodicCurve psi_deg;
   PeriodicCurve dm_over_r;
+  PeriodicCurve gamma_deg;
+
+  std::array<PeriodicCurve*, 5> Curves() {
+    return {&phi_deg, &theta_deg, &psi_deg, &dm_over_r, &gamma_deg};
+  }
 };
 
 // Body pose over time. The position is that of the body-frame origin (hinge midpoint, §2):
@@ -72,11 +80,13 @@ struct WingState {
   Side side = Side::kRight;
   double phi = 0, theta = 0, psi = 0;  // radians, relative to the stroke plane
   double d_max_mm = 0;                 // bending d_m (mm)
+  double gamma = 0;                    // hindwing fold γ (rad, §6b)
+  HindwingFold<double> fold;           // the morphology's boundary with γ (none without one)
   Eigen::Vector3d base_W = Eigen::Vector3d::Zero();
   WingAxes<double> axes_W;             // e_r, e_phi, e_n, e_c, e_w in W
 
-  // §6: base + ξ e_r + η e_c + d(ξ) e_w. ξ is clamped to [0, R] for the bending only, so
-  // marginal hairs beyond the tip continue straight.
+  // §6, §6b: base + ξ' e_r + η' e_c + (ζ' + d(ξ)) e_w, (ξ', η', ζ') the folded flat wing. ξ is
+  // clamped to [0, R] for the bending only, so marginal hairs beyond the tip continue straight.
   Eigen::Vector3d SurfacePoint(double xi, double eta, double wing_length) const;
   Eigen::Vector3d Tip(double wing_length) const { return base_W + wing_length * axes_W.e_r; }
 };
@@ -126,6 +136,17 @@ double PhaseOfMinPhi(const KinematicsModel& model, Side side);
 // `wingbeats` wingbeats.
 double RegressionStrokePlaneDeg(const KinematicsModel& model, const Morphology& morphology,
                                 int wingbeats = 6);
+
+// Adds the fling's hindwing fold (§6b) to both wings, after Cheng & Sun ("the forewing could
+// rotate relative to the hindwing around the leading edge of the hindwing, which happened
+// during the fling"; the leading edges open first while the hindwings stay together): γ = 0
+// until just before the clap (the minimum of φ, u_c), rising to `peak_deg` at the fling's start
+// (u_c + 0.06) and back to 0 in the early forth sweep (u_c + 0.22). 0 < peak_deg ≤ 90.
+void AddFlingFold(KinematicsModel* model, double peak_deg);
+// A fore/hindwing boundary for a planform without a measured one: the line through the points
+// at 55 % of the chord at 0.2 R and 0.85 R (the hindwing's leading edge of a wasp's linked
+// wings lies behind the forewing's middle).
+HindwingBoundary DefaultHindwingBoundary(const Planform& planform);
 
 // The same motion with its wing angles relative to the plane `beta_deg` (re-expressed and
 // refitted with 60 harmonics) and its phase re-origined at the right wing's maximum of φ in

@@ -44,8 +44,7 @@ Planform EncarsiaPlanform() {
 
 void ShiftAll(KinematicsModel* m, double du) {
   for (WingKinematics* w : {&m->right, &m->left})
-    for (PeriodicCurve* c : {&w->phi_deg, &w->theta_deg, &w->psi_deg, &w->dm_over_r})
-      *c = c->Shifted(du);
+    for (PeriodicCurve* c : w->Curves()) *c = c->Shifted(du);
 }
 
 // Makes the key-point design exact where the conventions need it:

@@ -65,6 +65,8 @@ void SynthRecordingOptions::Check() const {
   for (int o : frame_offsets)
     if (std::abs(o) > 100000) throw Error("synth: frame offsets out of range");
   if (png_compression < 0 || png_compression > 9) throw Error("synth: PNG compression in [0, 9]");
+  if (!(fling_fold_deg >= 0 && fling_fold_deg <= 90))
+    throw MakeError("synth: the fling fold must be in [0, 90] deg, got ", fling_fold_deg);
 }
 
 int SynthRecordingOptions::NumFrames(double wingbeat_frequency_hz) const {
@@ -80,6 +82,11 @@ SynthScene MakeSynthScene(const SynthRecordingOptions& options) {
   if (own_motion) s.preset.kinematics = KinematicsModel::Load(options.kinematics_json);
   KinematicsModel& k = s.preset.kinematics;
   if (options.start_phase) k.start_phase = *options.start_phase;
+  if (options.fling_fold_deg > 0) {
+    Morphology& m = s.preset.morphology;
+    if (!m.hindwing_boundary) m.hindwing_boundary = DefaultHindwingBoundary(m.wing);
+    AddFlingFold(&k, options.fling_fold_deg);
+  }
   for (const std::string& part : options.leave_out) {
     InsectAppearance& a = s.preset.appearance;
     if (part == "appendages") a.draw_appendages = false;
@@ -137,6 +144,7 @@ nlohmann::json FrameTruth(const SynthScene& scene, int frame, double frame_rate_
                                {"theta_deg", RadToDeg(w.theta)},
                                {"psi_deg", RadToDeg(w.psi)},
                                {"dm_over_R", w.d_max_mm / wl},
+                               {"gamma_deg", RadToDeg(w.gamma)},
                                {"base_W", Vec3ToJson(w.base_W)},
                                {"tip_W", Vec3ToJson(w.Tip(wl))}};
   }

@@ -65,6 +65,9 @@ struct SynthRecordingOptions {
   // Depth defocus (InsectRenderer::SetDefocus) about the view centre moved by focus_offset_mm.
   double defocus_px_per_mm = 0;
   Eigen::Vector3d focus_offset_mm = Eigen::Vector3d::Zero();
+  // > 0: the fling folds the hindwing by up to this many degrees (AddFlingFold, §6b); a
+  // morphology without a hindwing boundary gets DefaultHindwingBoundary. 0 = no fold.
+  double fling_fold_deg = 0;
 
   void Check() const;
   int NumFrames(double wingbeat_frequency_hz) const;

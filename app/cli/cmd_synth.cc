@@ -52,6 +52,7 @@ void AddSynthCommand(CLI::App& app) {
     double pitch = 0.25;
     int frames = 0, bits = 8, poses = 15, blur_samples = 6, png = 3;
     double wingbeats = 6.5, fps = 10000, noise = 1.0, shutter_us = 20, blur = 0.8, rig_turn = 0, rig_tilt = 0;
+    double fling_fold = 0;
     std::optional<double> start_phase;
     std::optional<unsigned long long> scenario;
     unsigned long long seed = 1;
@@ -114,6 +115,12 @@ void AddSynthCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--no-calibration", o->no_calibration, "do not render calibration images");
   cmd->add_option("--kinematics", o->kinematics, "kinematics JSON replacing the preset's");
+  cmd->add_option("--fling-fold", o->fling_fold,
+                  "fold the hindwing about its leading edge during the fling, up to this angle "
+                  "gamma (deg) at the fling's start and back to 0 in the early forth sweep "
+                  "(Cheng & Sun); adds a fore/hindwing boundary to a morphology without one; "
+                  "0 = no fold")
+      ->check(FiniteIn(0, 90, "the fling fold"));
   cmd->add_option("--morphology", o->morphology, "morphology.json replacing the preset's");
   cmd->add_option("--leave-out", o->leave_out,
                   "parts of the insect not drawn (ablation): appendages, hairs, vein")
@@ -148,6 +155,7 @@ void AddSynthCommand(CLI::App& app) {
     opt.frames = o->frames;
     opt.wingbeats = o->wingbeats;
     opt.start_phase = o->start_phase;
+    opt.fling_fold_deg = o->fling_fold;
     opt.frame_rate_hz = o->fps;
     ParseSize(o->size, &opt.width, &opt.height);
     opt.imaging.bit_depth = o->bits;

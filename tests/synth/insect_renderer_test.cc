@@ -133,6 +133,51 @@ TEST(InsectRenderer, BentWingFoldsInProjection) {
   EXPECT_GT(cv::sum(1.0 - tb)[0], 1.5 * cv::sum(1.0 - tf)[0]);
 }
 
+// The hindwing fold (§6b): seen from above a face-on wing whose hindwing folds dorsally by γ,
+// the dark silhouette is the projected folded outline (the forewing as it was, the hindwing
+// foreshortened by cos γ, edge-on at 90°), and matches the unfolded wing at γ = 0.
+TEST(InsectRenderer, FoldedWingDarkensTheProjectedFoldedOutline) {
+  Morphology m = EncarsiaMorphology();
+  m.hindwing_boundary = DefaultHindwingBoundary(m.wing);
+  const InsectRenderer r(m, Only(false, true), Clean());
+  const Camera cam = DownCamera();
+  const double tw = r.appearance().membrane_transmittance;
+  const double threshold = 1.0 - 0.5 * (1.0 - tw);
+  const double wl = m.wing.WingLength();
+  const auto outline = OutlineSplitAtHindwingBoundary(m.wing.outline(), *m.hindwing_boundary);
+  auto folded_area = [&](const WingState& w) {
+    double a2 = 0;
+    for (size_t i = 0; i < outline.size(); ++i) {
+      const auto& p0 = outline[i];
+      const auto& q0 = outline[(i + 1) % outline.size()];
+      const Eigen::Vector2d p = cam.Project(w.SurfacePoint(p0.x(), p0.y(), wl));
+      const Eigen::Vector2d q = cam.Project(w.SurfacePoint(q0.x(), q0.y(), wl));
+      a2 += p.x() * q.y() - q.x() * p.y();
+    }
+    return 0.5 * std::abs(a2);
+  };
+  const double flat_area = ProjectedOutlineArea(cam, m, WingOnly(0, 0, 0, 0).wings[0]);
+  double previous = 2 * flat_area;
+  for (double gamma_deg : {0.0, 45.0, 70.0, 90.0}) {
+    InsectState s = WingOnly(0, 0, 0, 0.02);
+    s.wings[0].gamma = DegToRad(gamma_deg);
+    s.wings[0].fold = m.Fold(s.wings[0].gamma);
+    cv::Mat t;
+    r.RenderTransmittance(cam, {s}, &t);
+    const double expect = folded_area(s.wings[0]);
+    const int dark = CountBelow(t, threshold);
+    // Steeply folded, the hindwing is dark (seen obliquely) and narrow: its partly covered
+    // edge pixels count whole, a few per cent of the area.
+    EXPECT_NEAR(dark / expect, 1.0, gamma_deg < 60 ? 0.03 : 0.05) << "gamma " << gamma_deg;
+    EXPECT_LT(expect, previous) << "gamma " << gamma_deg;  // folding shrinks the silhouette
+    previous = expect;
+    if (gamma_deg == 0.0) {
+      EXPECT_NEAR(expect / flat_area, 1.0, 0.02);
+    }
+  }
+  EXPECT_LT(previous, 0.9 * flat_area);  // at 90° the hindwing is seen edge-on
+}
+
 TEST(InsectRenderer, MembraneTransmittanceIsHonoured) {
   const Morphology m = EncarsiaMorphology();
   InsectAppearance a = Only(false, true);

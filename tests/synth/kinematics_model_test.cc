@@ -1,5 +1,6 @@
 #include "synth/kinematics_model.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -71,6 +72,64 @@ TEST(KinematicsModel, JsonRoundTripReproducesTheMotion) {
   nlohmann::json bad = p.kinematics.ToJson();
   bad["wingbeat_frequency_hz"] = -3;
   EXPECT_THROW(KinematicsModel::FromJson(bad, "bad"), Error);
+}
+
+// The fling fold (§6b, after Cheng & Sun): flat outside the clap and fling, the peak at the
+// fling's start just after the clap (the minimum of φ), back to 0 early in the forth sweep;
+// off by default, and only a morphology with a boundary folds.
+TEST(KinematicsModel, FlingFoldPeaksAtTheFlingsStartAndIsOptIn) {
+  Preset p = MakePreset("encarsia");
+  const InsectState before = p.kinematics.Evaluate(1e-3, p.morphology);
+  EXPECT_EQ(before.wings[0].gamma, 0.0);
+  EXPECT_FALSE(p.kinematics.ToJson()["right"].contains("gamma_deg"));  // the preset is unchanged
+  KinematicsModel k = p.kinematics;
+  AddFlingFold(&k, 80);
+  EXPECT_THROW(AddFlingFold(&k, 120), Error);
+  for (Side side : {Side::kRight, Side::kLeft}) {
+    const double u_c = PhaseOfMinPhi(k, side);
+    const PeriodicCurve& g = k.Wing(side).gamma_deg;
+    double peak = -1, u_peak = 0, low = 0, high_outside = 0;
+    for (int i = 0; i < 1000; ++i) {
+      const double u = i / 1000.0;
+      const double v = g(u);
+      double d = std::fmod(u - u_c + 1.5, 1.0) - 0.5;  // phase from the clap, in [−0.5, 0.5)
+      if (v > peak) {
+        peak = v;
+        u_peak = d;
+      }
+      low = std::min(low, v);
+      if (d < -0.08 || d > 0.3) high_outside = std::max(high_outside, std::abs(v));
+    }
+    EXPECT_NEAR(peak, 80, 4) << SideName(side);
+    EXPECT_NEAR(u_peak, 0.06, 0.02) << SideName(side);
+    EXPECT_GT(low, -2.0) << SideName(side);         // little ringing below 0
+    EXPECT_LT(high_outside, 2.0) << SideName(side);  // flat over the rest of the wingbeat
+  }
+  // Without a boundary nothing folds; with one the hindwing rises at the peak.
+  const double t_peak = (PhaseOfMinPhi(k, Side::kRight) + 0.06 - k.start_phase) / k.frequency_hz;
+  InsectState s = k.Evaluate(t_peak, p.morphology);
+  EXPECT_NEAR(RadToDeg(s.wings[0].gamma), 80, 4);
+  EXPECT_FALSE(s.wings[0].fold.has_boundary);
+  p.morphology.hindwing_boundary = DefaultHindwingBoundary(p.morphology.wing);
+  s = k.Evaluate(t_peak, p.morphology);
+  ASSERT_TRUE(s.wings[1].fold.has_boundary);
+  const double r = p.morphology.wing.WingLength();
+  double lo = 0, hi = 0;
+  ASSERT_TRUE(p.morphology.wing.ChordAt(0.6 * r, &lo, &hi));
+  for (const WingState& w : s.wings) {
+    const Eigen::Vector3d flat = w.base_W + 0.6 * r * w.axes_W.e_r + hi * w.axes_W.e_c;
+    const Eigen::Vector3d hind = w.SurfacePoint(0.6 * r, hi, r);
+    const double s_dist =
+        HindwingDistance<double>(w.fold.a, w.fold.b, 0.6 * r, hi);  // the trailing edge's
+    EXPECT_NEAR((hind - w.base_W - 0.6 * r * w.axes_W.e_r -
+                 BendingDisplacement(0.6 * r, r, w.d_max_mm) * w.axes_W.e_w)
+                    .dot(w.axes_W.e_w),
+                s_dist * std::sin(w.gamma), 1e-9);
+    EXPECT_GT((hind - flat).norm(), 0.5 * s_dist);
+  }
+  // The fold goes through the model's JSON.
+  const KinematicsModel back = KinematicsModel::FromJson(k.ToJson(), "k");
+  EXPECT_NEAR(back.right.gamma_deg(0.3), k.right.gamma_deg(0.3), 1e-12);
 }
 
 TEST(KinematicsModel, StateFollowsTheConventions) {

@@ -10,6 +10,7 @@
 #include "core/json_io.h"
 #include "core/morphology.h"
 #include "core/recording_manifest.h"
+#include "core/truth_io.h"
 #include "tests/test_support.h"
 
 namespace wingbeat::synth {
@@ -86,6 +87,41 @@ TEST(SynthRecording, WritesALoadableRecordingWithTruth) {
   EXPECT_EQ(pose0.at("seen_by").size(), 3u);
   EXPECT_TRUE(std::filesystem::exists(dir / "calibration" / "calibration_images.json"));
   EXPECT_TRUE(std::filesystem::exists(dir / "calibration" / "cam3" / "pose_00.png"));
+}
+
+// --fling-fold: the recording's morphology gains a hindwing boundary and the truth carries γ
+// per wing and frame, as the kinematics it describes; without it γ is 0 in the truth.
+TEST(SynthRecording, FlingFoldIsInTheTruthAndTheMorphology) {
+  test::ScratchDir dir("synth_fold");
+  SynthRecordingOptions o = Small();
+  o.calibration_images = false;
+  o.frame_offsets = {0, 0, 0};
+  o.fling_fold_deg = 75;
+  o.frames = 3;
+  o.start_phase = 0.5;  // at the fling
+  WriteSynthRecording(dir.path(), o);
+  const Morphology morph = Morphology::Load(dir / "morphology.json");
+  ASSERT_TRUE(morph.hindwing_boundary.has_value());
+  const nlohmann::json t = ReadJsonFile(dir / "truth" / "truth.json");
+  const KinematicsModel k = KinematicsModel::FromJson(t.at("kinematics"), "truth");
+  const auto& frames = t.at("frames");
+  ASSERT_EQ(frames.size(), 3u);
+  double largest = 0;
+  for (const auto& f : frames) {
+    const InsectState s = k.Evaluate(f.at("time_s").get<double>(), morph);
+    for (int w = 0; w < 2; ++w) {
+      const double g = f.at("wings").at(w == 0 ? "right" : "left").at("gamma_deg").get<double>();
+      EXPECT_NEAR(g, RadToDeg(s.wings[w].gamma), 1e-9);
+      largest = std::max(largest, g);
+    }
+  }
+  EXPECT_GT(largest, 30);  // the fling folds
+  const KinematicSeries series = LoadSyntheticTruth(dir / "truth" / "truth.json");
+  EXPECT_NEAR(RadToDeg(series.frames[0].Wing(Side::kRight).gamma),
+              frames[0]["wings"]["right"]["gamma_deg"].get<double>(), 1e-9);
+
+  o.fling_fold_deg = 95;
+  EXPECT_THROW(o.Check(), Error);
 }
 
 TEST(SynthRecording, CameraFramesFollowTheirOffsets) {
