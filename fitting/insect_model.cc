@@ -52,6 +52,7 @@ ModelParameters ModelParameters::FromFrame(const FrameKinematics& frame, double 
     r.col(2) = r.col(0).cross(r.col(1));
     StoreQuaternion(Eigen::Quaterniond(r), &p.wing_rotation[WingIndex(side)]);
     p.wing_bend[WingIndex(side)] = std::isfinite(wf.d_max_mm) ? wf.d_max_mm : 0.0;
+    p.wing_fold[WingIndex(side)] = std::isfinite(wf.gamma) ? wf.gamma : 0.0;
   }
   return p;
 }
@@ -72,6 +73,7 @@ void ModelParameters::ToFrame(double beta, const Eigen::Vector3d& up, FrameKinem
     wf.theta = a.theta;
     wf.psi = psi_reference ? UnwrapNear(a.psi, psi_reference[w]) : a.psi;
     wf.d_max_mm = wing_bend[w];
+    wf.gamma = wing_fold[w];
   }
 }
 

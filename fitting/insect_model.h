@@ -30,6 +30,8 @@ struct ModelParameters {
   std::array<double, 3> body_translation{0, 0, 0};
   std::array<std::array<double, 4>, 2> wing_rotation{{{0, 0, 0, 1}, {0, 0, 0, 1}}};
   std::array<double, 2> wing_bend{0, 0};
+  // The hindwing fold γ (rad, §6b) per wing; carried from and to the frame, not yet fitted.
+  std::array<double, 2> wing_fold{0, 0};
 
   Rigid3d WorldFromBody() const;
   Eigen::Matrix3d WorldFromWing(int w) const;
@@ -62,6 +64,21 @@ Vec3<T> WingPointInWorld(const Eigen::Vector3d& base_W, const T* wing_q, const T
   const T d = BendingDisplacement(T(xi), T(wing_length), bend[0]);
   return base_W.cast<T>() + T(xi) * r_wing.col(1) + T(eta) * r_wing.col(0) +
          T(sign) * d * r_wing.col(2);
+}
+
+// The same point of the folded, bent wing (§6b): the wing frame's columns are (e_c, e_r,
+// sign · e_w), and WingSurfacePoint places the point on those axes.
+template <typename T>
+Vec3<T> FoldedWingPointInWorld(const Eigen::Vector3d& base_W, const T* wing_q, const T* bend,
+                               const HindwingFold<T>& fold, double sign, double xi, double eta,
+                               double wing_length) {
+  const Mat3<T> r_wing = QuaternionToMatrix(wing_q);
+  WingAxes<T> axes;
+  axes.e_c = r_wing.col(0);
+  axes.e_r = r_wing.col(1);
+  axes.e_w = T(sign) * r_wing.col(2);
+  return WingSurfacePoint<T>(base_W.cast<T>(), axes, T(xi), T(eta), T(wing_length), bend[0],
+                             fold);
 }
 
 // The occluding contour of a body ellipsoid seen from a camera centre (world). In the
