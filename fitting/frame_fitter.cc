@@ -144,9 +144,10 @@ ProjectedModel FrameFitter::Project(const ModelParameters& p, int view) const {
     const Eigen::Vector3d hinge =
         side == Side::kRight ? morphology_.body.right_hinge_b : morphology_.body.left_hinge_b;
     const Eigen::Vector3d base = body * hinge;
+    const HindwingFold<double> fold = morphology_.Fold(p.wing_fold[w]);
     auto world = [&](double xi, double eta) {
-      return WingPointInWorld(base, p.wing_rotation[w].data(), &p.wing_bend[w], WingSign(side),
-                              xi, eta, r);
+      return FoldedWingPointInWorld(base, p.wing_rotation[w].data(), &p.wing_bend[w], fold,
+                                    WingSign(side), xi, eta, r);
     };
     for (const auto& s : samples_.outline) {
       const cv::Point2f px = ToPoint(cam.Project(world(s.x(), s.y())));
@@ -155,6 +156,9 @@ ProjectedModel FrameFitter::Project(const ModelParameters& p, int view) const {
     }
     for (const auto& s : membrane_points_)
       m.membranes[w].push_back(ToPoint(cam.Project(world(s.x(), s.y()))));
+    if (const auto& h = morphology_.hindwing_boundary)  // the fold's line, on the forewing
+      m.hindwing_boundaries[w] = {ToPoint(cam.Project(world(h->a.x(), h->a.y()))),
+                                  ToPoint(cam.Project(world(h->b.x(), h->b.y())))};
     m.wing_bases[w] = ToPoint(cam.Project(world(0, 0)));
     m.wing_tips[w] = ToPoint(cam.Project(world(r, 0)));
   }

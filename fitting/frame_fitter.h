@@ -152,6 +152,8 @@ struct ProjectedModel {
   std::array<std::vector<cv::Point2f>, 2> membranes;
   std::array<cv::Point2f, 2> wing_bases, wing_tips;
   std::array<std::vector<cv::Point2f>, 2> leading_edges;  // outline points on the LE half
+  // The fore/hindwing boundary's two points (§6b) per wing; empty without a boundary.
+  std::array<std::vector<cv::Point2f>, 2> hindwing_boundaries;
   cv::Point2f head, abdomen_tip;
   cv::Rect BoundingBox() const;
 };

@@ -202,11 +202,12 @@ QWidget* MainWindow::BuildControls() {
   }
   v->addWidget(body);
 
-  const char* wing_names[4] = {"phi (deg)", "theta (deg)", "psi (deg)", "d_m / R"};
+  const char* wing_names[5] = {"phi (deg)", "theta (deg)", "psi (deg)", "d_m / R",
+                               "gamma fold (deg)"};
   for (int w = 0; w < 2; ++w) {
     auto* g = new QGroupBox(w == 0 ? "Right wing (orange)" : "Left wing (cyan)", panel);
     auto* gl = new QGridLayout(g);
-    for (int q = 0; q < 4; ++q) {
+    for (int q = 0; q < 5; ++q) {
       const bool bend = q == 3;
       wing_[w][q] = bend ? spin(g, -0.5, 0.5, 0.01, 3) : spin(g, -400, 400, 1, 2);
       wing_slider_[w][q] = new QSlider(Qt::Horizontal, g);
@@ -215,6 +216,14 @@ QWidget* MainWindow::BuildControls() {
       gl->addWidget(wing_slider_[w][q], q, 1);
       gl->addWidget(wing_[w][q], q, 2);
       const double unit = bend ? 1000.0 : 10.0;
+      if (q == 4) {
+        wing_[w][q]->setRange(-180, 180);
+        wing_slider_[w][q]->setRange(-1800, 1800);
+        const QString tip = "the hindwing's fold about its leading edge (+: toward the dorsal "
+                            "side); folds only with wing.hindwing_boundary_xi_eta_mm";
+        wing_[w][q]->setToolTip(tip);
+        wing_slider_[w][q]->setToolTip(tip);
+      }
       connect(wing_[w][q], &QDoubleSpinBox::valueChanged, this, [this] { ControlsEdited(); });
       connect(wing_slider_[w][q], &QSlider::valueChanged, this, [this, w, q, unit](int s) {
         if (updating_controls_) return;
@@ -380,8 +389,9 @@ void MainWindow::UpdateControls() {
     body_[i]->setValue(body[i]);
   }
   for (int w = 0; w < 2; ++w) {
-    const double vals[4] = {c.phi_deg[w], c.theta_deg[w], c.psi_deg[w], c.dm_over_r[w]};
-    for (int q = 0; q < 4; ++q) {
+    const double vals[5] = {c.phi_deg[w], c.theta_deg[w], c.psi_deg[w], c.dm_over_r[w],
+                            c.gamma_deg[w]};
+    for (int q = 0; q < 5; ++q) {
       const QSignalBlocker b(wing_[w][q]), bs(wing_slider_[w][q]);
       wing_[w][q]->setValue(vals[q]);
       wing_slider_[w][q]->setValue(static_cast<int>(std::lround(vals[q] * (q == 3 ? 1000 : 10))));
@@ -404,6 +414,7 @@ void MainWindow::ControlsEdited() {
     c.theta_deg[w] = wing_[w][1]->value();
     c.psi_deg[w] = wing_[w][2]->value();
     c.dm_over_r[w] = wing_[w][3]->value();
+    c.gamma_deg[w] = wing_[w][4]->value();
   }
   session_.SetControls(session_.CurrentFrame(), c);
   UpdateTimeline();

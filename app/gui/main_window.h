@@ -79,8 +79,9 @@ class MainWindow : public QMainWindow {
   QCheckBox* overlay_ = nullptr;
   // Body: x, y, z (mm), yaw, body angle, roll (deg); wings: φ θ ψ (deg), d_m/R.
   std::array<QDoubleSpinBox*, 6> body_{};
-  std::array<std::array<QDoubleSpinBox*, 4>, 2> wing_{};
-  std::array<std::array<QSlider*, 4>, 2> wing_slider_{};
+  // Per wing: φ, θ, ψ, d_m/R, γ.
+  std::array<std::array<QDoubleSpinBox*, 5>, 2> wing_{};
+  std::array<std::array<QSlider*, 5>, 2> wing_slider_{};
   QPushButton* truth_button_ = nullptr;
   QSpinBox* fit_wingbeats_ = nullptr;
   QSpinBox* range_from_ = nullptr;

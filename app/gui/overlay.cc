@@ -42,6 +42,11 @@ void PaintOverlay(QPainter& painter, const fitting::ProjectedModel& model, doubl
       painter.setPen(QPen(c.lighter(150), 1.0 * px, Qt::DotLine));
       painter.drawPolygon(Poly(model.membranes[w]));
     }
+    // The fore/hindwing boundary (§6b), about which the hindwing folds: dashed.
+    if (model.hindwing_boundaries[w].size() == 2) {
+      painter.setPen(QPen(c.lighter(150), 1.0 * px, Qt::DashLine));
+      painter.drawPolyline(Poly(model.hindwing_boundaries[w]));
+    }
     // Leading edge: thick.
     painter.setPen(QPen(c.lighter(130), 3.0 * px, Qt::SolidLine, Qt::RoundCap));
     painter.drawPolyline(Poly(model.leading_edges[w]));

@@ -327,6 +327,7 @@ PoseControls Session::ControlsAt(int k) const {
     c.theta_deg[w] = RadToDeg(f.wings[w].theta);
     c.psi_deg[w] = RadToDeg(f.wings[w].psi);
     c.dm_over_r[w] = std::isfinite(f.wings[w].d_max_mm) ? f.wings[w].d_max_mm / r : 0.0;
+    c.gamma_deg[w] = std::isfinite(f.wings[w].gamma) ? RadToDeg(f.wings[w].gamma) : 0.0;
   }
   return c;
 }
@@ -342,6 +343,7 @@ void Session::SetControls(int k, const PoseControls& c) {
     f.wings[w].theta = DegToRad(c.theta_deg[w]);
     f.wings[w].psi = DegToRad(c.psi_deg[w]);
     f.wings[w].d_max_mm = c.dm_over_r[w] * r;
+    f.wings[w].gamma = DegToRad(c.gamma_deg[w]);
     f.wings[w].valid = true;
   }
   f.valid = true;

@@ -44,8 +44,9 @@ enum class ViewMode {
 struct PoseControls {
   double x_mm = 0, y_mm = 0, z_mm = 0;             // hinge midpoint in W
   double yaw_deg = 0, body_angle_deg = 0, roll_deg = 0;
-  // [0] right, [1] left: φ θ ψ (deg, relative to the series' β_ref), d_m / R.
-  std::array<double, 2> phi_deg{}, theta_deg{}, psi_deg{}, dm_over_r{};
+  // [0] right, [1] left: φ θ ψ (deg, relative to the series' β_ref), d_m / R, and the hindwing
+  // fold γ (deg, §6b; folds only with the morphology's hindwing boundary).
+  std::array<double, 2> phi_deg{}, theta_deg{}, psi_deg{}, dm_over_r{}, gamma_deg{};
 };
 
 // The timeline's curves of one wing and one angle: raw per frame, smooth (if analysed).

@@ -342,6 +342,7 @@ class GuiTest : public QObject {
     c.theta_deg = {5, -4};
     c.psi_deg = {70, 110};
     c.dm_over_r = {0.05, -0.02};
+    c.gamma_deg = {60, 15};
     s.SetControls(30, c);
     const PoseControls r = s.ControlsAt(30);
     QVERIFY(std::abs(r.yaw_deg - 12.5) < 1e-9 && std::abs(r.body_angle_deg - 40) < 1e-9 &&
@@ -351,6 +352,7 @@ class GuiTest : public QObject {
       QVERIFY(std::abs(r.theta_deg[w] - c.theta_deg[w]) < 1e-9);
       QVERIFY(std::abs(r.psi_deg[w] - c.psi_deg[w]) < 1e-9);
       QVERIFY(std::abs(r.dm_over_r[w] - c.dm_over_r[w]) < 1e-12);
+      QVERIFY(std::abs(r.gamma_deg[w] - c.gamma_deg[w]) < 1e-9);
     }
     // The model's parameters reproduce the same angles (FromFrame/ToFrame, CONVENTIONS).
     FrameKinematics f;
