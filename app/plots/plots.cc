@@ -229,38 +229,75 @@ std::vector<std::filesystem::path> PlotAngles(const AnalysisResult& r, Side side
   });
 }
 
-std::vector<std::filesystem::path> PlotBending(const AnalysisResult& r, Side side,
-                                               const std::filesystem::path& stem,
-                                               const PlotOptions& o) {
+namespace {
+
+// One series of one wing vs t/T, mean ± s.d. over the wingbeats, with a zero line: the bending
+// d_m/R and the hindwing fold γ. `min_span` keeps a flat curve's axis readable.
+struct CurvePlot {
+  const AngleSeries* series;
+  QString what;       // the title's quantity
+  QString y_label;
+  QString legend;
+  double min_span;
+};
+
+std::vector<std::filesystem::path> PlotOneCurve(const AnalysisResult& r, Side side,
+                                                const CurvePlot& c,
+                                                const std::filesystem::path& stem,
+                                                const PlotOptions& o) {
   o.Check();
   const WingAnalysis& w = r.Wing(side);
   double lo = 1e300, hi = -1e300;
-  RangeOf(w.dm_over_r, &lo, &hi);
-  if (!(hi >= lo)) throw MakeError("plots: the ", SideName(side), " wing's bending curve is empty");
+  RangeOf(*c.series, &lo, &hi);
+  if (!(hi >= lo))
+    throw MakeError("plots: the ", SideName(side), " wing's ", c.series->name, " curve is empty");
   lo = std::min(lo, 0.0);
   hi = std::max(hi, 0.0);
-  if (hi - lo < 1e-3) hi = lo + 1e-3;
+  if (hi - lo < c.min_span) hi = lo + c.min_span;
   const double step = NiceStep(hi - lo, 6);
   lo = std::floor(lo / step) * step - 0.25 * step;
   hi = std::ceil(hi / step) * step + 1.0 * step;
-  const QString title = QString("Spanwise bending, %1 (mean ± s.d., n = %2 wingbeats)")
+  const QString title = QString("%1, %2 (mean ± s.d., n = %3 wingbeats)")
+                            .arg(c.what)
                             .arg(SideTitle(side))
                             .arg(w.wingbeats.size());
   return Render(stem, o, title, [&](QPainter& p) {
     const Frame f = WingbeatFrame(o, lo, hi);
     ShadeSweeps(p, f, MeanRearmostFraction(w));
-    DrawAxes(p, f, "t / T", "d_m / R   (+: toward the dorsal side)", title);
+    DrawAxes(p, f, "t / T", c.y_label, title);
     const std::vector<double> x = CurveX(r.options.curve_points);
     const QColor band(0, 0, 0, 45);
     p.save();
     p.setPen(QPen(QColor(120, 120, 120), 1, Qt::DashLine));
     p.drawLine(f.Map(0, 0), f.Map(1, 0));
     p.restore();
-    DrawMeanWithBand(p, f, x, w.dm_over_r, band, QPen(Qt::black, 2.2));
+    DrawMeanWithBand(p, f, x, *c.series, band, QPen(Qt::black, 2.2));
     DrawLegend(p, QPointF(f.area.right() - 8, f.area.top() + 30),
-               {{"d_m / R  (maximum bending at 0.3 R)", QPen(Qt::black, 2.2), band},
+               {{c.legend, QPen(Qt::black, 2.2), band},
                 {"± 1 s.d. (shaded)", QPen(Qt::transparent), band}});
   });
+}
+
+}  // namespace
+
+std::vector<std::filesystem::path> PlotBending(const AnalysisResult& r, Side side,
+                                               const std::filesystem::path& stem,
+                                               const PlotOptions& o) {
+  return PlotOneCurve(r, side,
+                      {&r.Wing(side).dm_over_r, "Spanwise bending",
+                       "d_m / R   (+: toward the dorsal side)",
+                       "d_m / R  (maximum bending at 0.3 R)", 1e-3},
+                      stem, o);
+}
+
+std::vector<std::filesystem::path> PlotFold(const AnalysisResult& r, Side side,
+                                            const std::filesystem::path& stem,
+                                            const PlotOptions& o) {
+  return PlotOneCurve(r, side,
+                      {&r.Wing(side).gamma, "Hindwing fold",
+                       "γ (deg)   (+: hindwing toward the dorsal side)",
+                       "γ  fold of the hindwing about its leading edge", 1.0},
+                      stem, o);
 }
 
 std::vector<std::filesystem::path> PlotStrokeDiagram(const AnalysisResult& r, Side side,
@@ -446,8 +483,8 @@ std::vector<std::filesystem::path> PlotStrokeDiagram(const AnalysisResult& r, Si
 }
 
 std::vector<std::string> AnalysisPlotStems() {
-  return {"angles_right",  "angles_left",         "bending_right",
-          "bending_left",  "stroke_diagram_right", "stroke_diagram_left"};
+  return {"angles_right", "angles_left",          "bending_right",       "bending_left",
+          "fold_right",   "fold_left",            "stroke_diagram_right", "stroke_diagram_left"};
 }
 
 std::vector<std::filesystem::path> WriteAnalysisPlots(const AnalysisResult& r,
@@ -459,6 +496,7 @@ std::vector<std::filesystem::path> WriteAnalysisPlots(const AnalysisResult& r,
     const std::string n = SideName(s);
     for (const auto& p : PlotAngles(r, s, dir / ("angles_" + n), o)) out.push_back(p);
     for (const auto& p : PlotBending(r, s, dir / ("bending_" + n), o)) out.push_back(p);
+    for (const auto& p : PlotFold(r, s, dir / ("fold_" + n), o)) out.push_back(p);
     for (const auto& p : PlotStrokeDiagram(r, s, dir / ("stroke_diagram_" + n), o))
       out.push_back(p);
   }

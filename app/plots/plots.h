@@ -4,6 +4,7 @@
 // first use when none exists; no display needed):
 //  - angles:         φ, ψ, θ of one wing vs t/T, mean ± s.d. bands (the seed's Figure 6a);
 //  - bending:        d_m/R vs t/T, mean ± s.d. (Figure 6b);
+//  - fold:           the hindwing fold γ vs t/T, mean ± s.d. (beside the bending);
 //  - stroke diagram: the wing-tip path on the insect's X–Z plane with the chord at 20
 //                    equidistant instants and a dot on the leading edge, the wing root and the
 //                    stroke plane (Figure 7); anterior (−X) to the left, as in the paper.
@@ -30,11 +31,15 @@ std::vector<std::filesystem::path> PlotAngles(const AnalysisResult& r, Side side
 std::vector<std::filesystem::path> PlotBending(const AnalysisResult& r, Side side,
                                                const std::filesystem::path& stem,
                                                const PlotOptions& options = {});
+std::vector<std::filesystem::path> PlotFold(const AnalysisResult& r, Side side,
+                                            const std::filesystem::path& stem,
+                                            const PlotOptions& options = {});
 std::vector<std::filesystem::path> PlotStrokeDiagram(const AnalysisResult& r, Side side,
                                                      const std::filesystem::path& stem,
                                                      const PlotOptions& options = {});
 
-// The file stems WriteAnalysisPlots uses in `dir`: angles_right, angles_left, bending_right, …
+// The file stems WriteAnalysisPlots uses in `dir`: angles_right, angles_left, bending_right,
+// bending_left, fold_right, fold_left, stroke_diagram_right, stroke_diagram_left.
 std::vector<std::string> AnalysisPlotStems();
 // All of the above for both wings into `dir` (created): returns every file written.
 std::vector<std::filesystem::path> WriteAnalysisPlots(const AnalysisResult& r,

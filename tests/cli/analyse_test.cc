@@ -286,7 +286,8 @@ TEST_F(AnalyseTruth, CliAnalyseWritesOutputsPlotsAndRefusesToOverwrite) {
   for (const char* f : {"kinematics.json", "kinematics.csv", "curves.csv"})
     EXPECT_GT(fs::file_size(out / f), 1000u) << f;
   for (const char* stem : {"angles_right", "angles_left", "bending_right", "bending_left",
-                           "stroke_diagram_right", "stroke_diagram_left"}) {
+                           "fold_right", "fold_left", "stroke_diagram_right",
+                           "stroke_diagram_left"}) {
     const fs::path png = out / "plots" / (std::string(stem) + ".png");
     const fs::path svg = out / "plots" / (std::string(stem) + ".svg");
     const cv::Mat img = cv::imread(png.string(), cv::IMREAD_GRAYSCALE);
