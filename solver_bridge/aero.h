@@ -41,6 +41,7 @@ struct WingState {
   double phi_d = 0, theta_d = 0, psi_d = 0;     // rad/s
   double phi_dd = 0, theta_dd = 0, psi_dd = 0;  // rad/s²
   double dm = 0, dm_d = 0, dm_dd = 0;           // bending d_m: mm, mm/s, mm/s²
+  double gamma = 0, gamma_d = 0, gamma_dd = 0;  // hindwing fold γ (§6b): rad, rad/s, rad/s²
 };
 
 struct BodyState {
@@ -116,13 +117,16 @@ struct AeroCase {
   // Frames of one wing at time t in L (§3–§5): axes and base position.
   WingAxes<double> WingAxesAt(Side side, const KinematicState& s) const;
   Eigen::Vector3d WingBaseAt(Side side, const KinematicState& s) const;
-  // A point (ξ, η) of the bent wing (§6) in L at time t, and its velocity (central difference
-  // of the exact position over ±1e-5 T, so body translation and rotation are included).
+  // A point (ξ, η) of the bent wing, its hindwing folded by γ (§6, §6b), in L at time t, and
+  // its velocity (central difference of the exact position over ±1e-5 T, so body translation
+  // and rotation and the fold's rate are included).
   Eigen::Vector3d WingPoint(Side side, double t, double xi_mm, double eta_mm) const;
   Eigen::Vector3d WingPointVelocity(Side side, double t, double xi_mm, double eta_mm) const;
-  // The wing's mid-surface as a triangle mesh with bending applied: `span` × `chord` cells on
-  // the planform (ξ uniform, η uniform between the planform's edges at each ξ), with the
-  // clap's contact (clap_gap_c).
+  // The wing's mid-surface as a triangle mesh with bending and the fold applied: `span` ×
+  // `chord` cells on the planform (ξ uniform, η uniform between the planform's edges at each
+  // ξ; with a fore/hindwing boundary, uniform on either side of it, one row of vertices on
+  // the boundary so that no triangle straddles the fold), with the clap's contact
+  // (clap_gap_c).
   SurfaceMeshL WingSurface(Side side, double t, int span = 20, int chord = 8) const;
   // How far the wing's surface (`span` × `chord` mesh, no contact) reaches past the body's
   // midplane onto the other wing's side at time t, mm (0 when it does not).
@@ -182,6 +186,10 @@ struct ForceSample {
   double power_uW = 0;  // aerodynamic power the wing spends, −∫ f·v dA
   Eigen::Vector3d velocity_r2_mm_s = Eigen::Vector3d::Zero();
   double alpha_r2_deg = 0;  // angle of attack at r₂ (0…90°)
+  // A wing's hindwing part (§6b, behind the fore/hindwing boundary): its share of force_uN
+  // and power_uW (quasi-steady backend; zero without a boundary). The forewing's is the rest.
+  Eigen::Vector3d hindwing_force_uN = Eigen::Vector3d::Zero();
+  double hindwing_power_uW = 0;
   double Vertical() const { return force_uN.z(); }
   double Horizontal() const { return -force_uN.x(); }  // forward positive
 };
@@ -204,6 +212,8 @@ struct CycleMean {
   Eigen::Vector3d pressure_uN = Eigen::Vector3d::Zero(), viscous_uN = Eigen::Vector3d::Zero();
   Eigen::Vector3d added_mass_uN = Eigen::Vector3d::Zero();
   double lift_uN = 0, drag_uN = 0, power_uW = 0;
+  Eigen::Vector3d hindwing_force_uN = Eigen::Vector3d::Zero();  // the hindwing part's share
+  double hindwing_power_uW = 0;
   double vertical_uN() const { return force_uN.z(); }
   double horizontal_uN() const { return -force_uN.x(); }
 };
@@ -247,6 +257,9 @@ struct AeroResult {
   double weight_estimate_uN = 0;
   double seconds = 0;
   std::vector<std::string> warnings;
+  // Whether the forces are split into the forewing and hindwing parts (§6b; the quasi-steady
+  // backend with a fore/hindwing boundary): aero.json then gives each part's means.
+  bool parts_resolved = false;
 
   nlohmann::json ToJson() const;
   void SaveJson(const std::filesystem::path& path) const;

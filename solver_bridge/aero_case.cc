@@ -75,7 +75,8 @@ Eigen::Vector3d AeroCase::WingBaseAt(Side side, const KinematicState& s) const {
 Eigen::Vector3d AeroCase::WingPoint(Side side, double t, double xi_mm, double eta_mm) const {
   const KinematicState s = At(t);
   return WingSurfacePoint<double>(WingBaseAt(side, s), WingAxesAt(side, s), xi_mm, eta_mm,
-                                  wing_length_mm, s.Wing(side).dm);
+                                  wing_length_mm, s.Wing(side).dm,
+                                  morphology.Fold(s.Wing(side).gamma));
 }
 
 Eigen::Vector3d AeroCase::WingPointVelocity(Side side, double t, double xi_mm,
@@ -86,6 +87,33 @@ Eigen::Vector3d AeroCase::WingPointVelocity(Side side, double t, double xi_mm,
 }
 
 namespace {
+
+// η of the fore/hindwing boundary (§6b) at ξ: the line through a and b (a_ξ ≠ b_ξ).
+double BoundaryEta(const HindwingBoundary& hb, double xi) {
+  return hb.a.y() + (xi - hb.a.x()) / (hb.b.x() - hb.a.x()) * (hb.b.y() - hb.a.y());
+}
+
+// The chord row of the mesh that lies on the fore/hindwing boundary: the boundary's share of
+// the chord at mid-span, kept off the edges; −1 without a boundary.
+int FoldRow(const AeroCase& c, int chord) {
+  if (!c.morphology.hindwing_boundary || chord < 2) return -1;
+  const double xi = 0.5 * c.wing_length_mm;
+  double lo = 0, hi = 0;
+  if (!c.morphology.wing.ChordAt(xi, &lo, &hi) || !(hi > lo)) return -1;
+  const double f = (BoundaryEta(*c.morphology.hindwing_boundary, xi) - lo) / (hi - lo);
+  return std::clamp(int(std::lround(f * chord)), 1, chord - 1);
+}
+
+// η of chord row j at ξ: uniform over [lo, hi], or with a fold row, uniform over
+// [lo, η_b] and [η_b, hi]. Where the boundary leaves the chord, η_b is held a hair (1e-6 of
+// the chord) inside it: that part's triangles are slivers, none of zero area.
+double ChordRowEta(const AeroCase& c, double xi, double lo, double hi, int j, int chord, int j_fold) {
+  if (j_fold < 0) return lo + (hi - lo) * j / chord;
+  const double eb = std::clamp(BoundaryEta(*c.morphology.hindwing_boundary, xi),
+                               lo + 1e-6 * (hi - lo), hi - 1e-6 * (hi - lo));
+  if (j <= j_fold) return lo + (eb - lo) * j / j_fold;
+  return eb + (hi - eb) * (j - j_fold) / (chord - j_fold);
+}
 
 // AeroCase::WingSurface with the clap's gap `clap_gap_c` (< 0: no contact).
 SurfaceMeshL WingMesh(const AeroCase& c, Side side, double t, int span, int chord,
@@ -101,7 +129,8 @@ SurfaceMeshL WingMesh(const AeroCase& c, Side side, double t, int span, int chor
   const double own_side = side == Side::kRight ? 1.0 : -1.0;  // y_b of the right hinge > 0
   auto point = [&](const KinematicState& s, double xi, double eta) {
     Eigen::Vector3d x = WingSurfacePoint<double>(c.WingBaseAt(side, s), c.WingAxesAt(side, s),
-                                                 xi, eta, R, s.Wing(side).dm);
+                                                 xi, eta, R, s.Wing(side).dm,
+                                                 c.morphology.Fold(s.Wing(side).gamma));
     if (clap_gap_c >= 0) {
       const Eigen::Vector3d n = own_side * s.body.lab_from_body.col(1);
       const double d = n.dot(x - s.body.position_mm);
@@ -110,6 +139,7 @@ SurfaceMeshL WingMesh(const AeroCase& c, Side side, double t, int span, int chor
     return x;
   };
   SurfaceMeshL m;
+  const int j_fold = FoldRow(c, chord);
   double last_lo = 0, last_hi = 0;
   for (int i = 0; i <= span; ++i) {
     const double xi = std::clamp(R * i / span, 1e-6 * R, R * (1 - 1e-6));
@@ -122,7 +152,7 @@ SurfaceMeshL WingMesh(const AeroCase& c, Side side, double t, int span, int chor
       hi = last_hi;
     }
     for (int j = 0; j <= chord; ++j) {
-      const double eta = lo + (hi - lo) * j / chord;
+      const double eta = ChordRowEta(c, xi, lo, hi, j, chord, j_fold);
       m.xi_eta_mm.emplace_back(xi, eta);
       m.points_mm.push_back(point(s0, xi, eta));
       m.velocities_mm_s.push_back((point(sp, xi, eta) - point(sm, xi, eta)) / (2 * h));
@@ -251,7 +281,7 @@ AeroCase CaseFromAnalysis(const AnalysisResult& a, const CaseOptions& options) {
   const Eigen::Vector3d v_body = c.body_velocity_mm_s;
   // Copies of the series so the case outlives the analysis.
   struct Series {
-    AngleSeries s[2][4];
+    AngleSeries s[2][5];
   };
   auto series = std::make_shared<Series>();
   for (int w = 0; w < 2; ++w) {
@@ -259,6 +289,7 @@ AeroCase CaseFromAnalysis(const AnalysisResult& a, const CaseOptions& options) {
     series->s[w][1] = a.wings[w].theta;
     series->s[w][2] = a.wings[w].psi;
     series->s[w][3] = a.wings[w].dm_over_r;
+    series->s[w][4] = a.wings[w].gamma;
   }
   c.kinematics = [series, fourier, last, n, R, v_body, lab_from_body](double t) {
     KinematicState k;
@@ -267,8 +298,8 @@ AeroCase CaseFromAnalysis(const AnalysisResult& a, const CaseOptions& options) {
     k.body.velocity_mm_s = v_body;
     k.body.lab_from_body = lab_from_body;
     for (int w = 0; w < 2; ++w) {
-      SmoothValue v[4];
-      for (int q = 0; q < 4; ++q) {
+      SmoothValue v[5];
+      for (int q = 0; q < 5; ++q) {
         if (fourier) {
           // Phase u = n t (period 1 in u); d/dt = n d/du.
           v[q] = series->s[w][q].fourier.Evaluate(n * t);
@@ -296,6 +327,9 @@ AeroCase CaseFromAnalysis(const AnalysisResult& a, const CaseOptions& options) {
       s.dm = v[3].value * R;
       s.dm_d = v[3].d1 * R;
       s.dm_dd = v[3].d2 * R;
+      s.gamma = DegToRad(v[4].value);
+      s.gamma_d = DegToRad(v[4].d1);
+      s.gamma_dd = DegToRad(v[4].d2);
     }
     return k;
   };
@@ -303,7 +337,7 @@ AeroCase CaseFromAnalysis(const AnalysisResult& a, const CaseOptions& options) {
   for (int i = 0; i < 16; ++i) {
     const KinematicState s = c.At(c.Period() * i / 16);
     for (const WingState& w : s.wings)
-      if (!std::isfinite(w.phi + w.theta + w.psi + w.dm))
+      if (!std::isfinite(w.phi + w.theta + w.psi + w.dm + w.gamma))
         throw MakeError("aero: ", origin, ": the smooth wing angles are not finite at t/T = ",
                         i / 16.0);
   }

@@ -30,8 +30,12 @@ CycleMean Mean(const std::vector<ForceSample>& s) {
     m.lift_uN += f.lift_uN;
     m.drag_uN += f.drag_uN;
     m.power_uW += f.power_uW;
+    m.hindwing_force_uN += f.hindwing_force_uN;
+    m.hindwing_power_uW += f.hindwing_power_uW;
   }
   const double k = 1.0 / s.size();
+  m.hindwing_force_uN *= k;
+  m.hindwing_power_uW *= k;
   m.force_uN *= k;
   m.pressure_uN *= k;
   m.viscous_uN *= k;
@@ -40,6 +44,17 @@ CycleMean Mean(const std::vector<ForceSample>& s) {
   m.drag_uN *= k;
   m.power_uW *= k;
   return m;
+}
+
+// A wing's (or both wings') means per part: the hindwing behind the boundary, the forewing the
+// rest.
+json PartsJson(const CycleMean& m) {
+  const Eigen::Vector3d fore = m.force_uN - m.hindwing_force_uN;
+  return {{"forewing", {{"force_uN", Vec3ToJson(fore)}, {"vertical_uN", fore.z()},
+                        {"power_uW", m.power_uW - m.hindwing_power_uW}}},
+          {"hindwing", {{"force_uN", Vec3ToJson(m.hindwing_force_uN)},
+                        {"vertical_uN", m.hindwing_force_uN.z()},
+                        {"power_uW", m.hindwing_power_uW}}}};
 }
 
 json MeanJson(const CycleMean& m) {
@@ -118,6 +133,8 @@ void Summarise(const AeroCase& c, AeroResult* r) {
     s.lift_uN = a.lift_uN + b.lift_uN;
     s.drag_uN = a.drag_uN + b.drag_uN;
     s.power_uW = a.power_uW + b.power_uW;
+    s.hindwing_force_uN = a.hindwing_force_uN + b.hindwing_force_uN;
+    s.hindwing_power_uW = a.hindwing_power_uW + b.hindwing_power_uW;
   }
   r->wings_sum = Mean(sum);
 
@@ -191,6 +208,10 @@ json AeroResult::ToJson() const {
                {"wings", MeanJson(wings_sum)},
                {"body", MeanJson(body)},
                {"total", MeanJson(total)}};
+  if (parts_resolved)
+    j["mean_parts"] = {{"right", PartsJson(wings[0])},
+                       {"left", PartsJson(wings[1])},
+                       {"wings", PartsJson(wings_sum)}};
   auto coef = [&](double v) { return force_scale_uN > 0 ? v / force_scale_uN : 0.0; };
   j["mean_coefficients"] = {{"C_V_wings", coef(wings_sum.vertical_uN())},
                             {"C_H_wings", coef(wings_sum.horizontal_uN())},

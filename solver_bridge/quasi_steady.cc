@@ -12,9 +12,17 @@
 // Pressure part = the normal components (all of dF_r, dF_a and dF_t·n n); viscous part = the
 // tangential rest of dF_t (a zero-thickness plate: pressure acts normal, shear tangential).
 // Power spent by the wing: P = −Σ dF · v (forces applied at mid-chord; no pitching moment).
+// The hindwing fold (§6b): the linked wing is one plate, as above, with its hindwing as it is
+// unfolded; the fold replaces the hindwing's own share by that of the hindwing as its own
+// plate at γ, F = F_wing(γ = 0) − F_hind(0) + F_hind(γ), so γ = 0 is exactly the unfolded
+// wing. The hindwing plate spans [η_b, η_max] with its pitch axis on the boundary, its span
+// tangent and chord those of the folded surface, s = unit(∂x/∂ξ), ĉ = unit(x(η_max) − x(η_b)),
+// n = unit(ĉ × s). Its share F_hind(γ) is the hindwing part reported; the forewing's the rest.
 // Body: drag of the equivalent-volume sphere moving at the body velocity, White (1991):
 //   C_D = 24/Re + 6/(1 + √Re) + 0.4.
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 
@@ -28,6 +36,8 @@ namespace {
 
 struct Strip {
   double xi = 0, dxi = 0, lo = 0, hi = 0;  // mm
+  bool hindwing = false;                   // the folded part behind the boundary (§6b)
+  double axis = 0;                         // η of the pitch axis: 0, or the boundary's
   double Chord() const { return hi - lo; }
 };
 
@@ -35,26 +45,61 @@ struct Frame {  // one wing at one instant
   Eigen::Vector3d base;
   WingAxes<double> ax;
   double dm = 0;
+  HindwingFold<double> fold;
 };
 
 Frame FrameOf(const AeroCase& c, Side side, const KinematicState& s) {
-  return {c.WingBaseAt(side, s), c.WingAxesAt(side, s), s.Wing(side).dm};
+  return {c.WingBaseAt(side, s), c.WingAxesAt(side, s), s.Wing(side).dm,
+          c.morphology.Fold(s.Wing(side).gamma)};
 }
 
 Eigen::Vector3d Point(const AeroCase& c, const Frame& f, double xi, double eta) {
-  return WingSurfacePoint<double>(f.base, f.ax, xi, eta, c.wing_length_mm, f.dm);
+  return WingSurfacePoint<double>(f.base, f.ax, xi, eta, c.wing_length_mm, f.dm, f.fold);
 }
 
-std::vector<Strip> MakeStrips(const AeroCase& c, int strips_n) {
+// Spanwise strips at the midpoints of `strips_n` equal widths over the whole chord; with
+// `hindwing_only`, the part of each behind the fore/hindwing boundary (§6b), none without one.
+std::vector<Strip> MakeStrips(const AeroCase& c, int strips_n, bool hindwing_only = false) {
   const double R = c.wing_length_mm;
+  const auto& hb = c.morphology.hindwing_boundary;
   std::vector<Strip> strips;
+  if (hindwing_only && !hb) return strips;
   for (int j = 0; j < strips_n; ++j) {
     Strip s;
     s.xi = R * (j + 0.5) / strips_n;
     s.dxi = R / strips_n;
-    if (c.morphology.wing.ChordAt(s.xi, &s.lo, &s.hi) && s.hi > s.lo) strips.push_back(s);
+    if (!c.morphology.wing.ChordAt(s.xi, &s.lo, &s.hi) || !(s.hi > s.lo)) continue;
+    if (hindwing_only) {
+      const double eb = hb->a.y() + (s.xi - hb->a.x()) / (hb->b.x() - hb->a.x()) *
+                                        (hb->b.y() - hb->a.y());
+      s.lo = std::clamp(eb, s.lo, s.hi);
+      s.hindwing = true;
+      s.axis = s.lo;
+      if (!(s.hi > s.lo)) continue;
+    }
+    strips.push_back(s);
   }
   return strips;
+}
+
+// A plate's span tangent s, normal n = unit(ĉ × s) and chord direction ĉ in frame f. The
+// forewing: s = unit(e_r + d'(ξ) e_w), ĉ = e_c; the folded hindwing: from its surface.
+struct PlateAxes {
+  Eigen::Vector3d s, n, chord;
+};
+PlateAxes AxesOf(const AeroCase& c, const Frame& f, const Strip& st) {
+  const double e = 1e-6 * c.wing_length_mm;
+  if (!st.hindwing) {
+    const double slope = (BendingDisplacement(st.xi + e, c.wing_length_mm, f.dm) -
+                          BendingDisplacement(st.xi - e, c.wing_length_mm, f.dm)) /
+                         (2 * e);
+    const Eigen::Vector3d s = (f.ax.e_r + slope * f.ax.e_w).normalized();
+    return {s, f.ax.e_c.cross(s).normalized(), f.ax.e_c};
+  }
+  const double mid = 0.5 * (st.lo + st.hi);
+  const Eigen::Vector3d s = (Point(c, f, st.xi + e, mid) - Point(c, f, st.xi - e, mid)).normalized();
+  const Eigen::Vector3d chord = (Point(c, f, st.xi, st.hi) - Point(c, f, st.xi, st.lo)).normalized();
+  return {s, chord.cross(s).normalized(), chord};
 }
 
 class QuasiSteadyBackend : public AeroBackend {
@@ -74,9 +119,11 @@ class QuasiSteadyBackend : public AeroBackend {
 
     const std::vector<Strip> strips = MakeStrips(c, strips_n);
     if (strips.empty()) throw MakeError("aero: ", c.origin, ": morphology.wing: no chord found");
+    const std::vector<Strip> hindwing_strips = MakeStrips(c, strips_n, true);
 
     AeroResult r = ResultFor(c, Name(), coef.name);
     r.cycles_run = cycles;
+    r.parts_resolved = c.morphology.hindwing_boundary.has_value();
     if (o.include_body && c.morphology.body.ellipsoids.empty())
       r.warnings.push_back("morphology.body.ellipsoids: none; body drag D_b = 0");
 
@@ -95,7 +142,8 @@ class QuasiSteadyBackend : public AeroBackend {
         ForceSample wing_f[2];
         for (int w = 0; w < 2; ++w) {
           const Side side = w == 0 ? Side::kRight : Side::kLeft;
-          if (c.HasWing(side)) wing_f[w] = WingForces(c, coef, side, strips, t, h, H, rho);
+          if (c.HasWing(side))
+            wing_f[w] = WingForces(c, coef, side, strips, hindwing_strips, t, h, H, rho);
         }
         mean += (wing_f[0].force_uN + wing_f[1].force_uN) / ns;
         if (analysed) {
@@ -130,35 +178,71 @@ class QuasiSteadyBackend : public AeroBackend {
     return r;
   }
 
-  // One wing's blade-element forces at t (also FlatPlateAddedMassUN's added-mass term).
+  // One wing's blade-element forces at t (also FlatPlateAddedMassUN's added-mass term): the
+  // linked wing unfolded, and with a fold the hindwing's share at γ in place of its share at 0.
   static ForceSample WingForces(const AeroCase& c, const ForceCoefficients& coef, Side side,
-                                const std::vector<Strip>& strips, double t, double h, double H,
-                                double rho) {
-    // Frames at t + {−H, 0, +H} and ±h around each (velocities by central differences).
-    Frame f[3][3];
-    for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) f[a][b] = FrameOf(c, side, c.At(t + (a - 1) * H + (b - 1) * h));
-    auto vel = [&](int a, double xi, double eta) -> Eigen::Vector3d {  // m/s
-      return 1e-3 * (Point(c, f[a][2], xi, eta) - Point(c, f[a][0], xi, eta)) / (2 * h);
-    };
-    auto normal = [&](int a, double xi) {
-      const Frame& fr = f[a][1];
-      const double e = 1e-6 * c.wing_length_mm;
-      const double slope = (BendingDisplacement(xi + e, c.wing_length_mm, fr.dm) -
-                            BendingDisplacement(xi - e, c.wing_length_mm, fr.dm)) /
-                           (2 * e);
-      const Eigen::Vector3d s = (fr.ax.e_r + slope * fr.ax.e_w).normalized();
-      return std::make_pair(s, Eigen::Vector3d(fr.ax.e_c.cross(s).normalized()));
-    };
+                                const std::vector<Strip>& strips,
+                                const std::vector<Strip>& hindwing_strips, double t, double h,
+                                double H, double rho) {
+    const Frames flat = FramesAt(c, side, t, h, H, true);
     ForceSample out;
+    AddStripForces(c, coef, strips, flat, h, H, rho, &out);
+    if (!hindwing_strips.empty()) {
+      ForceSample folded, unfolded;
+      AddStripForces(c, coef, hindwing_strips, FramesAt(c, side, t, h, H, false), h, H, rho, &folded);
+      AddStripForces(c, coef, hindwing_strips, flat, h, H, rho, &unfolded);
+      out.force_uN += folded.force_uN - unfolded.force_uN;
+      out.pressure_uN += folded.pressure_uN - unfolded.pressure_uN;
+      out.viscous_uN += folded.viscous_uN - unfolded.viscous_uN;
+      out.added_mass_uN += folded.added_mass_uN - unfolded.added_mass_uN;
+      out.power_uW += folded.power_uW - unfolded.power_uW;
+      out.hindwing_force_uN = folded.force_uN;
+      out.hindwing_power_uW = folded.power_uW;
+    }
+    // Velocity and angle of attack at r₂ (pitch axis point), lift and drag relative to it.
+    const Eigen::Vector3d v2 = Velocity(c, flat, 1, c.r2_mm, 0.0, h);
+    out.velocity_r2_mm_s = 1e3 * v2;
+    const Eigen::Vector3d e_r = flat[1][1].ax.e_r;
+    const Eigen::Vector3d v2p = v2 - v2.dot(e_r) * e_r;
+    if (v2p.norm() > 0)
+      out.alpha_r2_deg =
+          RadToDeg(std::acos(std::min(1.0, std::abs(v2p.dot(flat[1][1].ax.e_c)) / v2p.norm())));
+    LiftDrag(v2, &out);
+    return out;
+  }
+
+  // Frames at t + {−H, 0, +H} and ±h around each (velocities by central differences);
+  // `unfolded`: without the hindwing fold.
+  using Frames = std::array<std::array<Frame, 3>, 3>;
+  static Frames FramesAt(const AeroCase& c, Side side, double t, double h, double H, bool unfolded) {
+    Frames f;
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) {
+        f[a][b] = FrameOf(c, side, c.At(t + (a - 1) * H + (b - 1) * h));
+        if (unfolded) f[a][b].fold = HindwingFold<double>::None();
+      }
+    return f;
+  }
+
+  // The velocity (m/s) of point (ξ, η) at the a-th of the three instants.
+  static Eigen::Vector3d Velocity(const AeroCase& c, const Frames& f, int a, double xi, double eta,
+                                  double h) {
+    return 1e-3 * (Point(c, f[a][2], xi, eta) - Point(c, f[a][0], xi, eta)) / (2 * h);
+  }
+
+  // The strips' translational, rotational and added-mass forces and their power, added to out.
+  static void AddStripForces(const AeroCase& c, const ForceCoefficients& coef,
+                             const std::vector<Strip>& strips, const Frames& f, double h, double H,
+                             double rho, ForceSample* out) {
+    auto vel = [&](int a, double xi, double eta) { return Velocity(c, f, a, xi, eta, h); };
     for (const Strip& st : strips) {
       const double chord = 1e-3 * st.Chord(), dxi = 1e-3 * st.dxi;  // m
       const double mid = 0.5 * (st.lo + st.hi);
-      const auto [s, n] = normal(1, st.xi);
+      const PlateAxes axes = AxesOf(c, f[1][1], st);
+      const Eigen::Vector3d &s = axes.s, &n = axes.n, &e_c = axes.chord;
       const Eigen::Vector3d v = vel(1, st.xi, mid);
       const Eigen::Vector3d v_perp = v - v.dot(s) * s;
       const double V = v_perp.norm();
-      const Eigen::Vector3d e_c = f[1][1].ax.e_c;
       Eigen::Vector3d f_t = Eigen::Vector3d::Zero(), f_r = Eigen::Vector3d::Zero();
       if (V > 1e-12) {
         const Eigen::Vector3d u = v_perp / V;
@@ -169,7 +253,7 @@ class QuasiSteadyBackend : public AeroBackend {
         f_t = q * (coef.CL(alpha) * lift_dir - coef.CD(alpha) * u);
         if (coef.c_rot < 0) {
           const double eta34 = st.lo + 0.75 * st.Chord();
-          const double w34 = n.dot(vel(1, st.xi, eta34) - vel(1, st.xi, 0.0));
+          const double w34 = n.dot(vel(1, st.xi, eta34) - vel(1, st.xi, st.axis));
           f_r = -kPi * rho * V * chord * w34 * dxi * n;
         } else {
           const double omega = n.dot(vel(1, st.xi, st.hi) - vel(1, st.xi, st.lo)) / chord;
@@ -177,28 +261,18 @@ class QuasiSteadyBackend : public AeroBackend {
         }
       }
       // Added mass: −(π/4) ρ c² dξ d(v·n)/dt n, the derivative over ±H.
-      const double vn_m = normal(0, st.xi).second.dot(vel(0, st.xi, mid));
-      const double vn_p = normal(2, st.xi).second.dot(vel(2, st.xi, mid));
+      const double vn_m = AxesOf(c, f[0][1], st).n.dot(vel(0, st.xi, mid));
+      const double vn_p = AxesOf(c, f[2][1], st).n.dot(vel(2, st.xi, mid));
       const Eigen::Vector3d f_a = -0.25 * kPi * rho * chord * chord * dxi *
                                   ((vn_p - vn_m) / (2 * H)) * n;
       const Eigen::Vector3d f_tn = f_t.dot(n) * n;
       const Eigen::Vector3d total = f_t + f_r + f_a;
-      out.force_uN += 1e6 * total;
-      out.pressure_uN += 1e6 * (f_tn + f_r + f_a);
-      out.viscous_uN += 1e6 * (f_t - f_tn);
-      out.added_mass_uN += 1e6 * f_a;
-      out.power_uW -= 1e6 * total.dot(v);
+      out->force_uN += 1e6 * total;
+      out->pressure_uN += 1e6 * (f_tn + f_r + f_a);
+      out->viscous_uN += 1e6 * (f_t - f_tn);
+      out->added_mass_uN += 1e6 * f_a;
+      out->power_uW -= 1e6 * total.dot(v);
     }
-    // Velocity and angle of attack at r₂ (pitch axis point), lift and drag relative to it.
-    const Eigen::Vector3d v2 = vel(1, c.r2_mm, 0.0);
-    out.velocity_r2_mm_s = 1e3 * v2;
-    const Eigen::Vector3d e_r = f[1][1].ax.e_r;
-    const Eigen::Vector3d v2p = v2 - v2.dot(e_r) * e_r;
-    if (v2p.norm() > 0)
-      out.alpha_r2_deg =
-          RadToDeg(std::acos(std::min(1.0, std::abs(v2p.dot(f[1][1].ax.e_c)) / v2p.norm())));
-    LiftDrag(v2, &out);
-    return out;
   }
 
   static ForceSample BodyForce(const AeroCase& c, double t) {
@@ -247,7 +321,8 @@ Eigen::Vector3d FlatPlateAddedMassUN(const AeroCase& c, Side side, double t, int
   const std::vector<Strip> strips = MakeStrips(c, strips_n);
   // The translational and rotational terms need coefficients; only the added mass is kept.
   const ForceCoefficients any = ForceCoefficients::LowRe();
-  return QuasiSteadyBackend::WingForces(c, any, side, strips, t, 1e-5 * T, 1e-3 * T, c.rho_kg_m3)
+  return QuasiSteadyBackend::WingForces(c, any, side, strips, MakeStrips(c, strips_n, true), t,
+                                        1e-5 * T, 1e-3 * T, c.rho_kg_m3)
       .added_mass_uN;
 }
 

@@ -235,8 +235,16 @@ void Run(const AeroOpts& o) {
               "power %.4f uW; added mass (both) %.4f uN vertical\n",
               r.wings[0].vertical_uN(), r.wings[0].power_uW, r.wings[1].vertical_uN(),
               r.wings[1].power_uW, r.wings_sum.added_mass_uN.z());
-  std::printf("parts        pressure %.4f uN, viscous %.4f uN (vertical, both wings)\n\n",
+  std::printf("parts        pressure %.4f uN, viscous %.4f uN (vertical, both wings)\n",
               r.wings_sum.pressure_uN.z(), r.wings_sum.viscous_uN.z());
+  if (r.parts_resolved) {
+    const CycleMean& w = r.wings_sum;
+    std::printf("fore/hind    forewings: vertical %.4f uN, power %.4f uW; hindwings: vertical "
+                "%.4f uN, power %.4f uW (both wings)\n",
+                w.vertical_uN() - w.hindwing_force_uN.z(), w.power_uW - w.hindwing_power_uW,
+                w.hindwing_force_uN.z(), w.hindwing_power_uW);
+  }
+  std::printf("\n");
   if (qs)
     std::printf("qs / ns      vertical force %.3f, power %.3f (coefficients %s)\n\n",
                 r.table.vertical_uN != 0 ? qs->table.vertical_uN / r.table.vertical_uN : 0.0,

@@ -93,6 +93,80 @@ TEST(AeroCase, WingMeshCarriesTheBendingAndItsVelocity) {
 
 // The sample's truth (rigid plates with one bending mode) passes the wings through each other
 // at the clap; the case's meshes hold them apart as real wings pressed together are.
+// With a fore/hindwing boundary the mesh has a row of vertices on it, every other vertex is the
+// §6b surface of core (folded by the case's γ), and no triangle has vertices on both sides of
+// the fold; its velocities include the fold's rate.
+TEST(AeroCase, WingMeshFoldsTheHindwingAboutTheBoundary) {
+  AeroCase c = SampleCase();
+  c.clap_gap_c = -1;  // no contact: the bare surface
+  double lo = 0, hi = 0;
+  ASSERT_TRUE(c.morphology.wing.ChordAt(0.5 * c.wing_length_mm, &lo, &hi));
+  const double eb = lo + 0.6 * (hi - lo);
+  HindwingBoundary hb;
+  hb.a = Eigen::Vector2d(0.1 * c.wing_length_mm, eb);
+  hb.b = Eigen::Vector2d(0.9 * c.wing_length_mm, eb + 0.02);
+  c.morphology.hindwing_boundary = hb;
+  const KinematicsFn base = c.kinematics;
+  const double rate = 2000;  // rad/s
+  c.kinematics = [base, rate](double t) {
+    KinematicState k = base(t);
+    for (WingState& w : k.wings) w.gamma = DegToRad(60) + rate * t, w.gamma_d = rate;
+    return k;
+  };
+  const double t = 0.6 * c.Period();
+  const int span = 12, chord = 6;
+  for (Side side : {Side::kRight, Side::kLeft}) {
+    const SurfaceMeshL m = c.WingSurface(side, t, span, chord);
+    const KinematicState k = c.At(t);
+    const HindwingFold<double> fold = c.morphology.Fold(k.Wing(side).gamma);
+    std::vector<double> s(m.points_mm.size());
+    for (size_t v = 0; v < m.points_mm.size(); ++v) {
+      const Eigen::Vector2d& w = m.xi_eta_mm[v];
+      const Eigen::Vector3d expect =
+          WingSurfacePoint<double>(c.WingBaseAt(side, k), c.WingAxesAt(side, k), w.x(), w.y(),
+                                   c.wing_length_mm, k.Wing(side).dm, fold);
+      EXPECT_LT((m.points_mm[v] - expect).norm(), 1e-9) << "vertex " << v;
+      s[v] = HindwingDistance<double>(hb.a, hb.b, w.x(), w.y());
+    }
+    // Where the boundary crosses a column's chord, one vertex of the column lies on it.
+    std::vector<bool> crosses(size_t(span + 1), false);
+    int crossed = 0;
+    for (int i = 0; i <= span; ++i) {
+      const int first = i * (chord + 1), last = first + chord;
+      if (!(s[size_t(first)] < 0 && s[size_t(last)] > 0)) continue;
+      crosses[size_t(i)] = true;
+      ++crossed;
+      int on = 0;
+      for (int v = first; v <= last; ++v) on += std::abs(s[size_t(v)]) < 1e-9;
+      EXPECT_EQ(on, 1) << "column " << i;
+    }
+    EXPECT_GE(crossed, span / 2);
+    // A triangle straddles the fold only in a cell where the boundary leaves the planform.
+    const double sliver = 1e-5 * c.mean_chord_mm;
+    for (const auto& tri : m.triangles) {
+      const double a = s[tri[0]], b = s[tri[1]], d = s[tri[2]];
+      if (!(std::max({a, b, d}) > sliver && std::min({a, b, d}) < -sliver)) continue;
+      const int i0 = std::min({tri[0], tri[1], tri[2]}) / (chord + 1);
+      EXPECT_FALSE(crosses[size_t(i0)] && crosses[size_t(i0 + 1)]) << "cell of column " << i0;
+    }
+  }
+  // A trailing-edge vertex moves with the fold: its velocity differs from the unfolding wing's
+  // by about γ' times its distance from the boundary.
+  AeroCase still = c;
+  still.kinematics = [base](double tt) {
+    KinematicState k = base(tt);
+    for (WingState& w : k.wings) w.gamma = DegToRad(60);
+    return k;
+  };
+  const SurfaceMeshL moving = c.WingSurface(Side::kRight, 0.0, span, chord);
+  const SurfaceMeshL held = still.WingSurface(Side::kRight, 0.0, span, chord);
+  const size_t te = size_t(span / 2 * (chord + 1) + chord);  // mid-span, trailing edge
+  const double dist = HindwingDistance<double>(hb.a, hb.b, moving.xi_eta_mm[te].x(),
+                                               moving.xi_eta_mm[te].y());
+  EXPECT_NEAR((moving.velocities_mm_s[te] - held.velocities_mm_s[te]).norm(), rate * dist,
+              0.01 * rate * dist);
+}
+
 TEST(AeroCase, WingMeshesDoNotCrossAtTheClap) {
   const AeroCase& c = SampleCase();
   const double T = c.Period(), cbar = c.mean_chord_mm;

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "core/error.h"
 #include "core/json_io.h"
@@ -83,6 +84,71 @@ TEST(QuasiSteady, RevolvingWingMatchesTheBladeElementIntegral) {
 // φ = A sin ωt: d(v·n)/dt = φ̈ r at every strip (n turns with the wing, v·ṅ = 0), so
 //   |F_a| = (π/4) ρ c² |φ̈| ∫₀^R r dr = (π/4) ρ c² |φ̈| R²/2   (midpoint strips: exact),
 // along the normal, against the acceleration.
+// A revolving rectangle with a fore/hindwing boundary along the span (η = 0.1 mm) and its
+// hindwing folded by a constant γ: the forewing's share is that of a plate at α with chord
+// 0.2 mm, the hindwing's (0.1 mm) that of its own plate at the angle α_h between its folded
+// chord cos γ e_c + sin γ e_w and the motion; the revolution's velocity at every point is ω ξ
+// normal to the span. Each part's force is then ½ ρ C(α) ω² c ∫ r² dr with
+// |C| = √(C_L² + C_D²), and its power ½ ρ C_D ω³ c ∫ r³ dr. Unfolded, the wing is the wing
+// without a boundary.
+TEST(QuasiSteady, FoldedHindwingIsItsOwnPlateAtItsOwnAngleOfAttack) {
+  const double R = 1.0, c = 0.3, omega = 2000, alpha = DegToRad(40), gamma = DegToRad(30);
+  AeroCase k = RevolvingRectangle(R, c, omega, alpha);
+  HindwingBoundary hb;
+  hb.a = Eigen::Vector2d(0, 0.1);
+  hb.b = Eigen::Vector2d(R, 0.1);
+  k.morphology.hindwing_boundary = hb;
+  const KinematicsFn base = k.kinematics;
+  k.kinematics = [base, gamma](double t) {
+    KinematicState s = base(t);
+    for (WingState& w : s.wings) w.gamma = gamma;
+    return s;
+  };
+  AeroOptions o;
+  o.preset = Preset::kFine;
+  o.cycles = 1;
+  o.samples_per_cycle = 8;
+  o.coefficients = "dickinson";
+  o.include_body = false;
+  const AeroResult r = MakeAeroBackend("quasi-steady")->Run(k, o, Progress());
+  ASSERT_TRUE(r.parts_resolved);
+  const ForceCoefficients cf = ForceCoefficients::Dickinson1999();
+  const KinematicState s0 = k.At(0);
+  const WingAxes<double> ax =
+      WingAxesInInsect(s0.wings[0].phi, 0.0, s0.wings[0].psi, 0.0, Side::kRight);
+  const Eigen::Vector3d chord_h = std::cos(gamma) * ax.e_c + std::sin(gamma) * ax.e_w;
+  const double alpha_h = std::acos(std::abs(chord_h.dot(ax.e_phi)));
+  EXPECT_GT(std::abs(RadToDeg(alpha_h - alpha)), 20.0);  // the fold turned it
+  auto magnitude = [&cf](double a) { return std::hypot(cf.CL(a), cf.CD(a)); };
+  auto q = [&](double chord) {  // ½ ρ ω² c ∫₀^R r² dr, µN
+    return 0.5 * 1.2 * omega * omega * (1e-3 * chord) * std::pow(1e-3 * R, 3) / 3 * 1e6;
+  };
+  auto qp = [&](double chord) {  // ½ ρ ω³ c ∫₀^R r³ dr, µW
+    return 0.5 * 1.2 * std::pow(omega, 3) * (1e-3 * chord) * std::pow(1e-3 * R, 4) / 4 * 1e6;
+  };
+  for (const ForceSample& f : r.history.wings[0]) {
+    const double hind = magnitude(alpha_h) * q(0.1), fore = magnitude(alpha) * q(0.2);
+    EXPECT_NEAR(f.hindwing_force_uN.norm(), hind, 1e-3 * hind);
+    EXPECT_NEAR((f.force_uN - f.hindwing_force_uN).norm(), fore, 1e-3 * fore);
+    EXPECT_NEAR(f.hindwing_power_uW, cf.CD(alpha_h) * qp(0.1), 1e-3 * cf.CD(alpha_h) * qp(0.1));
+  }
+  const nlohmann::json j = r.ToJson();
+  ASSERT_TRUE(j.contains("mean_parts"));
+  // Unfolded (γ = 0) the linked wing is the wing without a boundary.
+  AeroCase flat = k;
+  flat.kinematics = base;
+  AeroCase plain = flat;
+  plain.morphology.hindwing_boundary.reset();
+  const AeroResult rf = MakeAeroBackend("quasi-steady")->Run(flat, o, Progress());
+  const AeroResult rp = MakeAeroBackend("quasi-steady")->Run(plain, o, Progress());
+  EXPECT_LT((rf.wings_sum.force_uN - rp.wings_sum.force_uN).norm(),
+            1e-9 * rp.wings_sum.force_uN.norm());
+  EXPECT_NEAR(rf.wings_sum.power_uW, rp.wings_sum.power_uW, 1e-9 * rp.wings_sum.power_uW);
+  EXPECT_FALSE(rp.parts_resolved);
+  EXPECT_NEAR(j["mean_parts"]["right"]["hindwing"]["power_uW"].get<double>(),
+              r.wings[0].hindwing_power_uW, 1e-12);
+}
+
 TEST(QuasiSteady, AddedMassOfABroadsideFlappingPlateIsTheFlatPlateValue) {
   const double R = 1.0, c = 0.3, omega = 2000, amp = 1.0;
   AeroCase k = RevolvingRectangle(R, c, omega, DegToRad(90));
