@@ -300,56 +300,86 @@ std::vector<std::filesystem::path> PlotFold(const AnalysisResult& r, Side side,
                       stem, o);
 }
 
-std::vector<std::filesystem::path> PlotStrokeDiagram(const AnalysisResult& r, Side side,
-                                                     const std::filesystem::path& stem,
-                                                     const PlotOptions& o) {
-  o.Check();
-  const WingAnalysis& w = r.Wing(side);
-  const double R = r.numbers.wing_length_mm;
-  const double chord = r.numbers.mean_chord_mm / R;  // drawn chord length, in R
-  // Wing axes (insect frame, relative to the wing base) from the mean curves.
-  auto axes_at = [&](double frac, bool* ok) {
-    const double phi = CurveAt(w.phi.curve_mean, frac), theta = CurveAt(w.theta.curve_mean, frac),
-                 psi = CurveAt(w.psi.curve_mean, frac);
-    *ok = std::isfinite(phi) && std::isfinite(theta) && std::isfinite(psi);
-    return WingAxesInInsect<double>(DegToRad(phi), DegToRad(theta), DegToRad(psi), r.beta, side);
-  };
+namespace {
+
+struct ChordLine {
+  QPointF le, te;  // in X/R, Z/R
+  double frac;
+};
+
+// What the stroke diagram draws, relative to the wing base in R: the tip path, the chords at
+// equidistant instants, the body's outline.
+struct StrokeDiagram {
   std::vector<double> path_x, path_z;
+  std::vector<ChordLine> chords;
+  std::vector<QPolygonF> body_outlines;
+};
+
+// Wing axes (insect frame, relative to the wing base) from the mean curves at t/T = frac.
+WingAxes<double> MeanAxesAt(const AnalysisResult& r, const WingAnalysis& w, Side side, double frac,
+                            bool* ok) {
+  const double phi = CurveAt(w.phi.curve_mean, frac), theta = CurveAt(w.theta.curve_mean, frac),
+               psi = CurveAt(w.psi.curve_mean, frac);
+  *ok = std::isfinite(phi) && std::isfinite(theta) && std::isfinite(psi);
+  return WingAxesInInsect<double>(DegToRad(phi), DegToRad(theta), DegToRad(psi), r.beta, side);
+}
+
+void TipPathAndChords(const AnalysisResult& r, Side side, int instants, StrokeDiagram* d) {
+  const WingAnalysis& w = r.Wing(side);
+  const double chord = r.numbers.mean_chord_mm / r.numbers.wing_length_mm;  // drawn, in R
   const int dense = 4 * (r.options.curve_points - 1) + 1;
   for (int k = 0; k < dense; ++k) {
     bool ok = false;
-    const WingAxes<double> a = axes_at(static_cast<double>(k) / (dense - 1), &ok);
-    path_x.push_back(ok ? a.e_r.x() : NAN);
-    path_z.push_back(ok ? a.e_r.z() : NAN);
+    const WingAxes<double> a = MeanAxesAt(r, w, side, static_cast<double>(k) / (dense - 1), &ok);
+    d->path_x.push_back(ok ? a.e_r.x() : NAN);
+    d->path_z.push_back(ok ? a.e_r.z() : NAN);
   }
-  struct ChordLine {
-    QPointF le, te;  // in X/R, Z/R
-    double frac;
-  };
-  std::vector<ChordLine> chords;
-  const int ni = o.stroke_diagram_instants;
-  for (int k = 0; k < ni; ++k) {
-    const double frac = static_cast<double>(k) / ni;
+  for (int k = 0; k < instants; ++k) {
+    const double frac = static_cast<double>(k) / instants;
     bool ok = false;
-    const WingAxes<double> a = axes_at(frac, &ok);
+    const WingAxes<double> a = MeanAxesAt(r, w, side, frac, &ok);
     if (!ok) continue;
     const Eigen::Vector3d c = a.e_r, le = c - 0.5 * chord * a.e_c, te = c + 0.5 * chord * a.e_c;
-    chords.push_back({QPointF(le.x(), le.z()), QPointF(te.x(), te.z()), frac});
+    d->chords.push_back({QPointF(le.x(), le.z()), QPointF(te.x(), te.z()), frac});
   }
-  if (chords.empty()) throw MakeError("plots: the ", SideName(side), " wing's curves are empty");
+  if (d->chords.empty()) throw MakeError("plots: the ", SideName(side), " wing's curves are empty");
+}
 
-  // The body at its mean body angle (roll 0): each ellipsoid's outline on the X–Z plane
-  // (convex hull of its projected surface), relative to this wing's base, in R.
+// Convex hull of points (monotone chain).
+QPolygonF ConvexHull(std::vector<QPointF> pts) {
+  std::sort(pts.begin(), pts.end(), [](const QPointF& a, const QPointF& b) {
+    return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
+  });
+  auto cross = [](const QPointF& o2, const QPointF& a, const QPointF& b) {
+    return (a.x() - o2.x()) * (b.y() - o2.y()) - (a.y() - o2.y()) * (b.x() - o2.x());
+  };
+  std::vector<QPointF> hull(2 * pts.size());
+  size_t k = 0;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    while (k >= 2 && cross(hull[k - 2], hull[k - 1], pts[i]) <= 0) --k;
+    hull[k++] = pts[i];
+  }
+  for (size_t i = pts.size() - 1, t = k + 1; i > 0; --i) {
+    while (k >= t && cross(hull[k - 2], hull[k - 1], pts[i - 1]) <= 0) --k;
+    hull[k++] = pts[i - 1];
+  }
+  hull.resize(k > 0 ? k - 1 : 0);
+  return QPolygonF(QList<QPointF>(hull.begin(), hull.end()));
+}
+
+// The body at its mean body angle (roll 0): each ellipsoid's outline on the X–Z plane (convex
+// hull of its projected surface), relative to this wing's base, in R.
+void BodyOutlines(const AnalysisResult& r, Side side, StrokeDiagram* d) {
+  const double R = r.numbers.wing_length_mm;
   const double chi = DegToRad(std::isfinite(r.body.body_angle.mean) ? r.body.body_angle.mean : 0);
   const Eigen::Vector3d xb(std::cos(chi), 0, -std::sin(chi)), zb(std::sin(chi), 0, std::cos(chi));
   const BodyMorphology& body = r.morphology.body;
   const Eigen::Vector3d base_b = side == Side::kRight ? body.right_hinge_b : body.left_hinge_b;
   auto to_xz = [&](const Eigen::Vector3d& p_b) {
-    const Eigen::Vector3d d = p_b - base_b;
-    const Eigen::Vector3d q = d.x() * xb + d.z() * zb;
+    const Eigen::Vector3d dd = p_b - base_b;
+    const Eigen::Vector3d q = dd.x() * xb + dd.z() * zb;
     return QPointF(q.x() / R, q.z() / R);
   };
-  std::vector<QPolygonF> body_outlines;
   for (const Ellipsoid& e : body.ellipsoids) {
     std::vector<QPointF> pts;
     for (int i = 0; i <= 24; ++i)
@@ -360,28 +390,13 @@ std::vector<std::filesystem::path> PlotStrokeDiagram(const AnalysisResult& r, Si
                                 e.semi_axes.z() * std::cos(th));
         pts.push_back(to_xz(e.center_b + e.body_from_ellipsoid * u));
       }
-    // Convex hull (monotone chain).
-    std::sort(pts.begin(), pts.end(), [](const QPointF& a, const QPointF& b) {
-      return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
-    });
-    auto cross = [](const QPointF& o2, const QPointF& a, const QPointF& b) {
-      return (a.x() - o2.x()) * (b.y() - o2.y()) - (a.y() - o2.y()) * (b.x() - o2.x());
-    };
-    std::vector<QPointF> hull(2 * pts.size());
-    size_t k = 0;
-    for (size_t i = 0; i < pts.size(); ++i) {
-      while (k >= 2 && cross(hull[k - 2], hull[k - 1], pts[i]) <= 0) --k;
-      hull[k++] = pts[i];
-    }
-    for (size_t i = pts.size() - 1, t = k + 1; i > 0; --i) {
-      while (k >= t && cross(hull[k - 2], hull[k - 1], pts[i - 1]) <= 0) --k;
-      hull[k++] = pts[i - 1];
-    }
-    hull.resize(k > 0 ? k - 1 : 0);
-    body_outlines.emplace_back(QList<QPointF>(hull.begin(), hull.end()));
+    d->body_outlines.push_back(ConvexHull(std::move(pts)));
   }
+}
 
-  // Data bounds with equal scales on both axes.
+// Data bounds of everything drawn, padded (room for the legend above), with equal scales on
+// both axes of `area`.
+Frame EqualScaleFrame(const StrokeDiagram& d, const QRectF& area) {
   double x0 = 0, x1 = 0, z0 = 0, z1 = 0;
   auto grow = [&](const QPointF& q) {
     x0 = std::min(x0, q.x());
@@ -389,20 +404,19 @@ std::vector<std::filesystem::path> PlotStrokeDiagram(const AnalysisResult& r, Si
     z0 = std::min(z0, q.y());
     z1 = std::max(z1, q.y());
   };
-  for (size_t k = 0; k < path_x.size(); ++k)
-    if (std::isfinite(path_x[k])) grow(QPointF(path_x[k], path_z[k]));
-  for (const auto& c : chords) {
+  for (size_t k = 0; k < d.path_x.size(); ++k)
+    if (std::isfinite(d.path_x[k])) grow(QPointF(d.path_x[k], d.path_z[k]));
+  for (const auto& c : d.chords) {
     grow(c.le);
     grow(c.te);
   }
-  for (const auto& poly : body_outlines)
+  for (const auto& poly : d.body_outlines)
     for (const auto& q : poly) grow(q);
   const double pad = 0.12;
   x0 -= pad;
   x1 += pad;
   z0 -= pad;
-  z1 += pad + 0.35;  // room for the legend
-  const QRectF area(90, 50, o.width - 120, o.height - 120);
+  z1 += pad + 0.35;
   const double sx = area.width() / (x1 - x0), sz = area.height() / (z1 - z0);
   if (sx > sz) {
     const double extra = (area.width() / sz - (x1 - x0)) / 2;
@@ -413,64 +427,83 @@ std::vector<std::filesystem::path> PlotStrokeDiagram(const AnalysisResult& r, Si
     z0 -= extra;
     z1 += extra;
   }
-  const QString title = QString("Stroke diagram, %1 (insect X–Z plane, mean of %2 wingbeats)")
-                            .arg(SideTitle(side))
-                            .arg(w.wingbeats.size());
-  return Render(stem, o, title, [&](QPainter& p) {
-    Frame f;
-    f.area = area;
-    f.x0 = x0;
-    f.x1 = x1;
-    f.y0 = z0;
-    f.y1 = z1;
-    DrawAxes(p, f, "X / R   (X backward: anterior to the left)", "Z / R   (up)", title,
-             AxesStyle{.x_intervals = 8, .y_intervals = 6});
-    p.save();
-    p.setClipRect(f.area);
-    // Body silhouette.
-    p.setPen(QPen(QColor(150, 150, 150), 1));
-    p.setBrush(QColor(215, 215, 215));
-    for (const auto& poly : body_outlines) {
-      QPolygonF q;
-      for (const auto& pt : poly) q << f.Map(pt.x(), pt.y());
-      p.drawPolygon(q);
-    }
-    // Stroke plane through the wing base: direction x_s = (cos β, −sin β) in (X, Z).
-    const double L = 2.0 * std::max(x1 - x0, z1 - z0);
-    p.setPen(QPen(QColor(90, 90, 90), 1.2, Qt::DashDotLine));
-    p.drawLine(f.Map(-L * std::cos(r.beta), L * std::sin(r.beta)),
-               f.Map(L * std::cos(r.beta), -L * std::sin(r.beta)));
-    p.restore();
-    // Wing-tip path (dashed) and the chords with leading-edge dots.
-    DrawCurve(p, f, path_x, path_z, QPen(QColor(60, 60, 60), 1.6, Qt::DashLine));
-    p.save();
-    p.setClipRect(f.area);
-    p.setFont(Font(12));
-    const QFontMetricsF fm(p.font());
-    for (const auto& c : chords) {
-      const QPointF le = f.Map(c.le.x(), c.le.y()), te = f.Map(c.te.x(), c.te.y());
-      p.setPen(QPen(Qt::black, 2.4, Qt::SolidLine, Qt::RoundCap));
-      p.drawLine(le, te);
-      p.setPen(Qt::NoPen);
-      p.setBrush(Qt::black);
-      p.drawEllipse(le, 3.6, 3.6);
-      const double q = c.frac * 4;
-      if (std::abs(q - std::round(q)) < 1e-9) {  // label t/T = 0, 0.25, 0.5, 0.75
-        const QPointF mid = (le + te) / 2, base = f.Map(0, 0);
-        QPointF dir = mid - base;
-        const double len = std::hypot(dir.x(), dir.y());
-        if (len > 1e-9) dir /= len;
-        const QString s = QString("%1").arg(c.frac, 0, 'g', 3);
-        const QPointF at = mid + dir * 26;
-        p.setPen(QColor(30, 30, 160));
-        p.drawText(QPointF(at.x() - fm.horizontalAdvance(s) / 2, at.y() + fm.ascent() / 2), s);
-      }
-    }
-    // Wing root.
+  Frame f;
+  f.area = area;
+  f.x0 = x0;
+  f.x1 = x1;
+  f.y0 = z0;
+  f.y1 = z1;
+  return f;
+}
+
+// The body's silhouette and the stroke plane through the wing base, x_s = (cos β, −sin β).
+void DrawBodyAndStrokePlane(QPainter& p, const Frame& f, const StrokeDiagram& d, double beta) {
+  p.save();
+  p.setClipRect(f.area);
+  p.setPen(QPen(QColor(150, 150, 150), 1));
+  p.setBrush(QColor(215, 215, 215));
+  for (const auto& poly : d.body_outlines) {
+    QPolygonF q;
+    for (const auto& pt : poly) q << f.Map(pt.x(), pt.y());
+    p.drawPolygon(q);
+  }
+  const double L = 2.0 * std::max(f.x1 - f.x0, f.y1 - f.y0);
+  p.setPen(QPen(QColor(90, 90, 90), 1.2, Qt::DashDotLine));
+  p.drawLine(f.Map(-L * std::cos(beta), L * std::sin(beta)),
+             f.Map(L * std::cos(beta), -L * std::sin(beta)));
+  p.restore();
+}
+
+// The chords with leading-edge dots, t/T written beside those at 0, 0.25, 0.5, 0.75; the root.
+void DrawChords(QPainter& p, const Frame& f, const StrokeDiagram& d) {
+  p.save();
+  p.setClipRect(f.area);
+  p.setFont(Font(12));
+  const QFontMetricsF fm(p.font());
+  for (const auto& c : d.chords) {
+    const QPointF le = f.Map(c.le.x(), c.le.y()), te = f.Map(c.te.x(), c.te.y());
+    p.setPen(QPen(Qt::black, 2.4, Qt::SolidLine, Qt::RoundCap));
+    p.drawLine(le, te);
     p.setPen(Qt::NoPen);
     p.setBrush(Qt::black);
-    p.drawEllipse(f.Map(0, 0), 5.5, 5.5);
-    p.restore();
+    p.drawEllipse(le, 3.6, 3.6);
+    const double q = c.frac * 4;
+    if (std::abs(q - std::round(q)) >= 1e-9) continue;
+    const QPointF mid = (le + te) / 2, base = f.Map(0, 0);
+    QPointF dir = mid - base;
+    const double len = std::hypot(dir.x(), dir.y());
+    if (len > 1e-9) dir /= len;
+    const QString s = QString("%1").arg(c.frac, 0, 'g', 3);
+    const QPointF at = mid + dir * 26;
+    p.setPen(QColor(30, 30, 160));
+    p.drawText(QPointF(at.x() - fm.horizontalAdvance(s) / 2, at.y() + fm.ascent() / 2), s);
+  }
+  p.setPen(Qt::NoPen);
+  p.setBrush(Qt::black);
+  p.drawEllipse(f.Map(0, 0), 5.5, 5.5);
+  p.restore();
+}
+
+}  // namespace
+
+std::vector<std::filesystem::path> PlotStrokeDiagram(const AnalysisResult& r, Side side,
+                                                     const std::filesystem::path& stem,
+                                                     const PlotOptions& o) {
+  o.Check();
+  StrokeDiagram d;
+  TipPathAndChords(r, side, o.stroke_diagram_instants, &d);
+  BodyOutlines(r, side, &d);
+  const Frame f = EqualScaleFrame(d, QRectF(90, 50, o.width - 120, o.height - 120));
+  const QString title = QString("Stroke diagram, %1 (insect X–Z plane, mean of %2 wingbeats)")
+                            .arg(SideTitle(side))
+                            .arg(r.Wing(side).wingbeats.size());
+  const int ni = o.stroke_diagram_instants;
+  return Render(stem, o, title, [&](QPainter& p) {
+    DrawAxes(p, f, "X / R   (X backward: anterior to the left)", "Z / R   (up)", title,
+             AxesStyle{.x_intervals = 8, .y_intervals = 6});
+    DrawBodyAndStrokePlane(p, f, d, r.beta);
+    DrawCurve(p, f, d.path_x, d.path_z, QPen(QColor(60, 60, 60), 1.6, Qt::DashLine));
+    DrawChords(p, f, d);
     DrawLegend(p, QPointF(f.area.right() - 8, f.area.top() + 8),
                {{"wing-tip path", QPen(QColor(60, 60, 60), 1.6, Qt::DashLine)},
                 {QString("chord at %1 equidistant instants, dot = leading edge").arg(ni),
