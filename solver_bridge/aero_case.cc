@@ -206,8 +206,10 @@ double AeroCase::ForceScaleUN() const {
 }
 double AeroCase::PowerScaleUW() const { return ForceScaleUN() * reference_velocity_m_s; }
 
-AeroCase CaseFromAnalysis(const AnalysisResult& a, const CaseOptions& options) {
-  const std::string origin = a.fits.source.empty() ? std::string("analysis") : a.fits.source;
+namespace {
+
+// Bad input first: the morphology, the wingbeats, the physical constants.
+void CheckCaseInputs(const AnalysisResult& a, const CaseOptions& options, const std::string& origin) {
   if (!(a.morphology.wing.Area() > 0) || a.morphology.wing.outline().size() < 3)
     throw MakeError("aero: ", origin,
                     ": morphology.wing: missing or empty planform (the analysis must be run with "
@@ -218,7 +220,6 @@ AeroCase CaseFromAnalysis(const AnalysisResult& a, const CaseOptions& options) {
                       ".wingbeats: no complete wingbeat was analysed");
   if (!(a.frequency_hz.mean > 0) || !(a.amplitude_deg.mean > 0))
     throw MakeError("aero: ", origin, ": frequency_hz / amplitude_deg: not positive");
-
   // Physical inputs: a negative or zero density or viscosity gives forces of either sign.
   if (!std::isfinite(options.rho_kg_m3) || !(options.rho_kg_m3 > 0))
     throw MakeError("aero: rho (air density) must be a finite number > 0 kg/m^3, got ",
@@ -229,36 +230,30 @@ AeroCase CaseFromAnalysis(const AnalysisResult& a, const CaseOptions& options) {
   if (options.nu_m2_s == 0 && !(std::isfinite(a.numbers.nu_m2_s) && a.numbers.nu_m2_s > 0))
     throw MakeError("aero: ", origin, ": numbers.nu_m2_s must be a finite number > 0, got ",
                     a.numbers.nu_m2_s);
-  AeroCase c;
-  c.origin = origin;
-  c.morphology = a.morphology;
-  c.rho_kg_m3 = options.rho_kg_m3;
-  c.nu_m2_s = options.nu_m2_s > 0 ? options.nu_m2_s : a.numbers.nu_m2_s;
-  c.beta_rad = a.beta;
-  c.frequency_hz = a.frequency_hz.mean;
-  c.amplitude_rad = DegToRad(a.amplitude_deg.mean);
-  c.wing_length_mm = a.morphology.wing.WingLength();
-  c.area_mm2 = a.morphology.wing.Area();
-  c.mean_chord_mm = a.morphology.wing.MeanChord();
-  c.r2_mm = a.morphology.wing.RadiusOfGyration();
+}
+
+// The case's scales (§7) and the weight estimate of Cheng & Sun's eq. 4.1.
+void SetScales(const AnalysisResult& a, AeroCase* c) {
+  c->beta_rad = a.beta;
+  c->frequency_hz = a.frequency_hz.mean;
+  c->amplitude_rad = DegToRad(a.amplitude_deg.mean);
+  c->wing_length_mm = a.morphology.wing.WingLength();
+  c->area_mm2 = a.morphology.wing.Area();
+  c->mean_chord_mm = a.morphology.wing.MeanChord();
+  c->r2_mm = a.morphology.wing.RadiusOfGyration();
   const FlightNumbers fn =
-      ComputeFlightNumbers(c.wing_length_mm, c.area_mm2, c.r2_mm, c.frequency_hz,
-                           a.amplitude_deg.mean, a.numbers.body_speed_m_s, c.nu_m2_s);
-  c.reference_velocity_m_s = fn.reference_velocity_m_s;
-  c.reference_time_s = fn.reference_time_s;
-  c.reynolds = fn.reynolds;
-  c.advance_ratio = fn.advance_ratio;
-  c.weight_estimate_uN = WeightEstimate(c.wing_length_mm, fn.mean_tip_speed_m_s);
+      ComputeFlightNumbers(c->wing_length_mm, c->area_mm2, c->r2_mm, c->frequency_hz,
+                           a.amplitude_deg.mean, a.numbers.body_speed_m_s, c->nu_m2_s);
+  c->reference_velocity_m_s = fn.reference_velocity_m_s;
+  c->reference_time_s = fn.reference_time_s;
+  c->reynolds = fn.reynolds;
+  c->advance_ratio = fn.advance_ratio;
+  c->weight_estimate_uN = WeightEstimate(c->wing_length_mm, fn.mean_tip_speed_m_s);
+}
 
-  // Gaps: the smooth series bridge them; say so when they are many.
-  size_t gaps = 0;
-  for (bool v : a.valid) gaps += v ? 0 : 1;
-  if (!a.valid.empty() && gaps > a.valid.size() / 10)
-    c.warnings.push_back("kinematics: " + std::to_string(gaps) + " of " +
-                         std::to_string(a.valid.size()) +
-                         " frames are gaps; the smooth series bridge them");
-
-  // Lab frame L: the insect frame at the analysed span's mean body attitude.
+// Lab frame L: the insect frame at the analysed span's mean body attitude. Returns the body's
+// attitude in L; sets the body's velocity in L.
+Eigen::Matrix3d LabFrame(const AnalysisResult& a, const CaseOptions& options, AeroCase* c) {
   const Eigen::Vector3d up = a.fits.Up();
   const double t0 = a.SpanBegin(), t1 = a.SpanEnd();
   BodyAngles<double> mean_angles{DegToRad(SplineMean(a.body.yaw_spline, t0, t1)),
@@ -266,20 +261,53 @@ AeroCase CaseFromAnalysis(const AnalysisResult& a, const CaseOptions& options) {
                                  DegToRad(SplineMean(a.body.roll_spline, t0, t1))};
   const Eigen::Matrix3d world_from_body = WorldFromBodyRotation<double>(mean_angles, up);
   const Eigen::Matrix3d world_from_lab = WorldFromInsectRotation<double>(world_from_body.col(0), up);
-  const Eigen::Matrix3d lab_from_body = world_from_lab.transpose() * world_from_body;
-  c.body_velocity_mm_s = options.include_body_translation
-                             ? Eigen::Vector3d(world_from_lab.transpose() * a.body.velocity_mm_s)
-                             : Eigen::Vector3d::Zero();
+  c->body_velocity_mm_s = options.include_body_translation
+                              ? Eigen::Vector3d(world_from_lab.transpose() * a.body.velocity_mm_s)
+                              : Eigen::Vector3d::Zero();
+  return world_from_lab.transpose() * world_from_body;
+}
 
-  const bool fourier = a.options.smoothing == SmoothingMethod::kFourier;
-  if (!fourier)
-    c.warnings.push_back(
-        "kinematics: spline smoothing is not periodic; the case repeats the last analysed "
-        "wingbeat (expect a jump at each cycle start)");
-  const Wingbeat last = a.wings[0].wingbeats.back();
-  const double n = c.frequency_hz, R = c.wing_length_mm;
-  const Eigen::Vector3d v_body = c.body_velocity_mm_s;
-  // Copies of the series so the case outlives the analysis.
+// The wing state of one wing at case time t from the smooth series φ, θ, ψ, d_m/R, γ: the
+// Fourier series at phase u = n t (d/dt = n d/du), or the spline over the last analysed
+// wingbeat, repeated.
+WingState WingStateAt(const AngleSeries (&series)[5], bool fourier, const Wingbeat& last,
+                      double n, double R, double t) {
+  SmoothValue v[5];
+  for (int q = 0; q < 5; ++q) {
+    if (fourier) {
+      v[q] = series[q].fourier.Evaluate(n * t);
+      v[q].d1 *= n;
+      v[q].d2 *= n * n;
+    } else {
+      const double T = 1.0 / n, Tk = last.Period();
+      double tau = std::fmod(t, T);
+      if (tau < 0) tau += T;
+      v[q] = series[q].spline.Evaluate(last.t_start + tau * Tk / T);
+      v[q].d1 *= Tk / T;
+      v[q].d2 *= (Tk / T) * (Tk / T);
+    }
+  }
+  WingState s;
+  s.phi = DegToRad(v[0].value);
+  s.phi_d = DegToRad(v[0].d1);
+  s.phi_dd = DegToRad(v[0].d2);
+  s.theta = DegToRad(v[1].value);
+  s.theta_d = DegToRad(v[1].d1);
+  s.theta_dd = DegToRad(v[1].d2);
+  s.psi = DegToRad(v[2].value);
+  s.psi_d = DegToRad(v[2].d1);
+  s.psi_dd = DegToRad(v[2].d2);
+  s.dm = v[3].value * R;
+  s.dm_d = v[3].d1 * R;
+  s.dm_dd = v[3].d2 * R;
+  s.gamma = DegToRad(v[4].value);
+  s.gamma_d = DegToRad(v[4].d1);
+  s.gamma_dd = DegToRad(v[4].d2);
+  return s;
+}
+
+// The case's kinematics from copies of the smooth series (the case outlives the analysis).
+KinematicsFn Kinematics(const AnalysisResult& a, const AeroCase& c, const Eigen::Matrix3d& lab_from_body) {
   struct Series {
     AngleSeries s[2][5];
   };
@@ -291,48 +319,45 @@ AeroCase CaseFromAnalysis(const AnalysisResult& a, const CaseOptions& options) {
     series->s[w][3] = a.wings[w].dm_over_r;
     series->s[w][4] = a.wings[w].gamma;
   }
-  c.kinematics = [series, fourier, last, n, R, v_body, lab_from_body](double t) {
+  const bool fourier = a.options.smoothing == SmoothingMethod::kFourier;
+  const Wingbeat last = a.wings[0].wingbeats.back();
+  const double n = c.frequency_hz, R = c.wing_length_mm;
+  const Eigen::Vector3d v_body = c.body_velocity_mm_s;
+  return [series, fourier, last, n, R, v_body, lab_from_body](double t) {
     KinematicState k;
     k.t = t;
     k.body.position_mm = v_body * t;
     k.body.velocity_mm_s = v_body;
     k.body.lab_from_body = lab_from_body;
-    for (int w = 0; w < 2; ++w) {
-      SmoothValue v[5];
-      for (int q = 0; q < 5; ++q) {
-        if (fourier) {
-          // Phase u = n t (period 1 in u); d/dt = n d/du.
-          v[q] = series->s[w][q].fourier.Evaluate(n * t);
-          v[q].d1 *= n;
-          v[q].d2 *= n * n;
-        } else {
-          const double T = 1.0 / n, Tk = last.Period();
-          double tau = std::fmod(t, T);
-          if (tau < 0) tau += T;
-          v[q] = series->s[w][q].spline.Evaluate(last.t_start + tau * Tk / T);
-          v[q].d1 *= Tk / T;
-          v[q].d2 *= (Tk / T) * (Tk / T);
-        }
-      }
-      WingState& s = k.wings[w];
-      s.phi = DegToRad(v[0].value);
-      s.phi_d = DegToRad(v[0].d1);
-      s.phi_dd = DegToRad(v[0].d2);
-      s.theta = DegToRad(v[1].value);
-      s.theta_d = DegToRad(v[1].d1);
-      s.theta_dd = DegToRad(v[1].d2);
-      s.psi = DegToRad(v[2].value);
-      s.psi_d = DegToRad(v[2].d1);
-      s.psi_dd = DegToRad(v[2].d2);
-      s.dm = v[3].value * R;
-      s.dm_d = v[3].d1 * R;
-      s.dm_dd = v[3].d2 * R;
-      s.gamma = DegToRad(v[4].value);
-      s.gamma_d = DegToRad(v[4].d1);
-      s.gamma_dd = DegToRad(v[4].d2);
-    }
+    for (int w = 0; w < 2; ++w) k.wings[w] = WingStateAt(series->s[w], fourier, last, n, R, t);
     return k;
   };
+}
+
+}  // namespace
+
+AeroCase CaseFromAnalysis(const AnalysisResult& a, const CaseOptions& options) {
+  const std::string origin = a.fits.source.empty() ? std::string("analysis") : a.fits.source;
+  CheckCaseInputs(a, options, origin);
+  AeroCase c;
+  c.origin = origin;
+  c.morphology = a.morphology;
+  c.rho_kg_m3 = options.rho_kg_m3;
+  c.nu_m2_s = options.nu_m2_s > 0 ? options.nu_m2_s : a.numbers.nu_m2_s;
+  SetScales(a, &c);
+  // Gaps: the smooth series bridge them; say so when they are many.
+  size_t gaps = 0;
+  for (bool v : a.valid) gaps += v ? 0 : 1;
+  if (!a.valid.empty() && gaps > a.valid.size() / 10)
+    c.warnings.push_back("kinematics: " + std::to_string(gaps) + " of " +
+                         std::to_string(a.valid.size()) +
+                         " frames are gaps; the smooth series bridge them");
+  const Eigen::Matrix3d lab_from_body = LabFrame(a, options, &c);
+  if (a.options.smoothing != SmoothingMethod::kFourier)
+    c.warnings.push_back(
+        "kinematics: spline smoothing is not periodic; the case repeats the last analysed "
+        "wingbeat (expect a jump at each cycle start)");
+  c.kinematics = Kinematics(a, c, lab_from_body);
   // The kinematics must be finite over the cycle (a broken series would poison every force).
   for (int i = 0; i < 16; ++i) {
     const KinematicState s = c.At(c.Period() * i / 16);
