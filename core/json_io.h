@@ -14,6 +14,7 @@ namespace wingbeat {
 nlohmann::json ReadJsonFile(const std::filesystem::path& path);
 // Writes atomically (temporary file, then rename) so a crash never leaves half a file.
 void WriteJsonFile(const std::filesystem::path& path, const nlohmann::json& j);
+// `text` is written byte for byte (any binary content too).
 void WriteTextFileAtomically(const std::filesystem::path& path, const std::string& text);
 
 // `origin` is the file (or file:field path) used in error messages.

@@ -18,6 +18,8 @@ namespace {
 
 // Insect wing lengths R, mm.
 constexpr double kMinWingLengthMm = 0.01, kMaxWingLengthMm = 100;
+// A body point or semi-axis beyond this (mm) is another unit or a broken file.
+constexpr double kMaxBodySizeMm = 1000;
 
 double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
   return a.x() * b.y() - a.y() * b.x();
@@ -286,6 +288,19 @@ Planform PlanformFromImage(const std::filesystem::path& image_path,
 // ---------------------------------------------------------------------------------------------
 
 void BodyMorphology::Check(const std::string& origin) const {
+  const std::pair<const char*, Eigen::Vector3d> points[] = {
+      {"head_b", head_b}, {"abdomen_tip_b", abdomen_tip_b}, {"left_hinge_b", left_hinge_b},
+      {"right_hinge_b", right_hinge_b}};
+  for (const auto& [name, p] : points)
+    if (!p.allFinite() || p.cwiseAbs().maxCoeff() > kMaxBodySizeMm)
+      throw MakeError(origin, ": body: ", name, " lies beyond ", kMaxBodySizeMm,
+                      " mm of the body origin (coordinates are in mm)");
+  for (const auto& e : ellipsoids)
+    if (!e.center_b.allFinite() || !e.semi_axes.allFinite() ||
+        e.center_b.cwiseAbs().maxCoeff() > kMaxBodySizeMm ||
+        e.semi_axes.maxCoeff() > kMaxBodySizeMm)
+      throw MakeError(origin, ": body ellipsoid '", e.name, "' reaches beyond ", kMaxBodySizeMm,
+                      " mm of the body origin (coordinates are in mm)");
   const double scale = std::max(BodyLength(), 1e-9);
   const Eigen::Vector3d mid = 0.5 * (left_hinge_b + right_hinge_b);
   if (mid.norm() > 1e-6 * scale)

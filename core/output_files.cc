@@ -8,6 +8,8 @@
 #include <sstream>
 #include <system_error>
 
+#include <unistd.h>
+
 #include "core/error.h"
 
 namespace wingbeat {
@@ -40,8 +42,10 @@ void CheckOutputFile(const fs::path& path, bool force) {
                       "; an output must be a regular file (it is never replaced)");
     if (!force) throw MakeError(path.string(), ": exists; pass --force to overwrite");
   }
-  // The folder it goes in: made by the command where missing, but never through a file.
-  for (fs::path dir = path.parent_path(); !dir.empty(); dir = dir.parent_path()) {
+  // The folder it goes in: made by the command where missing, but never through a file, and
+  // the nearest one that exists writable (a read-only file system fails now, not after the work).
+  fs::path dir = path.parent_path();
+  for (; !dir.empty(); dir = dir.parent_path()) {
     const fs::file_status ds = fs::status(dir, ec);
     if (ec && ec != std::errc::no_such_file_or_directory && ec != std::errc::not_a_directory)
       throw MakeError(path.string(), ": cannot write into ", dir.string(), " (", ec.message(), ")");
@@ -50,6 +54,10 @@ void CheckOutputFile(const fs::path& path, bool force) {
       throw MakeError(path.string(), ": ", dir.string(), " is not a folder");
     if (dir == dir.parent_path()) break;
   }
+  const fs::path existing = dir.empty() ? fs::path(".") : dir;
+  if (access(existing.c_str(), W_OK | X_OK) != 0 && (errno == EROFS || errno == EACCES))
+    throw MakeError(path.string(), ": cannot write into ", existing.string(), " (",
+                    std::strerror(errno), ")");
 }
 
 void CheckOutputFiles(const std::vector<fs::path>& paths, bool force) {

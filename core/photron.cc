@@ -11,12 +11,14 @@
 #include <map>
 #include <optional>
 #include <sstream>
+#include <system_error>
 
 #include <opencv2/core.hpp>
 
 #include "core/error.h"
 #include "core/json_io.h"
 #include "core/mapped_file.h"
+#include "core/output_files.h"
 
 namespace wingbeat {
 namespace {
@@ -390,19 +392,18 @@ void MrawWriterOptions::Check() const {
 }
 
 MrawWriter::MrawWriter(const std::filesystem::path& mraw_path, const MrawWriterOptions& options)
-    : path_(mraw_path), options_(options) {
+    : path_(mraw_path), tmp_(TemporaryBeside(mraw_path)), options_(options) {
   options_.Check();
-  out_.open(path_, std::ios::binary | std::ios::trunc);
-  if (!out_) throw MakeError(path_.string(), ": cannot create .mraw file");
+  CheckOutputFile(path_, /*force=*/true);  // never replaces a device, folder or pipe
+  out_.open(tmp_, std::ios::binary | std::ios::trunc);
+  if (!out_) throw MakeError(path_.string(), ": cannot create .mraw file (", std::strerror(errno), ")");
 }
 
 MrawWriter::~MrawWriter() {
   if (closed_) return;
-  try {
-    Close();
-  } catch (const std::exception&) {
-    // A destructor must not throw; callers wanting errors call Close().
-  }
+  out_.close();
+  std::error_code ignored;
+  std::filesystem::remove(tmp_, ignored);
 }
 
 void MrawWriter::Append(const cv::Mat& frame) {
@@ -452,7 +453,12 @@ std::filesystem::path MrawWriter::Close() {
   if (closed_) throw MakeError(path_.string(), ": Close() called twice");
   closed_ = true;
   out_.close();
-  if (!out_) throw MakeError(path_.string(), ": write failed");
+  if (!out_) {
+    std::error_code ignored;
+    std::filesystem::remove(tmp_, ignored);
+    throw MakeError(path_.string(), ": write failed; the file is unchanged");
+  }
+  ReplaceWithTemporary(tmp_, path_);
   PhotronHeader h;
   h.width = options_.width;
   h.height = options_.height;

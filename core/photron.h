@@ -92,12 +92,13 @@ struct MrawWriterOptions {
   void Check() const;
 };
 
-// Writes a .mraw frame by frame and, on Close(), its header next to it (same stem, .cihx or
-// .cih). Used by tests and the synthetic renderer.
+// Writes a .mraw frame by frame into a temporary beside it and, on Close(), renames it into
+// place and writes its header next to it (same stem, .cihx or .cih): a failure or a killed
+// process leaves the old file or none, never half of one. Used by tests.
 class MrawWriter {
  public:
   MrawWriter(const std::filesystem::path& mraw_path, const MrawWriterOptions& options);
-  ~MrawWriter();  // closes if Close() was not called (errors are then swallowed)
+  ~MrawWriter();  // without Close(), discards the temporary (nothing is written)
   MrawWriter(const MrawWriter&) = delete;
   MrawWriter& operator=(const MrawWriter&) = delete;
 
@@ -109,7 +110,7 @@ class MrawWriter {
   long long NumFrames() const { return num_frames_; }
 
  private:
-  std::filesystem::path path_;
+  std::filesystem::path path_, tmp_;
   MrawWriterOptions options_;
   std::ofstream out_;
   long long num_frames_ = 0;

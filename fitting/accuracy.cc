@@ -2,10 +2,11 @@
 
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <map>
+#include <sstream>
 
 #include "core/error.h"
+#include "core/json_io.h"
 
 namespace wingbeat::fitting {
 
@@ -94,8 +95,7 @@ std::string FitAccuracy::Table() const {
 }
 
 void FitAccuracy::WriteCsv(const std::string& path) const {
-  std::ofstream out(path);
-  if (!out) throw MakeError(path, ": cannot write file");
+  std::ostringstream out;
   out << "frame,time_s";
   for (const char* w : {"right", "left"})
     for (const char* q : {"dphi_deg", "dtheta_deg", "dpsi_deg", "ddm_over_R"}) out << ',' << w << '_' << q;
@@ -113,7 +113,7 @@ void FitAccuracy::WriteCsv(const std::string& path) const {
     std::snprintf(buf, sizeof(buf), ",%.3f,%.3f,%.3f\n", e.position_um, e.axis_deg, e.roll_deg);
     out << buf;
   }
-  if (!out) throw MakeError(path, ": write failed");
+  WriteTextFileAtomically(path, out.str());
 }
 
 }  // namespace wingbeat::fitting

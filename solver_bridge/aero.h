@@ -250,8 +250,9 @@ struct AeroResult {
 
   nlohmann::json ToJson() const;
   void SaveJson(const std::filesystem::path& path) const;
-  // Throws naming the Table-1 number that is not finite (or a magnitude that is negative).
-  void CheckFinite() const;
+  // Throws naming the Table-1 number or the time sample that is not finite, or a negative mean
+  // mechanical power.
+  void CheckPhysical() const;
   // One row per time sample: t, t/T, per wing and total: Fx Fy Fz, vertical, horizontal, lift,
   // drag, pressure and viscous vertical parts, added-mass vertical, power; body drag.
   void SaveCsv(const std::filesystem::path& path) const;

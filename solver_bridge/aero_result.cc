@@ -217,15 +217,23 @@ json AeroResult::ToJson() const {
   return j;
 }
 
-void AeroResult::CheckFinite() const {
+void AeroResult::CheckPhysical() const {
+  const std::string origin = "aero (" + backend + ", " + case_name + "): ";
   const std::pair<const char*, double> fields[] = {
       {"F_w", table.F_w_uN},     {"eta", table.eta_deg},        {"F_w,h", table.F_wh_uN},
       {"D_b", table.D_b_uN},     {"P_m", table.P_m_uW},         {"W/N", table.specific_power_W_N},
       {"vertical force", table.vertical_uN}};
   for (const auto& [name, v] : fields)
     if (!std::isfinite(v))
-      throw MakeError("aero (", backend, ", ", case_name, "): Table-1 ", name, " is ", v,
-                      ", not a finite number; nothing is written");
+      throw MakeError(origin, "Table-1 ", name, " is ", v, ", not a finite number; nothing is written");
+  // Over a cycle the wings put energy into the air, never take it out.
+  if (table.P_m_uW < 0 || table.specific_power_W_N < 0)
+    throw MakeError(origin, "the mean mechanical power P_m is ", table.P_m_uW,
+                    " uW, negative; nothing is written");
+  for (size_t i = 0; i < history.total.size(); ++i)
+    if (!history.total[i].force_uN.allFinite() || !std::isfinite(history.total[i].power_uW))
+      throw MakeError(origin, "the force or power at t/T = ", history.t_over_T[i],
+                      " is not finite; nothing is written");
 }
 
 void AeroResult::SaveJson(const std::filesystem::path& path) const {
@@ -346,6 +354,13 @@ ForceCoefficients ForceCoefficients::Load(const std::filesystem::path& path) {
       throw MakeError(o, ": field 'CL[", i, "]' = ", l[i], " is outside [-", bound, ", ", bound, "]");
     if (std::abs(d[i]) > bound)
       throw MakeError(o, ": field 'CD[", i, "]' = ", d[i], " is outside [-", bound, ", ", bound, "]");
+  }
+  // A drag coefficient below zero pushes the wing along its motion: power out of the air.
+  for (int deg = 0; deg <= 90; ++deg) {
+    const double cd = c.d0 - c.d1 * std::cos(c.d2 * DegToRad(deg) + c.d3);
+    if (!(cd >= 0))
+      throw MakeError(o, ": field 'CD' gives C_D = ", cd, " at alpha = ", deg,
+                      " deg; a drag coefficient must not be negative");
   }
   if (c.c_rot != -1 && !(c.c_rot >= 0 && c.c_rot <= 100))
     throw MakeError(o, ": field 'C_rot' = ", c.c_rot, " is outside [0, 100]");

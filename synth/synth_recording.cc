@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
+#include "core/image_file.h"
 #include "core/json_io.h"
 #include "core/recording_manifest.h"
 
@@ -234,10 +235,11 @@ void WriteSynthRecording(const std::filesystem::path& dir, const SynthRecordingO
     const cv::Mat img = renderer.RenderFrame(cam, k, t, MixSeed(options.seed, 0xf4a3e, i, c));
     char name[32];
     std::snprintf(name, sizeof(name), "frame_%06d.png", i);
-    const fs::path path = dir / cam.name / name;
-    if (!cv::imwrite(path.string(), img, png)) {
+    try {
+      WriteImageFile(dir / cam.name / name, img, png);
+    } catch (const Error& e) {
 #pragma omp critical(wingbeat_synth_frame_fail)
-      failure = path.string();
+      failure = e.what();
       stop = true;
     }
     const int d = ++done;
@@ -247,7 +249,7 @@ void WriteSynthRecording(const std::filesystem::path& dir, const SynthRecordingO
       if (progress.StopRequested()) stop = true;
     }
   }
-  if (!failure.empty()) throw MakeError(failure, ": could not write the image");
+  if (!failure.empty()) throw Error(failure);
   if (stop.load()) throw Error("synth: cancelled");
 
   // Ground truth.

@@ -7,10 +7,10 @@
 #include <random>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "core/conventions.h"
 #include "core/error.h"
+#include "core/image_file.h"
 #include "core/json_io.h"
 #include "synth/raster.h"
 
@@ -306,12 +306,13 @@ int WriteCalibrationImages(const std::filesystem::path& dir, const CameraRig& ri
     if (CameraSeesTarget(cam, spec, poses[pi], pose_options)) {
       const cv::Mat img = RenderTarget(cam, spec, poses[pi], imaging,
                                        MixSeed(seed, 0x7a26e7, pi, job % nc));
-      const fs::path path = dir / cam.name / names[pi];
-      if (!cv::imwrite(path.string(), img)) {
+      try {
+        WriteImageFile(dir / cam.name / names[pi], img);
+      } catch (const Error& e) {
 #pragma omp critical(wingbeat_synth_target_fail)
         {
           failed = true;
-          failure = path.string();
+          failure = e.what();
         }
       }
       ++written;
@@ -320,7 +321,7 @@ int WriteCalibrationImages(const std::filesystem::path& dir, const CameraRig& ri
 #pragma omp critical(wingbeat_synth_target_progress)
     progress.Report(d, jobs, "calibration images");
   }
-  if (failed) throw MakeError(failure, ": could not write the image");
+  if (failed) throw Error(failure);
   // Gravity in the first camera's frame: unambiguous, unlike the reference board's own frame,
   // whose labelling a symmetric board fixes only up to a 180° turn (calib/target.h).
   const Eigen::Vector3d g_cam = rig.cameras.front().cam_from_world.rotation * gravity_W.normalized();

@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <string>
 
+#include "core/kinematic_series.h"
+
 namespace wingbeat::test {
 
 // A fresh, empty folder under the build's temporary area, removed when the object dies.
@@ -26,7 +28,15 @@ struct CommandResult {
 CommandResult RunCli(const std::string& args);
 // Any shell command line (stderr merged into the output).
 CommandResult RunCommand(const std::string& command);
+// Starts a shell command line (its output discarded) and sends it SIGKILL after `seconds`;
+// true when it was still running then.
+bool RunAndKillAfter(const std::string& command, double seconds);
 
 std::filesystem::path SourceDir();
+
+// The largest difference between two fits' numbers, frame by frame (body position in mm and
+// rotation in rad, each wing's angles in rad and d_max in mm); a failed expectation where
+// their frames, frame numbers or validity differ.
+double MaxKinematicsDifference(const KinematicSeries& a, const KinematicSeries& b);
 
 }  // namespace wingbeat::test

@@ -171,7 +171,7 @@ void Run(const AeroOpts& o) {
   AeroResult r = ns ? RunNs(c, NsPresetOptions(aopt), bar.MakeProgress(), &ns_info)
                     : backend->Run(c, aopt, bar.MakeProgress());
   bar.Finish();
-  r.CheckFinite();
+  r.CheckPhysical();
   for (size_t k = c.warnings.size(); k < r.warnings.size(); ++k)
     std::fprintf(stderr, "wingbeat: warning: %s\n", r.warnings[k].c_str());
   std::printf("backend      %s, preset %s, coefficients %s, %d cycles (cycle-to-cycle change "
@@ -221,7 +221,7 @@ void Run(const AeroOpts& o) {
     AeroOptions qopt = aopt;
     qopt.cycles = 0;
     qs = MakeAeroBackend("quasi-steady")->Run(c, qopt, Progress());
-    qs->CheckFinite();
+    qs->CheckPhysical();
     const std::string row = qs->TableText();
     std::fputs(row.substr(row.find('\n') + 1).c_str(), stdout);
   }
@@ -284,7 +284,7 @@ void Run(const AeroOpts& o) {
     for (double a : alphas) {
       const AeroCase hc = NormalHoveringCase(c, a);
       AeroResult hr = backend->Run(hc, aopt, Progress());
-      hr.CheckFinite();
+      hr.CheckPhysical();
       const double ratio = r.table.vertical_uN != 0 ? hr.table.vertical_uN / r.table.vertical_uN : 0;
       std::printf("%8.1f %12.4f %12.4f %10.3f %12.2f%%\n", a, hr.table.vertical_uN,
                   hr.table.P_m_uW, ratio, 100 * hr.cycle_change);
@@ -330,6 +330,7 @@ void Run(const AeroOpts& o) {
         sopt.samples_per_cycle = 16;
         sopt.include_body = false;
         const AeroResult sr = backend->Run(RevolvingCase(c, spec), sopt, Progress());
+        sr.CheckPhysical();
         steady_runs.emplace_back(u, sr);
         double lift = 0, drag = 0, f_min = 1e300, f_max = 0, f_mean = 0;
         for (const ForceSample& f : sr.history.wings[0]) {
@@ -443,10 +444,10 @@ void AddAeroCommand(CLI::App& app) {
                   "(ns: none unless given)")
       ->capture_default_str();
   cmd->add_option("--rho", o->rho, "air density, kg/m^3")
-      ->check(FinitePositive("the air density"))
+      ->check(FiniteIn(kMinDensity, kMaxDensity, "the air density (kg/m^3)"))
       ->capture_default_str();
   cmd->add_option("--nu", o->nu, "kinematic viscosity of air, m^2/s (default: the analysis')")
-      ->check(FinitePositive("the kinematic viscosity"));
+      ->check(FiniteIn(kMinViscosity, kMaxViscosity, "the kinematic viscosity (m^2/s)"));
   cmd->add_option("-o,--output", o->output, "output folder (default: <input folder>/aero)");
   cmd->add_flag("--no-body", o->no_body, "leave out the body (and its translation)");
   cmd->add_flag("--no-plots", o->no_plots, "skip the plots");

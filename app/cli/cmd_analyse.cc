@@ -48,21 +48,33 @@ std::optional<RecordingManifest> FindManifest(const AnalyseOpts& o, const Kinema
   return std::nullopt;
 }
 
-// The summary's physical numbers are finite and positive before anything is written.
+// The summary's physical numbers are finite and positive (speeds and ratios not negative)
+// before anything is written.
 void CheckPhysical(const AnalysisResult& r, const std::string& input) {
   const FlightNumbers& n = r.numbers;
-  const std::pair<const char*, double> positive[] = {
+  std::vector<std::pair<std::string, double>> positive = {
       {"wing length R", n.wing_length_mm}, {"wing area S", n.wing_area_mm2},
       {"mean chord", n.mean_chord_mm},     {"r2", n.r2_mm},
       {"frequency n", n.frequency_hz},     {"amplitude Phi", n.amplitude_deg},
-      {"U", n.reference_velocity_m_s},     {"nu", n.nu_m2_s}};
+      {"U", n.reference_velocity_m_s},     {"nu", n.nu_m2_s},
+      {"Re", n.reynolds},                  {"mean tip speed", n.mean_tip_speed_m_s},
+      {"c/U", n.reference_time_s}};
+  for (const auto& w : r.wings) {
+    positive.emplace_back(std::string(SideName(w.side)) + " wing's n", w.frequency_hz.mean);
+    positive.emplace_back(std::string(SideName(w.side)) + " wing's Phi", w.amplitude_deg.mean);
+  }
   for (const auto& [name, v] : positive)
     if (!std::isfinite(v) || !(v > 0))
       throw MakeError("analyse: ", input, ": the analysis gives ", name, " = ", v,
                       ", not a finite positive number; nothing is written");
-  if (!std::isfinite(n.body_speed_m_s) || !std::isfinite(r.beta))
-    throw MakeError("analyse: ", input, ": the body speed or the stroke plane is not finite; "
-                                        "nothing is written");
+  const std::pair<const char*, double> not_negative[] = {
+      {"the body speed", n.body_speed_m_s}, {"the advance ratio J", n.advance_ratio}};
+  for (const auto& [name, v] : not_negative)
+    if (!std::isfinite(v) || v < 0)
+      throw MakeError("analyse: ", input, ": the analysis gives ", name, " = ", v,
+                      ", not a finite number >= 0; nothing is written");
+  if (!std::isfinite(r.beta))
+    throw MakeError("analyse: ", input, ": the stroke plane is not finite; nothing is written");
 }
 
 void Run(const AnalyseOpts& o) {
@@ -155,7 +167,7 @@ void AddAnalyseCommand(CLI::App& app) {
   cmd->add_option("--smoothing", o->smoothing, "fourier (in wingbeat phase) or spline (in t)")
       ->capture_default_str();
   cmd->add_option("--nu", o->nu, "kinematic viscosity of air, m^2/s (default: manifest or 1.56e-5)")
-      ->check(FinitePositive("the kinematic viscosity"));
+      ->check(FiniteIn(kMinViscosity, kMaxViscosity, "the kinematic viscosity (m^2/s)"));
   cmd->add_option("--stroke-plane", o->stroke_plane_deg,
                   "impose the stroke-plane angle beta (deg) instead of regressing it")
       ->check(FiniteIn(-90, 90, "the stroke-plane angle"));

@@ -24,6 +24,7 @@
 #include "core/error.h"
 #include "core/json_io.h"
 #include "core/kinematic_series.h"
+#include "core/output_files.h"
 #include "synth/random_scenario.h"
 
 namespace wingbeat::cli {
@@ -132,7 +133,7 @@ struct BenchmarkOpts {
   std::string set = "dev", out = "benchmark_out", size = "896x488";
   int count = 0, threads = 2, wingbeats = 6, poses = 15;
   std::vector<uint64_t> seeds;
-  bool quick = false, keep_frames = false, list = false;
+  bool quick = false, keep_frames = false, list = false, force = false;
   std::string fit_args;  // extra fit arguments, separated by spaces
 };
 
@@ -286,6 +287,22 @@ std::vector<uint64_t> ChooseSeeds(const BenchmarkOpts& o) {
   return std::vector<uint64_t>(all.begin(), all.begin() + n);
 }
 
+// benchmark.json and each recording's folder (replaced whole) exist only with --force, and
+// never as something else than a file and a folder.
+void CheckOutputs(const BenchmarkOpts& o, const std::vector<uint64_t>& seeds) {
+  const fs::path out = o.out;
+  CheckOutputFile(out / "benchmark.json", o.force);
+  for (uint64_t seed : seeds) {
+    const fs::path dir = out / (o.set + "_" + std::to_string(seed));
+    std::error_code ec;
+    const fs::file_status st = fs::symlink_status(dir, ec);
+    if (st.type() == fs::file_type::not_found) continue;
+    if (st.type() != fs::file_type::directory)
+      throw MakeError(dir.string(), ": exists and is not a folder (it is never replaced)");
+    if (!o.force) throw MakeError(dir.string(), ": exists; pass --force to replace it");
+  }
+}
+
 void Run(BenchmarkOpts o) {
   if (o.quick) {  // the CI subset: two dev recordings of one wingbeat, small images
     o.set = "dev";
@@ -302,6 +319,7 @@ void Run(BenchmarkOpts o) {
     return;
   }
   const fs::path out = o.out;
+  CheckOutputs(o, seeds);
   fs::create_directories(out);
   std::printf("benchmark: %s set, %zu recordings of %d wingbeats at %s (%s)\n", o.set.c_str(),
               seeds.size(), o.wingbeats, o.size.c_str(),
@@ -356,6 +374,7 @@ void AddBenchmarkCommand(CLI::App& app) {
                   "extra arguments for every fit, in quotes (e.g. \"--fast --redetect 0.03\")");
   cmd->add_flag("--list", o->list, "print each recording's conditions and stop");
   cmd->add_flag("--keep-frames", o->keep_frames, "keep the rendered images (large)");
+  cmd->add_flag("--force", o->force, "replace benchmark.json and the recordings' folders of an earlier run");
   cmd->callback([o] { Run(*o); });
 }
 

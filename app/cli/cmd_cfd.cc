@@ -88,7 +88,7 @@ void AddRunFileOptions(CLI::App* c, ns::RunFiles* files, bool* force) {
 }
 
 // Before the run: the options go together, and every file it writes (`csv` too, where given)
-// is new or --force replaces it.
+// is new or --force replaces it; their folders are made where missing.
 void CheckRunFiles(const ns::RunFiles& files, const std::string& csv, bool force) {
   if (files.checkpoint_path.empty() != (files.checkpoint_every == 0))
     throw Error("cfd: --checkpoint and --checkpoint-every go together");
@@ -102,6 +102,8 @@ void CheckRunFiles(const ns::RunFiles& files, const std::string& csv, bool force
   }
   if (!csv.empty()) outputs.push_back(csv);
   CheckOutputFiles(outputs, force);
+  for (const std::filesystem::path& p : outputs)
+    if (p.has_parent_path()) std::filesystem::create_directories(p.parent_path());
 }
 
 // The immersed plates are validated at CFL 0.125-0.5 (tests/ns); at CFL 5 a plate at Re 10,
@@ -120,6 +122,26 @@ void Out(const char* fmt, A... a) {
     std::printf(fmt, a...);
     std::fflush(stdout);
   }
+}
+
+// A number the command reports: finite, and a drag positive; else nothing is reported as a
+// result (a diverged or unresolved run is an error, not a coefficient).
+void CheckResult(const std::string& what, const char* name, double v, bool positive = false) {
+  if (!std::isfinite(v) || (positive && !(v > 0)))
+    throw MakeError(what, ": ", name, " = ", v, " is not a finite", positive ? " positive" : "",
+                    " number; the run did not resolve the flow (refine --grid, lower --cfl)");
+}
+void CheckSphere(const ns::SphereResult& r) {
+  CheckResult("cfd sphere", "C_D", r.cd, true);
+  CheckResult("cfd sphere", "C_D,p", r.cd_pressure);
+  CheckResult("cfd sphere", "C_D,v", r.cd_viscous);
+}
+void CheckPlate(const ns::PlateResult& r) {
+  CheckResult("cfd plate", "C_D,mov", r.cd_moving, true);
+  for (const auto& [name, v] : {std::pair<const char*, double>{"C_D", r.cd}, {"C_L", r.cl},
+                                {"C_D,p", r.cd_pressure}, {"C_L,p", r.cl_pressure},
+                                {"power", r.mean_power}})
+    CheckResult("cfd plate", name, v);
 }
 
 void PrintSphereHeader() {
@@ -205,6 +227,7 @@ void AddCfdCommand(CLI::App& app) {
       // 0.38 % high at t = 15 (8 cells/D: 53.75 vs 53.55 at t = 42), hence 15 / Re there.
       c.t_end = *quick ? 8 : std::max(15.0, 15.0 / re);
       const ns::SphereResult r = ns::SphereDrag(PETSC_COMM_WORLD, c);
+      CheckSphere(r);
       PrintSphere(r, c.h);
       double err = r.rel_error;
       if (*rich) {
@@ -212,6 +235,7 @@ void AddCfdCommand(CLI::App& app) {
         ns::SphereCase f = c;
         f.h = c.h / 1.5;
         const ns::SphereResult rf = ns::SphereDrag(PETSC_COMM_WORLD, f);
+        CheckSphere(rf);
         PrintSphere(rf, f.h);
         const double cinf = rf.cd + (rf.cd - r.cd) / (1.5 * 1.5 - 1);
         err = (cinf - r.cd_white) / r.cd_white;
@@ -286,6 +310,7 @@ void AddCfdCommand(CLI::App& app) {
     ProgressBar bar(Root());
     const ns::SphereResult r = ns::SphereDrag(PETSC_COMM_WORLD, c, bar.MakeProgress());
     bar.Finish();
+    CheckSphere(r);
     PrintSphereHeader();
     PrintSphere(r, c.h);
     Out("blockage %.4f%%; %s; %d steps; C_D,p from the pressure jump %.4f\n", 100 * r.blockage,
@@ -378,6 +403,7 @@ void AddCfdCommand(CLI::App& app) {
     ProgressBar bar(Root());
     const ns::PlateResult r = ns::PlateRun(PETSC_COMM_WORLD, c, bar.MakeProgress());
     bar.Finish();
+    CheckPlate(r);
     Out("plate: %s, Re %.1f, alpha %.1f deg, span %.2f c; means over t in [%.2f, %.2f]\n",
         c.revolving ? "revolving" : "translating", c.re, c.alpha_deg, c.span, c.t_mean, c.t_end);
     print_plate_header();
@@ -414,6 +440,7 @@ void AddCfdCommand(CLI::App& app) {
     ProgressBar bar(Root());
     const ns::PlateStudy st = ns::PlateGridStudy(PETSC_COMM_WORLD, c, hs, bar.MakeProgress());
     bar.Finish();
+    for (const ns::PlateResult& run : st.runs) CheckPlate(run);
     print_plate_header();
     for (size_t g = 0; g < st.runs.size(); ++g) print_plate(st.runs[g], st.h[g]);
     for (size_t g = 0; g < st.change.size(); ++g)
@@ -437,16 +464,26 @@ void AddCfdCommand(CLI::App& app) {
   qs->add_option("--kinematics", qo->kinematics,
                  "kinematics.json from 'analyse': Re and aspect ratio R/c from the recording")
       ->check(CLI::ExistingFile);
-  qs->add_option("--re", qo->plate.reynolds, "Reynolds number U c / nu (U at 0.75 span)");
-  qs->add_option("--aspect", qo->plate.aspect, "span / chord of the plate");
-  qs->add_option("--root", qo->plate.root, "axis to plate root, chords");
-  qs->add_option("--grid", qo->plate.cells_per_chord, "cells per chord in the near field");
-  qs->add_option("--far", qo->plate.far, "far-field margin in chords");
-  qs->add_option("--ratio", qo->plate.ratio, "maximum cell stretching ratio");
-  qs->add_option("--travel", qo->plate.travel, "chords travelled at 0.75 span (run length)");
-  qs->add_option("--mean-from", qo->plate.mean_from, "average the forces from this travel on");
+  auto number = [qs](const char* name, double* field, const char* help, double lo, double hi,
+                     const char* what) {
+    qs->add_option(name, *field, help)->check(FiniteIn(lo, hi, what));
+  };
+  aero::RevolvingPlateOptions& p = qo->plate;
+  number("--re", &p.reynolds, "Reynolds number U c / nu (U at 0.75 span)", 1e-3, 1e4,
+         "the Reynolds number");
+  number("--aspect", &p.aspect, "span / chord of the plate", 0.1, 100, "the aspect ratio");
+  number("--root", &p.root, "axis to plate root, chords", 0, 100, "the root offset");
+  number("--grid", &p.cells_per_chord, "cells per chord in the near field (2-200)", 2, 200,
+         "the cells per chord");
+  number("--far", &p.far, "far-field margin in chords", 0.5, 1000, "the far-field margin");
+  number("--ratio", &p.ratio, "maximum cell stretching ratio", 1.0, 2.0, "the stretching ratio");
+  number("--travel", &p.travel, "chords travelled at 0.75 span (run length)", 0.01, 1000,
+         "the travel");
+  qs->add_option("--mean-from", p.mean_from, "average the forces from this travel on")
+      ->check(FiniteNonNegative("the averaging start"));
   qs->add_option("--alphas", qo->plate.alphas_deg, "angles of attack, deg (comma-separated)")
-      ->delimiter(',');
+      ->delimiter(',')
+      ->check(FiniteIn(0, 90, "each angle of attack"));
   qs->add_option("-o,--output", qo->output, "coefficients JSON to write")->required();
   qs->add_flag("--force", qo->force, "overwrite the output");
   qs->callback([qs, qo] {

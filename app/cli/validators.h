@@ -10,6 +10,12 @@
 
 namespace wingbeat::cli {
 
+// The fluid's density (kg/m^3) and kinematic viscosity (m^2/s) an option may give: from thin
+// high-altitude air to water's density, from water's viscosity to a syrup's; far beyond is
+// another unit or a typing error, whose forces would be numbers without meaning.
+constexpr double kMinDensity = 0.01, kMaxDensity = 1500;
+constexpr double kMinViscosity = 1e-7, kMaxViscosity = 1e-2;
+
 // A finite number in [lo, hi]; `what` says what the option is, for the message.
 inline CLI::Validator FiniteIn(double lo, double hi, const std::string& what = "") {
   std::ostringstream d;

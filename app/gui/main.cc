@@ -7,12 +7,37 @@
 #include <cstdio>
 
 #include <QApplication>
+#include <QBuffer>
 #include <QCommandLineParser>
 #include <QComboBox>
 #include <QTimer>
 
 #include "app/gui/main_window.h"
+#include "core/error.h"
+#include "core/json_io.h"
 #include "fitting/accuracy.h"
+
+namespace {
+
+// The widget's image as the smallest PNG, written atomically; false (with the reason printed)
+// when it cannot be written.
+bool SaveScreenshot(QWidget* widget, const QString& path) {
+  QBuffer buffer;
+  buffer.open(QIODevice::WriteOnly);
+  if (!widget || !widget->grab().save(&buffer, "PNG", 0)) {
+    std::fprintf(stderr, "error: %s: could not encode the screenshot\n", qPrintable(path));
+    return false;
+  }
+  try {
+    wingbeat::WriteTextFileAtomically(path.toStdString(), buffer.data().toStdString());
+  } catch (const wingbeat::Error& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   QApplication app(argc, argv);
@@ -94,14 +119,14 @@ int main(int argc, char** argv) {
   };
   settle();
   if (cli.isSet(shot)) {
-    if (!w.grab().save(cli.value(shot), nullptr, 0)) rc = 1;  // 0: smallest PNG
+    if (!SaveScreenshot(&w, cli.value(shot))) rc = 1;
     std::printf("wrote %s (redraw %.1f ms)\n", qPrintable(cli.value(shot)), w.LastRedrawMs());
   }
   if (cli.isSet(calib_shot)) {
     w.ShowCalibration(true);
     settle();
     QWidget* d = w.CalibrationWindow();
-    if (!d || !d->grab().save(cli.value(calib_shot), nullptr, 0)) rc = 1;
+    if (!SaveScreenshot(d, cli.value(calib_shot))) rc = 1;
     else std::printf("wrote %s\n", qPrintable(cli.value(calib_shot)));
   }
   return rc;

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
-#include <system_error>
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -19,7 +18,6 @@
 
 #include "core/error.h"
 #include "core/json_io.h"
-#include "core/output_files.h"
 
 namespace wingbeat::plots::detail {
 
@@ -191,16 +189,13 @@ std::vector<std::filesystem::path> RenderPngAndSvg(const std::filesystem::path& 
     p.setRenderHint(QPainter::TextAntialiasing, true);
     draw(p);
     p.end();
-    const std::filesystem::path tmp = TemporaryBeside(png);
-    if (!image.save(QString::fromStdString(tmp.string()), "PNG")) {
-      std::error_code ignored;
-      std::filesystem::remove(tmp, ignored);
-      throw MakeError(png.string(), ": could not write the PNG (disk full or not writable)");
-    }
-    ReplaceWithTemporary(tmp, png);
+    // Encoded into memory, then written as one file (WriteTextFileAtomically), as the SVG.
+    QBuffer buffer;
+    buffer.open(QIODevice::WriteOnly);
+    if (!image.save(&buffer, "PNG")) throw MakeError(png.string(), ": could not encode the PNG");
+    WriteTextFileAtomically(png, buffer.data().toStdString());
   }
   {
-    // Drawn into memory, then written as one file (WriteTextFileAtomically).
     QBuffer buffer;
     buffer.open(QIODevice::WriteOnly);
     QSvgGenerator gen;

@@ -632,17 +632,38 @@ void Solver::WriteHistoryJson(const std::string& path) const {
 }
 
 void Solver::SaveCheckpoint(const std::string& path) const {
-  PetscViewer v;
-  NS_CHECK(PetscViewerBinaryOpen(grid_.comm(), path.c_str(), FILE_MODE_WRITE, &v));
-  for (int c = 0; c < 3; ++c) NS_CHECK(VecView(u_[c], v));
-  NS_CHECK(VecView(p_, v));
-  for (int c = 0; c < 3; ++c) NS_CHECK(VecView(nold_[c], v));
-  NS_CHECK(PetscViewerDestroy(&v));
+  // The fields go to a temporary beside, renamed once the header is written: a full disk or a
+  // killed run leaves the last checkpoint whole (no PETSc .info file beside it either).
+  const std::string tmp = TemporaryBeside(path).string();
+  PetscViewer v = nullptr;
+  try {
+    NS_CHECK(PetscViewerCreate(grid_.comm(), &v));
+    NS_CHECK(PetscViewerSetType(v, PETSCVIEWERBINARY));
+    NS_CHECK(PetscViewerFileSetMode(v, FILE_MODE_WRITE));
+    NS_CHECK(PetscViewerBinarySetSkipInfo(v, PETSC_TRUE));
+    NS_CHECK(PetscViewerFileSetName(v, tmp.c_str()));
+    for (int c = 0; c < 3; ++c) NS_CHECK(VecView(u_[c], v));
+    NS_CHECK(VecView(p_, v));
+    for (int c = 0; c < 3; ++c) NS_CHECK(VecView(nold_[c], v));
+    NS_CHECK(PetscViewerDestroy(&v));
+  } catch (const Error& e) {
+    if (v) PetscViewerDestroy(&v);
+    std::error_code ignored;
+    if (Rank(grid_.comm()) == 0) std::filesystem::remove(tmp, ignored);
+    throw MakeError(path, ": cannot write the checkpoint (", e.what(), ")");
+  }
   if (Rank(grid_.comm()) == 0) {
     nlohmann::json j{{"time", t_}, {"step", step_}, {"dt", dt_}, {"dt_old", dt_old_},
                      {"have_nold", have_nold_}, {"started", started_},
                      {"cells", {grid_.n(0), grid_.n(1), grid_.n(2)}}, {"re", opt_.re}};
-    WriteTextFileAtomically(path + ".json", j.dump(1) + "\n");
+    try {
+      WriteTextFileAtomically(path + ".json", j.dump(1) + "\n");
+    } catch (...) {
+      std::error_code ignored;
+      std::filesystem::remove(tmp, ignored);
+      throw;
+    }
+    ReplaceWithTemporary(tmp, path);
   }
 }
 

@@ -3,6 +3,8 @@
 // velocity, and the registry's errors.
 
 #include <cmath>
+#include <limits>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -163,6 +165,48 @@ TEST(QuasiSteady, CoefficientSets) {
   EXPECT_EQ(ForceCoefficients::Select("auto", 10).name, l.name);
   EXPECT_EQ(ForceCoefficients::Select("auto", 150).name, d.name);
   EXPECT_THROW(ForceCoefficients::Select("no-such-set", 10), Error);
+}
+
+// A result with a non-finite number or a negative mean power is refused, naming it; so is a
+// coefficient file whose drag goes negative.
+TEST(QuasiSteady, NonPhysicalResultsAndCoefficientsAreRefusedByName) {
+  AeroOptions o;
+  o.cycles = 1;
+  o.samples_per_cycle = 16;
+  o.coefficients = "dickinson";
+  o.include_body = false;
+  const AeroResult good =
+      MakeAeroBackend("quasi-steady")->Run(RevolvingRectangle(1.0, 0.3, 2000, DegToRad(40)), o,
+                                           Progress());
+  EXPECT_NO_THROW(good.CheckPhysical());
+  auto expect_refused = [](const AeroResult& r, const std::string& expect) {
+    try {
+      r.CheckPhysical();
+      ADD_FAILURE() << "accepted a result without '" << expect << "'";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(expect), std::string::npos) << e.what();
+    }
+  };
+  AeroResult r = good;
+  r.table.P_m_uW = -good.table.P_m_uW;
+  expect_refused(r, "the mean mechanical power P_m is -");
+  r = good;
+  r.table.vertical_uN = std::nan("");
+  expect_refused(r, "Table-1 vertical force is nan");
+  r = good;
+  r.history.total[3].power_uW = std::numeric_limits<double>::infinity();
+  expect_refused(r, "the force or power at t/T = ");
+
+  test::ScratchDir dir("qs_negative_drag");
+  WriteJsonFile(dir / "c.json", {{"CL", {0, 1, 2, 0}}, {"CD", {0.5, 1, 2, 0}}});
+  try {
+    ForceCoefficients::Load(dir / "c.json");
+    FAIL() << "accepted a negative drag coefficient";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("field 'CD' gives C_D = -0.5 at alpha = 0 deg"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(QuasiSteady, RegistryErrors) {

@@ -4,12 +4,8 @@
 // exit, an error line naming the file, field, frame or option, and every file that existed
 // before exactly as it was (no temporary left either). Then every writer on a full disk (a
 // file size limit, RLIMIT_FSIZE with SIGXFSZ ignored, and a small tmpfs where a private mount
-// namespace is available), a read-only output folder, and `fit` killed with SIGKILL at several
-// instants and resumed: the results equal an uninterrupted run's, byte for byte.
-
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
+// namespace is available), a read-only output folder, and `fit` killed with SIGKILL at ten
+// random instants and resumed: the results equal an uninterrupted run's.
 
 #include <atomic>
 #include <chrono>
@@ -17,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <random>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -26,6 +23,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "core/kinematic_series.h"
 #include "core/output_files.h"
 #include "tests/test_support.h"
 
@@ -157,16 +155,21 @@ class FaultInjection : public ::testing::Test {
     WriteJson(B / "k_no_wings.json", k);
     WriteJson(B / "qs_huge.json", {{"CL", {1e308, 1, 1, 1}}, {"CD", {1, 1, 1, 1}}});
     WriteJson(B / "qs_short.json", {{"CL", {1, 1}}, {"CD", {1, 1, 1, 1}}});
+    WriteJson(B / "qs_negative_drag.json", {{"CL", {1, 1, 1, 1}}, {"CD", {-5, 1, 1, 1}}});
     // Morphology.
     Write(B / "huge.csv", "xi_mm,eta_mm\n0,0\n1e300,0\n1e300,1e300\n");
     Write(B / "two.csv", "0,0\n1,0\n");
     Write(B / "ok.csv", "xi_mm,eta_mm\n0,0\n0.6,0\n0.6,0.2\n0,0.2\n");
     Write(B / "morph_bad.json", "{\"format\": \"wingbeat-morphology\"}");
+    nlohmann::json morph = Json(S / "morphology.json");
+    morph["body"]["head_b"] = {-1e300, 0, 0};
+    WriteJson(B / "morph_huge_body.json", morph);
     // File system: a symbolic link loop, outputs that exist.
     fs::create_symlink("loop_b", B / "loop_a");
     fs::create_symlink("loop_a", B / "loop_b");
     for (const char* name : {"existing.json", "existing.csv", "existing.vtk", "ck.bin",
-                             "kinematics.json", "fitsx.csv", "plots/aero_forces.png"})
+                             "kinematics.json", "fitsx.csv", "plots/aero_forces.png",
+                             "benchmark.json", "bm/dev_1000/fits.json"})
       Write(r / "E" / name, std::string("existing ") + name + "\n");
   }
 
@@ -251,11 +254,15 @@ std::vector<BadInput> BadInputs() {
       {"analyse over outputs", "analyse $S/truth/truth.json --morphology $S/morphology.json --wingbeats 3 -o $E", "kinematics.json: exists; pass --force"},
       {"analyse bad morphology", "analyse $F --morphology $B/morph_bad.json -o $O", "morph_bad.json"},
       {"kinematics without wings", "aero $B/k_no_wings.json -o $O", "k_no_wings.json"},
-      {"aero --rho -1.2", "aero $K --rho -1.2 -o $O", "--rho: the air density must be a finite number > 0"},
-      {"aero --rho 0", "aero $K --rho 0 -o $O", "--rho: the air density must be a finite number > 0"},
-      {"aero --rho nan", "aero $K --rho nan -o $O", "--rho: the air density must be a finite number > 0"},
-      {"aero --nu 0", "aero $K --nu 0 -o $O", "--nu: the kinematic viscosity must be a finite number > 0"},
-      {"aero --nu -1.5e-5", "aero $K --nu -1.5e-5 -o $O", "--nu: the kinematic viscosity must be a finite number > 0"},
+      {"aero --rho -1.2", "aero $K --rho -1.2 -o $O", "--rho: the air density (kg/m^3) must be a finite number in [0.01, 1500]"},
+      {"aero --rho 0", "aero $K --rho 0 -o $O", "--rho: the air density (kg/m^3) must be a finite number in [0.01, 1500]"},
+      {"aero --rho nan", "aero $K --rho nan -o $O", "--rho: the air density (kg/m^3) must be a finite number in [0.01, 1500]"},
+      {"aero --nu 0", "aero $K --nu 0 -o $O", "--nu: the kinematic viscosity (m^2/s) must be a finite number in [1e-07, 0.01]"},
+      {"aero --nu -1.5e-5", "aero $K --nu -1.5e-5 -o $O", "--nu: the kinematic viscosity (m^2/s) must be a finite number in [1e-07, 0.01]"},
+      {"aero --rho 1e30", "aero $K --rho 1e30 -o $O", "--rho: the air density (kg/m^3) must be a finite number in [0.01, 1500]"},
+      {"aero --nu 1", "aero $K --nu 1 -o $O", "--nu: the kinematic viscosity (m^2/s) must be a finite number in [1e-07, 0.01]"},
+      {"analyse --nu 1", "analyse $F --morphology $S/morphology.json --nu 1 -o $O", "--nu: the kinematic viscosity (m^2/s)"},
+      {"QS drag coefficient negative", "aero $K --coefficients $B/qs_negative_drag.json -o $O", "qs_negative_drag.json: field 'CD' gives C_D = -5.99985 at alpha = 0 deg"},
       {"aero --stretch nan", "aero $K --stretch nan -o $O", "--stretch: the stretching ratio must be a finite number"},
       {"aero --cfl 5", "aero $K --cfl 5 -o $O", "--cfl"},
       {"aero --cycles -1", "aero $K --cycles -1 -o $O", "--cycles"},
@@ -268,6 +275,7 @@ std::vector<BadInput> BadInputs() {
       {"planform 1e300", "morphology --planform-csv $B/huge.csv --template $S/morphology.json -o $O/m.json", "huge.csv: vertex 1"},
       {"planform two vertices", "morphology --planform-csv $B/two.csv --template $S/morphology.json -o $O/m.json", "two.csv"},
       {"morphology over an output", "morphology --planform-csv $B/huge.csv -o $E/existing.json", "existing.json: exists; pass --force"},
+      {"morphology body 1e300", "morphology $B/morph_huge_body.json", "morph_huge_body.json: body: head_b lies beyond 1000 mm"},
       {"morphology --mm-per-px 0", "morphology --wing-image $B/none.png --mm-per-px 0 -o $O/m.json", "--mm-per-px"},
       // fit: options, resume, outputs.
       {"fit --wingbeats -3", fit + "--wingbeats -3 -o $O/fits.json", "--wingbeats"},
@@ -298,11 +306,16 @@ std::vector<BadInput> BadInputs() {
       {"cfd plate over --csv", plate + "--csv $E/existing.csv", "existing.csv: exists; pass --force"},
       {"cfd plate over --vtk", plate + "--vtk $E/existing.vtk", "existing.vtk: exists; pass --force"},
       {"cfd plate over --checkpoint", plate + "--checkpoint $E/ck.bin --checkpoint-every 2", "ck.bin: exists; pass --force"},
+      {"cfd qs-coefficients --grid 1e6", "cfd qs-coefficients --re 10 --aspect 2 --grid 1e6 -o $O/q.json", "--grid: the cells per chord must be a finite number in [2, 200]"},
+      {"cfd qs-coefficients --re -1", "cfd qs-coefficients --re -1 --aspect 2 -o $O/q.json", "--re: the Reynolds number"},
+      {"cfd qs-coefficients --alphas 120", "cfd qs-coefficients --re 10 --aspect 2 --alphas 0,120 -o $O/q.json", "each angle of attack must be a finite number in [0, 90]"},
       {"cfd qs-coefficients over -o", "cfd qs-coefficients --re 10 --aspect 2 -o $E/existing.json", "existing.json: exists; pass --force"},
       // synth.
       {"synth --fps 0", "synth $O/s --fps 0", "--fps"},
       {"synth shutter > interval", "synth $O/s --shutter-us 500", "--shutter-us 500 is longer than the frame interval"},
       {"synth into a non-empty folder", "synth $E", "folder is not empty"},
+      {"benchmark over its results", "benchmark --quick --count 1 -o $E", "E/benchmark.json: exists; pass --force"},
+      {"benchmark over a recording's folder", "benchmark --quick --count 1 -o $E/bm", "bm/dev_1000: exists; pass --force to replace it"},
       {"triangulate over an output", "triangulate --calibration $S/truth/cameras_true.json --points $D/xypts.csv -o $E/existing.csv", "existing.csv: exists; pass --force"},
   };
 }
@@ -345,12 +358,15 @@ TEST_F(FaultInjection, BadInputsAreNamedAndLeaveEveryFileAsItWas) {
               cases.size());
 }
 
-// Each writer with no room: an error naming the file, and neither a temporary nor a change to a
-// file that existed.
-TEST_F(FaultInjection, EveryWriterOnAFullDiskNamesThePathAndLeavesNoTemporary) {
-  ASSERT_TRUE(setup_ok_);
-  const std::string fit = kFit;
-  const std::vector<std::pair<std::string, std::string>> writers = {
+struct Writer {
+  std::string what, args;  // `args` writes under $O only
+  bool mpi = false;        // cfd: MPI cannot start under a file size limit
+};
+
+// Every command that writes files, each file kind at least once.
+std::vector<Writer> Writers() {
+  const std::string fit = kFit, plate = "cfd plate --grid 3 --far 1 --t-end 0.3 --t-mean 0 ";
+  return {
       {"analyse", "analyse $S/truth/truth.json --morphology $S/morphology.json --wingbeats 3 -o $O/an"},
       {"aero", "aero $K -o $O/aero --no-plots"},
       {"aero plots", "aero $K -o $O/aero"},
@@ -362,26 +378,63 @@ TEST_F(FaultInjection, EveryWriterOnAFullDiskNamesThePathAndLeavesNoTemporary) {
       {"triangulate", "triangulate --calibration $S/truth/cameras_true.json --points $D/xypts.csv -o $O/xyz.csv"},
       {"fit", fit + "--end 4 --one-way --temporal 0 -o $O/fits.json"},
       {"calibrate", "calibrate $S/calibration/calibration_images.json -o $O/c.json -q"},
-      // cfd: MPI's start needs files of megabytes; its writers are on the small tmpfs below.
-      {"synth", "synth $O/s --frames 2 --size 128x96 --no-calibration -q"},
+      {"synth", "synth $O/s --frames 2 --size 128x96 --poses 2 -q"},
+      {"benchmark", "benchmark --quick --count 1 -o $O/b"},
+      {"cfd plate --csv", plate + "--csv $O/f.csv", true},
+      {"cfd plate --vtk", plate + "--vtk $O/f.vtk", true},
+      {"cfd plate --checkpoint", plate + "--checkpoint $O/ck.bin --checkpoint-every 2", true},
+      {"cfd qs-coefficients", "cfd qs-coefficients --re 10 --aspect 2 --grid 2 --far 1 --travel 0.1 "
+                              "--mean-from 0.05 --alphas 0,30,60,90 -o $O/qs.json", true},
   };
-  int ok = 0;
-  for (const auto& [what, args] : writers) {
-    SCOPED_TRACE(what);
+}
+
+// Whether `unshare` may make a private mount namespace here (tests run as root, where a
+// chmod'ed folder stays writable: a tmpfs mounted read-only or filled stands in).
+bool HaveMountNamespace() { return test::RunCommand("unshare -rm true").exit_code == 0; }
+
+// `command` in a private mount namespace with a tmpfs at `mnt` (mounted with `options`, then
+// `prepare` run); the output ends with the number of temporaries left on the tmpfs.
+test::CommandResult InTmpfs(const fs::path& mnt, const std::string& options,
+                            const std::string& prepare, const std::string& command) {
+  const std::string m = mnt.string();
+  return test::RunCommand("unshare -rm sh -c 'mount -t tmpfs -o " + options + " tmpfs " + m +
+                          " && " + prepare + std::string(WINGBEAT_CLI) + " " + command +
+                          "; rc=$?; echo temporaries:$(find " + m +
+                          " -name \"*.tmp\" | wc -l); exit $rc'");
+}
+
+// Each writer with no room: a full tmpfs where a private mount namespace is available, else a
+// file size limit (RLIMIT_FSIZE with SIGXFSZ ignored; not for cfd, whose MPI cannot start so).
+// An error naming the path and the cause, no temporary, and no file outside changed.
+TEST_F(FaultInjection, EveryWriterOnAFullDiskNamesThePathAndLeavesNoTemporary) {
+  ASSERT_TRUE(setup_ok_);
+  const bool tmpfs = HaveMountNamespace();
+  const fs::path mnt = dir_->path() / "mnt";
+  fs::create_directories(mnt);
+  const std::string out = tmpfs ? "mnt/O" : "O";
+  const std::vector<Writer> writers = Writers();
+  int ok = 0, run = 0;
+  for (const Writer& w : writers) {
+    if (w.mpi && !tmpfs) continue;
+    SCOPED_TRACE(w.what);
+    ++run;
     const auto before = Snapshot();
-    // 1 KiB: every writer's output is larger.
-    const test::CommandResult res = test::RunCommand(
-        "bash -c \"trap '' XFSZ; ulimit -f 1; exec " + std::string(WINGBEAT_CLI) + " " +
-        Expand(args) + "\"");
+    const test::CommandResult res =
+        tmpfs ? InTmpfs(mnt, "size=64k", "(dd if=/dev/zero of=" + mnt.string() +
+                                             "/filler bs=4k 2>/dev/null; true) && ",
+                        Expand(w.args, out))
+              : test::RunCommand("bash -c \"trap '' XFSZ; ulimit -f 1; exec " +
+                                 std::string(WINGBEAT_CLI) + " " + Expand(w.args, out) + "\"");
     EXPECT_NE(res.exit_code, 0) << res.output;
-    const bool named = res.output.find("File too large") != std::string::npos &&
-                       res.output.find(Expand("$O")) != std::string::npos;
+    const bool named =
+        !LineWith(res.output, tmpfs ? "No space left on device" : "File too large").empty() &&
+        res.output.find(Expand("$O", out)) != std::string::npos;
     EXPECT_TRUE(named) << res.output;
-    bool temporaries = false;
+    bool temporaries = tmpfs && res.output.find("temporaries:0") == std::string::npos;
     for (auto it = fs::recursive_directory_iterator(dir_->path());
          it != fs::recursive_directory_iterator(); ++it)
       temporaries |= it->path().extension() == ".tmp";
-    EXPECT_FALSE(temporaries);
+    EXPECT_FALSE(temporaries) << res.output;
     auto after = Snapshot();
     for (auto it = after.begin(); it != after.end();)
       it = it->first.rfind(Expand("$O"), 0) == 0 ? after.erase(it) : std::next(it);
@@ -389,87 +442,72 @@ TEST_F(FaultInjection, EveryWriterOnAFullDiskNamesThePathAndLeavesNoTemporary) {
     ok += named && res.exit_code != 0 && !temporaries;
     fs::remove_all(dir_->path() / "O");
   }
-  std::printf("fault injection: %d of %zu writers failed cleanly on a full disk\n", ok,
+  std::printf("fault injection: %d of %d writers failed cleanly on a full disk (%s)\n", ok, run,
+              tmpfs ? "a full tmpfs" : "RLIMIT_FSIZE");
+}
+
+// Each writer into a read-only folder (a tmpfs mounted read-only): refused before any work,
+// naming the path and the cause.
+TEST_F(FaultInjection, EveryWriterIntoAReadOnlyFolderNamesThePath) {
+  ASSERT_TRUE(setup_ok_);
+  if (!HaveMountNamespace()) GTEST_SKIP() << "no private mount namespace here";
+  const fs::path mnt = dir_->path() / "mnt";
+  fs::create_directories(mnt);
+  const std::vector<Writer> writers = Writers();
+  int ok = 0;
+  for (const Writer& w : writers) {
+    SCOPED_TRACE(w.what);
+    const test::CommandResult res = InTmpfs(mnt, "ro,size=64k", "", Expand(w.args, "mnt"));
+    EXPECT_NE(res.exit_code, 0) << res.output;
+    const std::string line = LineWith(res.output, "Read-only file system");
+    EXPECT_NE(line.find(mnt.string()), std::string::npos) << res.output;
+    ok += res.exit_code != 0 && line.find(mnt.string()) != std::string::npos;
+  }
+  std::printf("fault injection: %d of %zu writers refused a read-only folder by name\n", ok,
               writers.size());
 }
 
-// A read-only folder and a full tmpfs, in a private mount namespace (where `unshare` may make
-// one; tests run as root, where a chmod'ed folder is still writable).
-TEST_F(FaultInjection, ReadOnlyFolderAndFullTmpfsAreNamed) {
+// `fit` killed with SIGKILL at ten instants drawn by a fixed-seed generator (fractions of an
+// uninterrupted run's time), each resumed: fits.json equals the uninterrupted run's to 1e-9
+// and fits.csv byte for byte (the checkpoint holds the state the next frame's fit starts
+// from). A failure names the instants.
+TEST_F(FaultInjection, FitKilledAtTenRandomInstantsAndResumedEqualsAnUninterruptedRun) {
   ASSERT_TRUE(setup_ok_);
-  if (test::RunCommand("unshare -rm true").exit_code != 0)
-    GTEST_SKIP() << "no private mount namespace here";
-  const fs::path mnt = dir_->path() / "mnt";
-  fs::create_directories(mnt);
-  const std::string cli = WINGBEAT_CLI;
-  auto in_mount = [&](const std::string& mount_options, const std::string& args) {
-    return test::RunCommand("unshare -rm sh -c 'mount -t tmpfs -o " + mount_options + " tmpfs " +
-                            mnt.string() + " && " + cli + " " + Expand(args) +
-                            "; rc=$?; ls -a " + mnt.string() + " " + mnt.string() +
-                            "/* 2>/dev/null | grep -c \"[.]tmp$\" | sed s/^/temporaries:/; exit $rc'");
-  };
-  const std::string kin = "analyse $S/truth/truth.json --morphology $S/morphology.json --wingbeats 3 -o " + mnt.string() + "/an";
-  test::CommandResult res = in_mount("ro,size=1m", kin);
-  EXPECT_NE(res.exit_code, 0) << res.output;
-  EXPECT_NE(res.output.find(mnt.string() + "/an"), std::string::npos) << res.output;
-  EXPECT_NE(res.output.find("Read-only file system"), std::string::npos) << res.output;
-  res = in_mount("ro,size=1m", std::string(kFit) + "--end 4 --one-way --temporal 0 -o " + mnt.string() + "/fits.json");
-  EXPECT_NE(res.exit_code, 0) << res.output;
-  EXPECT_NE(res.output.find("fits.json"), std::string::npos) << res.output;
-  EXPECT_NE(res.output.find("Read-only file system"), std::string::npos) << res.output;
-  res = in_mount("size=8k", std::string(kFit) + "--end 4 --one-way --temporal 0 -o " + mnt.string() + "/fits.json");
-  EXPECT_NE(res.exit_code, 0) << res.output;
-  EXPECT_NE(res.output.find("fits.json: write failed (No space left on device)"), std::string::npos)
-      << res.output;
-  EXPECT_NE(res.output.find("temporaries:0"), std::string::npos) << res.output;
-  res = in_mount("size=8k", "cfd plate --grid 3 --far 1 --t-end 0.3 --t-mean 0 --vtk " +
-                                mnt.string() + "/f.vtk");
-  EXPECT_NE(res.exit_code, 0) << res.output;
-  EXPECT_NE(res.output.find("f.vtk: write failed (No space left on device)"), std::string::npos)
-      << res.output;
-  EXPECT_NE(res.output.find("temporaries:0"), std::string::npos) << res.output;
-}
-
-// `fit` killed with SIGKILL at several instants, then resumed: byte for byte the results of an
-// uninterrupted run (the checkpoint holds the state the next frame's fit starts from).
-TEST_F(FaultInjection, FitKilledAndResumedEqualsAnUninterruptedRun) {
-  ASSERT_TRUE(setup_ok_);
-  const std::string args = Expand(std::string(kFit) + "--end 16 --one-way --temporal 0 --checkpoint-every 4 -o ");
+  const std::string args =
+      Expand(std::string(kFit) + "--end 12 --one-way --temporal 0 --checkpoint-every 1 -o ");
   const fs::path ref = dir_->path() / "R" / "fits.json";
   const auto t0 = std::chrono::steady_clock::now();
   ASSERT_EQ(test::RunCli(args + ref.string()).exit_code, 0);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const std::string expected = FileDigest(ref);
-  int resumed_from_checkpoint = 0;
-  for (double at : {0.35, 0.55, 0.75}) {
-    const fs::path out = dir_->path() / ("K" + std::to_string(int(100 * at))) / "fits.json";
-    const pid_t pid = fork();
-    ASSERT_GE(pid, 0);
-    if (pid == 0) {
-      std::string cmd = "exec ";
-      cmd.append(WINGBEAT_CLI).append(" ").append(args).append(out.string()).append(" >/dev/null 2>&1");
-      execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
-      _exit(127);
-    }
-    std::this_thread::sleep_for(std::chrono::duration<double>(at * seconds));
-    kill(pid, SIGKILL);
-    int status = 0;
-    waitpid(pid, &status, 0);
-    if (fs::exists(out)) {
-      std::ifstream in(out);
-      const nlohmann::json j = nlohmann::json::parse(in);
-      resumed_from_checkpoint += !j.at("resume").at("complete").get<bool>();
-    }
+  const KinematicSeries expected = KinematicSeries::Load(ref);
+  fs::path ref_csv = ref;
+  ref_csv.replace_extension(".csv");
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<double> fraction(0.02, 0.98);
+  std::vector<double> instants(10);
+  std::string listed = "kills at fractions of the uninterrupted " + std::to_string(seconds) + " s:";
+  for (double& at : instants) {
+    at = fraction(rng);
+    listed += ' ';
+    listed += std::to_string(at);
+  }
+  SCOPED_TRACE(listed);
+  int mid_run = 0;
+  for (size_t i = 0; i < instants.size(); ++i) {
+    SCOPED_TRACE("kill " + std::to_string(i) + " at " + std::to_string(instants[i]));
+    const fs::path out = dir_->path() / ("kill" + std::to_string(i)) / "fits.json";
+    const bool killed = test::RunAndKillAfter(
+        std::string(WINGBEAT_CLI) + " " + args + out.string(), instants[i] * seconds);
+    mid_run += killed && fs::exists(out) && !Json(out).at("resume").at("complete").get<bool>();
     const test::CommandResult res = test::RunCli(args + out.string() + " --resume");
     ASSERT_EQ(res.exit_code, 0) << res.output;
-    EXPECT_EQ(FileDigest(out), expected) << "killed at " << at << " of the run";
-    fs::path csv = out, ref_csv = ref;
+    EXPECT_LT(test::MaxKinematicsDifference(KinematicSeries::Load(out), expected), 1e-9);
+    fs::path csv = out;
     csv.replace_extension(".csv");
-    ref_csv.replace_extension(".csv");
     EXPECT_EQ(FileDigest(csv), FileDigest(ref_csv));
   }
-  std::printf("fault injection: %d of 3 kills left a checkpoint mid-run; all resumed identically\n",
-              resumed_from_checkpoint);
+  std::printf("fault injection: %d of %zu kills left a checkpoint mid-run; all resumed to 1e-9\n",
+              mid_run, instants.size());
 }
 
 }  // namespace

@@ -50,23 +50,6 @@ KinematicSeries Fit(fitting::FitBatchOptions options, const fs::path& output, lo
   return batch.Run(initial, output, progress);
 }
 
-double MaxDifference(const KinematicSeries& a, const KinematicSeries& b) {
-  EXPECT_EQ(a.frames.size(), b.frames.size());
-  double worst = 0;
-  for (size_t i = 0; i < std::min(a.frames.size(), b.frames.size()); ++i) {
-    const FrameKinematics &f = a.frames[i], &g = b.frames[i];
-    EXPECT_EQ(f.frame, g.frame);
-    EXPECT_EQ(f.valid, g.valid);
-    worst = std::max(worst, (f.world_from_body.translation - g.world_from_body.translation).norm());
-    worst = std::max(worst, f.world_from_body.rotation.angularDistance(g.world_from_body.rotation));
-    for (int w = 0; w < 2; ++w)
-      for (double d : {f.wings[w].phi - g.wings[w].phi, f.wings[w].theta - g.wings[w].theta,
-                       f.wings[w].psi - g.wings[w].psi, f.wings[w].d_max_mm - g.wings[w].d_max_mm})
-        worst = std::max(worst, std::abs(d));
-  }
-  return worst;
-}
-
 void ExpectResumeEqualsStraight(const fitting::FitBatchOptions& base, const std::string& tag,
                                 const std::vector<long>& stops) {
   test::ScratchDir dir(tag);
@@ -78,13 +61,15 @@ void ExpectResumeEqualsStraight(const fitting::FitBatchOptions& base, const std:
     EXPECT_LT(partial.frames.size(), straight.frames.size());
     std::ifstream in(out);
     const nlohmann::json state = nlohmann::json::parse(in).at("resume");
-    if (stop > 40 && !base.bidirectional)
+    if (stop > 40 && !base.bidirectional) {
       EXPECT_GT(state.at("period_frames").get<double>(), 20) << "the period is part of the state";
+    }
     fitting::FitBatchOptions resume = base;
     resume.resume = true;
     const KinematicSeries resumed = Fit(resume, out, 0);
-    EXPECT_LT(MaxDifference(resumed, straight), 1e-9);
-    EXPECT_LT(MaxDifference(KinematicSeries::Load(out), KinematicSeries::Load(dir / "straight.json")),
+    EXPECT_LT(test::MaxKinematicsDifference(resumed, straight), 1e-9);
+    EXPECT_LT(test::MaxKinematicsDifference(KinematicSeries::Load(out),
+                                            KinematicSeries::Load(dir / "straight.json")),
               1e-9);
   }
 }
