@@ -495,6 +495,8 @@ void AddCfdCommand(CLI::App& app) {
     }
     o.Check();
     CheckOutputFile(qo->output, qo->force);
+    const std::filesystem::path out(qo->output);
+    if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
     PetscSession petsc(qs);
     Out("qs-coefficients: revolving plate, Re %.2f, aspect ratio %.2f, root %.2f c, %g cells/c, "
         "travel %.1f c (mean from %.1f)\n", o.reynolds, o.aspect, o.root, o.cells_per_chord,

@@ -1,6 +1,8 @@
 // Time loop of the incompressible Navier-Stokes solver: see solver.h.
 #include "solver_bridge/ns/solver.h"
 
+#include <sys/statvfs.h>
+
 #include <algorithm>
 #include <array>
 #include <cerrno>
@@ -648,9 +650,14 @@ void Solver::SaveCheckpoint(const std::string& path) const {
     NS_CHECK(PetscViewerDestroy(&v));
   } catch (const Error& e) {
     if (v) PetscViewerDestroy(&v);
+    // PETSc reports a failed write without the system's reason; a full disk is the usual one.
+    const std::filesystem::path folder = std::filesystem::absolute(tmp).parent_path();
+    struct statvfs fs_stat;
+    const bool full = statvfs(folder.c_str(), &fs_stat) == 0 && fs_stat.f_bavail == 0;
     std::error_code ignored;
     if (Rank(grid_.comm()) == 0) std::filesystem::remove(tmp, ignored);
-    throw MakeError(path, ": cannot write the checkpoint (", e.what(), ")");
+    throw MakeError(path, ": cannot write the checkpoint (", e.what(),
+                    full ? "; No space left on device" : "", ")");
   }
   if (Rank(grid_.comm()) == 0) {
     nlohmann::json j{{"time", t_}, {"step", step_}, {"dt", dt_}, {"dt_old", dt_old_},
