@@ -55,9 +55,10 @@ void CheckOutputFile(const fs::path& path, bool force) {
     if (dir == dir.parent_path()) break;
   }
   const fs::path existing = dir.empty() ? fs::path(".") : dir;
-  if (access(existing.c_str(), W_OK | X_OK) != 0 && (errno == EROFS || errno == EACCES))
+  const int cause = access(existing.c_str(), W_OK | X_OK) == 0 ? 0 : errno;
+  if (cause == EROFS || cause == EACCES)
     throw MakeError(path.string(), ": cannot write into ", existing.string(), " (",
-                    std::strerror(errno), ")");
+                    std::strerror(cause), ")");
 }
 
 void CheckOutputFiles(const std::vector<fs::path>& paths, bool force) {

@@ -446,8 +446,8 @@ TEST_F(FaultInjection, EveryWriterOnAFullDiskNamesThePathAndLeavesNoTemporary) {
               tmpfs ? "a full tmpfs" : "RLIMIT_FSIZE");
 }
 
-// Each writer into a read-only folder (a tmpfs mounted read-only): refused before any work,
-// naming the path and the cause.
+// Each writer into a read-only folder (a tmpfs mounted read-only): refused, naming the path
+// and the cause.
 TEST_F(FaultInjection, EveryWriterIntoAReadOnlyFolderNamesThePath) {
   ASSERT_TRUE(setup_ok_);
   if (!HaveMountNamespace()) GTEST_SKIP() << "no private mount namespace here";
