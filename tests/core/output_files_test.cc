@@ -1,7 +1,7 @@
 // Output files: checked before work starts (an existing file needs --force; a folder, a device,
-// a symbolic link loop or a path through a file is refused), and written atomically: a write
-// error (a full disk, here a file size limit) names the path and leaves the old file as it was
-// and no temporary behind.
+// a symbolic link loop or a path through a file is refused), and written atomically (text,
+// images, .mraw): a write error (a full disk, here a file size limit) names the path and leaves
+// the old file as it was and no temporary behind.
 
 #include "core/output_files.h"
 
@@ -13,11 +13,17 @@
 #include <functional>
 #include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
+#include "core/image_file.h"
 #include "core/json_io.h"
+#include "core/photron.h"
 #include "tests/test_support.h"
 
 namespace wingbeat {
@@ -69,24 +75,51 @@ TEST(OutputFiles, ExistingFilesNeedForceAndOtherKindsAreNeverReplaced) {
   EXPECT_EQ(Contents(file), "old\n");
 }
 
-TEST(OutputFiles, AFullDiskLeavesTheOldFileAndNoTemporary) {
-  ScratchDir dir("outputs_full");
-  const fs::path file = dir / "big.csv";
-  WriteTextFileAtomically(file, "old\n");
-  // RLIMIT_FSIZE: writes beyond 4 KiB fail with EFBIG (SIGXFSZ ignored), as on a full disk.
+// Runs `write` with writes beyond 4 KiB failing with EFBIG (RLIMIT_FSIZE, SIGXFSZ ignored), as
+// on a full disk; returns its error message.
+std::string ErrorUnderFileSizeLimit(const std::function<void()>& write) {
   rlimit old_limit{};
-  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old_limit), 0);
+  if (getrlimit(RLIMIT_FSIZE, &old_limit) != 0) return "getrlimit failed";
   const auto old_handler = signal(SIGXFSZ, SIG_IGN);
   rlimit small = old_limit;
   small.rlim_cur = 4096;
-  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
-  const std::string message =
-      ErrorOf([&] { WriteTextFileAtomically(file, std::string(100000, 'x')); });
+  if (setrlimit(RLIMIT_FSIZE, &small) != 0) return "setrlimit failed";
+  const std::string message = ErrorOf(write);
   setrlimit(RLIMIT_FSIZE, &old_limit);
   signal(SIGXFSZ, old_handler);
-  EXPECT_NE(message.find("big.csv: write failed (File too large)"), std::string::npos) << message;
-  EXPECT_EQ(Contents(file), "old\n");
-  EXPECT_FALSE(fs::exists(TemporaryBeside(file)));
+  return message;
+}
+
+// The text, image and .mraw writers each: the error names the file, the old file stays as it
+// was, and no temporary is left.
+TEST(OutputFiles, AFullDiskLeavesTheOldFileAndNoTemporary) {
+  ScratchDir dir("outputs_full");
+  cv::Mat noise(200, 200, CV_8UC1);
+  cv::randu(noise, 0, 255);  // incompressible: its PNG is far beyond 4 KiB
+  MrawWriterOptions mraw;
+  mraw.width = 200;
+  mraw.height = 200;
+  mraw.packing = MrawPacking::k8Bit;
+  mraw.effective_bits = 8;
+  const std::vector<std::pair<fs::path, std::function<void()>>> writers = {
+      {dir / "big.csv", [&] { WriteTextFileAtomically(dir / "big.csv", std::string(100000, 'x')); }},
+      {dir / "big.png", [&] { WriteImageFile(dir / "big.png", noise); }},
+      {dir / "big.mraw", [&] { WriteMraw(dir / "big.mraw", {noise, noise}, mraw); }},
+  };
+  for (const auto& [file, write] : writers) {
+    SCOPED_TRACE(file.filename().string());
+    WriteTextFileAtomically(file, "old\n");
+    const std::string message = ErrorUnderFileSizeLimit(write);
+    EXPECT_NE(message.find(file.string() + ": write failed"), std::string::npos) << message;
+    EXPECT_EQ(Contents(file), "old\n");
+    EXPECT_FALSE(fs::exists(TemporaryBeside(file)));
+  }
+  EXPECT_NE(ErrorUnderFileSizeLimit(writers[0].second).find("(File too large)"), std::string::npos);
+  // With room, the image reads back as written.
+  WriteImageFile(dir / "ok.png", noise);
+  EXPECT_EQ(cv::norm(cv::imread((dir / "ok.png").string(), cv::IMREAD_UNCHANGED), noise,
+                     cv::NORM_INF),
+            0);
 }
 
 TEST(OutputFiles, DigestsTellContentsApart) {
