@@ -396,7 +396,8 @@ MrawWriter::MrawWriter(const std::filesystem::path& mraw_path, const MrawWriterO
   options_.Check();
   CheckOutputFile(path_, /*force=*/true);  // never replaces a device, folder or pipe
   out_.open(tmp_, std::ios::binary | std::ios::trunc);
-  if (!out_) throw MakeError(path_.string(), ": cannot create .mraw file (", std::strerror(errno), ")");
+  if (!out_)
+    throw MakeError(path_.string(), ": cannot create .mraw file (", std::strerror(errno), ")");
 }
 
 MrawWriter::~MrawWriter() {

@@ -225,7 +225,8 @@ void AeroResult::CheckPhysical() const {
       {"vertical force", table.vertical_uN}};
   for (const auto& [name, v] : fields)
     if (!std::isfinite(v))
-      throw MakeError(origin, "Table-1 ", name, " is ", v, ", not a finite number; nothing is written");
+      throw MakeError(origin, "Table-1 ", name, " is ", v,
+                      ", not a finite number; nothing is written");
   // Over a cycle the wings put energy into the air, never take it out.
   if (table.P_m_uW < 0 || table.specific_power_W_N < 0)
     throw MakeError(origin, "the mean mechanical power P_m is ", table.P_m_uW,

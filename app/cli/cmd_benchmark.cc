@@ -374,7 +374,8 @@ void AddBenchmarkCommand(CLI::App& app) {
                   "extra arguments for every fit, in quotes (e.g. \"--fast --redetect 0.03\")");
   cmd->add_flag("--list", o->list, "print each recording's conditions and stop");
   cmd->add_flag("--keep-frames", o->keep_frames, "keep the rendered images (large)");
-  cmd->add_flag("--force", o->force, "replace benchmark.json and the recordings' folders of an earlier run");
+  cmd->add_flag("--force", o->force,
+                "replace benchmark.json and the recordings' folders of an earlier run");
   cmd->callback([o] { Run(*o); });
 }
 

@@ -120,7 +120,7 @@ int main(int argc, char** argv) {
   settle();
   if (cli.isSet(shot)) {
     if (!SaveScreenshot(&w, cli.value(shot))) rc = 1;
-    std::printf("wrote %s (redraw %.1f ms)\n", qPrintable(cli.value(shot)), w.LastRedrawMs());
+    else std::printf("wrote %s (redraw %.1f ms)\n", qPrintable(cli.value(shot)), w.LastRedrawMs());
   }
   if (cli.isSet(calib_shot)) {
     w.ShowCalibration(true);

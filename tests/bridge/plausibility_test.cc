@@ -114,7 +114,7 @@ TEST(AeroCli, AnalyseThenAeroPrintsTheTableRow) {
   res = test::RunCli("aero '" + an + "/kinematics.json' --backend ns --rho 0 --quiet -o '" +
                      out + "' --force");
   EXPECT_NE(res.exit_code, 0);
-  EXPECT_NE(res.output.find("--rho: the air density must be a finite number > 0"),
+  EXPECT_NE(res.output.find("--rho: the air density (kg/m^3) must be a finite number in"),
             std::string::npos) << res.output;
   res = test::RunCli("aero '" + an + "/kinematics.json' --quiet --no-plots --nu 1e-3 "
                      "--normal-hovering none --steady-at none -o '" + out + "' --force");

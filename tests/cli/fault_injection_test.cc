@@ -383,8 +383,10 @@ std::vector<Writer> Writers() {
       {"cfd plate --csv", plate + "--csv $O/f.csv", true},
       {"cfd plate --vtk", plate + "--vtk $O/f.vtk", true},
       {"cfd plate --checkpoint", plate + "--checkpoint $O/ck.bin --checkpoint-every 2", true},
-      {"cfd qs-coefficients", "cfd qs-coefficients --re 10 --aspect 2 --grid 2 --far 1 --travel 0.6 "
-                              "--mean-from 0.3 --alphas 0,30,60,90 -o $O/qs.json", true},
+      {"cfd qs-coefficients",
+       "cfd qs-coefficients --re 10 --aspect 2 --grid 2 --far 1 --travel 0.6 --mean-from 0.3 "
+       "--alphas 0,30,60,90 -o $O/qs.json",
+       true},
   };
 }
 

@@ -102,7 +102,8 @@ TEST(OutputFiles, AFullDiskLeavesTheOldFileAndNoTemporary) {
   mraw.packing = MrawPacking::k8Bit;
   mraw.effective_bits = 8;
   const std::vector<std::pair<fs::path, std::function<void()>>> writers = {
-      {dir / "big.csv", [&] { WriteTextFileAtomically(dir / "big.csv", std::string(100000, 'x')); }},
+      {dir / "big.csv",
+       [&] { WriteTextFileAtomically(dir / "big.csv", std::string(100000, 'x')); }},
       {dir / "big.png", [&] { WriteImageFile(dir / "big.png", noise); }},
       {dir / "big.mraw", [&] { WriteMraw(dir / "big.mraw", {noise, noise}, mraw); }},
   };
