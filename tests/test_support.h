@@ -5,6 +5,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/kinematic_series.h"
 
 namespace wingbeat::test {
 
@@ -28,6 +29,9 @@ struct CommandResult {
 CommandResult RunCli(const std::string& args);
 // Any shell command line (stderr merged into the output).
 CommandResult RunCommand(const std::string& command);
+// Starts a shell command line (its output discarded) and sends it SIGKILL after `seconds`;
+// true when it was still running then.
+bool RunAndKillAfter(const std::string& command, double seconds);
 
 std::filesystem::path SourceDir();
 
@@ -41,5 +45,10 @@ std::string ErrorOf(F&& f) {
   }
   return "(no error)";
 }
+
+// The largest difference between two fits' numbers, frame by frame (body position in mm and
+// rotation in rad, each wing's angles in rad and d_max in mm); a failed expectation where
+// their frames, frame numbers or validity differ.
+double MaxKinematicsDifference(const KinematicSeries& a, const KinematicSeries& b);
 
 }  // namespace wingbeat::test
