@@ -262,6 +262,25 @@ void FlatGamma(const AngleSeries& phi, int curve_points, AngleSeries* gamma) {
       phi.spline.t_min(), phi.spline.t_max(), Eigen::VectorXd::Zero(phi.spline.coefficients().size()));
 }
 
+// One series of a wing (kinematics.json's wings.<side>.angles.<name>): `frames` raw values,
+// the curves at `curve_points`, the smooth representations.
+void ReadSeries(const nlohmann::json& angles, const std::string& origin, const std::string& wo,
+                size_t frames, int curve_points, AngleSeries* a) {
+  const std::string ao = wo + "." + a->name;
+  const auto& aj = RequireField(angles, a->name, wo);
+  a->raw = ReadVector(aj, "raw", ao);
+  if (a->raw.size() != frames)
+    throw MakeError(origin, ": ", ao + ".raw", " has ", a->raw.size(), " entries, expected ",
+                    frames);
+  a->curve_mean = ReadVector(aj, "mean_over_t_T", ao);
+  a->curve_std = ReadVector(aj, "std_over_t_T", ao);
+  if (static_cast<int>(a->curve_mean.size()) != curve_points ||
+      a->curve_std.size() != a->curve_mean.size())
+    throw MakeError(ao, ": mean/std curves must have options.curve_points entries");
+  a->fourier = ReadFourier(RequireField(aj, "fourier_in_phase", ao), ao + ".fourier_in_phase");
+  a->spline = ReadSpline(RequireField(aj, "spline_in_t", ao), ao + ".spline_in_t");
+}
+
 AngleSeries* AngleByName(WingAnalysis& w, const std::string& name) {
   for (AngleSeries* a : w.Series())
     if (a->name == name) return a;
@@ -504,21 +523,10 @@ AnalysisResult AnalysisResult::FromJson(const nlohmann::json& j, const std::stri
     const auto& angles = RequireField(wj, "angles", wo);
     for (const char* name : {"phi", "theta", "psi", "dm_over_R", "gamma"}) {
       AngleSeries* a = AngleByName(wa, name);
-      if (a == &wa.gamma && !angles.contains(name)) {  // written before the fold (§6b)
+      if (a == &wa.gamma && !angles.contains(name))  // written before the fold (§6b)
         FlatGamma(wa.phi, r.options.curve_points, a);
-        continue;
-      }
-      const std::string ao = wo + ".angles." + name;
-      const auto& aj = RequireField(angles, name, wo + ".angles");
-      a->raw = ReadVector(aj, "raw", ao);
-      check_len(a->raw.size(), ao + ".raw");
-      a->curve_mean = ReadVector(aj, "mean_over_t_T", ao);
-      a->curve_std = ReadVector(aj, "std_over_t_T", ao);
-      if (static_cast<int>(a->curve_mean.size()) != r.options.curve_points ||
-          a->curve_std.size() != a->curve_mean.size())
-        throw MakeError(ao, ": mean/std curves must have options.curve_points entries");
-      a->fourier = ReadFourier(RequireField(aj, "fourier_in_phase", ao), ao + ".fourier_in_phase");
-      a->spline = ReadSpline(RequireField(aj, "spline_in_t", ao), ao + ".spline_in_t");
+      else
+        ReadSeries(angles, origin, wo + ".angles", n, r.options.curve_points, a);
     }
   }
 

@@ -39,6 +39,70 @@ void SetHindwingBoundary(const std::vector<double>& v, Morphology* m) {
   m->hindwing_boundary = h;
 }
 
+struct MorphologyOptions {
+  std::string input, output, csv, image, templ;
+  double mm_per_px = 0;
+  std::vector<double> base, tip, hindwing;
+  int trailing_side = 0;
+  double hair_opening = 0;
+  bool force = false;
+};
+
+// Prints an existing morphology.json; with --hindwing-boundary writes a copy with it.
+void PrintOrCopy(const MorphologyOptions& o) {
+  if (o.input.empty()) throw Error("morphology: give a morphology.json, or a planform source");
+  Morphology m = Morphology::Load(o.input);
+  if (!o.hindwing.empty()) {
+    if (o.output.empty())
+      throw Error("morphology: --hindwing-boundary needs --output (a copy with the boundary)");
+    CheckOutputFile(o.output, o.force);
+    SetHindwingBoundary(o.hindwing, &m);
+    m.Save(o.output);
+  }
+  PrintMorphology(m);
+}
+
+// A new morphology.json from a planform source and the template's body.
+void Create(const MorphologyOptions& o) {
+  if (o.output.empty()) throw Error("morphology: --output is required when creating one");
+  CheckOutputFile(o.output, o.force);
+  Morphology m = o.templ.empty() ? Morphology() : Morphology::Load(o.templ);
+  // A template's membrane belongs to its own planform, not the new one.
+  if (m.HasMembrane())
+    std::printf("the template's wing.membrane_xi_eta_mm is not kept (it belongs to its "
+                "planform)\n");
+  m.membrane = Planform();
+  if (m.hindwing_boundary && o.hindwing.empty())
+    std::printf("the template's wing.hindwing_boundary_xi_eta_mm is not kept (it belongs to "
+                "its planform)\n");
+  m.hindwing_boundary.reset();
+  if (!o.csv.empty()) {
+    if (o.hair_opening > 0) throw Error("morphology: --hair-opening needs --wing-image");
+    m.wing = Planform::FromCsv(o.csv);
+  } else {
+    PlanformImageOptions opt;
+    opt.mm_per_pixel = o.mm_per_px;
+    if (o.base.size() != 2 || o.tip.size() != 2)
+      throw Error("morphology: --wing-image needs --base u v and --tip u v");
+    opt.base_px = {o.base[0], o.base[1]};
+    opt.tip_px = {o.tip[0], o.tip[1]};
+    opt.trailing_side = o.trailing_side;
+    opt.hair_opening_px = o.hair_opening;
+    WingImageOutlines outlines = WingOutlinesFromImage(o.image, opt);
+    m.wing = std::move(outlines.planform);
+    m.membrane = std::move(outlines.membrane);
+  }
+  if (!o.hindwing.empty()) SetHindwingBoundary(o.hindwing, &m);
+  const std::filesystem::path out(o.output);
+  if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
+  m.Save(out);
+  PrintMorphology(m);
+  if (m.HasMembrane())
+    std::printf("membrane area      %.4f mm^2 (%.0f%% of the wing; the rest is the brim of "
+                "hairs)\n",
+                m.membrane.Area(), 100 * m.membrane.Area() / m.wing.Area());
+}
+
 }  // namespace
 
 void AddMorphologyCommand(CLI::App& app) {
@@ -48,15 +112,7 @@ void AddMorphologyCommand(CLI::App& app) {
       "--wing-image a new file is written from --template (body, hinges) and the new planform.\n"
       "--hindwing-boundary adds the fore/hindwing boundary (the line the hindwing folds about)\n"
       "to the new file, or with a morphology.json and --output to a copy of it.");
-  struct Opts {
-    std::string input, output, csv, image, templ;
-    double mm_per_px = 0;
-    std::vector<double> base, tip, hindwing;
-    int trailing_side = 0;
-    double hair_opening = 0;
-    bool force = false;
-  };
-  auto o = std::make_shared<Opts>();
+  auto o = std::make_shared<MorphologyOptions>();
   cmd->add_option("morphology", o->input, "morphology.json to print (when not creating one)");
   cmd->add_option("--planform-csv", o->csv, "planform CSV: xi_mm,eta_mm per vertex");
   cmd->add_option("--wing-image", o->image, "microscope image of the cut-off wing");
@@ -84,56 +140,10 @@ void AddMorphologyCommand(CLI::App& app) {
   cmd->add_option("-o,--output", o->output, "where to write the new morphology.json");
   cmd->add_flag("--force", o->force, "overwrite an existing output file");
   cmd->callback([o] {
-    if (o->csv.empty() && o->image.empty()) {
-      if (o->input.empty()) throw Error("morphology: give a morphology.json, or a planform source");
-      Morphology m = Morphology::Load(o->input);
-      if (!o->hindwing.empty()) {
-        if (o->output.empty())
-          throw Error("morphology: --hindwing-boundary needs --output (a copy with the boundary)");
-        CheckOutputFile(o->output, o->force);
-        SetHindwingBoundary(o->hindwing, &m);
-        m.Save(o->output);
-      }
-      PrintMorphology(m);
-      return;
-    }
-    if (o->output.empty()) throw Error("morphology: --output is required when creating one");
-    CheckOutputFile(o->output, o->force);
-    Morphology m = o->templ.empty() ? Morphology() : Morphology::Load(o->templ);
-    // A template's membrane belongs to its own planform, not the new one.
-    if (m.HasMembrane())
-      std::printf("the template's wing.membrane_xi_eta_mm is not kept (it belongs to its "
-                  "planform)\n");
-    m.membrane = Planform();
-    if (m.hindwing_boundary && o->hindwing.empty())
-      std::printf("the template's wing.hindwing_boundary_xi_eta_mm is not kept (it belongs to "
-                  "its planform)\n");
-    m.hindwing_boundary.reset();
-    if (!o->csv.empty()) {
-      if (o->hair_opening > 0) throw Error("morphology: --hair-opening needs --wing-image");
-      m.wing = Planform::FromCsv(o->csv);
-    } else {
-      PlanformImageOptions opt;
-      opt.mm_per_pixel = o->mm_per_px;
-      if (o->base.size() != 2 || o->tip.size() != 2)
-        throw Error("morphology: --wing-image needs --base u v and --tip u v");
-      opt.base_px = {o->base[0], o->base[1]};
-      opt.tip_px = {o->tip[0], o->tip[1]};
-      opt.trailing_side = o->trailing_side;
-      opt.hair_opening_px = o->hair_opening;
-      WingImageOutlines outlines = WingOutlinesFromImage(o->image, opt);
-      m.wing = std::move(outlines.planform);
-      m.membrane = std::move(outlines.membrane);
-    }
-    if (!o->hindwing.empty()) SetHindwingBoundary(o->hindwing, &m);
-    const std::filesystem::path out(o->output);
-    if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
-    m.Save(out);
-    PrintMorphology(m);
-    if (m.HasMembrane())
-      std::printf("membrane area      %.4f mm^2 (%.0f%% of the wing; the rest is the brim of "
-                  "hairs)\n",
-                  m.membrane.Area(), 100 * m.membrane.Area() / m.wing.Area());
+    if (o->csv.empty() && o->image.empty())
+      PrintOrCopy(*o);
+    else
+      Create(*o);
   });
 }
 
