@@ -98,30 +98,42 @@ void CheckReynolds(const AeroCase& c, const std::string& backend, Preset preset,
   }
 }
 
-void Run(const AeroOpts& o) {
-  const Preset preset = PresetFromName(o.preset);
-  std::unique_ptr<AeroBackend> backend = MakeAeroBackend(o.backend);
-  const bool ns = backend->Name() == "ns";
-  const bool skip_hover = ns && !o.hovering_given, skip_steady = ns && !o.steady_given;
-  const bool skip_cf = skip_hover || skip_steady;
-  const std::vector<double> alphas =
-      skip_hover ? std::vector<double>{} : ParseList(o.normal_hovering, "--normal-hovering");
-  const std::vector<double> instants =
-      skip_steady ? std::vector<double>{} : ParseList(o.steady_instants, "--steady-at");
-  for (double u : instants)
+// What a run does: the backend, and which counterfactuals (for NS each is a full NS run, so
+// they run only when asked for explicitly).
+struct AeroPlan {
+  Preset preset = Preset::kQuick;
+  std::unique_ptr<AeroBackend> backend;
+  bool ns = false, skip_counterfactuals = false;
+  std::vector<double> alphas, instants;
+};
+
+AeroPlan PlanRun(const AeroOpts& o) {
+  AeroPlan p;
+  p.preset = PresetFromName(o.preset);
+  p.backend = MakeAeroBackend(o.backend);
+  p.ns = p.backend->Name() == "ns";
+  const bool skip_hover = p.ns && !o.hovering_given, skip_steady = p.ns && !o.steady_given;
+  p.skip_counterfactuals = skip_hover || skip_steady;
+  if (!skip_hover) p.alphas = ParseList(o.normal_hovering, "--normal-hovering");
+  if (!skip_steady) p.instants = ParseList(o.steady_instants, "--steady-at");
+  for (double u : p.instants)
     if (!(u >= 0 && u < 1)) throw MakeError("aero: --steady-at: t/T ", u, " is outside [0, 1)");
   // NS: the first revolution holds the start from rest, which the mean must not include.
-  if (ns && !instants.empty() && o.steady_revolutions < 2)
+  if (p.ns && !p.instants.empty() && o.steady_revolutions < 2)
     throw MakeError("aero --backend ns: --steady-revolutions must be at least 2 (the first "
                     "revolution is the start from rest; Cheng & Sun revolve it more than once)");
+  return p;
+}
 
-  // Under mpirun (the ns backend) every rank runs the solver; rank 0 alone prints and writes.
+// Under mpirun (the ns backend) every rank runs the solver; rank 0 alone prints and writes.
+bool SilenceOtherRanks(bool ns) {
   const bool root = !ns || NsIsRootRank();
-  if (!root) {
-    if (!std::freopen("/dev/null", "w", stdout) || !std::freopen("/dev/null", "w", stderr))
-      throw Error("aero: cannot silence the output of the other MPI ranks");
-  }
+  if (!root && (!std::freopen("/dev/null", "w", stdout) || !std::freopen("/dev/null", "w", stderr)))
+    throw Error("aero: cannot silence the output of the other MPI ranks");
+  return root;
+}
 
+AeroCase LoadCase(const AeroOpts& o, const AeroPlan& p) {
   const AnalysisResult analysis = AnalysisResult::Load(o.input);
   if (const std::string note = analysis.ConventionsNote(fs::path(o.input).string()); !note.empty())
     std::fprintf(stderr, "note: %s\n", note.c_str());
@@ -132,18 +144,23 @@ void Run(const AeroOpts& o) {
   AeroCase c = CaseFromAnalysis(analysis, copt);
   c.origin = o.input;
   c.clap_gap_c = o.clap_gap;
-  CheckReynolds(c, backend->Name(), preset, o.coefficients, &c.warnings);
+  CheckReynolds(c, p.backend->Name(), p.preset, o.coefficients, &c.warnings);
+  return c;
+}
 
-  const fs::path out = o.output.empty() ? fs::path(o.input).parent_path() / "aero" : fs::path(o.output);
+// Every file the run writes, checked before any work starts.
+void CheckAeroOutputs(const AeroOpts& o, const fs::path& out, const AeroPlan& p) {
   std::vector<fs::path> targets = {out / "aero.json", out / "aero_history.csv"};
-  for (double a : alphas) targets.push_back(out / HoverHistoryName(a));
-  for (double u : instants) targets.push_back(out / SteadyHistoryName(u));
+  for (double a : p.alphas) targets.push_back(out / HoverHistoryName(a));
+  for (double u : p.instants) targets.push_back(out / SteadyHistoryName(u));
   if (!o.no_plots)
     for (const char* stem : {"aero_forces", "aero_power", "aero_force_vectors"})
       for (const char* ext : {".png", ".svg"})
         targets.push_back(out / "plots" / (std::string(stem) + ext));
   CheckOutputFiles(targets, o.force);
+}
 
+AeroOptions BackendOptions(const AeroOpts& o, Preset preset) {
   AeroOptions aopt;
   aopt.preset = preset;
   aopt.cycles = o.cycles;
@@ -154,7 +171,10 @@ void Run(const AeroOpts& o) {
   aopt.stretch_ratio = o.stretch;
   aopt.cfl = o.cfl;
   aopt.warm_cycles = o.warm_cycles;
+  return aopt;
+}
 
+void PrintCase(const AeroOpts& o, const AeroCase& c) {
   std::printf("case         %s: n = %.1f Hz, Phi = %.1f deg, beta = %.1f deg, J = %.3f\n",
               o.input.c_str(), c.frequency_hz, RadToDeg(c.amplitude_rad), RadToDeg(c.beta_rad),
               c.advance_ratio);
@@ -165,66 +185,60 @@ void Run(const AeroOpts& o) {
   std::printf("body         mean velocity (%.2f, %.2f, %.2f) mm/s in L (x back, z up)\n",
               c.body_velocity_mm_s.x(), c.body_velocity_mm_s.y(), c.body_velocity_mm_s.z());
   for (const auto& w : c.warnings) std::fprintf(stderr, "wingbeat: warning: %s\n", w.c_str());
+}
 
-  ProgressBar bar(!o.quiet && root);
-  NsRunInfo ns_info;
-  AeroResult r = ns ? RunNs(c, NsPresetOptions(aopt), bar.MakeProgress(), &ns_info)
-                    : backend->Run(c, aopt, bar.MakeProgress());
-  bar.Finish();
-  r.CheckPhysical();
-  for (size_t k = c.warnings.size(); k < r.warnings.size(); ++k)
-    std::fprintf(stderr, "wingbeat: warning: %s\n", r.warnings[k].c_str());
-  std::printf("backend      %s, preset %s, coefficients %s, %d cycles (cycle-to-cycle change "
-              "%.2e), %.2f s\n\n",
-              r.backend.c_str(), PresetName(preset), r.coefficients.c_str(), r.cycles_run,
-              r.cycle_change, r.seconds);
-  if (ns) {
-    std::string crossing;
-    if (ns_info.wing_crossing_max > 0) {
-      char buf[256];
-      std::snprintf(buf, sizeof buf,
-                    "\n             clap contact: the wing surfaces would cross the midplane by "
-                    "up to %.3f c (t/T %.3f-%.3f); held %.3f c apart",
-                    ns_info.wing_crossing_max, ns_info.wing_crossing_t_over_T[0],
-                    ns_info.wing_crossing_t_over_T[1], c.clap_gap_c);
-      crossing = buf;
-    }
-    std::string cyc, warm;
-    for (double v : ns_info.cycle_vertical_uN) cyc += (cyc.empty() ? "" : ", ") + std::to_string(v);
-    if (ns_info.warm_cycles > 0) {
-      char buf[256];
-      std::snprintf(buf, sizeof buf,
-                    "\n             first %d wingbeats on a coarser grid (h = c/%.1f, %ld cells, "
-                    "%d steps, %.0f s), the rest on this one",
-                    ns_info.warm_cycles, 1.0 / ns_info.warm_h, ns_info.warm_cells,
-                    ns_info.warm_steps, ns_info.warm_seconds);
-      warm = buf;
-    }
-    std::printf("ns grid      %s\n             h = c/%.1f, far field %.0f c, wings as %s plates, "
-                "dt = %.4g-%.4g c/U "
-                "(%d steps, ~%d per cycle), max CFL %.2f%s\n             mean vertical force of "
-                "the wings per cycle: %s uN (last-cycle change %.2f%%)\n             wings' "
-                "closest approach %.3f c = %.2f h at t/T = %.3f%s%s\n\n",
-                ns_info.grid.c_str(), ns_info.cells_per_chord, ns_info.far, o.plate_model.c_str(),
-                ns_info.dt_min,
-                ns_info.dt_max, ns_info.steps, ns_info.steps_per_cycle, ns_info.max_cfl, warm.c_str(), cyc.c_str(),
-                100 * ns_info.vertical_change, ns_info.wing_gap_min,
-                ns_info.wing_gap_min / ns_info.h, ns_info.wing_gap_t_over_T, crossing.c_str(),
-                skip_cf ? "\n             counterfactuals not given are skipped (pass "
-                          "--normal-hovering / --steady-at to run them with NS)" : "");
+// The NS run's grid, time steps, cycle means and the clap's contact.
+void PrintNsInfo(const NsRunInfo& info, const AeroCase& c, const std::string& plate_model,
+                 bool skipped_counterfactuals) {
+  std::string crossing, cyc, warm;
+  char buf[256];
+  if (info.wing_crossing_max > 0) {
+    std::snprintf(buf, sizeof buf,
+                  "\n             clap contact: the wing surfaces would cross the midplane by "
+                  "up to %.3f c (t/T %.3f-%.3f); held %.3f c apart",
+                  info.wing_crossing_max, info.wing_crossing_t_over_T[0],
+                  info.wing_crossing_t_over_T[1], c.clap_gap_c);
+    crossing = buf;
   }
-  std::fputs(r.TableText().c_str(), stdout);
-  // The issue's comparison of the two backends on the same kinematics: the quasi-steady model
-  // takes seconds, so an NS run reports it beside its own row, and the ratio.
-  std::optional<AeroResult> qs;
-  if (ns && !o.no_qs_comparison) {
-    AeroOptions qopt = aopt;
-    qopt.cycles = 0;
-    qs = MakeAeroBackend("quasi-steady")->Run(c, qopt, Progress());
-    qs->CheckPhysical();
-    const std::string row = qs->TableText();
-    std::fputs(row.substr(row.find('\n') + 1).c_str(), stdout);
+  for (double v : info.cycle_vertical_uN) cyc += (cyc.empty() ? "" : ", ") + std::to_string(v);
+  if (info.warm_cycles > 0) {
+    std::snprintf(buf, sizeof buf,
+                  "\n             first %d wingbeats on a coarser grid (h = c/%.1f, %ld cells, "
+                  "%d steps, %.0f s), the rest on this one",
+                  info.warm_cycles, 1.0 / info.warm_h, info.warm_cells, info.warm_steps,
+                  info.warm_seconds);
+    warm = buf;
   }
+  std::printf("ns grid      %s\n             h = c/%.1f, far field %.0f c, wings as %s plates, "
+              "dt = %.4g-%.4g c/U (%d steps, ~%d per cycle), max CFL %.2f%s\n             mean "
+              "vertical force of the wings per cycle: %s uN (last-cycle change %.2f%%)\n"
+              "             wings' closest approach %.3f c = %.2f h at t/T = %.3f%s%s\n\n",
+              info.grid.c_str(), info.cells_per_chord, info.far, plate_model.c_str(), info.dt_min,
+              info.dt_max, info.steps, info.steps_per_cycle, info.max_cfl, warm.c_str(),
+              cyc.c_str(), 100 * info.vertical_change, info.wing_gap_min,
+              info.wing_gap_min / info.h, info.wing_gap_t_over_T, crossing.c_str(),
+              skipped_counterfactuals ? "\n             counterfactuals not given are skipped "
+                                        "(pass --normal-hovering / --steady-at to run them with NS)"
+                                      : "");
+}
+
+nlohmann::json NsInfoJson(const NsRunInfo& info, const AeroCase& c) {
+  return {{"grid", info.grid}, {"cells", info.cells}, {"steps", info.steps},
+          {"steps_per_cycle", info.steps_per_cycle}, {"h_c", info.h},
+          {"dt_min_c_over_U", info.dt_min}, {"dt_max_c_over_U", info.dt_max}, {"far_c", info.far},
+          {"max_cfl", info.max_cfl}, {"cycle_vertical_uN", info.cycle_vertical_uN},
+          {"warm_cycles", info.warm_cycles}, {"warm_h_c", info.warm_h},
+          {"warm_cells", info.warm_cells}, {"warm_steps", info.warm_steps},
+          {"warm_seconds", info.warm_seconds}, {"vertical_change", info.vertical_change},
+          {"wing_gap_min_c", info.wing_gap_min}, {"wing_gap_t_over_T", info.wing_gap_t_over_T},
+          {"clap_gap_c", c.clap_gap_c},
+          {"wing_crossing_without_contact_c", info.wing_crossing_max},
+          {"wing_crossing_t_over_T", info.wing_crossing_t_over_T}};
+}
+
+// The weight balance, the per-wing and per-part means, and beside an NS run the quasi-steady
+// ratio.
+void PrintSummary(const AeroCase& c, const AeroResult& r, const std::optional<AeroResult>& qs) {
   const double carried = r.table.F_w_uN - r.table.D_b_uN;
   std::printf("\nweight estimate (Cheng & Sun eq. 4.1) %.3f uN; F_w - D_b = %.3f uN (%.0f%% of it); "
               "specific power %.2f W/N (Cheng & Sun 2.43)\n",
@@ -250,6 +264,9 @@ void Run(const AeroOpts& o) {
                 r.table.vertical_uN != 0 ? qs->table.vertical_uN / r.table.vertical_uN : 0.0,
                 r.table.P_m_uW != 0 ? qs->table.P_m_uW / r.table.P_m_uW : 0.0,
                 qs->coefficients.c_str());
+}
+
+void PrintPhases(const AeroResult& r, bool ns) {
   std::printf("%-12s %7s %7s %10s %10s %11s %9s %14s\n", "phase", "t0/T", "t1/T", "F_v share",
               "P share", "F_v mean uN", "P mean uW", "added mass uN");
   for (const Phase& p : r.phases)
@@ -258,129 +275,133 @@ void Run(const AeroOpts& o) {
                 p.mean_vertical_uN, p.mean_power_uW, p.mean_added_mass_vertical_uN);
   std::printf("(added mass: the flat-plate estimate's vertical force, phase mean, both wings%s)\n",
               ns ? "; part of the NS force, not added to it" : "; included in F_v");
+}
 
-  nlohmann::json j = r.ToJson();
-  if (ns)
-    j["ns"] = {{"grid", ns_info.grid}, {"cells", ns_info.cells}, {"steps", ns_info.steps},
-               {"steps_per_cycle", ns_info.steps_per_cycle}, {"h_c", ns_info.h},
-               {"dt_min_c_over_U", ns_info.dt_min}, {"dt_max_c_over_U", ns_info.dt_max}, {"far_c", ns_info.far}, {"max_cfl", ns_info.max_cfl},
-               {"cycle_vertical_uN", ns_info.cycle_vertical_uN},
-               {"warm_cycles", ns_info.warm_cycles}, {"warm_h_c", ns_info.warm_h},
-               {"warm_cells", ns_info.warm_cells}, {"warm_steps", ns_info.warm_steps},
-               {"warm_seconds", ns_info.warm_seconds},
-               {"vertical_change", ns_info.vertical_change},
-               {"wing_gap_min_c", ns_info.wing_gap_min},
-               {"wing_gap_t_over_T", ns_info.wing_gap_t_over_T},
-               {"clap_gap_c", c.clap_gap_c},
-               {"wing_crossing_without_contact_c", ns_info.wing_crossing_max},
-               {"wing_crossing_t_over_T", ns_info.wing_crossing_t_over_T}};
-  if (qs)
-    j["quasi_steady_comparison"] = {
-        {"coefficients", qs->coefficients},
-        {"table1", qs->ToJson()["table1"]},
-        {"vertical_ratio_qs_over_ns",
-         r.table.vertical_uN != 0 ? qs->table.vertical_uN / r.table.vertical_uN : 0.0},
-        {"power_ratio_qs_over_ns", r.table.P_m_uW != 0 ? qs->table.P_m_uW / r.table.P_m_uW : 0.0}};
-  // §6: normal hovering with the same Φ, n, Re.
+// The issue's comparison of the two backends on the same kinematics: the quasi-steady model
+// takes seconds, so an NS run reports it beside its own row, and the ratio.
+std::optional<AeroResult> QuasiSteadyComparison(const AeroCase& c, const AeroOptions& aopt,
+                                                const AeroResult& r, nlohmann::json* j) {
+  AeroOptions qopt = aopt;
+  qopt.cycles = 0;
+  AeroResult qs = MakeAeroBackend("quasi-steady")->Run(c, qopt, Progress());
+  qs.CheckPhysical();
+  const std::string row = qs.TableText();
+  std::fputs(row.substr(row.find('\n') + 1).c_str(), stdout);
+  (*j)["quasi_steady_comparison"] = {
+      {"coefficients", qs.coefficients},
+      {"table1", qs.ToJson()["table1"]},
+      {"vertical_ratio_qs_over_ns",
+       r.table.vertical_uN != 0 ? qs.table.vertical_uN / r.table.vertical_uN : 0.0},
+      {"power_ratio_qs_over_ns", r.table.P_m_uW != 0 ? qs.table.P_m_uW / r.table.P_m_uW : 0.0}};
+  return qs;
+}
+
+// Cheng & Sun §6: normal hovering with the same Φ, n, Re at each mid-stroke α.
+std::vector<AeroResult> NormalHovering(const AeroCase& c, const AeroResult& r, const AeroPlan& p,
+                                       const AeroOptions& aopt, nlohmann::json* j) {
   std::vector<AeroResult> hover;
-  if (!alphas.empty()) {
-    std::printf("\nnormal-hovering counterfactual (Cheng & Sun section 6: horizontal stroke plane, same "
-                "Phi, n, Re; %s):\n%8s %12s %12s %10s %13s\n",
-                ns ? "run like the recorded case, from rest" : "quasi-steady",
-                "alpha_m", "F_v uN", "P_m uW", "ratio", "cycle change");
-    nlohmann::json jh = nlohmann::json::array();
-    for (double a : alphas) {
-      const AeroCase hc = NormalHoveringCase(c, a);
-      AeroResult hr = backend->Run(hc, aopt, Progress());
-      hr.CheckPhysical();
-      const double ratio = r.table.vertical_uN != 0 ? hr.table.vertical_uN / r.table.vertical_uN : 0;
-      std::printf("%8.1f %12.4f %12.4f %10.3f %12.2f%%\n", a, hr.table.vertical_uN,
-                  hr.table.P_m_uW, ratio, 100 * hr.cycle_change);
-      const std::string name = HoverHistoryName(a);
-      jh.push_back({{"alpha_mid_deg", a},
-                    {"vertical_uN", hr.table.vertical_uN},
-                    {"P_m_uW", hr.table.P_m_uW},
-                    {"ratio_to_recorded", ratio},
-                    {"cycles_run", hr.cycles_run},
-                    {"cycle_change", hr.cycle_change},
-                    {"pressure_vertical_uN", hr.wings_sum.pressure_uN.z()},
-                    {"viscous_vertical_uN", hr.wings_sum.viscous_uN.z()},
-                    {"added_mass_vertical_uN", hr.wings_sum.added_mass_uN.z()},
-                    {"lift_uN", hr.wings_sum.lift_uN},
-                    {"drag_uN", hr.wings_sum.drag_uN},
-                    {"history_csv", name}});
-      hover.push_back(std::move(hr));
-    }
-    j["normal_hovering"] = jh;
+  if (p.alphas.empty()) return hover;
+  std::printf("\nnormal-hovering counterfactual (Cheng & Sun section 6: horizontal stroke plane, same "
+              "Phi, n, Re; %s):\n%8s %12s %12s %10s %13s\n",
+              p.ns ? "run like the recorded case, from rest" : "quasi-steady",
+              "alpha_m", "F_v uN", "P_m uW", "ratio", "cycle change");
+  nlohmann::json jh = nlohmann::json::array();
+  for (double a : p.alphas) {
+    AeroResult hr = p.backend->Run(NormalHoveringCase(c, a), aopt, Progress());
+    hr.CheckPhysical();
+    const double ratio = r.table.vertical_uN != 0 ? hr.table.vertical_uN / r.table.vertical_uN : 0;
+    std::printf("%8.1f %12.4f %12.4f %10.3f %12.2f%%\n", a, hr.table.vertical_uN,
+                hr.table.P_m_uW, ratio, 100 * hr.cycle_change);
+    jh.push_back({{"alpha_mid_deg", a}, {"vertical_uN", hr.table.vertical_uN},
+                  {"P_m_uW", hr.table.P_m_uW}, {"ratio_to_recorded", ratio},
+                  {"cycles_run", hr.cycles_run}, {"cycle_change", hr.cycle_change},
+                  {"pressure_vertical_uN", hr.wings_sum.pressure_uN.z()},
+                  {"viscous_vertical_uN", hr.wings_sum.viscous_uN.z()},
+                  {"added_mass_vertical_uN", hr.wings_sum.added_mass_uN.z()},
+                  {"lift_uN", hr.wings_sum.lift_uN}, {"drag_uN", hr.wings_sum.drag_uN},
+                  {"history_csv", HoverHistoryName(a)}});
+    hover.push_back(std::move(hr));
   }
-  // §4.3: steady revolving at the instants' speed and angle of attack (right wing).
-  std::vector<std::pair<double, AeroResult>> steady_runs;  // t/T, its last revolution
-  if (!instants.empty()) {
-    std::printf("\nsteady comparison (Cheng & Sun section 4.3: revolving at the instant's speed and "
-                "alpha at r2, the right wing alone, %d revolutions; steady: the last "
-                "revolution's mean, |F| range: its spread over it):\n%7s %9s %8s %12s %12s "
-                "%8s %10s\n", o.steady_revolutions,
-                "t/T", "V m/s", "alpha", "unsteady uN", "steady uN", "ratio", "|F| range");
-    nlohmann::json js = nlohmann::json::array();
-    const size_t m = r.history.t_over_T.size();
-    for (double u : instants) {
-      const RevolvingSpec spec = InstantAtR2(c, Side::kRight, u * c.Period());
-      const size_t idx = std::min(m - 1, size_t(std::lround(u * m)));
-      const ForceSample& inst = r.history.wings[0][idx];
-      double steady_v = 0, range = 0;
-      if (spec.speed_r2_m_s > 1e-9) {
-        AeroOptions sopt = aopt;
-        // Cheng & Sun: "after the wing revolved for more than one revolution, the flow became
-        // steady". The force is the last revolution's mean lift and drag (relative to the
-        // wing's velocity, which turns with it); their spread over it says how steady it is.
-        sopt.cycles = o.steady_revolutions;
-        sopt.warm_cycles = 0;  // a lone revolving wing: no wake of earlier wingbeats to carry
-        sopt.samples_per_cycle = 16;
-        sopt.include_body = false;
-        const AeroResult sr = backend->Run(RevolvingCase(c, spec), sopt, Progress());
-        sr.CheckPhysical();
-        steady_runs.emplace_back(u, sr);
-        double lift = 0, drag = 0, f_min = 1e300, f_max = 0, f_mean = 0;
-        for (const ForceSample& f : sr.history.wings[0]) {
-          const double n = double(sr.history.wings[0].size());
-          lift += std::abs(f.lift_uN) / n;
-          drag += f.drag_uN / n;
-          f_mean += f.force_uN.norm() / n;
-          f_min = std::min(f_min, f.force_uN.norm());
-          f_max = std::max(f_max, f.force_uN.norm());
-        }
-        if (f_mean > 0) range = (f_max - f_min) / f_mean;
-        // Applied to this instant's velocity direction: drag against v, lift perpendicular
-        // with the instant's lift direction.
-        const Eigen::Vector3d v = inst.velocity_r2_mm_s;
-        if (v.norm() > 0) {
-          const Eigen::Vector3d vu = v.normalized();
-          const Eigen::Vector3d f_perp = inst.force_uN - inst.force_uN.dot(vu) * vu;
-          const Eigen::Vector3d lu = f_perp.norm() > 0 ? f_perp.normalized() : Eigen::Vector3d::UnitZ();
-          steady_v = (-drag * vu + lift * lu).z();
-        }
-      }
-      const double ratio = inst.Vertical() != 0 ? steady_v / inst.Vertical() : 0;
-      std::printf("%7.3f %9.4f %8.1f %12.4f %12.4f %8.3f %9.1f%%\n", u, spec.speed_r2_m_s,
-                  RadToDeg(spec.alpha_rad), inst.Vertical(), steady_v, ratio, 100 * range);
-      js.push_back({{"t_over_T", u},
-                    {"speed_r2_m_s", spec.speed_r2_m_s},
-                    {"alpha_deg", RadToDeg(spec.alpha_rad)},
-                    {"vertical_unsteady_uN", inst.Vertical()},
-                    {"vertical_steady_uN", steady_v},
-                    {"revolutions", o.steady_revolutions},
-                    {"steady_force_range_last_revolution", range},
-                    {"history_csv", SteadyHistoryName(u)}});
-    }
-    j["steady_comparison"] = js;
-  }
+  (*j)["normal_hovering"] = jh;
+  return hover;
+}
 
-  if (!root) return;
+// The steady force at one instant: the last revolution's mean lift and drag (relative to the
+// wing's velocity, which turns with it; Cheng & Sun: "after the wing revolved for more than one
+// revolution, the flow became steady"), applied to the instant's velocity direction: drag
+// against v, lift perpendicular with the instant's lift direction. `range`: the spread of |F|
+// over that revolution, relative to its mean.
+double SteadyVertical(const AeroResult& sr, const ForceSample& inst, double* range) {
+  double lift = 0, drag = 0, f_min = 1e300, f_max = 0, f_mean = 0;
+  for (const ForceSample& f : sr.history.wings[0]) {
+    const double n = double(sr.history.wings[0].size());
+    lift += std::abs(f.lift_uN) / n;
+    drag += f.drag_uN / n;
+    f_mean += f.force_uN.norm() / n;
+    f_min = std::min(f_min, f.force_uN.norm());
+    f_max = std::max(f_max, f.force_uN.norm());
+  }
+  if (f_mean > 0) *range = (f_max - f_min) / f_mean;
+  const Eigen::Vector3d v = inst.velocity_r2_mm_s;
+  if (!(v.norm() > 0)) return 0;
+  const Eigen::Vector3d vu = v.normalized();
+  const Eigen::Vector3d f_perp = inst.force_uN - inst.force_uN.dot(vu) * vu;
+  const Eigen::Vector3d lu = f_perp.norm() > 0 ? f_perp.normalized() : Eigen::Vector3d::UnitZ();
+  return (-drag * vu + lift * lu).z();
+}
+
+// Cheng & Sun §4.3: steady revolving at each instant's speed and angle of attack at r₂, the
+// right wing alone. Returns each instant's t/T and its revolving run.
+std::vector<std::pair<double, AeroResult>> SteadyComparison(const AeroCase& c, const AeroResult& r,
+                                                            const AeroPlan& p,
+                                                            const AeroOptions& aopt,
+                                                            int revolutions, nlohmann::json* j) {
+  std::vector<std::pair<double, AeroResult>> runs;
+  if (p.instants.empty()) return runs;
+  std::printf("\nsteady comparison (Cheng & Sun section 4.3: revolving at the instant's speed and "
+              "alpha at r2, the right wing alone, %d revolutions; steady: the last "
+              "revolution's mean, |F| range: its spread over it):\n%7s %9s %8s %12s %12s "
+              "%8s %10s\n", revolutions,
+              "t/T", "V m/s", "alpha", "unsteady uN", "steady uN", "ratio", "|F| range");
+  nlohmann::json js = nlohmann::json::array();
+  const size_t m = r.history.t_over_T.size();
+  for (double u : p.instants) {
+    const RevolvingSpec spec = InstantAtR2(c, Side::kRight, u * c.Period());
+    const ForceSample& inst = r.history.wings[0][std::min(m - 1, size_t(std::lround(u * m)))];
+    double steady_v = 0, range = 0;
+    if (spec.speed_r2_m_s > 1e-9) {
+      AeroOptions sopt = aopt;
+      sopt.cycles = revolutions;
+      sopt.warm_cycles = 0;  // a lone revolving wing: no wake of earlier wingbeats to carry
+      sopt.samples_per_cycle = 16;
+      sopt.include_body = false;
+      AeroResult sr = p.backend->Run(RevolvingCase(c, spec), sopt, Progress());
+      sr.CheckPhysical();
+      steady_v = SteadyVertical(sr, inst, &range);
+      runs.emplace_back(u, std::move(sr));
+    }
+    const double ratio = inst.Vertical() != 0 ? steady_v / inst.Vertical() : 0;
+    std::printf("%7.3f %9.4f %8.1f %12.4f %12.4f %8.3f %9.1f%%\n", u, spec.speed_r2_m_s,
+                RadToDeg(spec.alpha_rad), inst.Vertical(), steady_v, ratio, 100 * range);
+    js.push_back({{"t_over_T", u}, {"speed_r2_m_s", spec.speed_r2_m_s},
+                  {"alpha_deg", RadToDeg(spec.alpha_rad)},
+                  {"vertical_unsteady_uN", inst.Vertical()}, {"vertical_steady_uN", steady_v},
+                  {"revolutions", revolutions}, {"steady_force_range_last_revolution", range},
+                  {"history_csv", SteadyHistoryName(u)}});
+  }
+  (*j)["steady_comparison"] = js;
+  return runs;
+}
+
+// aero.json, the histories and the plots (rank 0).
+void WriteAeroOutputs(const AeroOpts& o, const fs::path& out, const AeroCase& c,
+                      const AeroResult& r, const nlohmann::json& j, const AeroPlan& p,
+                      const std::vector<AeroResult>& hover,
+                      const std::vector<std::pair<double, AeroResult>>& steady_runs) {
   fs::create_directories(out);
   WriteJsonFile(out / "aero.json", j);
   r.SaveCsv(out / "aero_history.csv");
-  for (size_t i = 0; i < hover.size(); ++i)
-    hover[i].SaveCsv(out / HoverHistoryName(alphas[i]));
+  for (size_t i = 0; i < hover.size(); ++i) hover[i].SaveCsv(out / HoverHistoryName(p.alphas[i]));
   for (const auto& [u, sr] : steady_runs) sr.SaveCsv(out / SteadyHistoryName(u));
   size_t plots_written = 0;
   if (!o.no_plots) {
@@ -392,6 +413,40 @@ void Run(const AeroOpts& o) {
   }
   std::printf("\nwrote %s/{aero.json, aero_history.csv} and %zu plots\n", out.string().c_str(),
               plots_written);
+}
+
+void Run(const AeroOpts& o) {
+  const AeroPlan p = PlanRun(o);
+  const bool root = SilenceOtherRanks(p.ns);
+  const AeroCase c = LoadCase(o, p);
+  const fs::path out = o.output.empty() ? fs::path(o.input).parent_path() / "aero" : fs::path(o.output);
+  CheckAeroOutputs(o, out, p);
+  const AeroOptions aopt = BackendOptions(o, p.preset);
+  PrintCase(o, c);
+
+  ProgressBar bar(!o.quiet && root);
+  NsRunInfo ns_info;
+  AeroResult r = p.ns ? RunNs(c, NsPresetOptions(aopt), bar.MakeProgress(), &ns_info)
+                      : p.backend->Run(c, aopt, bar.MakeProgress());
+  bar.Finish();
+  r.CheckPhysical();
+  for (size_t k = c.warnings.size(); k < r.warnings.size(); ++k)
+    std::fprintf(stderr, "wingbeat: warning: %s\n", r.warnings[k].c_str());
+  std::printf("backend      %s, preset %s, coefficients %s, %d cycles (cycle-to-cycle change "
+              "%.2e), %.2f s\n\n",
+              r.backend.c_str(), PresetName(p.preset), r.coefficients.c_str(), r.cycles_run,
+              r.cycle_change, r.seconds);
+  if (p.ns) PrintNsInfo(ns_info, c, o.plate_model, p.skip_counterfactuals);
+  std::fputs(r.TableText().c_str(), stdout);
+  nlohmann::json j = r.ToJson();
+  std::optional<AeroResult> qs;
+  if (p.ns && !o.no_qs_comparison) qs = QuasiSteadyComparison(c, aopt, r, &j);
+  PrintSummary(c, r, qs);
+  PrintPhases(r, p.ns);
+  if (p.ns) j["ns"] = NsInfoJson(ns_info, c);
+  const std::vector<AeroResult> hover = NormalHovering(c, r, p, aopt, &j);
+  const auto steady_runs = SteadyComparison(c, r, p, aopt, o.steady_revolutions, &j);
+  if (root) WriteAeroOutputs(o, out, c, r, j, p, hover, steady_runs);
 }
 
 }  // namespace

@@ -178,15 +178,80 @@ double MaxRssMiB() {
   return u.ru_maxrss / 1024.0;
 }
 
-}  // namespace
+// cfd validate's sphere table: drag at Re 0.5–20 (quick: 1, 10) against White (1991), each
+// optionally extrapolated from h and h / 1.5 (Richardson, formal order 2).
+void ValidateSpheres(bool quick, double h, bool richardson) {
+  const std::vector<double> res = quick ? std::vector<double>{1, 10}
+                                        : std::vector<double>{0.5, 1, 2, 5, 10, 20};
+  ns::SphereCase c;
+  // 20 cells per diameter: the error is first order in h plus ~1.4 %, so 16 cells per
+  // diameter do not hold 3 % at Re 10 (benchmarks/RESULTS.md).
+  c.h = h > 0 ? h : (quick ? 1.0 / 8 : 1.0 / 20);
+  c.far = quick ? 8 : 20;
+  c.ratio = quick ? 1.2 : 1.12;
+  // The steady drag does not depend on dt at CFL 0.5–1 (at CFL 4, Re 0.5 drifts: the pressure
+  // part lags), so the full table runs at 1.
+  c.cfl = quick ? 0.5 : 1.0;
+  const double far0 = c.far;
+  Out("Sphere drag (D = 1, U = 1), far field >= %.0f D (and >= 20 / Re D: 10 Oseen lengths), "
+      "stretching <= %.2f; pass: |error| < 3%%\n", far0, c.ratio);
+  PrintSphereHeader();
+  int pass = 0;
+  for (double re : res) {
+    c.re = re;
+    c.far = std::max(far0, quick ? far0 : 20.0 / re);
+    // Steady by t = 15 D/U at Re ≥ 1; Re 0.5 is still high at t = 15, hence 15 / Re there.
+    c.t_end = quick ? 8 : std::max(15.0, 15.0 / re);
+    const ns::SphereResult r = ns::SphereDrag(PETSC_COMM_WORLD, c);
+    CheckSphere(r);
+    PrintSphere(r, c.h);
+    double err = r.rel_error;
+    if (richardson) {
+      // Richardson: C_inf = C_f + (C_f - C_c) / (q^2 - 1), q = h_c / h_f = 1.5.
+      ns::SphereCase f = c;
+      f.h = c.h / 1.5;
+      const ns::SphereResult rf = ns::SphereDrag(PETSC_COMM_WORLD, f);
+      CheckSphere(rf);
+      PrintSphere(rf, f.h);
+      const double cinf = rf.cd + (rf.cd - r.cd) / (1.5 * 1.5 - 1);
+      err = (cinf - r.cd_white) / r.cd_white;
+      Out("  Richardson (order 2): C_D %.4f, error %+.2f%%\n", cinf, 100 * err);
+    }
+    pass += std::abs(err) < 0.03;
+    Out("  (far %.0f D, blockage %.4f%%; %s)\n", c.far, 100 * r.blockage, r.grid.c_str());
+  }
+  Out("sphere: %d of %zu within 3%% of White (1991)\n", pass, res.size());
+}
 
-void AddCfdCommand(CLI::App& app) {
-  auto* cfd = app.add_subcommand(
-      "cfd",
-      "Bundled incompressible Navier-Stokes solver (MAC grid, PETSc, immersed boundary):\n"
-      "validation cases and benchmarks. PETSc options (e.g. -p_pc_type hypre) pass through.");
-  cfd->require_subcommand(1);
+// cfd validate's flat plates: a three-grid study (dt ~ h) of the mean forces, translating and
+// revolving.
+void ValidatePlates(bool quick) {
+  for (int rev = 0; rev < 2; ++rev) {
+    ns::PlateCase p;
+    p.re = 20;
+    p.alpha_deg = 45;
+    p.revolving = rev == 1;
+    p.span = rev ? 1 : 2;
+    p.far = 2;
+    p.ratio = 1.3;
+    p.t_end = rev ? 1.2 : 1.5;
+    p.t_mean = rev ? 0.6 : 0.75;
+    const double h0 = quick ? 1.0 / 6 : 1.0 / 12, r = 4.0 / 3;
+    const ns::PlateStudy st = ns::PlateGridStudy(PETSC_COMM_WORLD, p, {h0, h0 / r, h0 / (r * r)});
+    Out("Flat plate, %s, Re 20, alpha 45, span %.0f c, dt = 0.5 h, means over [%.2f, %.2f]\n",
+        rev ? "revolving" : "translating", p.span, p.t_mean, p.t_end);
+    Out("%8s %8s %8s %8s %9s %9s %6s\n", "h(c)", "C_D", "C_L", "C_L,p", "power", "cells", "s");
+    for (size_t g = 0; g < st.runs.size(); ++g)
+      Out("%8.4f %8.4f %8.4f %8.4f %9.4f %9ld %6.0f\n", st.h[g], st.runs[g].cd, st.runs[g].cl,
+          st.runs[g].cl_pressure, st.runs[g].mean_power, st.runs[g].cells, st.runs[g].seconds);
+    const double worst = std::max(st.cd_change.back(), st.cl_change.back());
+    Out("  change on the last refinement: C_D %.2f%%, C_L %.2f%% (force vector |dF|/|F| "
+        "%.2f%%): %s\n", 100 * st.cd_change.back(), 100 * st.cl_change.back(),
+        100 * st.change.back(), worst < 0.03 ? "C_D, C_L converged (< 3%)" : "not converged");
+  }
+}
 
+void AddValidateCommand(CLI::App* cfd) {
   auto* validate = cfd->add_subcommand(
       "validate", "Sphere drag at Re = 0.5..20 vs White (1991) and Taylor-Green convergence");
   validate->allow_extras();
@@ -204,75 +269,12 @@ void AddCfdCommand(CLI::App& app) {
                                                            1.0, 0.4, false));
     PrintConvergence("stretched", ns::TaylorGreenConvergence(PETSC_COMM_WORLD,
                                                              *quick ? 16 : 32, 10, 1.0, 0.4, true));
-    const std::vector<double> res = *quick ? std::vector<double>{1, 10}
-                                           : std::vector<double>{0.5, 1, 2, 5, 10, 20};
-    ns::SphereCase c;
-    // 20 cells per diameter: Re 10 is +3.69 / +3.12 / +2.49 % at 12 / 16 / 20 (the error is
-    // first order in h plus ~1.4 %), so 16 does not hold 3 % (benchmarks/RESULTS.md).
-    c.h = *vh > 0 ? *vh : (*quick ? 1.0 / 8 : 1.0 / 20);
-    c.far = *quick ? 8 : 20;
-    c.ratio = *quick ? 1.2 : 1.12;
-    // The steady drag does not depend on dt: Re 10, 12 cells/D gives C_D 4.3982 at CFL 0.5 and
-    // 1 alike (at CFL 4, Re 0.5 drifts: the pressure part lags), so the full table runs at 1.
-    c.cfl = *quick ? 0.5 : 1.0;
-    const double far0 = c.far;
-    Out("Sphere drag (D = 1, U = 1), far field >= %.0f D (and >= 20 / Re D: 10 Oseen lengths), "
-        "stretching <= %.2f; pass: |error| < 3%%\n", far0, c.ratio);
-    PrintSphereHeader();
-    int pass = 0;
-    for (double re : res) {
-      c.re = re;
-      c.far = std::max(far0, *quick ? far0 : 20.0 / re);
-      // Steady by t = 15 D/U at Re ≥ 1 (|C_D(15) − C_D(14)| / C_D ≤ 0.04 %); Re 0.5 is still
-      // 0.38 % high at t = 15 (8 cells/D: 53.75 vs 53.55 at t = 42), hence 15 / Re there.
-      c.t_end = *quick ? 8 : std::max(15.0, 15.0 / re);
-      const ns::SphereResult r = ns::SphereDrag(PETSC_COMM_WORLD, c);
-      CheckSphere(r);
-      PrintSphere(r, c.h);
-      double err = r.rel_error;
-      if (*rich) {
-        // Richardson: C_inf = C_f + (C_f - C_c) / (q^2 - 1), q = h_c / h_f = 1.5.
-        ns::SphereCase f = c;
-        f.h = c.h / 1.5;
-        const ns::SphereResult rf = ns::SphereDrag(PETSC_COMM_WORLD, f);
-        CheckSphere(rf);
-        PrintSphere(rf, f.h);
-        const double cinf = rf.cd + (rf.cd - r.cd) / (1.5 * 1.5 - 1);
-        err = (cinf - r.cd_white) / r.cd_white;
-        Out("  Richardson (order 2): C_D %.4f, error %+.2f%%\n", cinf, 100 * err);
-      }
-      pass += std::abs(err) < 0.03;
-      Out("  (far %.0f D, blockage %.4f%%; %s)\n", c.far, 100 * r.blockage, r.grid.c_str());
-    }
-    Out("sphere: %d of %zu within 3%% of White (1991)\n", pass, res.size());
-    // Flat plates: three-grid study (dt ~ h) of the mean forces, translating and revolving.
-    for (int rev = 0; rev < 2; ++rev) {
-      ns::PlateCase p;
-      p.re = 20;
-      p.alpha_deg = 45;
-      p.revolving = rev == 1;
-      p.span = rev ? 1 : 2;
-      p.far = 2;
-      p.ratio = 1.3;
-      p.t_end = rev ? 1.2 : 1.5;
-      p.t_mean = rev ? 0.6 : 0.75;
-      const double h0 = *quick ? 1.0 / 6 : 1.0 / 12, r = 4.0 / 3;
-      const ns::PlateStudy st =
-          ns::PlateGridStudy(PETSC_COMM_WORLD, p, {h0, h0 / r, h0 / (r * r)});
-      Out("Flat plate, %s, Re 20, alpha 45, span %.0f c, dt = 0.5 h, means over [%.2f, %.2f]\n",
-          rev ? "revolving" : "translating", p.span, p.t_mean, p.t_end);
-      Out("%8s %8s %8s %8s %9s %9s %6s\n", "h(c)", "C_D", "C_L", "C_L,p", "power", "cells",
-          "s");
-      for (size_t g = 0; g < st.runs.size(); ++g)
-        Out("%8.4f %8.4f %8.4f %8.4f %9.4f %9ld %6.0f\n", st.h[g], st.runs[g].cd, st.runs[g].cl,
-            st.runs[g].cl_pressure, st.runs[g].mean_power, st.runs[g].cells, st.runs[g].seconds);
-      const double worst = std::max(st.cd_change.back(), st.cl_change.back());
-      Out("  change on the last refinement: C_D %.2f%%, C_L %.2f%% (force vector |dF|/|F| "
-          "%.2f%%): %s\n", 100 * st.cd_change.back(), 100 * st.cl_change.back(),
-          100 * st.change.back(), worst < 0.03 ? "C_D, C_L converged (< 3%)" : "not converged");
-    }
+    ValidateSpheres(*quick, *vh, *rich);
+    ValidatePlates(*quick);
   });
+}
 
+void AddSphereCommand(CLI::App* cfd) {
   auto* sphere = cfd->add_subcommand("sphere", "Drag of a fixed sphere in a uniform stream");
   sphere->allow_extras();
   struct SphereOpts {
@@ -316,121 +318,133 @@ void AddCfdCommand(CLI::App& app) {
     Out("blockage %.4f%%; %s; %d steps; C_D,p from the pressure jump %.4f\n", 100 * r.blockage,
         r.grid.c_str(), r.steps, r.cd_pressure_jump);
   });
+}
 
-  // Flat plates (plate.h): a single run and the three-grid / time-step study.
-  struct PlateOpts {
-    double re = 20, alpha = 90, span = 2, grid = 8, far = 4, ratio = 1.2, t_end = 2, t_mean = 1,
-           cfl = 0.5, thickness = 0, refine = 1.5;
-    bool revolving = false, force = false;
-    std::string csv, plate_model = "sharp";
-  };
-  auto po = std::make_shared<PlateOpts>();
-  auto plate_options = [po](CLI::App* c, bool study) {
-    c->allow_extras();
-    c->add_option("--re", po->re, "Reynolds number U c / nu")
-        ->check(FiniteIn(1e-3, 1e4, "the Reynolds number"));
-    c->add_option("--alpha", po->alpha, "angle of attack in degrees")
-        ->check(FiniteIn(-180, 180, "the angle of attack"));
-    c->add_option("--span", po->span, "span in chords (aspect ratio)")
-        ->check(FiniteIn(0.01, 100, "the span"));
-    c->add_option("--grid", po->grid, study ? "cells per chord on the coarsest grid (2-200)"
-                                            : "cells per chord in the near field (2-200)");
-    c->add_option("--far", po->far, "far-field margin in chords (0.5-1000)")
-        ->check(FiniteIn(0.5, 1000, "the far-field margin"));
-    c->add_option("--ratio", po->ratio, "maximum cell stretching ratio")
-        ->check(FiniteIn(1.0, 2.0, "the stretching ratio"));
-    c->add_option("--t-end", po->t_end, "dimensionless end time")
-        ->check(FinitePositive("the end time"));
-    c->add_option("--t-mean", po->t_mean, "mean forces from this time to t-end")
-        ->check(FiniteNonNegative("the averaging start"));
-    c->add_option("--cfl", po->cfl, "CFL the adaptive time step keeps (dt ~ h; 0.01-1, validated "
-                                    "0.125-0.5)")
-        ->check(FiniteIn(0.01, kPlateCflMax, "the CFL number (the plates are validated at "
-                                             "0.125-0.5 and go wrong at larger ones)"));
-    c->add_option("--thickness", po->thickness, "plate thickness in chords")
-        ->check(FiniteIn(0, 1, "the thickness"));
-    c->add_flag("--revolving", po->revolving, "revolve about z (root 0.25 c from the axis)");
-    c->add_option("--plate", po->plate_model,
-                  "plate model: sharp (zero thickness) or slab (1.05 h thick)")
-        ->capture_default_str();
-    if (study) c->add_option("--refine", po->refine, "grid refinement ratio between runs");
-    else c->add_option("--csv", po->csv, "write the force history (CSV)");
-  };
-  auto plate_files = std::make_shared<ns::RunFiles>();
-  auto make_case = [po] {
-    ns::PlateCase c;
-    c.re = po->re;
-    c.alpha_deg = po->alpha;
-    c.span = po->span;
-    c.far = po->far;
-    c.ratio = po->ratio;
-    c.t_end = po->t_end;
-    c.t_mean = po->t_mean;
-    c.cfl = po->cfl;
-    c.thickness = po->thickness;
-    c.revolving = po->revolving;
-    c.plate_model = ns::ParsePlateModel(po->plate_model);
-    if (!(po->grid >= 2 && po->grid <= 200))
-      throw Error("cfd plate: --grid must be at least 2 and at most 200 cells per chord");
-    if (!(po->t_mean < po->t_end))
-      throw MakeError("cfd plate: --t-mean ", po->t_mean, " must be below --t-end ", po->t_end);
-    if (po->cfl > kPlateCflValidated)
-      std::fprintf(stderr, "wingbeat: warning: --cfl %g is above the plates' validated range "
-                           "0.125-0.5; the forces may be off\n", po->cfl);
-    c.h = 1.0 / po->grid;
-    return c;
-  };
-  auto print_plate_header = [] {
-    Out("%8s %8s %8s %8s %8s %8s %8s %9s %9s %9s %7s %6s\n", "h(c)", "C_D", "C_L", "C_D,mov",
-        "C_D,p", "C_L,p", "T_eff", "power", "P_probe", "cells", "steps", "s");
-  };
-  auto print_plate = [](const ns::PlateResult& r, double h) {
-    // C_D,mov: the drag in the frame moving with the plate (for a revolving plate C_D is the
-    // lab x component, which turns with it).
-    Out("%8.4f %8.4f %8.4f %8.4f %8.4f %8.4f %8.4f %9.4f %9.4f %9ld %7d %6.0f\n", h, r.cd, r.cl,
-        r.cd_moving, r.cd_pressure, r.cl_pressure, r.t_eff,
-        r.mean_power, r.mean_power_surface, r.cells, r.steps, r.seconds);
-  };
+// Flat plates (plate.h): a single run and the three-grid / time-step study share these options.
+struct PlateOpts {
+  double re = 20, alpha = 90, span = 2, grid = 8, far = 4, ratio = 1.2, t_end = 2, t_mean = 1,
+         cfl = 0.5, thickness = 0, refine = 1.5;
+  bool revolving = false, force = false;
+  std::string csv, plate_model = "sharp";
+};
+
+void AddPlateOptions(CLI::App* c, PlateOpts* po, bool study) {
+  c->allow_extras();
+  c->add_option("--re", po->re, "Reynolds number U c / nu")
+      ->check(FiniteIn(1e-3, 1e4, "the Reynolds number"));
+  c->add_option("--alpha", po->alpha, "angle of attack in degrees")
+      ->check(FiniteIn(-180, 180, "the angle of attack"));
+  c->add_option("--span", po->span, "span in chords (aspect ratio)")
+      ->check(FiniteIn(0.01, 100, "the span"));
+  c->add_option("--grid", po->grid, study ? "cells per chord on the coarsest grid (2-200)"
+                                          : "cells per chord in the near field (2-200)");
+  c->add_option("--far", po->far, "far-field margin in chords (0.5-1000)")
+      ->check(FiniteIn(0.5, 1000, "the far-field margin"));
+  c->add_option("--ratio", po->ratio, "maximum cell stretching ratio")
+      ->check(FiniteIn(1.0, 2.0, "the stretching ratio"));
+  c->add_option("--t-end", po->t_end, "dimensionless end time")
+      ->check(FinitePositive("the end time"));
+  c->add_option("--t-mean", po->t_mean, "mean forces from this time to t-end")
+      ->check(FiniteNonNegative("the averaging start"));
+  c->add_option("--cfl", po->cfl, "CFL the adaptive time step keeps (dt ~ h; 0.01-1, validated "
+                                  "0.125-0.5)")
+      ->check(FiniteIn(0.01, kPlateCflMax, "the CFL number (the plates are validated at "
+                                           "0.125-0.5 and go wrong at larger ones)"));
+  c->add_option("--thickness", po->thickness, "plate thickness in chords")
+      ->check(FiniteIn(0, 1, "the thickness"));
+  c->add_flag("--revolving", po->revolving, "revolve about z (root 0.25 c from the axis)");
+  c->add_option("--plate", po->plate_model,
+                "plate model: sharp (zero thickness) or slab (1.05 h thick)")
+      ->capture_default_str();
+  if (study) c->add_option("--refine", po->refine, "grid refinement ratio between runs");
+  else c->add_option("--csv", po->csv, "write the force history (CSV)");
+}
+
+ns::PlateCase PlateCaseFrom(const PlateOpts& po) {
+  ns::PlateCase c;
+  c.re = po.re;
+  c.alpha_deg = po.alpha;
+  c.span = po.span;
+  c.far = po.far;
+  c.ratio = po.ratio;
+  c.t_end = po.t_end;
+  c.t_mean = po.t_mean;
+  c.cfl = po.cfl;
+  c.thickness = po.thickness;
+  c.revolving = po.revolving;
+  c.plate_model = ns::ParsePlateModel(po.plate_model);
+  if (!(po.grid >= 2 && po.grid <= 200))
+    throw Error("cfd plate: --grid must be at least 2 and at most 200 cells per chord");
+  if (!(po.t_mean < po.t_end))
+    throw MakeError("cfd plate: --t-mean ", po.t_mean, " must be below --t-end ", po.t_end);
+  if (po.cfl > kPlateCflValidated)
+    std::fprintf(stderr, "wingbeat: warning: --cfl %g is above the plates' validated range "
+                         "0.125-0.5; the forces may be off\n", po.cfl);
+  c.h = 1.0 / po.grid;
+  return c;
+}
+
+void PrintPlateHeader() {
+  Out("%8s %8s %8s %8s %8s %8s %8s %9s %9s %9s %7s %6s\n", "h(c)", "C_D", "C_L", "C_D,mov",
+      "C_D,p", "C_L,p", "T_eff", "power", "P_probe", "cells", "steps", "s");
+}
+
+// C_D,mov: the drag in the frame moving with the plate (for a revolving plate C_D is the lab x
+// component, which turns with it).
+void PrintPlate(const ns::PlateResult& r, double h) {
+  Out("%8.4f %8.4f %8.4f %8.4f %8.4f %8.4f %8.4f %9.4f %9.4f %9ld %7d %6.0f\n", h, r.cd, r.cl,
+      r.cd_moving, r.cd_pressure, r.cl_pressure, r.t_eff, r.mean_power, r.mean_power_surface,
+      r.cells, r.steps, r.seconds);
+}
+
+// The plate's force history, one row per step (rank 0 writes).
+void WritePlateCsv(const ns::PlateResult& r, const std::string& csv) {
+  if (csv.empty() || !Root()) return;
+  std::string text = "time,Fx,Fy,Fz,Fpx,Fpy,Fpz,Mx,My,Mz,power,power_probe\n";
+  char row[512];
+  for (size_t k = 0; k < r.time.size(); ++k) {
+    const ns::BodyForce& b = r.forces[k];
+    std::snprintf(row, sizeof row, "%.6f,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g\n",
+                  r.time[k], b.total[0], b.total[1], b.total[2], b.pressure[0], b.pressure[1],
+                  b.pressure[2], b.moment[0], b.moment[1], b.moment[2], b.power, b.power_surface);
+    text += row;
+  }
+  WriteTextFileAtomically(csv, text);
+}
+
+void AddPlateCommand(CLI::App* cfd, const std::shared_ptr<PlateOpts>& po) {
   auto* plate = cfd->add_subcommand("plate", "Impulsively started flat plate (translating or "
                                              "revolving): mean force coefficients");
-  plate_options(plate, false);
-  AddRunFileOptions(plate, plate_files.get(), &po->force);
-  plate->callback([plate, po, plate_files, make_case, print_plate_header, print_plate] {
+  AddPlateOptions(plate, po.get(), false);
+  auto files = std::make_shared<ns::RunFiles>();
+  AddRunFileOptions(plate, files.get(), &po->force);
+  plate->callback([plate, po, files] {
     PetscSession petsc(plate);
-    CheckRunFiles(*plate_files, po->csv, po->force);
-    ns::PlateCase c = make_case();
-    c.files = *plate_files;
+    CheckRunFiles(*files, po->csv, po->force);
+    ns::PlateCase c = PlateCaseFrom(*po);
+    c.files = *files;
     ProgressBar bar(Root());
     const ns::PlateResult r = ns::PlateRun(PETSC_COMM_WORLD, c, bar.MakeProgress());
     bar.Finish();
     CheckPlate(r);
     Out("plate: %s, Re %.1f, alpha %.1f deg, span %.2f c; means over t in [%.2f, %.2f]\n",
         c.revolving ? "revolving" : "translating", c.re, c.alpha_deg, c.span, c.t_mean, c.t_end);
-    print_plate_header();
-    print_plate(r, c.h);
+    PrintPlateHeader();
+    PrintPlate(r, c.h);
     Out("%s\ntime (wall s): momentum %.2f, Poisson %.2f, IB classify + assembly %.2f, forces "
         "%.2f\n", r.grid.c_str(), r.s_momentum, r.s_poisson, r.s_ib, r.s_forces);
-    if (!po->csv.empty() && Root()) {
-      std::string text = "time,Fx,Fy,Fz,Fpx,Fpy,Fpz,Mx,My,Mz,power,power_probe\n";
-      char row[512];
-      for (size_t k = 0; k < r.time.size(); ++k) {
-        const ns::BodyForce& b = r.forces[k];
-        std::snprintf(row, sizeof row, "%.6f,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g\n",
-                      r.time[k], b.total[0], b.total[1], b.total[2], b.pressure[0],
-                      b.pressure[1], b.pressure[2], b.moment[0], b.moment[1], b.moment[2],
-                      b.power, b.power_surface);
-        text += row;
-      }
-      WriteTextFileAtomically(po->csv, text);
-    }
+    WritePlateCsv(r, po->csv);
   });
+}
+
+void AddPlateStudyCommand(CLI::App* cfd, const std::shared_ptr<PlateOpts>& po) {
   auto* pstudy = cfd->add_subcommand(
       "plate-study", "Grid / time-step study of a flat plate on three grids (dt ~ h): change "
                      "of the mean forces between grids");
-  plate_options(pstudy, true);
-  pstudy->callback([pstudy, po, make_case, print_plate_header, print_plate] {
+  AddPlateOptions(pstudy, po.get(), true);
+  pstudy->callback([pstudy, po] {
     PetscSession petsc(pstudy);
-    const ns::PlateCase c = make_case();
+    const ns::PlateCase c = PlateCaseFrom(*po);
     if (!(po->refine > 1 && po->refine <= 4))
       throw Error("cfd plate-study: --refine must be > 1 and at most 4");
     const std::vector<double> hs{c.h, c.h / po->refine, c.h / (po->refine * po->refine)};
@@ -441,25 +455,24 @@ void AddCfdCommand(CLI::App& app) {
     const ns::PlateStudy st = ns::PlateGridStudy(PETSC_COMM_WORLD, c, hs, bar.MakeProgress());
     bar.Finish();
     for (const ns::PlateResult& run : st.runs) CheckPlate(run);
-    print_plate_header();
-    for (size_t g = 0; g < st.runs.size(); ++g) print_plate(st.runs[g], st.h[g]);
+    PrintPlateHeader();
+    for (size_t g = 0; g < st.runs.size(); ++g) PrintPlate(st.runs[g], st.h[g]);
     for (size_t g = 0; g < st.change.size(); ++g)
       Out("change grid %zu -> %zu: |dF|/|F| %.2f%%, C_D %.2f%%, C_L %.2f%%\n", g, g + 1,
           100 * st.change[g], 100 * st.cd_change[g], 100 * st.cl_change[g]);
     Out("C_D and C_L converged (< 3%% change on the last refinement): %s\n",
         std::max(st.cd_change.back(), st.cl_change.back()) < 0.03 ? "yes" : "no");
   });
+}
 
-  // Quasi-steady coefficients from revolving plates (solver_bridge/qs_coefficients.h).
-  struct QsOpts {
-    aero::RevolvingPlateOptions plate;
-    std::string kinematics, output;
-    bool force = false;
-  };
-  auto qo = std::make_shared<QsOpts>();
-  auto* qs = cfd->add_subcommand(
-      "qs-coefficients", "Revolving flat plates at a range of angles of attack: the quasi-steady "
-                         "C_L(alpha), C_D(alpha) fit that 'aero --coefficients FILE' reads");
+// Quasi-steady coefficients from revolving plates (solver_bridge/qs_coefficients.h).
+struct QsOpts {
+  aero::RevolvingPlateOptions plate;
+  std::string kinematics, output;
+  bool force = false;
+};
+
+void AddQsOptions(CLI::App* qs, QsOpts* qo) {
   qs->allow_extras();
   qs->add_option("--kinematics", qo->kinematics,
                  "kinematics.json from 'analyse': Re and aspect ratio R/c from the recording")
@@ -486,6 +499,41 @@ void AddCfdCommand(CLI::App& app) {
       ->check(FiniteIn(0, 90, "each angle of attack"));
   qs->add_option("-o,--output", qo->output, "coefficients JSON to write")->required();
   qs->add_flag("--force", qo->force, "overwrite the output");
+}
+
+// The samples against the fit, the fit's formula, and the coefficients file (rank 0).
+void ReportQsFit(const aero::RevolvingPlateOptions& o,
+                 const std::vector<aero::RevolvingPlateSample>& samples,
+                 const aero::CoefficientFit& fit, const std::string& output) {
+  const aero::ForceCoefficients& k = fit.coefficients;
+  Out("%8s %8s %8s %8s %8s %9s %6s\n", "alpha", "C_L", "fit", "C_D", "fit", "cells", "s");
+  for (const auto& x : samples) {
+    const double a = DegToRad(x.alpha_deg);
+    Out("%8.1f %8.4f %8.4f %8.4f %8.4f %9ld %6.0f\n", x.alpha_deg, x.cl, k.CL(a), x.cd, k.CD(a),
+        x.cells, x.seconds);
+  }
+  Out("C_L = %.4f + %.4f sin(%.4f a %+.2f deg), C_D = %.4f - %.4f cos(%.4f a %+.2f deg); rms "
+      "%.4f / %.4f\n", k.l0, k.l1, k.l2, RadToDeg(k.l3), k.d0, k.d1, k.d2, RadToDeg(k.d3),
+      fit.rms_cl, fit.rms_cd);
+  if (!Root()) return;
+  nlohmann::json j = aero::CoefficientsJson(k);
+  j["case"] = {{"reynolds", o.reynolds}, {"aspect", o.aspect}, {"root", o.root},
+               {"cells_per_chord", o.cells_per_chord}, {"far", o.far}, {"ratio", o.ratio},
+               {"travel", o.travel}, {"mean_from", o.mean_from},
+               {"normalisation", "F = 1/2 rho Omega^2 c C I2, I2 = int r^2 dr"}};
+  j["rms"] = {{"CL", fit.rms_cl}, {"CD", fit.rms_cd}};
+  for (const auto& x : samples)
+    j["samples"].push_back({{"alpha_deg", x.alpha_deg}, {"CL", x.cl}, {"CD", x.cd}});
+  WriteJsonFile(output, j);
+  Out("wrote %s\n", output.c_str());
+}
+
+void AddQsCoefficientsCommand(CLI::App* cfd) {
+  auto qo = std::make_shared<QsOpts>();
+  auto* qs = cfd->add_subcommand(
+      "qs-coefficients", "Revolving flat plates at a range of angles of attack: the quasi-steady "
+                         "C_L(alpha), C_D(alpha) fit that 'aero --coefficients FILE' reads");
+  AddQsOptions(qs, qo.get());
   qs->callback([qs, qo] {
     aero::RevolvingPlateOptions o = qo->plate;
     if (!qo->kinematics.empty()) {
@@ -506,31 +554,11 @@ void AddCfdCommand(CLI::App& app) {
     bar.Finish();
     char name[64];
     std::snprintf(name, sizeof name, "cfd-revolving-re%.3g-ar%.3g", o.reynolds, o.aspect);
-    const aero::CoefficientFit fit = aero::FitForceCoefficients(samples, name);
-    const aero::ForceCoefficients& k = fit.coefficients;
-    Out("%8s %8s %8s %8s %8s %9s %6s\n", "alpha", "C_L", "fit", "C_D", "fit", "cells", "s");
-    for (const auto& x : samples) {
-      const double a = DegToRad(x.alpha_deg);
-      Out("%8.1f %8.4f %8.4f %8.4f %8.4f %9ld %6.0f\n", x.alpha_deg, x.cl, k.CL(a), x.cd, k.CD(a),
-          x.cells, x.seconds);
-    }
-    Out("C_L = %.4f + %.4f sin(%.4f a %+.2f deg), C_D = %.4f - %.4f cos(%.4f a %+.2f deg); rms "
-        "%.4f / %.4f\n", k.l0, k.l1, k.l2, RadToDeg(k.l3), k.d0, k.d1, k.d2, RadToDeg(k.d3),
-        fit.rms_cl, fit.rms_cd);
-    if (Root()) {
-      nlohmann::json j = aero::CoefficientsJson(k);
-      j["case"] = {{"reynolds", o.reynolds}, {"aspect", o.aspect}, {"root", o.root},
-                   {"cells_per_chord", o.cells_per_chord}, {"far", o.far}, {"ratio", o.ratio},
-                   {"travel", o.travel}, {"mean_from", o.mean_from},
-                   {"normalisation", "F = 1/2 rho Omega^2 c C I2, I2 = int r^2 dr"}};
-      j["rms"] = {{"CL", fit.rms_cl}, {"CD", fit.rms_cd}};
-      for (const auto& x : samples)
-        j["samples"].push_back({{"alpha_deg", x.alpha_deg}, {"CL", x.cl}, {"CD", x.cd}});
-      WriteJsonFile(qo->output, j);
-      Out("wrote %s\n", qo->output.c_str());
-    }
+    ReportQsFit(o, samples, aero::FitForceCoefficients(samples, name), qo->output);
   });
+}
 
+void AddTaylorGreenCommand(CLI::App* cfd) {
   auto* tg = cfd->add_subcommand("taylor-green", "Taylor-Green vortex convergence study");
   tg->allow_extras();
   auto tn = std::make_shared<int>(32);
@@ -543,7 +571,61 @@ void AddCfdCommand(CLI::App& app) {
     PrintConvergence(*tst ? "stretched" : "uniform",
                      ns::TaylorGreenConvergence(PETSC_COMM_WORLD, *tn, 10, 1.0, 0.4, *tst));
   });
+}
 
+// ns per cell per step, its stages and the memory per cell on an n³ periodic Taylor–Green box,
+// after two warm-up steps.
+void RunBench(int n_cells, int steps_n) {
+  const int n = n_cells;
+  const double L = 2 * M_PI;
+  std::array<ns::Axis, 3> axes{ns::Axis::Uniform(0, L, n, true), ns::Axis::Uniform(0, L, n, true),
+                               ns::Axis::Uniform(0, L, n, true)};
+  std::array<std::array<ns::BoundaryCondition, 2>, 3> bc;
+  for (auto& a : bc)
+    for (auto& s : a) s.type = ns::BcType::kPeriodic;
+  const double rss0 = MaxRssMiB();
+  ns::Grid grid(PETSC_COMM_WORLD, axes, bc);
+  ns::SolverOptions o;
+  o.re = 100;
+  o.dt = 0.5 * L / n;
+  o.cfl_max = 3;
+  ns::Solver s(grid, o);
+  s.SetInitialVelocity([](const Eigen::Vector3d& x) {
+    return Eigen::Vector3d(std::sin(x[0]) * std::cos(x[1]) * std::cos(x[2]),
+                           -std::cos(x[0]) * std::sin(x[1]) * std::cos(x[2]), 0);
+  });
+  s.Step();
+  s.Step();
+  const ns::Timings t0 = s.timings();
+  const double cpu0 = CpuSeconds();
+  long pits = 0, vits = 0;
+  for (int k = 0; k < steps_n; ++k) {
+    const auto& r = s.Step();
+    pits += r.p_iterations;
+    vits += r.vel_iterations;
+  }
+  const ns::Timings& t1 = s.timings();
+  double cpu = CpuSeconds() - cpu0, cpu_max = 0;
+  MPI_Allreduce(&cpu, &cpu_max, 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
+  const double cells = double(grid.CellCount()), steps = steps_n;
+  const double total = t1.total - t0.total, pois = t1.poisson - t0.poisson,
+               mom = t1.momentum - t0.momentum;
+  int size = 1;
+  MPI_Comm_size(PETSC_COMM_WORLD, &size);
+  double rss = MaxRssMiB() - rss0, rss_sum = 0;
+  MPI_Allreduce(&rss, &rss_sum, 1, MPI_DOUBLE, MPI_SUM, PETSC_COMM_WORLD);
+  Out("bench: %d^3 = %.0f cells, %d rank(s), Poisson %s, %d steps\n", n, cells, size,
+      s.PoissonDescription().c_str(), steps_n);
+  Out("  %.1f ns/cell/step total (momentum %.1f, Poisson %.1f = %.0f%%), Poisson its/step "
+      "%.1f, velocity its/step %.1f (3 components)\n",
+      1e9 * total / (cells * steps), 1e9 * mom / (cells * steps), 1e9 * pois / (cells * steps),
+      100 * pois / total, pits / steps, vits / steps);
+  Out("  %.1f ns/cell/step CPU time of the busiest rank (wall clock above; the machine may be "
+      "shared)\n", 1e9 * cpu_max / (cells * steps));
+  Out("  memory ~%.0f bytes/cell (max RSS growth, all ranks)\n", rss_sum * 1048576.0 / cells);
+}
+
+void AddBenchCommand(CLI::App* cfd) {
   auto* bench = cfd->add_subcommand("bench", "Time steps on an N^3 periodic Taylor-Green box");
   bench->allow_extras();
   auto bn = std::make_shared<int>(100);
@@ -554,54 +636,26 @@ void AddCfdCommand(CLI::App& app) {
       ->check(IntIn(1, 100000, "the number of steps"));
   bench->callback([bench, bn, bs] {
     PetscSession petsc(bench);
-    const int n = *bn;
-    const double L = 2 * M_PI;
-    std::array<ns::Axis, 3> axes{ns::Axis::Uniform(0, L, n, true), ns::Axis::Uniform(0, L, n, true),
-                                 ns::Axis::Uniform(0, L, n, true)};
-    std::array<std::array<ns::BoundaryCondition, 2>, 3> bc;
-    for (auto& a : bc)
-      for (auto& s : a) s.type = ns::BcType::kPeriodic;
-    const double rss0 = MaxRssMiB();
-    ns::Grid grid(PETSC_COMM_WORLD, axes, bc);
-    ns::SolverOptions o;
-    o.re = 100;
-    o.dt = 0.5 * L / n;
-    o.cfl_max = 3;
-    ns::Solver s(grid, o);
-    s.SetInitialVelocity([](const Eigen::Vector3d& x) {
-      return Eigen::Vector3d(std::sin(x[0]) * std::cos(x[1]) * std::cos(x[2]),
-                             -std::cos(x[0]) * std::sin(x[1]) * std::cos(x[2]), 0);
-    });
-    s.Step();
-    s.Step();
-    const ns::Timings t0 = s.timings();
-    const double cpu0 = CpuSeconds();
-    long pits = 0, vits = 0;
-    for (int k = 0; k < *bs; ++k) {
-      const auto& r = s.Step();
-      pits += r.p_iterations;
-      vits += r.vel_iterations;
-    }
-    const ns::Timings& t1 = s.timings();
-    double cpu = CpuSeconds() - cpu0, cpu_max = 0;
-    MPI_Allreduce(&cpu, &cpu_max, 1, MPI_DOUBLE, MPI_MAX, PETSC_COMM_WORLD);
-    const double cells = double(grid.CellCount()), steps = *bs;
-    const double total = t1.total - t0.total, pois = t1.poisson - t0.poisson,
-                 mom = t1.momentum - t0.momentum;
-    int size = 1;
-    MPI_Comm_size(PETSC_COMM_WORLD, &size);
-    double rss = MaxRssMiB() - rss0, rss_sum = 0;
-    MPI_Allreduce(&rss, &rss_sum, 1, MPI_DOUBLE, MPI_SUM, PETSC_COMM_WORLD);
-    Out("bench: %d^3 = %.0f cells, %d rank(s), Poisson %s, %d steps\n", n, cells, size,
-        s.PoissonDescription().c_str(), *bs);
-    Out("  %.1f ns/cell/step total (momentum %.1f, Poisson %.1f = %.0f%%), Poisson its/step "
-        "%.1f, velocity its/step %.1f (3 components)\n",
-        1e9 * total / (cells * steps), 1e9 * mom / (cells * steps), 1e9 * pois / (cells * steps),
-        100 * pois / total, pits / steps, vits / steps);
-    Out("  %.1f ns/cell/step CPU time of the busiest rank (wall clock above; the machine may be "
-        "shared)\n", 1e9 * cpu_max / (cells * steps));
-    Out("  memory ~%.0f bytes/cell (max RSS growth, all ranks)\n", rss_sum * 1048576.0 / cells);
+    RunBench(*bn, *bs);
   });
+}
+
+}  // namespace
+
+void AddCfdCommand(CLI::App& app) {
+  auto* cfd = app.add_subcommand(
+      "cfd",
+      "Bundled incompressible Navier-Stokes solver (MAC grid, PETSc, immersed boundary):\n"
+      "validation cases and benchmarks. PETSc options (e.g. -p_pc_type hypre) pass through.");
+  cfd->require_subcommand(1);
+  AddValidateCommand(cfd);
+  AddSphereCommand(cfd);
+  const auto plate_options = std::make_shared<PlateOpts>();
+  AddPlateCommand(cfd, plate_options);
+  AddPlateStudyCommand(cfd, plate_options);
+  AddQsCoefficientsCommand(cfd);
+  AddTaylorGreenCommand(cfd);
+  AddBenchCommand(cfd);
 }
 
 }  // namespace wingbeat::cli
