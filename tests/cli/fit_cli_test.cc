@@ -223,6 +223,61 @@ TEST(FitCli, ResultsDoNotDependOnTheRunOrTheThreadCount) {
   EXPECT_TRUE(a == c) << "1 thread and 2 threads differ";
 }
 
+// The sample's frames stored as 12-bit values (× 16) in 16-bit PNGs: `wingbeat fit` from the
+// automatic start gives every frame's wings and body within 0.5° of the 8-bit fit, and the same
+// frames valid (the silhouettes are relative to each camera's background, never to DN).
+TEST(FitCli, EightAndTwelveBitCopiesOfTheSameFramesFitAlike) {
+  test::ScratchDir dir("fitbits");
+  const fs::path sample = test::SourceDir() / "sample_frames";
+  nlohmann::json eight = ReadJsonFile(sample / "recording.json");
+  eight["morphology"] = (sample / "morphology.json").string();
+  eight.erase("truth");
+  eight.erase("calibration");
+  nlohmann::json twelve = eight;
+  for (size_t c = 0; c < eight["cameras"].size(); ++c) {
+    const std::string folder = eight["cameras"][c]["source"]["folder"];
+    eight["cameras"][c]["source"]["folder"] = (sample / folder).string();
+    twelve["cameras"][c]["source"]["folder"] = (dir.path() / folder).string();
+    twelve["cameras"][c]["bit_depth"] = 12;
+    fs::create_directories(dir.path() / folder);
+    for (const auto& entry : fs::directory_iterator(sample / folder)) {
+      const cv::Mat v8 = cv::imread(entry.path().string(), cv::IMREAD_UNCHANGED);
+      ASSERT_EQ(v8.type(), CV_8UC1) << entry.path();
+      cv::Mat v12;
+      v8.convertTo(v12, CV_16U, 16);
+      ASSERT_TRUE(cv::imwrite((dir.path() / folder / entry.path().filename()).string(), v12,
+                              {cv::IMWRITE_PNG_COMPRESSION, 1}));
+    }
+  }
+  WriteJsonFile(dir.path() / "eight.json", eight);
+  WriteJsonFile(dir.path() / "twelve.json", twelve);
+  auto fit = [&](const std::string& name) {
+    const fs::path out = dir.path() / name / "fits.json";
+    const test::CommandResult res = test::RunCli(
+        "fit " + (dir.path() / (name + ".json")).string() + " --calibration " +
+        (sample / "truth" / "cameras_true.json").string() + " --end 30 -q -o " + out.string());
+    EXPECT_EQ(res.exit_code, 0) << res.output;
+    return KinematicSeries::Load(out);
+  };
+  const KinematicSeries a = fit("eight"), b = fit("twelve");
+  ASSERT_EQ(a.frames.size(), b.frames.size());
+  ASSERT_GE(a.frames.size(), 30u);
+  auto apart_deg = [](double x, double y) { return std::abs(RadToDeg(std::remainder(x - y, 2 * kPi))); };
+  for (size_t i = 0; i < a.frames.size(); ++i) {
+    const FrameKinematics &fa = a.frames[i], &fb = b.frames[i];
+    EXPECT_EQ(fa.valid, fb.valid) << "frame " << fa.frame;
+    const Eigen::Matrix3d ra = fa.world_from_body.RotationMatrix(), rb = fb.world_from_body.RotationMatrix();
+    EXPECT_LT(RadToDeg(std::acos(std::clamp(0.5 * ((ra.transpose() * rb).trace() - 1), -1.0, 1.0))), 0.5)
+        << "frame " << fa.frame << ": body";
+    for (int w = 0; w < 2; ++w) {
+      const WingFrame &wa = fa.wings[w], &wb = fb.wings[w];
+      EXPECT_LT(apart_deg(wa.phi, wb.phi), 0.5) << "frame " << fa.frame << " wing " << w << " phi";
+      EXPECT_LT(apart_deg(wa.theta, wb.theta), 0.5) << "frame " << fa.frame << " wing " << w << " theta";
+      EXPECT_LT(apart_deg(wa.psi, wb.psi), 0.5) << "frame " << fa.frame << " wing " << w << " psi";
+    }
+  }
+}
+
 // Fast mode (--fast: forward only, the other starts only where the prediction and the last fit
 // fail, then the temporal refinement) on the same 40 frames: issue 4's targets. Its forward
 // pass keeps the sample's wings, so it does not fit again both ways. Measured (session 19):
