@@ -149,8 +149,28 @@ std::string AutoInitResult::Summary() const {
   return s.str();
 }
 
+namespace {
+
+// Centroid, long axis and elongation of a mask's set pixels (full-frame px via `roi`).
+BodyBlob BlobOf(const cv::Mat& mask, const cv::Rect& roi) {
+  BodyBlob blob;
+  const cv::Moments m = cv::moments(mask, true);
+  blob.pixels = static_cast<int>(m.m00);
+  if (m.m00 <= 0) return blob;
+  blob.centroid = Eigen::Vector2d(m.m10 / m.m00 + roi.x, m.m01 / m.m00 + roi.y);
+  Eigen::Matrix2d cov;
+  cov << m.mu20 / m.m00, m.mu11 / m.m00, m.mu11 / m.m00, m.mu02 / m.m00;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);  // ascending eigenvalues
+  blob.axis = eig.eigenvectors().col(1).normalized();
+  const double l1 = eig.eigenvalues()(1), l2 = eig.eigenvalues()(0);
+  blob.elongation = l1 > 0 ? std::clamp(1 - l2 / l1, 0.0, 1.0) : 0;
+  return blob;
+}
+
+}  // namespace
+
 std::vector<BodyBlob> DetectBodyBlobs(const Silhouette& view, double opening_px, int min_pixels,
-                                      int count) {
+                                      int count, double merge_radius_px) {
   std::vector<BodyBlob> blobs;
   if (view.body_mask.empty()) return blobs;
   // A new image: opening into a header of the view's mask would change the caller's mask.
@@ -169,20 +189,23 @@ std::vector<BodyBlob> DetectBodyBlobs(const Silhouette& view, double opening_px,
   std::sort(order.begin(), order.end(), [&](int a, int b) {
     return stats.at<int>(a, cv::CC_STAT_AREA) > stats.at<int>(b, cv::CC_STAT_AREA);
   });
-  if (static_cast<int>(order.size()) > count) order.resize(count);
-  for (int label : order) {
-    BodyBlob blob;
-    blob.pixels = stats.at<int>(label, cv::CC_STAT_AREA);
-    const cv::Moments m = cv::moments(labels == label, true);
-    blob.centroid = Eigen::Vector2d(m.m10 / m.m00 + view.roi.x, m.m01 / m.m00 + view.roi.y);
-    Eigen::Matrix2d cov;
-    cov << m.mu20 / m.m00, m.mu11 / m.m00, m.mu11 / m.m00, m.mu02 / m.m00;
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);  // ascending eigenvalues
-    blob.axis = eig.eigenvectors().col(1).normalized();
-    const double l1 = eig.eigenvalues()(1), l2 = eig.eigenvalues()(0);
-    blob.elongation = l1 > 0 ? std::clamp(1 - l2 / l1, 0.0, 1.0) : 0;
-    blobs.push_back(blob);
+  // The opening can part the body at its waist (head, thorax, abdomen): the largest part with
+  // the others near it comes first.
+  if (merge_radius_px > 0 && order.size() > 1) {
+    const cv::Point2d c0(centroids.at<double>(order[0], 0), centroids.at<double>(order[0], 1));
+    cv::Mat merged = labels == order[0];
+    int parts = 1;
+    for (size_t j = 1; j < order.size(); ++j) {
+      const cv::Point2d cj(centroids.at<double>(order[j], 0), centroids.at<double>(order[j], 1));
+      if (cv::norm(cj - c0) <= merge_radius_px) {
+        merged |= labels == order[j];
+        ++parts;
+      }
+    }
+    if (parts > 1) blobs.push_back(BlobOf(merged, view.roi));
   }
+  if (static_cast<int>(order.size()) > count) order.resize(count);
+  for (int label : order) blobs.push_back(BlobOf(labels == label, view.roi));
   return blobs;
 }
 
@@ -379,15 +402,22 @@ AutoInitResult AutoInitialize(const FrameFitter& tracking_fitter,
     }
   }
   center_b /= volume_sum;
+  // A grey, blurred body's core is thinner than the body (its mask holds only the darkest
+  // middle): where the opening leaves nothing, it is halved until a core remains.
   std::vector<std::vector<BodyBlob>> candidates;
   for (size_t c = 0; c < views.size(); ++c) {
     const double ppm = rig.cameras[c].PixelsPerMmAt(x_raw);
-    candidates.push_back(DetectBodyBlobs(views[c], options.opening_fraction * thickest_mm * ppm,
-                                         options.min_body_pixels, options.body_candidates));
+    const double opening_px = options.opening_fraction * thickest_mm * ppm;
+    for (double px = opening_px; candidates.size() <= c; px *= 0.5) {
+      std::vector<BodyBlob> found =
+          DetectBodyBlobs(views[c], px < 3 ? 0 : px, options.min_body_pixels, options.body_candidates,
+                          0.6 * morph.body.BodyLength() * ppm);
+      if (!found.empty() || px < 3) candidates.push_back(std::move(found));
+    }
     if (candidates.back().empty())
       throw MakeError("auto-init: camera '", rig.cameras[c].name,
-                      "': no body left after removing thin parts (", DetectBodyBlob(views[c], 
-                      options.opening_fraction * thickest_mm * ppm, 1).pixels, " pixels)");
+                      "': no body core of at least ", options.min_body_pixels,
+                      " pixels darker than its body threshold ", views[c].body_threshold);
   }
   result.blobs = ConsistentBlobs(rig, candidates);
   std::vector<PointObservation> cores;

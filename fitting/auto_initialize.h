@@ -4,7 +4,9 @@
 //
 //   body   per view, the darkest region (the body mask, at a threshold relative to the
 //          camera's own background and noise, so a grey body counts: silhouette.h; opened to
-//          drop legs and antennae): its few largest components are candidates, and the one
+//          drop legs and antennae): its few largest components, and the largest with the parts
+//          within 0.6 body lengths of it (the opening can part head, thorax and abdomen), are
+//          candidates, and the one
 //          per view whose centroids triangulate best (the region all three views agree on)
 //          gives c_v and the long axis a_v from its second moments; X₀ triangulated. The 3-D long axis d projects along a_v in every
 //          view: with J_v the projection's Jacobian at X₀ and a_v⊥ the image normal of the
@@ -109,7 +111,8 @@ struct AutoInitResult {
 };
 
 // `views`: one silhouette per camera of the fitter's rig over the whole dark region (e.g.
-// FitBatch::Silhouettes(k, nullptr)). Throws wingbeat::Error naming the camera when a view
+// FitBatch::StartSilhouettes(k), whose bodies come from the still parts of the frames around:
+// WithStillBody). Throws wingbeat::Error naming the camera when a view
 // has no opaque body or the views do not agree on where it is. The fits use the fitter's
 // options, but the body on its threshold's boundary (body_edge_from_darkness off) and with
 // contour points up to 3 px inside another ellipsoid (hidden_margin_px 3): auto_initialize.cc.
@@ -124,10 +127,12 @@ std::array<std::vector<Eigen::Matrix3d>, 2> SearchWingOrientations(
     const Eigen::Vector3d& up, const AutoInitOptions& options, long* evaluations = nullptr);
 
 // Per-view body detection (the first step above), exposed for tests and the GUI: the largest
-// component, or the `count` largest (largest first, each at least `min_pixels`).
+// component, or the `count` largest (largest first, each at least `min_pixels`), after the
+// union of the largest with the others whose centroids lie within `merge_radius_px` of its
+// own where there are such (0: none).
 BodyBlob DetectBodyBlob(const Silhouette& view, double opening_px, int min_pixels);
 std::vector<BodyBlob> DetectBodyBlobs(const Silhouette& view, double opening_px, int min_pixels,
-                                      int count);
+                                      int count, double merge_radius_px = 0);
 
 // Which candidate to keep: the lowest cost among those (rolled at most max_abs_roll_deg) whose
 // overlap is within `overlap_tolerance` of the best overlap; `ambiguous` when another such candidate with a roll

@@ -206,6 +206,36 @@ void FitBatch::EstimateBackgrounds() {
 #pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
   for (int c = 0; c < static_cast<int>(frames.size()); ++c)
     backgrounds_[c] = BackgroundModel::Estimate(frames[c], options_.silhouette);
+  // A camera whose frames' core darkness (which sets τ_body) is well above the still body's
+  // typical darkness (membranes over each other darker than a grey body, a wing's root over its
+  // thorax) takes every body mask from the still frames.
+  const int k0 = std::min(begin + 3 * kStillHalfWindow, end - 1);
+  const std::vector<std::vector<cv::Mat>> nearby = NearbyFrames(k0);
+  still_body_.assign(backgrounds_.size(), 0);
+  for (size_t c = 0; c < backgrounds_.size(); ++c) {
+    const double still = StillBodyDarkness(nearby[c], backgrounds_[c], options_.silhouette);
+    still_body_[c] = still < kStillBodyRatio * backgrounds_[c].levels().body;
+  }
+}
+
+std::vector<std::vector<cv::Mat>> FitBatch::NearbyFrames(int k) {
+  std::vector<std::vector<cv::Mat>> nearby(recording_->NumCameras());
+  for (int j = -kStillHalfWindow; j <= kStillHalfWindow; ++j) {
+    const int i = k + 3 * j;
+    if (i < recording_->SyncBegin() || i >= recording_->SyncEnd()) continue;
+    const std::vector<cv::Mat> frames = ReadFrames(i);
+    for (size_t c = 0; c < nearby.size(); ++c) nearby[c].push_back(frames[c]);
+  }
+  return nearby;
+}
+
+void FitBatch::UseStillBodies(int k, bool every_camera, std::vector<Silhouette>* views) {
+  if (!every_camera && std::find(still_body_.begin(), still_body_.end(), 1) == still_body_.end()) return;
+  const std::vector<std::vector<cv::Mat>> nearby = NearbyFrames(k);
+#pragma omp parallel for num_threads(options_.threads) schedule(dynamic)
+  for (int c = 0; c < static_cast<int>(views->size()); ++c)
+    if (every_camera || still_body_[c])
+      (*views)[c] = WithStillBody((*views)[c], nearby[c], backgrounds_[c], options_.silhouette);
 }
 
 std::vector<cv::Mat> FitBatch::ReadFrames(int k) {
@@ -265,6 +295,13 @@ std::vector<Silhouette> FitBatch::Silhouettes(int k, const ModelParameters* pred
     views[c] = MakeSilhouette(frames[c], backgrounds_[c], so,
                               roi.empty() ? cv::Rect(0, 0, 1, 1) : roi);
   }
+  UseStillBodies(k, false, &views);
+  return views;
+}
+
+std::vector<Silhouette> FitBatch::StartSilhouettes(int k) {
+  std::vector<Silhouette> views = Silhouettes(k, nullptr);
+  UseStillBodies(k, true, &views);
   return views;
 }
 
@@ -547,7 +584,7 @@ FrameKinematics FitBatch::AutoInitialFrame(std::optional<int> k, AutoInitResult*
   const int last = k ? requested : std::min(recording_->SyncEnd() - 1, requested + ao.frames_ahead);
   for (;; ++frame) {
     try {
-      r = AutoInitialize(fitter_, Silhouettes(frame, nullptr), up, ao);
+      r = AutoInitialize(fitter_, StartSilhouettes(frame), up, ao);
       r.frame = frame;
     } catch (const Error& e) {
       if (frame >= last) throw MakeError("fit: frame ", frame, ": ", e.what());
@@ -854,7 +891,7 @@ KinematicSeries FitBatch::Track(const FrameKinematics& initial, const std::files
          (best.flag.empty() && MeanOverlap(best) < options_.auto_init.confident_overlap))) {
       try {
         const AutoInitOptions& ao = options_.auto_init;
-        const AutoInitResult report = AutoInitialize(fitter_, Silhouettes(k, nullptr), up, ao);
+        const AutoInitResult report = AutoInitialize(fitter_, StartSilhouettes(k), up, ao);
         if (!report.fit.flag.empty() || MeanOverlap(report.fit) < MeanOverlap(best) + 0.02)
           throw MakeError("the automatic search does no better (mean overlap ",
                           MeanOverlap(report.fit), ")");
@@ -969,7 +1006,7 @@ void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_fram
   back[last] = ModelParameters::FromFrame(frames[last], beta, up);
   try {
     const AutoInitOptions& ao = options_.auto_init;
-    const std::vector<Silhouette> wide = Silhouettes(frames[last].frame, nullptr);
+    const std::vector<Silhouette> wide = StartSilhouettes(frames[last].frame);
     const AutoInitResult a = AutoInitialize(fitter_, wide, up, ao);
     const FrameFitResult fw = fitter_.Fit(wide, *back[last], &*back[last]);
     if (a.fit.flag.empty() && a.fit.cost < fw.cost * (1 - kBranchMargin)) back[last] = a.fit.parameters;
@@ -1642,6 +1679,7 @@ void FitBatch::RefineTemporally(KinematicSeries* series, double period_frames,
           const int t = misses[j / num_cameras], c = j % num_cameras;
           views[t][c] = MakeSilhouette(images[t][c], backgrounds_[c], refine_silhouette, rois[t][c]);
         }
+        for (int t : misses) UseStillBodies(frames[todo[c0 + t]].frame, false, &views[t]);
         for (int t : misses) {
           const int i = todo[c0 + t];
           size_t bytes = 0;

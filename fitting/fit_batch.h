@@ -233,6 +233,9 @@ class FitBatch {
   // The silhouettes of synchronized frame k, each around the predicted model's projection.
   std::vector<Silhouette> Silhouettes(int k, const ModelParameters* predicted,
                                       const SilhouetteOptions* options = nullptr);
+  // Silhouettes(k, nullptr) with every view's body from the still parts of the frames around k
+  // (UseStillBodies): the automatic search's views.
+  std::vector<Silhouette> StartSilhouettes(int k);
   FrameFitter& fitter() { return fitter_; }
   const std::vector<BackgroundModel>& backgrounds() const { return backgrounds_; }
 
@@ -247,6 +250,11 @@ class FitBatch {
   // frame_cache_mb) so that the passes, the merge and the refinement decode each frame once.
   // Throws naming the camera and frame for an empty or unreadable frame. Not thread-safe.
   std::vector<cv::Mat> ReadFrames(int k);
+  // Per camera, frames k + 3 j, |j| ≤ kStillHalfWindow, within the recording (a wingbeat's
+  // sweep at 10 kHz and some 300 Hz), and `views` with their bodies from those frames' still
+  // parts (WithStillBody) on every camera, or only on the cameras EstimateBackgrounds marked.
+  std::vector<std::vector<cv::Mat>> NearbyFrames(int k);
+  void UseStillBodies(int k, bool every_camera, std::vector<Silhouette>* views);
   // One frame from every start (prediction, last fit, unbent, ±30° pitch turns, the periodic
   // start), the lowest cost kept; `last_cost`/`last_iou` drive the fast mode.
   FrameFitResult FitFrame(const std::vector<Silhouette>& views, const ModelParameters& predicted,
@@ -265,6 +273,12 @@ class FitBatch {
   FitBatchOptions options_;
   FrameFitter fitter_;
   std::vector<BackgroundModel> backgrounds_;
+  // Per camera: the frames' core darkness exceeds the still body's typical darkness
+  // (StillBodyDarkness) by more than 1 / kStillBodyRatio, so every body mask comes from the
+  // still frames.
+  static constexpr int kStillHalfWindow = 4;
+  static constexpr double kStillBodyRatio = 0.9;
+  std::vector<char> still_body_;
   std::map<std::pair<int, int>, cv::Mat> frame_cache_;  // (camera, frame) → as read
   std::deque<std::pair<int, int>> frame_cache_order_;   // oldest first, for eviction
   size_t frame_cache_bytes_ = 0;

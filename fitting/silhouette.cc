@@ -385,6 +385,67 @@ Silhouette MakeSilhouette(const cv::Mat& frame, const BackgroundModel& backgroun
   return s;
 }
 
+namespace {
+
+// The smoothed darkness of the per-pixel median of `nearby` over `roi`.
+cv::Mat StillDarkness(const std::vector<cv::Mat>& nearby, const BackgroundModel& background,
+                      const SilhouetteOptions& options, const cv::Rect& roi) {
+  for (const cv::Mat& f : nearby) CheckFrame(f, background);
+  const int n = static_cast<int>(nearby.size());
+  cv::Mat median(roi.size(), CV_32F);
+  std::vector<float> values(n);
+  for (int v = 0; v < roi.height; ++v)
+    for (int u = 0; u < roi.width; ++u) {
+      for (int i = 0; i < n; ++i) values[i] = nearby[i].at<float>(roi.y + v, roi.x + u);
+      std::nth_element(values.begin(), values.begin() + n / 2, values.end());
+      median.at<float>(v, u) = values[n / 2];
+    }
+  double gain = 0;
+  for (const cv::Mat& f : nearby) gain += LightGain(f, background.image()) / n;
+  cv::Mat d = Darkness(median, background.image()(roi), gain);
+  cv::GaussianBlur(d, d, cv::Size(0, 0), EffectiveThresholds(options, background.levels()).smoothing_px);
+  return d;
+}
+
+// The body's typical darkness in a still image: the median of the pixels darker than half its
+// core (the 200th darkest, as MeasureLevels): a grey body's parts that a wing's root stays over
+// are darker than the rest of it. NaN when the image is too small.
+double StillBodyLevel(const cv::Mat& smoothed) {
+  std::vector<float> values(smoothed.begin<float>(), smoothed.end<float>());
+  if (values.size() <= kBodyCorePixels) return NAN;
+  std::nth_element(values.begin(), values.begin() + kBodyCorePixels, values.end(), std::greater<float>());
+  const float floor = 0.5f * values[kBodyCorePixels];
+  std::vector<double> body;
+  for (float v : values)
+    if (v > floor) body.push_back(v);
+  return Median(body);
+}
+
+}  // namespace
+
+double StillBodyDarkness(const std::vector<cv::Mat>& nearby, const BackgroundModel& background,
+                         const SilhouetteOptions& options) {
+  if (nearby.size() < 3) return NAN;
+  return StillBodyLevel(StillDarkness(nearby, background, options,
+                                      cv::Rect(0, 0, background.image().cols, background.image().rows)));
+}
+
+Silhouette WithStillBody(const Silhouette& view, const std::vector<cv::Mat>& nearby,
+                         const BackgroundModel& background, const SilhouetteOptions& options) {
+  if (nearby.size() < 3 || view.roi.empty()) return view;
+  const cv::Mat d = StillDarkness(nearby, background, options, view.roi);
+  const double level = StillBodyLevel(d);
+  if (!std::isfinite(level)) return view;
+  Silhouette out = view;
+  out.body_threshold = std::min(options.body_threshold,
+                                std::max(0.5 * level, view.wing_threshold + kMinBodyAboveWing));
+  out.body_mask = d > out.body_threshold;
+  out.body_sdf = SignedDistance(out.body_mask, options.sdf_clamp_px);
+  if (options.sdf_smoothing_px > 0)
+    cv::GaussianBlur(out.body_sdf, out.body_sdf, cv::Size(0, 0), options.sdf_smoothing_px);
+  return out;
+}
+
 cv::Rect DarkRegion(const cv::Mat& frame, const BackgroundModel& background,
                     const SilhouetteOptions& options, int padding_px) {
   CheckFrame(frame, background);

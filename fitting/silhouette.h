@@ -152,6 +152,23 @@ struct Silhouette {
 Silhouette MakeSilhouette(const cv::Mat& frame, const BackgroundModel& background,
                           const SilhouetteOptions& options, cv::Rect roi = {});
 
+// `view` with its body mask and body SDF taken from the still parts of the frames around it:
+// the per-pixel median of `nearby` (frames of the same camera spread over about a wingbeat,
+// scaled to [0, 1], CV_32F) over the view's roi. The wings sweep through each pixel and leave
+// the median; the body stays. Its threshold is half the body's typical darkness in that median
+// (StillBodyDarkness; where a blurred edge crosses half of its plateau, at least the view's wing
+// threshold + 0.1, at most body_threshold): where the membranes are about as dark as a grey
+// body, two membranes over each other darker, or a wing's root over the thorax darker than the
+// abdomen, the frame's own body mask (τ_body from the frames' darkest pixels) holds wings or
+// loses part of the body. The darkness, wing mask and wing SDF stay the frame's.
+Silhouette WithStillBody(const Silhouette& view, const std::vector<cv::Mat>& nearby,
+                         const BackgroundModel& background, const SilhouetteOptions& options);
+
+// The body's typical darkness in that median over the whole frame: the median of its pixels
+// darker than half its core (the 200th darkest pixel); NaN for fewer than 3 frames.
+double StillBodyDarkness(const std::vector<cv::Mat>& nearby, const BackgroundModel& background,
+                         const SilhouetteOptions& options);
+
 // The bounding box of the dark pixels of a whole frame (padded, clipped to the frame); empty
 // when the camera sees nothing dark (darker than the wing threshold EffectiveThresholds gives).
 cv::Rect DarkRegion(const cv::Mat& frame, const BackgroundModel& background,

@@ -6,8 +6,10 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "core/conventions.h"
 #include "core/error.h"
@@ -106,6 +108,55 @@ TEST(DimVideo, StartFindsAGreyBodyOnDimNoisyVideo) {
   EXPECT_LT(RadToDeg(std::acos(std::min(1.0, got.RotationMatrix().col(0).dot(want.RotationMatrix().col(0))))), 3.0);
   for (int w = 0; w < 2; ++w)
     EXPECT_LT(AngleDeg(r.fit.parameters.WorldFromWing(w), truth.WorldFromWing(w)), 15.0) << "wing " << w;
+}
+
+// IoU of a view's body mask with the true body's projection (its ellipsoids' outlines filled).
+double BodyMaskIoU(const fitting::FrameFitter& fitter, const fitting::ModelParameters& truth,
+                   const fitting::Silhouette& view, int camera) {
+  cv::Mat model = cv::Mat::zeros(view.body_mask.size(), CV_8U);
+  for (const auto& part : fitter.Project(truth, camera).body_parts) {
+    std::vector<cv::Point> pts;
+    for (const auto& q : part) pts.emplace_back(cvRound(q.x - view.roi.x), cvRound(q.y - view.roi.y));
+    if (pts.size() >= 3) cv::fillConvexPoly(model, pts, cv::Scalar(255));
+  }
+  const double inter = cv::countNonZero(model & view.body_mask);
+  const double uni = cv::countNonZero(model | view.body_mask);
+  return uni > 0 ? inter / uni : 0;
+}
+
+// Membranes about as dark as a grey body (darkness 0.5 against 0.55): the frame's own body mask
+// takes in the wings (and two membranes over each other, darker than the body); the median of
+// the frames around it (WithStillBody: the wings sweep through, the body stays) holds the body
+// alone, and the start finds it from there within 15 µm and 3° of its axis.
+TEST(DimVideo, StillBodyMaskHoldsAGreyBodyWhoseMembranesAreAsDark) {
+  test::RenderedInsect ins = DimGreyInsect();
+  ins.preset.appearance.membrane_transmittance = 0.5;
+  const fitting::FrameFitter fitter(ins.rig, ins.preset.morphology, fitting::FrameFitterOptions());
+  Views v;
+  v.backgrounds = ins.Backgrounds(v.so);
+  const int frame = 14;
+  const fitting::ModelParameters truth = ins.Truth(frame);
+  std::vector<fitting::Silhouette> views = v.Whole(ins.Render(frame), 25);
+  std::vector<std::vector<cv::Mat>> nearby(views.size());
+  for (int j = -4; j <= 4; ++j) {
+    const auto f = ins.Render(frame + 3 * j);
+    for (size_t c = 0; c < views.size(); ++c) nearby[c].push_back(f[c]);
+  }
+  double own_sum = 0, still_sum = 0;
+  for (size_t c = 0; c < views.size(); ++c) {
+    const double own = BodyMaskIoU(fitter, truth, views[c], static_cast<int>(c));
+    views[c] = fitting::WithStillBody(views[c], nearby[c], v.backgrounds[c], v.so);
+    const double still = BodyMaskIoU(fitter, truth, views[c], static_cast<int>(c));
+    std::printf("camera %zu: body mask IoU with the true body %.3f (frame's own) %.3f (still)\n", c, own, still);
+    EXPECT_GT(still, 0.6) << "camera " << c;
+    own_sum += own;
+    still_sum += still;
+  }
+  EXPECT_GT(still_sum, own_sum + 0.15);
+  const fitting::AutoInitResult r = fitting::AutoInitialize(fitter, views, ins.Up());
+  const Rigid3d got = r.fit.parameters.WorldFromBody(), want = truth.WorldFromBody();
+  EXPECT_LT((got.translation - want.translation).norm(), 0.015);
+  EXPECT_LT(RadToDeg(std::acos(std::min(1.0, got.RotationMatrix().col(0).dot(want.RotationMatrix().col(0))))), 3.0);
 }
 
 // A recording of the background alone (LED, vignetting, noise; no insect): the start fails
