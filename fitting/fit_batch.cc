@@ -1006,7 +1006,7 @@ void FitBatch::TrackBackwardAndMerge(KinematicSeries* series, double period_fram
   back[last] = ModelParameters::FromFrame(frames[last], beta, up);
   try {
     const AutoInitOptions& ao = options_.auto_init;
-    const std::vector<Silhouette> wide = StartSilhouettes(frames[last].frame);
+    const std::vector<Silhouette> wide = Silhouettes(frames[last].frame, nullptr);
     const AutoInitResult a = AutoInitialize(fitter_, wide, up, ao);
     const FrameFitResult fw = fitter_.Fit(wide, *back[last], &*back[last]);
     if (a.fit.flag.empty() && a.fit.cost < fw.cost * (1 - kBranchMargin)) back[last] = a.fit.parameters;
