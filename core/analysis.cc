@@ -295,6 +295,203 @@ SmoothValue AnalysisResult::Smooth(const AngleSeries& a, double t) const {
   return v;
 }
 
+namespace {
+
+// Span and chord directions of each wing in its insect frame per frame (gaps as NaN); the
+// frames' times, numbers and validity into r.
+void WingDirections(const KinematicSeries& series, AnalysisResult* r,
+                    std::vector<WingSpanSeries>* spans,
+                    std::vector<std::vector<Eigen::Vector3d>>* chords) {
+  spans->assign(2, WingSpanSeries());
+  chords->assign(2, {});
+  for (size_t i = 0; i < series.frames.size(); ++i) {
+    const FrameKinematics& f = series.frames[i];
+    r->time_s.push_back(f.time_s);
+    r->frame.push_back(f.frame);
+    r->valid.push_back(f.valid);
+    for (int w = 0; w < 2; ++w) {
+      const Side side = w == 0 ? Side::kRight : Side::kLeft;
+      (*spans)[w].side = side;
+      if (f.valid && f.Wing(side).valid) {
+        const WingAxes<double> a = series.AxesInInsect(i, side);
+        (*spans)[w].e_r.push_back(a.e_r);
+        (*chords)[w].push_back(a.e_c);
+      } else {
+        (*spans)[w].e_r.push_back(Eigen::Vector3d::Constant(NAN));
+        (*chords)[w].push_back(Eigen::Vector3d::Constant(NAN));
+      }
+    }
+  }
+  for (int w = 0; w < 2; ++w) {
+    WingAnalysis& wa = r->wings[w];
+    wa.side = (*spans)[w].side;
+    wa.phi.name = "phi";
+    wa.theta.name = "theta";
+    wa.psi.name = "psi";
+    wa.dm_over_r.name = "dm_over_R";
+    wa.gamma.name = "gamma";
+  }
+}
+
+// The wingbeats and smooth series at the current β: segmented, fitted, and (Fourier) the
+// wingbeat boundaries registered to the template, since whole wingbeats of data time them, not
+// a few samples at the peak (a phase-map error of 0.005 T is degrees at mid-stroke); then the
+// wingbeat starts refined and refitted until they settle.
+void SegmentAndSmooth(const AnalysisOptions& options, AnalysisResult* r) {
+  SegmentAll(options, r);
+  FitSmooth(options, /*both=*/false, r);
+  if (options.smoothing == SmoothingMethod::kFourier) {
+    for (int k = 0; k < 30; ++k) {
+      const double moved = RegisterPhaseMap(r);
+      FitSmooth(options, /*both=*/false, r);
+      if (moved < 1e-6 * (r->SpanEnd() - r->SpanBegin()) / r->wings[0].wingbeats.size()) break;
+    }
+  }
+  for (int k = 0; k < 8; ++k) {
+    const double moved = RefineWingbeats(r);
+    FitSmooth(options, /*both=*/false, r);
+    if (moved < 1e-5 * (r->SpanEnd() - r->SpanBegin()) / r->wings[0].wingbeats.size()) break;
+  }
+}
+
+// β: imposed, or §4's regression. The first estimate (EstimateStrokePlane) locates the
+// foremost and rearmost positions in the samples; they are then refined on the smooth series
+// (sub-frame exact for a clean record, where a polynomial through a few samples of an
+// asymmetric peak is biased), the line is regressed again and the angles re-expressed. The
+// positions do not depend on β; the loop only lets the smooth series settle in the new plane.
+void StrokePlaneAndAngles(const KinematicSeries& series, const std::vector<WingSpanSeries>& spans,
+                          const std::vector<std::vector<Eigen::Vector3d>>& chords,
+                          double wing_length, const AnalysisOptions& options, AnalysisResult* r) {
+  double beta = 0;
+  if (options.stroke_plane_deg) {
+    beta = DegToRad(*options.stroke_plane_deg);
+  } else {
+    r->stroke_plane = EstimateStrokePlane(r->time_s, spans, wing_length, options.wingbeats,
+                                          options.wingbeat_options);
+    beta = r->stroke_plane.beta;
+  }
+  const int max_iterations = options.stroke_plane_deg ? 1 : 12;
+  for (int it = 1; it <= max_iterations; ++it) {
+    r->beta = beta;
+    ComputeWingAngles(series, spans, chords, wing_length, r);
+    SegmentAndSmooth(options, r);
+    if (options.stroke_plane_deg) break;
+    RefineTipExtremes(*r, beta, wing_length, &r->stroke_plane.extremes);
+    r->stroke_plane.tip_points_xz.clear();
+    for (const TipExtreme& e : r->stroke_plane.extremes) r->stroke_plane.tip_points_xz.push_back(e.xz);
+    r->stroke_plane.line = FitStrokePlaneLine(r->stroke_plane.tip_points_xz);
+    r->stroke_plane.wingbeats = r->wings[0].wingbeats;
+    const double change = std::abs(r->stroke_plane.line.beta - beta);
+    beta = r->stroke_plane.line.beta;
+    r->stroke_plane.beta = beta;
+    if (change < 1e-9) break;  // the angles were computed at a β within 1e-9 rad of this one
+  }
+  FitSmooth(options, /*both=*/true, r);
+}
+
+// Φ of one wingbeat from its own samples (foremost at its start, rearmost inside it).
+double BeatAmplitudeDeg(const AnalysisResult& r, const WingAnalysis& wa, const Wingbeat& b) {
+  return RawExtremumDeg(r, wa.phi, b.t_start, RadToDeg(b.phi_max)) -
+         RawExtremumDeg(r, wa.phi, b.t_phi_min, RadToDeg(b.phi_min));
+}
+
+// n and Φ per wing (mean ± s.d. over its wingbeats), and the mean ± s.d. curves over t/T of
+// every series from the raw values of the analysed wingbeats.
+void WingStatistics(const AnalysisOptions& options, AnalysisResult* r) {
+  for (auto& wa : r->wings) {
+    std::vector<double> freq, amp;
+    for (const auto& b : wa.wingbeats) {
+      freq.push_back(b.Frequency());
+      amp.push_back(BeatAmplitudeDeg(*r, wa, b));
+    }
+    wa.frequency_hz = ComputeMeanStd(freq);
+    wa.amplitude_deg = ComputeMeanStd(amp);
+    for (AngleSeries* a : wa.Series()) {
+      a->curve_mean.assign(options.curve_points, 0);
+      a->curve_std.assign(options.curve_points, 0);
+      for (int k = 0; k < options.curve_points; ++k) {
+        const double frac = static_cast<double>(k) / (options.curve_points - 1);
+        std::vector<double> values;
+        for (const auto& b : wa.wingbeats)
+          values.push_back(InterpolateAt(r->time_s, a->raw, b.t_start + frac * b.Period()));
+        const MeanStd ms = ComputeMeanStd(values);
+        a->curve_mean[k] = ms.mean;
+        a->curve_std[k] = ms.std;
+      }
+    }
+  }
+}
+
+// Body angles per frame, the mean body angle and the mean velocity (least-squares line
+// through the positions) over the analysed span.
+void BodyAnglesAndVelocity(const KinematicSeries& series, AnalysisResult* r) {
+  const double t_begin = r->SpanBegin(), t_end = r->SpanEnd();
+  Eigen::Matrix2d ata = Eigen::Matrix2d::Zero();
+  Eigen::Matrix<double, 2, 3> atp = Eigen::Matrix<double, 2, 3>::Zero();
+  std::vector<double> chi;
+  for (const FrameKinematics& f : series.frames) {
+    const BodyAngles<double> a =
+        BodyAnglesFromPose<double>(f.world_from_body.RotationMatrix(), series.Up());
+    const bool ok = f.valid;
+    r->body.yaw_deg.push_back(ok ? RadToDeg(a.yaw) : NAN);
+    r->body.body_angle_deg.push_back(ok ? RadToDeg(a.body_angle) : NAN);
+    r->body.roll_deg.push_back(ok ? RadToDeg(a.roll) : NAN);
+    r->body.position_mm.push_back(ok ? f.world_from_body.translation
+                                     : Eigen::Vector3d::Constant(NAN));
+    if (!ok || f.time_s < t_begin || f.time_s > t_end) continue;
+    chi.push_back(RadToDeg(a.body_angle));
+    const Eigen::Vector2d row(1, f.time_s - t_begin);
+    ata += row * row.transpose();
+    atp += row * f.world_from_body.translation.transpose();
+  }
+  if (ata(0, 0) < 2) throw MakeError("analysis: fewer than two valid body poses");
+  r->body.velocity_mm_s = ata.ldlt().solve(atp).row(1).transpose();
+  r->body.body_angle = ComputeMeanStd(chi);
+}
+
+// Smooth body motion (every valid frame, so it can be resampled anywhere in the recording);
+// the yaw unwrapped first.
+void SmoothBodyMotion(AnalysisResult* r) {
+  std::vector<double> yaw_unwrapped;
+  double prev = NAN;
+  for (double y : r->body.yaw_deg) {
+    if (!std::isfinite(y)) {
+      yaw_unwrapped.push_back(NAN);
+      continue;
+    }
+    const double u = std::isfinite(prev) ? RadToDeg(UnwrapNear(DegToRad(y), DegToRad(prev))) : y;
+    yaw_unwrapped.push_back(u);
+    prev = u;
+  }
+  for (int k = 0; k < 3; ++k) {
+    std::vector<double> p;
+    for (const auto& x : r->body.position_mm) p.push_back(x(k));
+    r->body.position_spline[k] = PenalizedSpline::Fit(r->time_s, p);
+  }
+  r->body.yaw_spline = PenalizedSpline::Fit(r->time_s, yaw_unwrapped);
+  r->body.body_angle_spline = PenalizedSpline::Fit(r->time_s, r->body.body_angle_deg);
+  r->body.roll_spline = PenalizedSpline::Fit(r->time_s, r->body.roll_deg);
+}
+
+// n and Φ over both wings' wingbeats, and the flight numbers (§7).
+void FlightSummary(const Morphology& morphology, double wing_length, const AnalysisOptions& options,
+                   AnalysisResult* r) {
+  std::vector<double> all_freq, all_amp;
+  for (const auto& wa : r->wings)
+    for (const auto& b : wa.wingbeats) {
+      all_freq.push_back(b.Frequency());
+      all_amp.push_back(BeatAmplitudeDeg(*r, wa, b));
+    }
+  r->frequency_hz = ComputeMeanStd(all_freq);
+  r->amplitude_deg = ComputeMeanStd(all_amp);
+  r->numbers = ComputeFlightNumbers(wing_length, morphology.wing.Area(),
+                                    morphology.wing.RadiusOfGyration(), r->frequency_hz.mean,
+                                    r->amplitude_deg.mean,
+                                    r->body.velocity_mm_s.norm() * 1e-3, options.nu_m2_s);
+}
+
+}  // namespace
+
 AnalysisResult Analyse(const KinematicSeries& series, const Morphology& morphology,
                        const AnalysisOptions& options) {
   options.Check();
@@ -307,178 +504,14 @@ AnalysisResult Analyse(const KinematicSeries& series, const Morphology& morpholo
   r.fits = series;
   if (!(r.fits.wing_length_mm > 0)) r.fits.wing_length_mm = wing_length;
   r.morphology = morphology;
-
-  // Span and chord directions of each wing in its insect frame; gaps as NaN.
-  std::vector<WingSpanSeries> spans(2);
-  std::vector<std::vector<Eigen::Vector3d>> chords(2);
-  for (size_t i = 0; i < n; ++i) {
-    const FrameKinematics& f = series.frames[i];
-    r.time_s.push_back(f.time_s);
-    r.frame.push_back(f.frame);
-    r.valid.push_back(f.valid);
-    for (int w = 0; w < 2; ++w) {
-      const Side side = w == 0 ? Side::kRight : Side::kLeft;
-      spans[w].side = side;
-      if (f.valid && f.Wing(side).valid) {
-        const WingAxes<double> a = series.AxesInInsect(i, side);
-        spans[w].e_r.push_back(a.e_r);
-        chords[w].push_back(a.e_c);
-      } else {
-        spans[w].e_r.push_back(Eigen::Vector3d::Constant(NAN));
-        chords[w].push_back(Eigen::Vector3d::Constant(NAN));
-      }
-    }
-  }
-
-  for (int w = 0; w < 2; ++w) {
-    WingAnalysis& wa = r.wings[w];
-    wa.side = spans[w].side;
-    wa.phi.name = "phi";
-    wa.theta.name = "theta";
-    wa.psi.name = "psi";
-    wa.dm_over_r.name = "dm_over_R";
-    wa.gamma.name = "gamma";
-  }
-
-  // β: imposed, or §4's regression. The first estimate (EstimateStrokePlane) locates the
-  // foremost and rearmost positions in the samples; they are then refined on the smooth series
-  // (sub-frame exact for a clean record, where a polynomial through a few samples of an
-  // asymmetric peak is biased), the line is regressed again and the angles re-expressed. The
-  // positions do not depend on β; the loop only lets the smooth series settle in the new plane.
-  double beta = 0;
-  if (options.stroke_plane_deg) {
-    beta = DegToRad(*options.stroke_plane_deg);
-  } else {
-    r.stroke_plane = EstimateStrokePlane(r.time_s, spans, wing_length, options.wingbeats,
-                                         options.wingbeat_options);
-    beta = r.stroke_plane.beta;
-  }
-  const int max_iterations = options.stroke_plane_deg ? 1 : 12;
-  for (int it = 1; it <= max_iterations; ++it) {
-    r.beta = beta;
-    ComputeWingAngles(series, spans, chords, wing_length, &r);
-    SegmentAll(options, &r);
-    FitSmooth(options, /*both=*/false, &r);
-    if (options.smoothing == SmoothingMethod::kFourier) {
-      // Register the wingbeat boundaries to the template: whole wingbeats of data time them,
-      // not a few samples at the peak (a phase-map error of 0.005 T is degrees at mid-stroke).
-      for (int k = 0; k < 30; ++k) {
-        const double moved = RegisterPhaseMap(&r);
-        FitSmooth(options, /*both=*/false, &r);
-        if (moved < 1e-6 * (r.SpanEnd() - r.SpanBegin()) / r.wings[0].wingbeats.size()) break;
-      }
-    }
-    // The phase map moves with the wingbeat starts: refine and refit until they settle.
-    for (int k = 0; k < 8; ++k) {
-      const double moved = RefineWingbeats(&r);
-      FitSmooth(options, /*both=*/false, &r);
-      if (moved < 1e-5 * (r.SpanEnd() - r.SpanBegin()) / r.wings[0].wingbeats.size()) break;
-    }
-    if (options.stroke_plane_deg) break;
-    RefineTipExtremes(r, beta, wing_length, &r.stroke_plane.extremes);
-    r.stroke_plane.tip_points_xz.clear();
-    for (const TipExtreme& e : r.stroke_plane.extremes) r.stroke_plane.tip_points_xz.push_back(e.xz);
-    r.stroke_plane.line = FitStrokePlaneLine(r.stroke_plane.tip_points_xz);
-    r.stroke_plane.wingbeats = r.wings[0].wingbeats;
-    const double change = std::abs(r.stroke_plane.line.beta - beta);
-    beta = r.stroke_plane.line.beta;
-    r.stroke_plane.beta = beta;
-    if (change < 1e-9) break;  // the angles were computed at a β within 1e-9 rad of this one
-  }
-  FitSmooth(options, /*both=*/true, &r);
-
-  // Φ of each wingbeat from its own samples (foremost at its start, rearmost inside it).
-  auto beat_amplitude_deg = [&r](const WingAnalysis& wa, const Wingbeat& b) {
-    return RawExtremumDeg(r, wa.phi, b.t_start, RadToDeg(b.phi_max)) -
-           RawExtremumDeg(r, wa.phi, b.t_phi_min, RadToDeg(b.phi_min));
-  };
-  for (auto& wa : r.wings) {
-    std::vector<double> freq, amp;
-    for (const auto& b : wa.wingbeats) {
-      freq.push_back(b.Frequency());
-      amp.push_back(beat_amplitude_deg(wa, b));
-    }
-    wa.frequency_hz = ComputeMeanStd(freq);
-    wa.amplitude_deg = ComputeMeanStd(amp);
-  }
-
-  // Mean ± s.d. curves over t/T from the raw values of the analysed wingbeats.
-  const double t_begin = r.SpanBegin();
-  const double t_end = r.SpanEnd();
-  for (auto& wa : r.wings) {
-    for (AngleSeries* a : wa.Series()) {
-      a->curve_mean.assign(options.curve_points, 0);
-      a->curve_std.assign(options.curve_points, 0);
-      for (int k = 0; k < options.curve_points; ++k) {
-        const double frac = static_cast<double>(k) / (options.curve_points - 1);
-        std::vector<double> values;
-        for (const auto& b : wa.wingbeats)
-          values.push_back(InterpolateAt(r.time_s, a->raw, b.t_start + frac * b.Period()));
-        const MeanStd ms = ComputeMeanStd(values);
-        a->curve_mean[k] = ms.mean;
-        a->curve_std[k] = ms.std;
-      }
-    }
-  }
-
-  // Body angles per frame and the mean velocity (least-squares line through the positions).
-  Eigen::Matrix2d ata = Eigen::Matrix2d::Zero();
-  Eigen::Matrix<double, 2, 3> atp = Eigen::Matrix<double, 2, 3>::Zero();
-  std::vector<double> chi;
-  for (size_t i = 0; i < n; ++i) {
-    const FrameKinematics& f = series.frames[i];
-    const BodyAngles<double> a =
-        BodyAnglesFromPose<double>(f.world_from_body.RotationMatrix(), series.Up());
-    const bool ok = f.valid;
-    r.body.yaw_deg.push_back(ok ? RadToDeg(a.yaw) : NAN);
-    r.body.body_angle_deg.push_back(ok ? RadToDeg(a.body_angle) : NAN);
-    r.body.roll_deg.push_back(ok ? RadToDeg(a.roll) : NAN);
-    r.body.position_mm.push_back(ok ? f.world_from_body.translation
-                                    : Eigen::Vector3d::Constant(NAN));
-    if (!ok || f.time_s < t_begin || f.time_s > t_end) continue;
-    chi.push_back(RadToDeg(a.body_angle));
-    const Eigen::Vector2d row(1, f.time_s - t_begin);
-    ata += row * row.transpose();
-    atp += row * f.world_from_body.translation.transpose();
-  }
-  if (ata(0, 0) < 2) throw MakeError("analysis: fewer than two valid body poses");
-  r.body.velocity_mm_s = ata.ldlt().solve(atp).row(1).transpose();
-  r.body.body_angle = ComputeMeanStd(chi);
-  // Smooth body motion (every valid frame, so it can be resampled anywhere in the recording).
-  {
-    std::vector<double> yaw_unwrapped;
-    double prev = NAN;
-    for (double y : r.body.yaw_deg) {
-      if (!std::isfinite(y)) {
-        yaw_unwrapped.push_back(NAN);
-        continue;
-      }
-      const double u = std::isfinite(prev) ? RadToDeg(UnwrapNear(DegToRad(y), DegToRad(prev))) : y;
-      yaw_unwrapped.push_back(u);
-      prev = u;
-    }
-    for (int k = 0; k < 3; ++k) {
-      std::vector<double> p;
-      for (const auto& x : r.body.position_mm) p.push_back(x(k));
-      r.body.position_spline[k] = PenalizedSpline::Fit(r.time_s, p);
-    }
-    r.body.yaw_spline = PenalizedSpline::Fit(r.time_s, yaw_unwrapped);
-    r.body.body_angle_spline = PenalizedSpline::Fit(r.time_s, r.body.body_angle_deg);
-    r.body.roll_spline = PenalizedSpline::Fit(r.time_s, r.body.roll_deg);
-  }
-
-  std::vector<double> all_freq, all_amp;
-  for (const auto& wa : r.wings)
-    for (const auto& b : wa.wingbeats) {
-      all_freq.push_back(b.Frequency());
-      all_amp.push_back(beat_amplitude_deg(wa, b));
-    }
-  r.frequency_hz = ComputeMeanStd(all_freq);
-  r.amplitude_deg = ComputeMeanStd(all_amp);
-  r.numbers = ComputeFlightNumbers(wing_length, morphology.wing.Area(),
-                                   morphology.wing.RadiusOfGyration(), r.frequency_hz.mean,
-                                   r.amplitude_deg.mean,
-                                   r.body.velocity_mm_s.norm() * 1e-3, options.nu_m2_s);
+  std::vector<WingSpanSeries> spans;
+  std::vector<std::vector<Eigen::Vector3d>> chords;
+  WingDirections(series, &r, &spans, &chords);
+  StrokePlaneAndAngles(series, spans, chords, wing_length, options, &r);
+  WingStatistics(options, &r);
+  BodyAnglesAndVelocity(series, &r);
+  SmoothBodyMotion(&r);
+  FlightSummary(morphology, wing_length, options, &r);
   return r;
 }
 
