@@ -163,31 +163,22 @@ nlohmann::json FrameTruth(const SynthScene& scene, int frame, double frame_rate_
           {"wings", wings}};
 }
 
-void WriteSynthRecording(const std::filesystem::path& dir, const SynthRecordingOptions& options,
-                         const Progress& progress) {
-  namespace fs = std::filesystem;
-  options.Check();
-  const SynthScene scene = MakeSynthScene(options);
-  const KinematicsModel& k = scene.preset.kinematics;
-  const Morphology& morph = scene.preset.morphology;
-  const int n = scene.frames;
-  const int nc = static_cast<int>(scene.rig.cameras.size());
-  fs::create_directories(dir / "truth");
-  for (const Camera& c : scene.rig.cameras) fs::create_directories(dir / c.name);
+namespace {
 
-  {
-    // What a user measures from the cut-off wing: the planform (hair tips) and, where the
-    // hairs are drawn, the membrane inside their brim.
-    Morphology measured = morph;
-    if (scene.preset.appearance.draw_hairs && scene.preset.appearance.draw_wings)
-      measured.membrane = MembranePlanform(morph.wing, scene.preset.appearance);
-    measured.Save(dir / "morphology.json");
-  }
-  scene.rig.Save(dir / "truth" / "cameras_true.json");
+// What a user measures from the cut-off wing: the planform (hair tips) and, where the hairs
+// are drawn, the membrane inside their brim.
+void WriteMeasuredMorphology(const SynthScene& scene, const std::filesystem::path& path) {
+  Morphology measured = scene.preset.morphology;
+  if (scene.preset.appearance.draw_hairs && scene.preset.appearance.draw_wings)
+    measured.membrane = MembranePlanform(measured.wing, scene.preset.appearance);
+  measured.Save(path);
+}
 
+void WriteManifest(const SynthScene& scene, const SynthRecordingOptions& options,
+                   const std::filesystem::path& path) {
   RecordingManifest manifest;
   manifest.name = options.name.empty() ? scene.preset.name : options.name;
-  for (int c = 0; c < nc; ++c) {
+  for (size_t c = 0; c < scene.rig.cameras.size(); ++c) {
     CameraStreamSpec cs;
     cs.name = scene.rig.cameras[c].name;
     cs.source.type = "image_sequence";
@@ -204,33 +195,39 @@ void WriteSynthRecording(const std::filesystem::path& dir, const SynthRecordingO
   manifest.gravity_W = scene.rig.gravity_W;
   manifest.morphology = "morphology.json";
   manifest.truth = "truth/truth.json";
-  manifest.Save(dir / "recording.json");
+  manifest.Save(path);
+}
 
-  // Calibration-target images.
-  nlohmann::json target_truth = nullptr;
-  if (options.calibration_images) {
-    const std::vector<Rigid3d> poses =
-        MakeTargetPoses(scene.rig, options.target, scene.reference_target_pose, options.target_poses);
-    WriteCalibrationImages(dir / "calibration", scene.rig, options.target, poses,
-                           options.target_poses, options.imaging, scene.rig.gravity_W,
-                           MixSeed(options.seed, 0xca11b), progress);
-    target_truth = nlohmann::json::array();
-    for (size_t i = 0; i < poses.size(); ++i) {
-      nlohmann::json seen = nlohmann::json::array();
-      for (const Camera& c : scene.rig.cameras)
-        if (CameraSeesTarget(c, options.target, poses[i], options.target_poses)) seen.push_back(c.name);
-      char name[32];
-      std::snprintf(name, sizeof(name), "pose_%02zu.png", i);
-      target_truth.push_back({{"image", name}, {"world_from_target", PoseJson(poses[i])}, {"seen_by", seen}});
-    }
+// The calibration-target images, and their truth (each pose and the cameras that see it).
+nlohmann::json WriteTargetImages(const SynthScene& scene, const SynthRecordingOptions& options,
+                                 const std::filesystem::path& dir, const Progress& progress) {
+  const std::vector<Rigid3d> poses =
+      MakeTargetPoses(scene.rig, options.target, scene.reference_target_pose, options.target_poses);
+  WriteCalibrationImages(dir, scene.rig, options.target, poses, options.target_poses,
+                         options.imaging, scene.rig.gravity_W, MixSeed(options.seed, 0xca11b),
+                         progress);
+  nlohmann::json target_truth = nlohmann::json::array();
+  for (size_t i = 0; i < poses.size(); ++i) {
+    nlohmann::json seen = nlohmann::json::array();
+    for (const Camera& c : scene.rig.cameras)
+      if (CameraSeesTarget(c, options.target, poses[i], options.target_poses)) seen.push_back(c.name);
+    char name[32];
+    std::snprintf(name, sizeof(name), "pose_%02zu.png", i);
+    target_truth.push_back({{"image", name}, {"world_from_target", PoseJson(poses[i])}, {"seen_by", seen}});
   }
+  return target_truth;
+}
 
-  // Frames: camera c's frame i shows time (i − offset_c) / fps.
-  InsectRenderer renderer(morph, scene.preset.appearance, options.imaging);
+// Frames: camera c's frame i shows time (i − offset_c) / fps; both cores render, one frame
+// of one camera per job.
+void WriteFrames(const SynthScene& scene, const SynthRecordingOptions& options,
+                 const std::filesystem::path& dir, const Progress& progress) {
+  InsectRenderer renderer(scene.preset.morphology, scene.preset.appearance, options.imaging);
   if (options.defocus_px_per_mm > 0)
     renderer.SetDefocus(scene.view_centre_W + options.focus_offset_mm, options.defocus_px_per_mm);
   const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, options.png_compression};
-  const int jobs = n * nc;
+  const int nc = static_cast<int>(scene.rig.cameras.size());
+  const int jobs = scene.frames * nc;
   std::atomic<int> done{0};
   std::atomic<bool> stop{false};
   std::string failure;
@@ -240,7 +237,8 @@ void WriteSynthRecording(const std::filesystem::path& dir, const SynthRecordingO
     const int i = job / nc, c = job % nc;
     const Camera& cam = scene.rig.cameras[c];
     const double t = (i - options.frame_offsets[c]) / options.frame_rate_hz;
-    const cv::Mat img = renderer.RenderFrame(cam, k, t, MixSeed(options.seed, 0xf4a3e, i, c));
+    const cv::Mat img =
+        renderer.RenderFrame(cam, scene.preset.kinematics, t, MixSeed(options.seed, 0xf4a3e, i, c));
     char name[32];
     std::snprintf(name, sizeof(name), "frame_%06d.png", i);
     try {
@@ -259,17 +257,22 @@ void WriteSynthRecording(const std::filesystem::path& dir, const SynthRecordingO
   }
   if (!failure.empty()) throw Error(failure);
   if (stop.load()) throw Error("synth: cancelled");
+}
 
-  // Ground truth.
-  int k_min = 0, k_max = n - 1;
+// truth.json: the synchronized frames every camera holds, the motion's §4 plane and its
+// amplitude in it (what an analysis reports), the conditions, the target poses.
+void WriteTruth(const SynthScene& scene, const SynthRecordingOptions& options,
+                const nlohmann::json& target_truth, const std::filesystem::path& path) {
+  const KinematicsModel& k = scene.preset.kinematics;
+  const Morphology& morph = scene.preset.morphology;
+  int k_min = 0, k_max = scene.frames - 1;
   for (int o : options.frame_offsets) {
     k_min = std::max(k_min, -o);
-    k_max = std::min(k_max, n - 1 - o);
+    k_max = std::min(k_max, scene.frames - 1 - o);
   }
   nlohmann::json frames = nlohmann::json::array();
   for (int f = k_min; f <= k_max; ++f) frames.push_back(FrameTruth(scene, f, options.frame_rate_hz));
   const double wl = morph.wing.WingLength();
-  // §4's plane of the motion, and the motion's amplitude in it (what an analysis reports).
   const double beta_rule = RegressionStrokePlaneDeg(k, morph);
   const KinematicsModel in_rule_plane = InStrokePlane(k, beta_rule);
   nlohmann::json truth = {
@@ -280,7 +283,7 @@ void WriteSynthRecording(const std::filesystem::path& dir, const SynthRecordingO
       {"preset", scene.preset.name},
       {"description", scene.preset.description},
       {"frame_rate_hz", options.frame_rate_hz},
-      {"frames_per_camera", n},
+      {"frames_per_camera", scene.frames},
       {"frame_offsets", options.frame_offsets},
       {"frame_time", "centre of the exposure; synchronized frame k is at k / frame_rate_hz"},
       {"seed", options.seed},
@@ -312,7 +315,26 @@ void WriteSynthRecording(const std::filesystem::path& dir, const SynthRecordingO
                                    {"reference_is_world", true},
                                    {"poses", target_truth}};
   }
-  WriteJsonFile(dir / "truth" / "truth.json", truth);
+  WriteJsonFile(path, truth);
+}
+
+}  // namespace
+
+void WriteSynthRecording(const std::filesystem::path& dir, const SynthRecordingOptions& options,
+                         const Progress& progress) {
+  namespace fs = std::filesystem;
+  options.Check();
+  const SynthScene scene = MakeSynthScene(options);
+  fs::create_directories(dir / "truth");
+  for (const Camera& c : scene.rig.cameras) fs::create_directories(dir / c.name);
+  WriteMeasuredMorphology(scene, dir / "morphology.json");
+  scene.rig.Save(dir / "truth" / "cameras_true.json");
+  WriteManifest(scene, options, dir / "recording.json");
+  const nlohmann::json target_truth =
+      options.calibration_images ? WriteTargetImages(scene, options, dir / "calibration", progress)
+                                 : nlohmann::json(nullptr);
+  WriteFrames(scene, options, dir, progress);
+  WriteTruth(scene, options, target_truth, dir / "truth" / "truth.json");
 }
 
 }  // namespace wingbeat::synth
