@@ -39,28 +39,25 @@ void RemoveOurOutputs(const std::filesystem::path& dir) {
 
 }  // namespace
 
-void AddSynthCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand(
-      "synth",
-      "Render a synthetic recording with exact ground truth: three camera image sequences,\n"
-      "calibration-target images, morphology.json, recording.json and truth/ (true cameras and\n"
-      "per-frame kinematics). Presets: encarsia (rowing, clap and fling; Cheng & Sun) and\n"
-      "hover (the same wasp with normal hovering kinematics).");
-  struct Opts {
-    std::string out, preset = "encarsia", size = "896x488", target = "chessboard";
-    std::string kinematics, morphology, grid = "8x6";
-    double pitch = 0.25;
-    int frames = 0, bits = 8, poses = 15, blur_samples = 6, png = 3;
-    double wingbeats = 6.5, fps = 10000, noise = 1.0, shutter_us = 20, blur = 0.8, rig_turn = 0, rig_tilt = 0;
-    double fling_fold = 0;
-    std::optional<double> start_phase;
-    std::optional<unsigned long long> scenario;
-    unsigned long long seed = 1;
-    std::vector<int> offsets = {0, 0, 0};
-    std::vector<std::string> leave_out;
-    bool force = false, no_calibration = false, quiet = false;
-  };
-  auto o = std::make_shared<Opts>();
+namespace {
+
+struct SynthOpts {
+  std::string out, preset = "encarsia", size = "896x488", target = "chessboard";
+  std::string kinematics, morphology, grid = "8x6";
+  double pitch = 0.25;
+  int frames = 0, bits = 8, poses = 15, blur_samples = 6, png = 3;
+  double wingbeats = 6.5, fps = 10000, noise = 1.0, shutter_us = 20, blur = 0.8, rig_turn = 0, rig_tilt = 0;
+  double fling_fold = 0;
+  std::optional<double> start_phase;
+  std::optional<unsigned long long> scenario;
+  unsigned long long seed = 1;
+  std::vector<int> offsets = {0, 0, 0};
+  std::vector<std::string> leave_out;
+  bool force = false, no_calibration = false, quiet = false;
+};
+
+// What is rendered: the preset, the frames, the imaging, the rig.
+void AddSceneOptions(CLI::App* cmd, SynthOpts* o) {
   cmd->add_option("out_dir", o->out, "output folder (created; must be empty unless --force)")
       ->required();
   cmd->add_option("--preset", o->preset, "encarsia | hover")
@@ -102,6 +99,10 @@ void AddSynthCommand(CLI::App& app) {
   cmd->add_option("--frame-offsets", o->offsets, "manifest frame_offset of cam1 cam2 cam3")
       ->expected(3)
       ->delimiter(',');
+}
+
+// The calibration target's images.
+void AddTargetOptions(CLI::App* cmd, SynthOpts* o) {
   cmd->add_option("--target", o->target,
                   "calibration target: chessboard | circles_symmetric | circles_asymmetric")
       ->capture_default_str();
@@ -113,6 +114,10 @@ void AddSynthCommand(CLI::App& app) {
   cmd->add_option("--poses", o->poses, "calibration-target poses")
       ->check(IntIn(1, 1000, "the number of poses"))
       ->capture_default_str();
+}
+
+// Replaced or left-out parts, the fold, the scenario, the files.
+void AddOtherOptions(CLI::App* cmd, SynthOpts* o) {
   cmd->add_flag("--no-calibration", o->no_calibration, "do not render calibration images");
   cmd->add_option("--kinematics", o->kinematics, "kinematics JSON replacing the preset's");
   cmd->add_option("--fling-fold", o->fling_fold,
@@ -135,68 +140,97 @@ void AddSynthCommand(CLI::App& app) {
   cmd->add_option("--seed", o->seed, "random seed (noise, flicker, target poses)")->capture_default_str();
   cmd->add_flag("--force", o->force, "write into a non-empty out_dir (replaces earlier synth output)");
   cmd->add_flag("-q,--quiet", o->quiet, "no progress bar");
-  cmd->callback([o] {
-    namespace fs = std::filesystem;
-    const fs::path dir = o->out;
-    if (fs::exists(dir) && !fs::is_directory(dir))
-      throw MakeError(dir.string(), ": exists and is not a folder");
-    if (o->shutter_us * 1e-6 > 1.0 / o->fps)
-      throw MakeError("synth: --shutter-us ", o->shutter_us, " is longer than the frame interval ",
-                      1e6 / o->fps, " us");
-    if (fs::exists(dir) && !fs::is_empty(dir)) {
-      if (!o->force)
-        throw MakeError(dir.string(), ": folder is not empty; pass --force to overwrite");
-      RemoveOurOutputs(dir);
-    }
-    synth::SynthRecordingOptions opt;
-    opt.preset = o->preset;
-    opt.kinematics_json = o->kinematics;
-    opt.morphology_json = o->morphology;
-    opt.frames = o->frames;
-    opt.wingbeats = o->wingbeats;
-    opt.start_phase = o->start_phase;
-    opt.fling_fold_deg = o->fling_fold;
-    opt.frame_rate_hz = o->fps;
-    ParseSize(o->size, &opt.width, &opt.height);
-    opt.imaging.bit_depth = o->bits;
-    opt.imaging.noise_scale = o->noise;
-    opt.imaging.shutter_s = o->shutter_us * 1e-6;
-    opt.imaging.motion_blur_samples = o->blur_samples;
-    opt.imaging.blur_sigma_px = o->blur;
-    opt.rig_turn_deg = o->rig_turn;
-    opt.rig_tilt_deg = o->rig_tilt;
-    opt.frame_offsets = o->offsets;
-    opt.target.type = synth::TargetTypeFromName(o->target);
-    ParseSize(o->grid, &opt.target.cols, &opt.target.rows);
-    opt.target.pitch_mm = o->pitch;
-    opt.target_poses.num_poses = o->poses;
-    opt.calibration_images = !o->no_calibration;
-    opt.png_compression = o->png;
-    opt.seed = o->seed;
-    opt.leave_out = o->leave_out;
-    if (o->scenario) {
-      synth::ScenarioDrawOptions draw;
-      ParseSize(o->size, &draw.width, &draw.height);
-      draw.wingbeats = o->wingbeats;
-      draw.target_poses = o->poses;
-      const synth::RandomScenario sc = synth::DrawScenario(*o->scenario, draw);
-      opt = sc.recording;
-      opt.frames = o->frames;
-      opt.calibration_images = !o->no_calibration;
-      if (!o->quiet) std::printf("scenario %llu: %s\n", *o->scenario, sc.values.Summary().c_str());
-    }
-    ProgressBar bar(!o->quiet);
-    const auto start = std::chrono::steady_clock::now();
-    synth::WriteSynthRecording(dir, opt, bar.MakeProgress());
-    bar.Finish();
-    const double s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (!o->quiet)
-      std::printf("wrote %s (%s, %s, %.1f s)\n", (dir / "recording.json").c_str(),
-                  o->scenario ? ("scenario " + std::to_string(*o->scenario)).c_str()
-                              : ("preset " + o->preset).c_str(),
-                  o->size.c_str(), s);
-  });
+}
+
+// The output folder may exist only empty, or with --force (then earlier synth output goes).
+void PrepareOutputFolder(const SynthOpts& o) {
+  namespace fs = std::filesystem;
+  const fs::path dir = o.out;
+  if (fs::exists(dir) && !fs::is_directory(dir))
+    throw MakeError(dir.string(), ": exists and is not a folder");
+  if (o.shutter_us * 1e-6 > 1.0 / o.fps)
+    throw MakeError("synth: --shutter-us ", o.shutter_us, " is longer than the frame interval ",
+                    1e6 / o.fps, " us");
+  if (fs::exists(dir) && !fs::is_empty(dir)) {
+    if (!o.force)
+      throw MakeError(dir.string(), ": folder is not empty; pass --force to overwrite");
+    RemoveOurOutputs(dir);
+  }
+}
+
+synth::SynthRecordingOptions RecordingOptions(const SynthOpts& o) {
+  synth::SynthRecordingOptions opt;
+  opt.preset = o.preset;
+  opt.kinematics_json = o.kinematics;
+  opt.morphology_json = o.morphology;
+  opt.frames = o.frames;
+  opt.wingbeats = o.wingbeats;
+  opt.start_phase = o.start_phase;
+  opt.fling_fold_deg = o.fling_fold;
+  opt.frame_rate_hz = o.fps;
+  ParseSize(o.size, &opt.width, &opt.height);
+  opt.imaging.bit_depth = o.bits;
+  opt.imaging.noise_scale = o.noise;
+  opt.imaging.shutter_s = o.shutter_us * 1e-6;
+  opt.imaging.motion_blur_samples = o.blur_samples;
+  opt.imaging.blur_sigma_px = o.blur;
+  opt.rig_turn_deg = o.rig_turn;
+  opt.rig_tilt_deg = o.rig_tilt;
+  opt.frame_offsets = o.offsets;
+  opt.target.type = synth::TargetTypeFromName(o.target);
+  ParseSize(o.grid, &opt.target.cols, &opt.target.rows);
+  opt.target.pitch_mm = o.pitch;
+  opt.target_poses.num_poses = o.poses;
+  opt.calibration_images = !o.no_calibration;
+  opt.png_compression = o.png;
+  opt.seed = o.seed;
+  opt.leave_out = o.leave_out;
+  if (o.scenario) {
+    synth::ScenarioDrawOptions draw;
+    ParseSize(o.size, &draw.width, &draw.height);
+    draw.wingbeats = o.wingbeats;
+    draw.target_poses = o.poses;
+    const synth::RandomScenario sc = synth::DrawScenario(*o.scenario, draw);
+    opt = sc.recording;
+    opt.frames = o.frames;
+    opt.calibration_images = !o.no_calibration;
+    if (!o.quiet) std::printf("scenario %llu: %s\n", *o.scenario, sc.values.Summary().c_str());
+  }
+  return opt;
+}
+
+void RunSynth(const SynthOpts& o) {
+  namespace fs = std::filesystem;
+  PrepareOutputFolder(o);
+  const fs::path dir = o.out;
+  const synth::SynthRecordingOptions opt = RecordingOptions(o);
+  ProgressBar bar(!o.quiet);
+  const auto start = std::chrono::steady_clock::now();
+  synth::WriteSynthRecording(dir, opt, bar.MakeProgress());
+  bar.Finish();
+  const double s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (!o.quiet)
+    std::printf("wrote %s (%s, %s, %.1f s)\n", (dir / "recording.json").c_str(),
+                o.scenario ? ("scenario " + std::to_string(*o.scenario)).c_str()
+                            : ("preset " + o.preset).c_str(),
+                o.size.c_str(), s);
+}
+
+}  // namespace
+
+void AddSynthCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "synth",
+      "Render a synthetic recording with exact ground truth: three camera image sequences,\n"
+      "calibration-target images, morphology.json, recording.json and truth/ (true cameras and\n"
+      "per-frame kinematics). Presets: encarsia (rowing, clap and fling; Cheng & Sun) and\n"
+      "hover (the same wasp with normal hovering kinematics).");
+  auto o = std::make_shared<SynthOpts>();
+  AddSceneOptions(cmd, o.get());
+  AddTargetOptions(cmd, o.get());
+  AddOtherOptions(cmd, o.get());
+  cmd->callback([o] { RunSynth(*o); });
 }
 
 }  // namespace wingbeat::cli
