@@ -112,6 +112,8 @@ struct HindwingBoundary {
   Eigen::Vector2d a{0, 0};
   Eigen::Vector2d b{0, 0};
   void Check(const Planform& wing, const std::string& origin) const;
+  // η of the boundary line at ξ (a_ξ ≠ b_ξ, which Check ensures).
+  double EtaAt(double xi) const { return a.y() + (xi - a.x()) / (b.x() - a.x()) * (b.y() - a.y()); }
 };
 
 // The outline with a vertex inserted wherever an edge crosses the boundary line, so every edge

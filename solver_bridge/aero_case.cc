@@ -88,11 +88,6 @@ Eigen::Vector3d AeroCase::WingPointVelocity(Side side, double t, double xi_mm,
 
 namespace {
 
-// η of the fore/hindwing boundary (§6b) at ξ: the line through a and b (a_ξ ≠ b_ξ).
-double BoundaryEta(const HindwingBoundary& hb, double xi) {
-  return hb.a.y() + (xi - hb.a.x()) / (hb.b.x() - hb.a.x()) * (hb.b.y() - hb.a.y());
-}
-
 // The chord row of the mesh that lies on the fore/hindwing boundary: the boundary's share of
 // the chord at mid-span, kept off the edges; −1 without a boundary.
 int FoldRow(const AeroCase& c, int chord) {
@@ -100,7 +95,7 @@ int FoldRow(const AeroCase& c, int chord) {
   const double xi = 0.5 * c.wing_length_mm;
   double lo = 0, hi = 0;
   if (!c.morphology.wing.ChordAt(xi, &lo, &hi) || !(hi > lo)) return -1;
-  const double f = (BoundaryEta(*c.morphology.hindwing_boundary, xi) - lo) / (hi - lo);
+  const double f = (c.morphology.hindwing_boundary->EtaAt(xi) - lo) / (hi - lo);
   return std::clamp(int(std::lround(f * chord)), 1, chord - 1);
 }
 
@@ -109,7 +104,7 @@ int FoldRow(const AeroCase& c, int chord) {
 // the chord) inside it: that part's triangles are slivers, none of zero area.
 double ChordRowEta(const AeroCase& c, double xi, double lo, double hi, int j, int chord, int j_fold) {
   if (j_fold < 0) return lo + (hi - lo) * j / chord;
-  const double eb = std::clamp(BoundaryEta(*c.morphology.hindwing_boundary, xi),
+  const double eb = std::clamp(c.morphology.hindwing_boundary->EtaAt(xi),
                                lo + 1e-6 * (hi - lo), hi - 1e-6 * (hi - lo));
   if (j <= j_fold) return lo + (eb - lo) * j / j_fold;
   return eb + (hi - eb) * (j - j_fold) / (chord - j_fold);

@@ -70,8 +70,7 @@ std::vector<Strip> MakeStrips(const AeroCase& c, int strips_n, bool hindwing_onl
     s.dxi = R / strips_n;
     if (!c.morphology.wing.ChordAt(s.xi, &s.lo, &s.hi) || !(s.hi > s.lo)) continue;
     if (hindwing_only) {
-      const double eb = hb->a.y() + (s.xi - hb->a.x()) / (hb->b.x() - hb->a.x()) *
-                                        (hb->b.y() - hb->a.y());
+      const double eb = hb->EtaAt(s.xi);
       s.lo = std::clamp(eb, s.lo, s.hi);
       s.hindwing = true;
       s.axis = s.lo;
