@@ -313,136 +313,252 @@ std::vector<TipExtreme> ReadTipExtremes(const nlohmann::json& ex, const std::str
 
 }  // namespace
 
-nlohmann::json AnalysisResult::ToJson() const {
-  const size_t n = time_s.size();
-  const double span_begin = SpanBegin(), span_end = SpanEnd();
-  auto in_span = [&](double t) { return t >= span_begin - 1e-12 && t <= span_end + 1e-12; };
-  nlohmann::json wings_json;
-  for (const auto& wa : wings) {
-    nlohmann::json angles;
-    for (const AngleSeries* a : wa.Series()) {
-      const bool is_angle = a->name != "dm_over_R";
-      std::vector<double> v(n, NAN), d1(n, NAN), d2(n, NAN);
-      for (size_t i = 0; i < n; ++i) {
-        if (!in_span(time_s[i])) continue;
-        const SmoothValue s = Smooth(*a, time_s[i]);
-        v[i] = s.value;
-        d1[i] = s.d1;
-        d2[i] = s.d2;
-      }
-      angles[a->name] = {
-          {"unit", is_angle ? "deg" : "d_m/R"},
-          {"raw", VectorJson(a->raw)},
-          {"mean_over_t_T", VectorJson(a->curve_mean)},
-          {"std_over_t_T", VectorJson(a->curve_std)},
-          {"fourier_in_phase", FourierJson(a->fourier)},
-          {"spline_in_t", SplineJson(a->spline)},
+namespace {
+
+// One angle's series: raw, the curve over t/T, its Fourier and spline fits, and the smooth
+// value with its derivatives at the frames inside the analysed span (NaN outside).
+nlohmann::json AngleSeriesJson(const AnalysisResult& r, const AngleSeries& a) {
+  const size_t n = r.time_s.size();
+  const double span_begin = r.SpanBegin(), span_end = r.SpanEnd();
+  std::vector<double> v(n, NAN), d1(n, NAN), d2(n, NAN);
+  for (size_t i = 0; i < n; ++i) {
+    const double t = r.time_s[i];
+    if (t < span_begin - 1e-12 || t > span_end + 1e-12) continue;
+    const SmoothValue s = r.Smooth(a, t);
+    v[i] = s.value;
+    d1[i] = s.d1;
+    d2[i] = s.d2;
+  }
+  return {{"unit", a.name != "dm_over_R" ? "deg" : "d_m/R"},
+          {"raw", VectorJson(a.raw)},
+          {"mean_over_t_T", VectorJson(a.curve_mean)},
+          {"std_over_t_T", VectorJson(a.curve_std)},
+          {"fourier_in_phase", FourierJson(a.fourier)},
+          {"spline_in_t", SplineJson(a.spline)},
           {"smooth_at_frames",
-           {{"method", SmoothingName(options.smoothing)},
+           {{"method", SmoothingName(r.options.smoothing)},
             {"value", VectorJson(v)},
             {"d1_per_s", VectorJson(d1)},
             {"d2_per_s2", VectorJson(d2)}}}};
-    }
+}
+
+nlohmann::json WingsJson(const AnalysisResult& r) {
+  nlohmann::json wings_json;
+  for (const auto& wa : r.wings) {
+    nlohmann::json angles;
+    for (const AngleSeries* a : wa.Series()) angles[a->name] = AngleSeriesJson(r, *a);
     wings_json[SideName(wa.side)] = {{"wingbeats", WingbeatsJson(wa.wingbeats)},
                                      {"frequency_hz", MeanStdJson(wa.frequency_hz)},
                                      {"amplitude_deg", MeanStdJson(wa.amplitude_deg)},
                                      {"angles", angles},
                                      {"tip_insect_mm", Vec3ListJson(wa.tip_insect_mm)}};
   }
-  std::vector<double> t_over_T;
-  const int cp = options.curve_points;
-  for (int k = 0; k < cp; ++k) t_over_T.push_back(static_cast<double>(k) / (cp - 1));
+  return wings_json;
+}
 
+nlohmann::json StrokePlaneJson(const AnalysisResult& r) {
+  const StrokePlaneResult& sp = r.stroke_plane;
   nlohmann::json tips = nlohmann::json::array();
-  for (const auto& p : stroke_plane.tip_points_xz) tips.push_back({p.x(), p.y()});
-  const nlohmann::json plane = {
-      {"beta_deg", RadToDeg(beta)},
-      {"imposed", options.stroke_plane_deg.has_value()},
-      {"regressed_beta_deg", RadToDeg(stroke_plane.beta)},
-      {"points", stroke_plane.tip_points_xz.size()},
-      {"rms_distance_mm", stroke_plane.line.rms_distance},
-      {"line",
-       {{"centroid_xz_mm", {stroke_plane.line.centroid.x(), stroke_plane.line.centroid.y()}},
-        {"direction_xz", {stroke_plane.line.direction.x(), stroke_plane.line.direction.y()}},
-        {"beta_deg", RadToDeg(stroke_plane.line.beta)},
-        {"rms_distance_mm", stroke_plane.line.rms_distance},
-        {"num_points", stroke_plane.line.num_points}}},
-      {"rule", "foremost and rearmost tip positions (minima and maxima of X), least squares "
-               "Z = a + bX, beta = atan(-b)"},
-      {"tip_points_xz_mm", tips},
-      {"extremes", TipExtremesJson(stroke_plane.extremes)},
-      {"wingbeats", WingbeatsJson(stroke_plane.wingbeats)}};
+  for (const auto& p : sp.tip_points_xz) tips.push_back({p.x(), p.y()});
+  return {{"beta_deg", RadToDeg(r.beta)},
+          {"imposed", r.options.stroke_plane_deg.has_value()},
+          {"regressed_beta_deg", RadToDeg(sp.beta)},
+          {"points", sp.tip_points_xz.size()},
+          {"rms_distance_mm", sp.line.rms_distance},
+          {"line",
+           {{"centroid_xz_mm", {sp.line.centroid.x(), sp.line.centroid.y()}},
+            {"direction_xz", {sp.line.direction.x(), sp.line.direction.y()}},
+            {"beta_deg", RadToDeg(sp.line.beta)},
+            {"rms_distance_mm", sp.line.rms_distance},
+            {"num_points", sp.line.num_points}}},
+          {"rule", "foremost and rearmost tip positions (minima and maxima of X), least squares "
+                   "Z = a + bX, beta = atan(-b)"},
+          {"tip_points_xz_mm", tips},
+          {"extremes", TipExtremesJson(sp.extremes)},
+          {"wingbeats", WingbeatsJson(sp.wingbeats)}};
+}
 
-  // Smooth body motion at the frames.
-  std::vector<Eigen::Vector3d> pos(n), vel(n);
+nlohmann::json BodyJson(const AnalysisResult& r) {
+  const BodyAnalysis& body = r.body;
+  const size_t n = r.time_s.size();
+  std::vector<Eigen::Vector3d> pos(n), vel(n);  // the smooth body motion at the frames
   for (size_t i = 0; i < n; ++i)
     for (int k = 0; k < 3; ++k) {
-      const SmoothValue s = body.position_spline[k].Evaluate(time_s[i]);
+      const SmoothValue s = body.position_spline[k].Evaluate(r.time_s[i]);
       pos[i](k) = s.value;
       vel[i](k) = s.d1;
     }
+  return {{"yaw_deg", VectorJson(body.yaw_deg)},
+          {"body_angle_deg", VectorJson(body.body_angle_deg)},
+          {"roll_deg", VectorJson(body.roll_deg)},
+          {"position_mm", Vec3ListJson(body.position_mm)},
+          {"velocity_mm_s", Vec3ToJson(body.velocity_mm_s)},
+          {"body_angle_mean_deg", Num(body.body_angle.mean)},
+          {"body_angle", MeanStdJson(body.body_angle)},
+          {"position_spline_mm", {SplineJson(body.position_spline[0]),
+                                  SplineJson(body.position_spline[1]),
+                                  SplineJson(body.position_spline[2])}},
+          {"yaw_spline_deg", SplineJson(body.yaw_spline)},
+          {"body_angle_spline_deg", SplineJson(body.body_angle_spline)},
+          {"roll_spline_deg", SplineJson(body.roll_spline)},
+          {"smooth_at_frames",
+           {{"position_mm", Vec3ListJson(pos)}, {"velocity_mm_s", Vec3ListJson(vel)}}}};
+}
 
-  const FlightNumbers& f = numbers;
+nlohmann::json SummaryJson(const AnalysisResult& r) {
+  const FlightNumbers& f = r.numbers;
+  return {{"J", f.advance_ratio},
+          {"n_hz", f.frequency_hz},
+          {"n_sd_hz", Num(r.frequency_hz.std)},
+          {"Phi_deg", f.amplitude_deg},
+          {"Phi_sd_deg", Num(r.amplitude_deg.std)},
+          {"wingbeats_per_wing", r.wings[0].wingbeats.size()},
+          {"R_mm", f.wing_length_mm},
+          {"S_mm2", f.wing_area_mm2},
+          {"l_r_mm", r.hinge_distance_mm},
+          {"mean_chord_mm", f.mean_chord_mm},
+          {"r2_mm", f.r2_mm},
+          {"r2_over_R", f.r2_mm / f.wing_length_mm},
+          {"U_m_s", f.reference_velocity_m_s},
+          {"mean_tip_speed_m_s", f.mean_tip_speed_m_s},
+          {"Re", f.reynolds},
+          {"nu_m2_s", f.nu_m2_s},
+          {"beta_deg", RadToDeg(r.beta)},
+          {"body_angle_deg", Num(r.body.body_angle.mean)},
+          {"body_speed_m_s", f.body_speed_m_s}};
+}
+
+const nlohmann::json& UnitsJson() {
+  static const nlohmann::json units = {
+      {"length", "mm"}, {"time", "s"}, {"angles", "deg"}, {"angular_rate", "deg/s"},
+      {"angular_acceleration", "deg/s^2"}, {"bending", "d_m / R"},
+      {"bending_rate", "1/s"}, {"speed", "m/s (summary), mm/s (body)"},
+      {"frequency", "Hz"}, {"area", "mm^2"}, {"viscosity", "m^2/s"}};
+  return units;
+}
+
+}  // namespace
+
+nlohmann::json AnalysisResult::ToJson() const {
+  std::vector<double> t_over_T;
+  const int cp = options.curve_points;
+  for (int k = 0; k < cp; ++k) t_over_T.push_back(static_cast<double>(k) / (cp - 1));
   std::vector<bool> valid_copy = valid;
   return {{"format", "wingbeat-analysis"},
           {"version", kAnalysisFormatVersion},
           {"conventions", conventions.empty() ? kConventionsVersion : conventions},
-          {"units",
-           {{"length", "mm"}, {"time", "s"}, {"angles", "deg"}, {"angular_rate", "deg/s"},
-            {"angular_acceleration", "deg/s^2"}, {"bending", "d_m / R"},
-            {"bending_rate", "1/s"}, {"speed", "m/s (summary), mm/s (body)"},
-            {"frequency", "Hz"}, {"area", "mm^2"}, {"viscosity", "m^2/s"}}},
+          {"units", UnitsJson()},
           {"options", OptionsJson(options)},
           {"morphology", morphology.ToJson()},
           {"fits", fits.ToJson()},
-          {"stroke_plane", plane},
-          {"analysed_span_s", {span_begin, span_end}},
+          {"stroke_plane", StrokePlaneJson(*this)},
+          {"analysed_span_s", {SpanBegin(), SpanEnd()}},
           {"frames", frame},
           {"time_s", time_s},
           {"valid", valid_copy},
           {"t_over_T", t_over_T},
-          {"wings", wings_json},
-          {"body",
-           {{"yaw_deg", VectorJson(body.yaw_deg)},
-            {"body_angle_deg", VectorJson(body.body_angle_deg)},
-            {"roll_deg", VectorJson(body.roll_deg)},
-            {"position_mm", Vec3ListJson(body.position_mm)},
-            {"velocity_mm_s", Vec3ToJson(body.velocity_mm_s)},
-            {"body_angle_mean_deg", Num(body.body_angle.mean)},
-            {"body_angle", MeanStdJson(body.body_angle)},
-            {"position_spline_mm", {SplineJson(body.position_spline[0]),
-                                    SplineJson(body.position_spline[1]),
-                                    SplineJson(body.position_spline[2])}},
-            {"yaw_spline_deg", SplineJson(body.yaw_spline)},
-            {"body_angle_spline_deg", SplineJson(body.body_angle_spline)},
-            {"roll_spline_deg", SplineJson(body.roll_spline)},
-            {"smooth_at_frames",
-             {{"position_mm", Vec3ListJson(pos)}, {"velocity_mm_s", Vec3ListJson(vel)}}}}},
+          {"wings", WingsJson(*this)},
+          {"body", BodyJson(*this)},
           {"frequency_hz", MeanStdJson(frequency_hz)},
           {"amplitude_deg", MeanStdJson(amplitude_deg)},
           {"hinge_distance_mm", hinge_distance_mm},
           {"numbers", NumbersJson(numbers)},
-          {"summary",
-           {{"J", f.advance_ratio},
-            {"n_hz", f.frequency_hz},
-            {"n_sd_hz", Num(frequency_hz.std)},
-            {"Phi_deg", f.amplitude_deg},
-            {"Phi_sd_deg", Num(amplitude_deg.std)},
-            {"wingbeats_per_wing", wings[0].wingbeats.size()},
-            {"R_mm", f.wing_length_mm},
-            {"S_mm2", f.wing_area_mm2},
-            {"l_r_mm", hinge_distance_mm},
-            {"mean_chord_mm", f.mean_chord_mm},
-            {"r2_mm", f.r2_mm},
-            {"r2_over_R", f.r2_mm / f.wing_length_mm},
-            {"U_m_s", f.reference_velocity_m_s},
-            {"mean_tip_speed_m_s", f.mean_tip_speed_m_s},
-            {"Re", f.reynolds},
-            {"nu_m2_s", f.nu_m2_s},
-            {"beta_deg", RadToDeg(beta)},
-            {"body_angle_deg", Num(body.body_angle.mean)},
-            {"body_speed_m_s", f.body_speed_m_s}}}};
+          {"summary", SummaryJson(*this)}};
 }
+
+namespace {
+
+void CheckLength(size_t got, size_t n, const std::string& what) {
+  if (got != n) throw MakeError(what, " has ", got, " entries, expected ", n);
+}
+
+void ReadFrames(const nlohmann::json& j, const std::string& origin, AnalysisResult* r) {
+  r->time_s = ReadVector(j, "time_s", origin);
+  const auto& frames = RequireField(j, "frames", origin);
+  const auto& valid = RequireField(j, "valid", origin);
+  const size_t n = r->time_s.size();
+  if (!frames.is_array() || frames.size() != n || !valid.is_array() || valid.size() != n)
+    throw MakeError(origin, ": 'frames', 'valid' and 'time_s' must be arrays of equal length");
+  for (size_t i = 0; i < n; ++i) {
+    if (!frames[i].is_number_integer() || !valid[i].is_boolean())
+      throw MakeError(origin, ": frames[", i, "] must be an integer and valid[", i, "] a boolean");
+    r->frame.push_back(frames[i].get<int>());
+    r->valid.push_back(valid[i].get<bool>());
+  }
+}
+
+void ReadStrokePlane(const nlohmann::json& plane, const std::string& po, AnalysisResult* r) {
+  r->beta = DegToRad(RequireNumber(plane, "beta_deg", po));
+  StrokePlaneResult& sp = r->stroke_plane;
+  sp.beta = DegToRad(RequireNumber(plane, "regressed_beta_deg", po));
+  const auto& line = RequireField(plane, "line", po);
+  const std::string lo = po + ".line";
+  sp.line.centroid = RequireVector(line, "centroid_xz_mm", 2, lo);
+  sp.line.direction = RequireVector(line, "direction_xz", 2, lo);
+  sp.line.beta = DegToRad(RequireNumber(line, "beta_deg", lo));
+  sp.line.rms_distance = RequireNumber(line, "rms_distance_mm", lo);
+  sp.line.num_points = ReadInt(line, "num_points", lo);
+  const auto& tips = RequireField(plane, "tip_points_xz_mm", po);
+  if (!tips.is_array()) throw MakeError(po, ": 'tip_points_xz_mm' must be an array");
+  for (size_t i = 0; i < tips.size(); ++i) {
+    if (!tips[i].is_array() || tips[i].size() != 2 || !tips[i][0].is_number() ||
+        !tips[i][1].is_number())
+      throw MakeError(po, ": tip_points_xz_mm[", i, "] must be [x, z]");
+    sp.tip_points_xz.emplace_back(tips[i][0].get<double>(), tips[i][1].get<double>());
+  }
+  sp.wingbeats = ReadWingbeats(plane, "wingbeats", po);
+  if (plane.contains("extremes"))  // absent in a version-1 file
+    sp.extremes = ReadTipExtremes(plane.at("extremes"), po + ".extremes");
+}
+
+void ReadWing(const nlohmann::json& wj, const std::string& origin, const std::string& wo,
+              size_t n, int curve_points, WingAnalysis* wa) {
+  wa->wingbeats = ReadWingbeats(wj, "wingbeats", wo);
+  if (wa->wingbeats.empty()) throw MakeError(wo, ": no wingbeats");
+  wa->frequency_hz = ReadMeanStd(wj, "frequency_hz", wo);
+  wa->amplitude_deg = ReadMeanStd(wj, "amplitude_deg", wo);
+  wa->tip_insect_mm = ReadVec3List(wj, "tip_insect_mm", wo);
+  CheckLength(wa->tip_insect_mm.size(), n, origin + ": " + wo + ".tip_insect_mm");
+  wa->phi.name = "phi";
+  wa->theta.name = "theta";
+  wa->psi.name = "psi";
+  wa->dm_over_r.name = "dm_over_R";
+  wa->gamma.name = "gamma";
+  const auto& angles = RequireField(wj, "angles", wo);
+  for (const char* name : {"phi", "theta", "psi", "dm_over_R", "gamma"}) {
+    AngleSeries* a = AngleByName(*wa, name);
+    if (a == &wa->gamma && !angles.contains(name))  // written before the fold (§6b)
+      FlatGamma(wa->phi, curve_points, a);
+    else
+      ReadSeries(angles, origin, wo + ".angles", n, curve_points, a);
+  }
+}
+
+void ReadBody(const nlohmann::json& body, const std::string& origin, const std::string& bo,
+              size_t n, BodyAnalysis* b) {
+  b->yaw_deg = ReadVector(body, "yaw_deg", bo);
+  b->body_angle_deg = ReadVector(body, "body_angle_deg", bo);
+  b->roll_deg = ReadVector(body, "roll_deg", bo);
+  b->position_mm = ReadVec3List(body, "position_mm", bo);
+  CheckLength(b->yaw_deg.size(), n, origin + ": " + bo + ".yaw_deg");
+  CheckLength(b->body_angle_deg.size(), n, origin + ": " + bo + ".body_angle_deg");
+  CheckLength(b->roll_deg.size(), n, origin + ": " + bo + ".roll_deg");
+  CheckLength(b->position_mm.size(), n, origin + ": " + bo + ".position_mm");
+  b->velocity_mm_s = RequireVector3(body, "velocity_mm_s", bo);
+  b->body_angle = ReadMeanStd(body, "body_angle", bo);
+  const auto& ps = RequireField(body, "position_spline_mm", bo);
+  if (!ps.is_array() || ps.size() != 3)
+    throw MakeError(bo, ": 'position_spline_mm' must hold three splines (x, y, z)");
+  for (int k = 0; k < 3; ++k)
+    b->position_spline[k] =
+        ReadSpline(ps[k], bo + ".position_spline_mm[" + std::to_string(k) + "]");
+  b->yaw_spline = ReadSpline(RequireField(body, "yaw_spline_deg", bo), bo + ".yaw_spline_deg");
+  b->body_angle_spline =
+      ReadSpline(RequireField(body, "body_angle_spline_deg", bo), bo + ".body_angle_spline_deg");
+  b->roll_spline = ReadSpline(RequireField(body, "roll_spline_deg", bo), bo + ".roll_spline_deg");
+}
+
+}  // namespace
 
 AnalysisResult AnalysisResult::FromJson(const nlohmann::json& j, const std::string& origin) {
   if (!j.is_object() || j.value("format", std::string()) != "wingbeat-analysis")
@@ -459,99 +575,17 @@ AnalysisResult AnalysisResult::FromJson(const nlohmann::json& j, const std::stri
   r.options = ReadOptions(RequireField(j, "options", origin), origin + ".options");
   r.morphology = Morphology::FromJson(RequireField(j, "morphology", origin), origin + ".morphology");
   r.fits = KinematicSeries::FromJson(RequireField(j, "fits", origin), origin + ".fits");
-  r.time_s = ReadVector(j, "time_s", origin);
-  const auto& frames = RequireField(j, "frames", origin);
-  const auto& valid = RequireField(j, "valid", origin);
+  ReadFrames(j, origin, &r);
   const size_t n = r.time_s.size();
-  if (!frames.is_array() || frames.size() != n || !valid.is_array() || valid.size() != n)
-    throw MakeError(origin, ": 'frames', 'valid' and 'time_s' must be arrays of equal length");
-  for (size_t i = 0; i < n; ++i) {
-    if (!frames[i].is_number_integer() || !valid[i].is_boolean())
-      throw MakeError(origin, ": frames[", i, "] must be an integer and valid[", i, "] a boolean");
-    r.frame.push_back(frames[i].get<int>());
-    r.valid.push_back(valid[i].get<bool>());
-  }
-  auto check_len = [&](size_t got, const std::string& what) {
-    if (got != n) throw MakeError(origin, ": ", what, " has ", got, " entries, expected ", n);
-  };
-
-  const auto& plane = RequireField(j, "stroke_plane", origin);
-  const std::string po = origin + ".stroke_plane";
-  r.beta = DegToRad(RequireNumber(plane, "beta_deg", po));
-  r.stroke_plane.beta = DegToRad(RequireNumber(plane, "regressed_beta_deg", po));
-  {
-    const auto& line = RequireField(plane, "line", po);
-    const std::string lo = po + ".line";
-    const Eigen::VectorXd c = RequireVector(line, "centroid_xz_mm", 2, lo);
-    const Eigen::VectorXd d = RequireVector(line, "direction_xz", 2, lo);
-    r.stroke_plane.line.centroid = c;
-    r.stroke_plane.line.direction = d;
-    r.stroke_plane.line.beta = DegToRad(RequireNumber(line, "beta_deg", lo));
-    r.stroke_plane.line.rms_distance = RequireNumber(line, "rms_distance_mm", lo);
-    r.stroke_plane.line.num_points = ReadInt(line, "num_points", lo);
-  }
-  const auto& tips = RequireField(plane, "tip_points_xz_mm", po);
-  if (!tips.is_array()) throw MakeError(po, ": 'tip_points_xz_mm' must be an array");
-  for (size_t i = 0; i < tips.size(); ++i) {
-    if (!tips[i].is_array() || tips[i].size() != 2 || !tips[i][0].is_number() ||
-        !tips[i][1].is_number())
-      throw MakeError(po, ": tip_points_xz_mm[", i, "] must be [x, z]");
-    r.stroke_plane.tip_points_xz.emplace_back(tips[i][0].get<double>(), tips[i][1].get<double>());
-  }
-  r.stroke_plane.wingbeats = ReadWingbeats(plane, "wingbeats", po);
-  if (plane.contains("extremes"))  // absent in a version-1 file
-    r.stroke_plane.extremes = ReadTipExtremes(plane.at("extremes"), po + ".extremes");
-
+  ReadStrokePlane(RequireField(j, "stroke_plane", origin), origin + ".stroke_plane", &r);
   const auto& wings = RequireField(j, "wings", origin);
   for (int w = 0; w < 2; ++w) {
     const Side side = w == 0 ? Side::kRight : Side::kLeft;
-    const std::string wo = origin + ".wings." + SideName(side);
-    const auto& wj = RequireField(wings, SideName(side), origin + ".wings");
-    WingAnalysis& wa = r.wings[w];
-    wa.side = side;
-    wa.wingbeats = ReadWingbeats(wj, "wingbeats", wo);
-    if (wa.wingbeats.empty()) throw MakeError(wo, ": no wingbeats");
-    wa.frequency_hz = ReadMeanStd(wj, "frequency_hz", wo);
-    wa.amplitude_deg = ReadMeanStd(wj, "amplitude_deg", wo);
-    wa.tip_insect_mm = ReadVec3List(wj, "tip_insect_mm", wo);
-    check_len(wa.tip_insect_mm.size(), wo + ".tip_insect_mm");
-    wa.phi.name = "phi";
-    wa.theta.name = "theta";
-    wa.psi.name = "psi";
-    wa.dm_over_r.name = "dm_over_R";
-    wa.gamma.name = "gamma";
-    const auto& angles = RequireField(wj, "angles", wo);
-    for (const char* name : {"phi", "theta", "psi", "dm_over_R", "gamma"}) {
-      AngleSeries* a = AngleByName(wa, name);
-      if (a == &wa.gamma && !angles.contains(name))  // written before the fold (§6b)
-        FlatGamma(wa.phi, r.options.curve_points, a);
-      else
-        ReadSeries(angles, origin, wo + ".angles", n, r.options.curve_points, a);
-    }
+    r.wings[w].side = side;
+    ReadWing(RequireField(wings, SideName(side), origin + ".wings"), origin,
+             origin + ".wings." + SideName(side), n, r.options.curve_points, &r.wings[w]);
   }
-
-  const auto& body = RequireField(j, "body", origin);
-  const std::string bo = origin + ".body";
-  r.body.yaw_deg = ReadVector(body, "yaw_deg", bo);
-  r.body.body_angle_deg = ReadVector(body, "body_angle_deg", bo);
-  r.body.roll_deg = ReadVector(body, "roll_deg", bo);
-  r.body.position_mm = ReadVec3List(body, "position_mm", bo);
-  check_len(r.body.yaw_deg.size(), bo + ".yaw_deg");
-  check_len(r.body.body_angle_deg.size(), bo + ".body_angle_deg");
-  check_len(r.body.roll_deg.size(), bo + ".roll_deg");
-  check_len(r.body.position_mm.size(), bo + ".position_mm");
-  r.body.velocity_mm_s = RequireVector3(body, "velocity_mm_s", bo);
-  r.body.body_angle = ReadMeanStd(body, "body_angle", bo);
-  const auto& ps = RequireField(body, "position_spline_mm", bo);
-  if (!ps.is_array() || ps.size() != 3)
-    throw MakeError(bo, ": 'position_spline_mm' must hold three splines (x, y, z)");
-  for (int k = 0; k < 3; ++k)
-    r.body.position_spline[k] = ReadSpline(ps[k], bo + ".position_spline_mm[" + std::to_string(k) + "]");
-  r.body.yaw_spline = ReadSpline(RequireField(body, "yaw_spline_deg", bo), bo + ".yaw_spline_deg");
-  r.body.body_angle_spline =
-      ReadSpline(RequireField(body, "body_angle_spline_deg", bo), bo + ".body_angle_spline_deg");
-  r.body.roll_spline = ReadSpline(RequireField(body, "roll_spline_deg", bo), bo + ".roll_spline_deg");
-
+  ReadBody(RequireField(j, "body", origin), origin, origin + ".body", n, &r.body);
   r.frequency_hz = ReadMeanStd(j, "frequency_hz", origin);
   r.amplitude_deg = ReadMeanStd(j, "amplitude_deg", origin);
   r.hinge_distance_mm = RequireNumber(j, "hinge_distance_mm", origin);

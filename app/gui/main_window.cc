@@ -147,10 +147,33 @@ void MainWindow::BuildUi() {
   resize(1600, 950);
 }
 
+namespace {
+
+// A spin box for the pose controls: typed values apply on Enter, not per keystroke.
+QDoubleSpinBox* PoseSpinBox(QWidget* parent, double lo, double hi, double step, int decimals) {
+  auto* s = new QDoubleSpinBox(parent);
+  s->setRange(lo, hi);
+  s->setSingleStep(step);
+  s->setDecimals(decimals);
+  s->setKeyboardTracking(false);
+  return s;
+}
+
+}  // namespace
+
 QWidget* MainWindow::BuildControls() {
   auto* panel = new QWidget;
   auto* v = new QVBoxLayout(panel);
+  v->addWidget(BuildFrameGroup(panel));
+  v->addWidget(BuildBodyGroup(panel));
+  for (int w = 0; w < 2; ++w) v->addWidget(BuildWingGroup(panel, w));
+  v->addWidget(BuildFitGroup(panel));
+  v->addWidget(BuildResultsGroup(panel));
+  v->addStretch(1);
+  return panel;
+}
 
+QGroupBox* MainWindow::BuildFrameGroup(QWidget* panel) {
   auto* nav = new QGroupBox("Frame", panel);
   auto* ng = new QGridLayout(nav);
   frame_slider_ = new QSlider(Qt::Horizontal, nav);
@@ -182,57 +205,53 @@ QWidget* MainWindow::BuildControls() {
           [this](double fps) { play_timer_.setInterval(static_cast<int>(1000 / fps)); });
   connect(mode_, &QComboBox::currentIndexChanged, this, [this] { Redraw(true); });
   connect(overlay_, &QCheckBox::toggled, this, [this] { Redraw(false); });
-  v->addWidget(nav);
+  return nav;
+}
 
-  auto spin = [](QWidget* parent, double lo, double hi, double step, int decimals) {
-    auto* s = new QDoubleSpinBox(parent);
-    s->setRange(lo, hi);
-    s->setSingleStep(step);
-    s->setDecimals(decimals);
-    s->setKeyboardTracking(false);
-    return s;
-  };
+QGroupBox* MainWindow::BuildBodyGroup(QWidget* panel) {
   auto* body = new QGroupBox("Body pose (hinge midpoint in W; angles)", panel);
   auto* bf = new QFormLayout(body);
   const char* body_names[6] = {"x (mm)", "y (mm)", "z (mm)", "yaw (deg)", "body angle (deg)", "roll (deg)"};
   for (int i = 0; i < 6; ++i) {
-    body_[i] = i < 3 ? spin(body, -1000, 1000, 0.01, 4) : spin(body, -360, 360, 1, 2);
+    body_[i] = i < 3 ? PoseSpinBox(body, -1000, 1000, 0.01, 4) : PoseSpinBox(body, -360, 360, 1, 2);
     bf->addRow(body_names[i], body_[i]);
     connect(body_[i], &QDoubleSpinBox::valueChanged, this, [this] { ControlsEdited(); });
   }
-  v->addWidget(body);
+  return body;
+}
 
+QGroupBox* MainWindow::BuildWingGroup(QWidget* panel, int w) {
   const char* wing_names[5] = {"phi (deg)", "theta (deg)", "psi (deg)", "d_m / R",
                                "gamma fold (deg)"};
-  for (int w = 0; w < 2; ++w) {
-    auto* g = new QGroupBox(w == 0 ? "Right wing (orange)" : "Left wing (cyan)", panel);
-    auto* gl = new QGridLayout(g);
-    for (int q = 0; q < 5; ++q) {
-      const bool bend = q == 3;
-      wing_[w][q] = bend ? spin(g, -0.5, 0.5, 0.01, 3) : spin(g, -400, 400, 1, 2);
-      wing_slider_[w][q] = new QSlider(Qt::Horizontal, g);
-      wing_slider_[w][q]->setRange(bend ? -300 : -1800, bend ? 300 : 1800);  // 0.1 deg / 0.001
-      gl->addWidget(new QLabel(wing_names[q], g), q, 0);
-      gl->addWidget(wing_slider_[w][q], q, 1);
-      gl->addWidget(wing_[w][q], q, 2);
-      const double unit = bend ? 1000.0 : 10.0;
-      if (q == 4) {
-        wing_[w][q]->setRange(-180, 180);
-        wing_slider_[w][q]->setRange(-1800, 1800);
-        const QString tip = "the hindwing's fold about its leading edge (+: toward the dorsal "
-                            "side); folds only with wing.hindwing_boundary_xi_eta_mm";
-        wing_[w][q]->setToolTip(tip);
-        wing_slider_[w][q]->setToolTip(tip);
-      }
-      connect(wing_[w][q], &QDoubleSpinBox::valueChanged, this, [this] { ControlsEdited(); });
-      connect(wing_slider_[w][q], &QSlider::valueChanged, this, [this, w, q, unit](int s) {
-        if (updating_controls_) return;
-        wing_[w][q]->setValue(s / unit);
-      });
+  auto* g = new QGroupBox(w == 0 ? "Right wing (orange)" : "Left wing (cyan)", panel);
+  auto* gl = new QGridLayout(g);
+  for (int q = 0; q < 5; ++q) {
+    const bool bend = q == 3;
+    wing_[w][q] = bend ? PoseSpinBox(g, -0.5, 0.5, 0.01, 3) : PoseSpinBox(g, -400, 400, 1, 2);
+    wing_slider_[w][q] = new QSlider(Qt::Horizontal, g);
+    wing_slider_[w][q]->setRange(bend ? -300 : -1800, bend ? 300 : 1800);  // 0.1 deg / 0.001
+    gl->addWidget(new QLabel(wing_names[q], g), q, 0);
+    gl->addWidget(wing_slider_[w][q], q, 1);
+    gl->addWidget(wing_[w][q], q, 2);
+    const double unit = bend ? 1000.0 : 10.0;
+    if (q == 4) {
+      wing_[w][q]->setRange(-180, 180);
+      wing_slider_[w][q]->setRange(-1800, 1800);
+      const QString tip = "the hindwing's fold about its leading edge (+: toward the dorsal "
+                          "side); folds only with wing.hindwing_boundary_xi_eta_mm";
+      wing_[w][q]->setToolTip(tip);
+      wing_slider_[w][q]->setToolTip(tip);
     }
-    v->addWidget(g);
+    connect(wing_[w][q], &QDoubleSpinBox::valueChanged, this, [this] { ControlsEdited(); });
+    connect(wing_slider_[w][q], &QSlider::valueChanged, this, [this, w, q, unit](int s) {
+      if (updating_controls_) return;
+      wing_[w][q]->setValue(s / unit);
+    });
   }
+  return g;
+}
 
+QGroupBox* MainWindow::BuildFitGroup(QWidget* panel) {
   auto* fit = new QGroupBox("Fit (the fitting library, as `wingbeat fit`)", panel);
   auto* fg = new QGridLayout(fit);
   truth_button_ = new QPushButton("Guess this frame from truth", fit);
@@ -286,8 +305,10 @@ QWidget* MainWindow::BuildControls() {
     if (worker_) worker_->Cancel();
     fit_status_->setText("cancelling after the current frame...");
   });
-  v->addWidget(fit);
+  return fit;
+}
 
+QGroupBox* MainWindow::BuildResultsGroup(QWidget* panel) {
   auto* out = new QGroupBox("Results", panel);
   auto* ol = new QVBoxLayout(out);
   auto* save = new QPushButton("Save results (fits.json + fits.csv)", out);
@@ -299,9 +320,7 @@ QWidget* MainWindow::BuildControls() {
   connect(save, &QPushButton::clicked, this, [this] { Save(); });
   connect(exp, &QPushButton::clicked, this, [this] { ExportAnalysis(); });
   connect(calib, &QPushButton::clicked, this, [this] { ShowCalibration(false); });
-  v->addWidget(out);
-  v->addStretch(1);
-  return panel;
+  return out;
 }
 
 bool MainWindow::OpenRecording(const QString& path, const QString& results, bool quiet) {

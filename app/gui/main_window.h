@@ -16,6 +16,7 @@
 
 class QCheckBox;
 class QComboBox;
+class QGroupBox;
 class QDoubleSpinBox;
 class QLabel;
 class QProgressBar;
@@ -54,6 +55,11 @@ class MainWindow : public QMainWindow {
  private:
   void BuildUi();
   QWidget* BuildControls();
+  QGroupBox* BuildFrameGroup(QWidget* panel);
+  QGroupBox* BuildBodyGroup(QWidget* panel);
+  QGroupBox* BuildWingGroup(QWidget* panel, int w);  // w: 0 right, 1 left
+  QGroupBox* BuildFitGroup(QWidget* panel);
+  QGroupBox* BuildResultsGroup(QWidget* panel);
   void Redraw(bool images_too);
   void UpdateControls();
   void UpdateTimeline();

@@ -49,6 +49,75 @@ void Session::Close() {
   dirty_ = false;
 }
 
+namespace {
+
+// The recording's calibration exists and matches its cameras' frames, and it has a frame rate.
+CameraRig CheckedRig(const Recording& rec) {
+  const RecordingManifest& m = rec.Manifest();
+  if (m.calibration.empty() && m.dlt.empty())
+    throw MakeError(m.manifest_path.string(), ": no calibration; run wingbeat calibrate first");
+  if (!m.calibration.empty() && !fs::exists(m.Resolve(m.calibration)))
+    throw MakeError(m.manifest_path.string(), ": its calibration ",
+                    m.Resolve(m.calibration).string(),
+                    " does not exist; run wingbeat calibrate first");
+  CameraRig rig = LoadRigForRecording(m);
+  for (int c = 0; c < rec.NumCameras(); ++c) {
+    const auto& rc = rec.camera(c);
+    const Camera& cam = rig.cameras.at(c);
+    if (cam.width != rc.source.width || cam.height != rc.source.height)
+      throw MakeError("camera '", rc.name, "' records ", rc.source.width, "x",
+                      rc.source.height, " frames but was calibrated at ", cam.width, "x",
+                      cam.height);
+  }
+  if (rec.FrameRateHz() <= 0)
+    throw MakeError(m.manifest_path.string(), ": no frame rate (set frame_rate_hz per camera)");
+  return rig;
+}
+
+// A synthetic recording's truth carried into the calibration's world, as `wingbeat fit
+// --guess-from-truth` does; left out (with the reason in *note) when it cannot be carried.
+struct TruthInRig {
+  std::optional<KinematicSeries> truth;
+  std::optional<RigAlignment> alignment;
+  QString note;
+};
+TruthInRig LoadTruth(const RecordingManifest& m, const Morphology& morphology,
+                     const CameraRig& rig) {
+  TruthInRig t;
+  if (m.truth.empty() || !fs::exists(m.Resolve(m.truth))) return t;
+  t.truth = LoadSyntheticTruth(m.Resolve(m.truth));
+  const fs::path true_cameras = TrueCamerasBeside(m.Resolve(m.truth));
+  if (!fs::exists(true_cameras)) return t;
+  try {
+    t.alignment = CalibrationFromTruth(*t.truth, morphology.body, CameraRig::Load(true_cameras), rig);
+    for (auto& f : t.truth->frames) f.world_from_body = t.alignment->to_from_from * f.world_from_body;
+  } catch (const std::exception& e) {
+    // A truth in another world would put the model off the insect: leave it out.
+    t.truth.reset();
+    t.alignment.reset();
+    t.note = QString("truth not used: %1: %2")
+                 .arg(QString::fromStdString(true_cameras.string()), e.what());
+  }
+  return t;
+}
+
+// The saved results, or an empty series with the metadata FitBatch::Run gives a new one
+// (β_ref = the CLI's default 0).
+KinematicSeries LoadOrStartSeries(const fs::path& results_path, const Recording& rec,
+                                  const Morphology& morphology) {
+  if (fs::exists(results_path)) return KinematicSeries::Load(results_path);
+  KinematicSeries series;
+  series.source = "fit";
+  series.recording = rec.Manifest().manifest_path.string();
+  series.beta_ref = 0;
+  series.gravity_W = rec.Manifest().gravity_W;
+  series.frame_rate_hz = rec.FrameRateHz();
+  series.wing_length_mm = morphology.wing.WingLength();
+  return series;
+}
+
+}  // namespace
+
 bool Session::Open(const fs::path& manifest_path, QString* error, const fs::path& results) {
   try {
     if (!fs::exists(manifest_path)) throw MakeError(manifest_path.string(), ": no such file");
@@ -63,65 +132,20 @@ bool Session::Open(const fs::path& manifest_path, QString* error, const fs::path
     }
     auto rec = std::make_unique<Recording>(Recording::Open(fs::absolute(manifest_path)));
     const RecordingManifest& m = rec->Manifest();
-    if (m.calibration.empty() && m.dlt.empty())
-      throw MakeError(m.manifest_path.string(), ": no calibration; run wingbeat calibrate first");
-    if (!m.calibration.empty() && !fs::exists(m.Resolve(m.calibration)))
-      throw MakeError(m.manifest_path.string(), ": its calibration ",
-                      m.Resolve(m.calibration).string(),
-                      " does not exist; run wingbeat calibrate first");
-    const CameraRig rig = LoadRigForRecording(m);
+    const CameraRig rig = CheckedRig(*rec);
     if (m.morphology.empty()) throw MakeError(m.manifest_path.string(), ": no morphology file");
     const Morphology morphology = Morphology::Load(m.Resolve(m.morphology));
-    for (int c = 0; c < rec->NumCameras(); ++c) {
-      const auto& rc = rec->camera(c);
-      const Camera& cam = rig.cameras.at(c);
-      if (cam.width != rc.source.width || cam.height != rc.source.height)
-        throw MakeError("camera '", rc.name, "' records ", rc.source.width, "x",
-                        rc.source.height, " frames but was calibrated at ", cam.width, "x",
-                        cam.height);
-    }
-    if (rec->FrameRateHz() <= 0)
-      throw MakeError(m.manifest_path.string(), ": no frame rate (set frame_rate_hz per camera)");
-    std::optional<KinematicSeries> truth;
-    if (!m.truth.empty() && fs::exists(m.Resolve(m.truth))) truth = LoadSyntheticTruth(m.Resolve(m.truth));
-    // Carry the truth into the calibration's world, as `wingbeat fit --guess-from-truth` does.
-    std::optional<RigAlignment> alignment;
-    QString truth_note;
-    if (truth) {
-      const fs::path true_cameras = TrueCamerasBeside(m.Resolve(m.truth));
-      if (fs::exists(true_cameras)) {
-        try {
-          alignment = CalibrationFromTruth(*truth, morphology.body, CameraRig::Load(true_cameras), rig);
-          for (auto& f : truth->frames) f.world_from_body = alignment->to_from_from * f.world_from_body;
-        } catch (const std::exception& e) {
-          // A truth in another world would put the model off the insect: leave it out.
-          truth.reset();
-          truth_note = QString("truth not used: %1: %2")
-                           .arg(QString::fromStdString(true_cameras.string()), e.what());
-        }
-      }
-    }
+    TruthInRig truth = LoadTruth(m, morphology, rig);
     const fs::path results_path = results.empty() ? m.Resolve("fits.json") : fs::absolute(results);
-    KinematicSeries series;
-    if (fs::exists(results_path)) {
-      series = KinematicSeries::Load(results_path);
-    } else {
-      // The metadata FitBatch::Run gives a new series (β_ref = the CLI's default 0).
-      series.source = "fit";
-      series.recording = m.manifest_path.string();
-      series.beta_ref = 0;
-      series.gravity_W = m.gravity_W;
-      series.frame_rate_hz = rec->FrameRateHz();
-      series.wing_length_mm = morphology.wing.WingLength();
-    }
+    KinematicSeries series = LoadOrStartSeries(results_path, *rec, morphology);
     auto fitter = std::make_unique<fitting::FrameFitter>(rig, morphology, fitting::FrameFitterOptions{});
 
     Close();
     recording_ = std::move(rec);
     fitter_ = std::move(fitter);
-    truth_ = std::move(truth);
-    truth_alignment_ = alignment;
-    truth_note_ = truth_note;
+    truth_ = std::move(truth.truth);
+    truth_alignment_ = truth.alignment;
+    truth_note_ = truth.note;
     series_ = std::move(series);
     std::sort(series_.frames.begin(), series_.frames.end(),
               [](const auto& a, const auto& b) { return a.frame < b.frame; });

@@ -11,20 +11,13 @@
 #include "core/morphology.h"
 #include "core/truth_io.h"
 #include "solver_bridge/aero.h"
+#include "tests/solver_bridge/sample_analysis.h"
 #include "tests/test_support.h"
 
 namespace wingbeat::aero {
 namespace {
 
-const AnalysisResult& SampleAnalysis() {
-  static const AnalysisResult a = [] {
-    const auto dir = test::SourceDir() / "sample_frames";
-    const KinematicSeries s = LoadKinematicsOrTruth(dir / "truth" / "truth.json");
-    const Morphology m = Morphology::Load(dir / "morphology.json");
-    return Analyse(s, m, AnalysisOptions{});
-  }();
-  return a;
-}
+using test::SampleAnalysis;
 
 const AeroCase& SampleCase() {
   static const AeroCase c = CaseFromAnalysis(SampleAnalysis());

@@ -15,20 +15,13 @@
 #include "core/truth_io.h"
 #include "solver_bridge/aero.h"
 #include "solver_bridge/ns_backend.h"
+#include "tests/solver_bridge/sample_analysis.h"
 #include "tests/test_support.h"
 
 namespace wingbeat::aero {
 namespace {
 
-const AnalysisResult& SampleAnalysis() {
-  static const AnalysisResult a = [] {
-    const auto dir = test::SourceDir() / "sample_frames";
-    const KinematicSeries s = LoadKinematicsOrTruth(dir / "truth" / "truth.json");
-    const Morphology m = Morphology::Load(dir / "morphology.json");
-    return Analyse(s, m, AnalysisOptions{});
-  }();
-  return a;
-}
+using test::SampleAnalysis;
 
 // The sample's case made exactly mirror-symmetric about the x–z plane: the left wing takes the
 // right wing's angles and bending, the body has no sideways motion, roll or yaw.
