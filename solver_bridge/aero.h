@@ -64,6 +64,9 @@ struct SurfaceMeshL {
   std::vector<Eigen::Vector3d> points_mm, velocities_mm_s;  // per vertex, in L
   std::vector<std::array<int, 3>> triangles;                // vertex indices
   std::vector<Eigen::Vector2d> xi_eta_mm;                   // wing meshes: flat coordinates
+  // Wing meshes with a fore/hindwing boundary: per triangle, 1 on the hindwing (§6b), else 0;
+  // empty otherwise.
+  std::vector<unsigned char> triangle_hindwing;
 };
 
 // A body ellipsoid at one instant, in L.
@@ -187,7 +190,8 @@ struct ForceSample {
   Eigen::Vector3d velocity_r2_mm_s = Eigen::Vector3d::Zero();
   double alpha_r2_deg = 0;  // angle of attack at r₂ (0…90°)
   // A wing's hindwing part (§6b, behind the fore/hindwing boundary): its share of force_uN
-  // and power_uW (quasi-steady backend; zero without a boundary). The forewing's is the rest.
+  // and power_uW (zero without a boundary, and in NS with the slab plate model). The
+  // forewing's is the rest.
   Eigen::Vector3d hindwing_force_uN = Eigen::Vector3d::Zero();
   double hindwing_power_uW = 0;
   double Vertical() const { return force_uN.z(); }
@@ -257,8 +261,8 @@ struct AeroResult {
   double weight_estimate_uN = 0;
   double seconds = 0;
   std::vector<std::string> warnings;
-  // Whether the forces are split into the forewing and hindwing parts (§6b; the quasi-steady
-  // backend with a fore/hindwing boundary): aero.json then gives each part's means.
+  // Whether the forces are split into the forewing and hindwing parts (§6b; a morphology with
+  // a fore/hindwing boundary, in NS on sharp plates): aero.json then gives each part's means.
   bool parts_resolved = false;
 
   nlohmann::json ToJson() const;

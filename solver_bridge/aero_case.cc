@@ -158,6 +158,8 @@ SurfaceMeshL WingMesh(const AeroCase& c, Side side, double t, int span, int chor
       const int a = i * (chord + 1) + j, b = a + 1, e = a + chord + 1, d = e + 1;
       m.triangles.push_back({a, e, b});
       m.triangles.push_back({b, e, d});
+      if (j_fold >= 0)  // rows j, j + 1 behind the boundary row: the hindwing
+        m.triangle_hindwing.insert(m.triangle_hindwing.end(), 2, j >= j_fold ? 1 : 0);
     }
   return m;
 }

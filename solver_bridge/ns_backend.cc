@@ -101,6 +101,8 @@ ns::BodyForce ForceAt(const std::vector<ns::StepRecord>& hist, size_t b, double 
   f.pressure = (1 - w) * a.pressure + w * z.pressure;
   f.viscous = (1 - w) * a.viscous + w * z.viscous;
   f.power = (1 - w) * a.power + w * z.power;
+  f.part1_total = (1 - w) * a.part1_total + w * z.part1_total;
+  f.part1_power = (1 - w) * a.part1_power + w * z.part1_power;
   return f;
 }
 
@@ -253,6 +255,9 @@ void NsRun::SetUpResult() {
   S_ = Eigen::Vector3d(1, 1, o_.outflow_below ? -1 : 1).asDiagonal().toDenseMatrix();
   Vstar_ = S_ * V_ / Umm_;
   r_ = ResultFor(c_, "ns", "none (Navier-Stokes)");
+  // The sharp plates' forcing splits by the triangles' parts (plate.h); the slab's does not.
+  r_.parts_resolved = c_.morphology.hindwing_boundary.has_value() &&
+                      ns::ParsePlateModel(o_.plate_model) == ns::PlateModel::kSharp;
   with_body_ = o_.include_body && !c_.morphology.body.ellipsoids.empty();
   if (o_.include_body && c_.morphology.body.ellipsoids.empty())
     r_.warnings.push_back("morphology.body.ellipsoids: none; body drag D_b = 0");
@@ -287,6 +292,7 @@ void NsRun::FillWingMesh(int w, double tstar, ns::PlateMesh& m) const {
   m.triangles.resize(s.triangles.size());
   for (size_t k = 0; k < s.triangles.size(); ++k)
     m.triangles[k] = Eigen::Vector3i(s.triangles[k][0], s.triangles[k][1], s.triangles[k][2]);
+  m.part = s.triangle_hindwing;
   m.thickness = 0;
 }
 
@@ -555,6 +561,8 @@ ForceSample NsRun::WingSample(int w, const ns::BodyForce& f, double t) const {
   s.pressure_uN = Fu_ * S_ * f.pressure;
   s.viscous_uN = Fu_ * S_ * f.viscous;
   s.power_uW = Pu_ * (f.power - Vstar_.dot(f.total));
+  s.hindwing_force_uN = Fu_ * S_ * f.part1_total;
+  s.hindwing_power_uW = Pu_ * (f.part1_power - Vstar_.dot(f.part1_total));
   const Side side = SideOf(w);
   const KinematicState ks = c_.At(t);
   const WingAxes<double> ax = c_.WingAxesAt(side, ks);

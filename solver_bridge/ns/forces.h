@@ -33,6 +33,12 @@ struct BodyForce {
   Eigen::Vector3d pressure_jump = Eigen::Vector3d::Zero();    // PressureJumpForce
   Eigen::Vector3d moment = Eigen::Vector3d::Zero();    // about x_ref, from the IB forcing
   double power = 0;                                    // -int (sigma.n).u dS, IB forcing
+  // The share of total, moment and power on a sharp plate's second part (PlateMesh::part:
+  // a wing's hindwing), from the forcing alone (a plate's own momentum is not split); 0
+  // for a plate with one part and for other bodies.
+  Eigen::Vector3d part1_total = Eigen::Vector3d::Zero();
+  Eigen::Vector3d part1_moment = Eigen::Vector3d::Zero();
+  double part1_power = 0;
   Eigen::Vector3d moment_surface = Eigen::Vector3d::Zero();  // probe integral (diagnostic)
   double power_surface = 0;                                  // probe integral (diagnostic)
   Eigen::Vector3d SurfaceTotal() const { return pressure + viscous; }

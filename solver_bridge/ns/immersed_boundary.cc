@@ -404,7 +404,7 @@ class SharpRow {
     const double ub = Ub(h);
     wsum_ += w;
     value_ += w * ub;
-    AddShare(h.plate, w, ub);
+    AddShare(h, w, ub);
     nearest_ = std::min(nearest_, a);
   }
   // Crossings on both sides: the linear interpolation between them.
@@ -413,8 +413,8 @@ class SharpRow {
     const double u0 = Ub(h0), u1 = Ub(h1);
     wsum_ += w;
     value_ += w * (f0 * u0 + (1 - f0) * u1);
-    AddShare(h0.plate, w * f0, u0);
-    AddShare(h1.plate, w * (1 - f0), u1);
+    AddShare(h0, w * f0, u0);
+    AddShare(h1, w * (1 - f0), u1);
     nearest_ = std::min({nearest_, a0, a1});
   }
   // One crossing at distance a: interpolate from the far neighbour (direction `far`, h_o away).
@@ -426,7 +426,7 @@ class SharpRow {
     q_.dir[n_] = static_cast<signed char>(far);
     ++n_;
     value_ += w * (1 - alpha) * ub;
-    AddShare(h.plate, w, ub);
+    AddShare(h, w, ub);
     nearest_ = std::min(nearest_, a);
   }
   bool Empty() const { return wsum_ == 0; }  // only free gap lines
@@ -448,10 +448,12 @@ class SharpRow {
     }
     q_.body = sp_.sharp[size_t(share_[first].plate)];
     q_.ub = share_[first].wu / share_[first].w;
+    q_.part1 = share_[first].w1 / share_[first].w;
     if (second >= 0 && share_[second].w > 0) {
       q_.body2 = sp_.sharp[size_t(share_[second].plate)];
       q_.w2 = share_[second].w / total;
       q_.ub2 = share_[second].wu / share_[second].w;
+      q_.part1_2 = share_[second].w1 / share_[second].w;
     }
     return q_;
   }
@@ -460,13 +462,15 @@ class SharpRow {
   struct Share {
     int plate = -1;
     double w = 0, wu = 0;  // sum of line weights, and of weight × u_b
+    double w1 = 0;         // sum of the weights of lines crossing the plate's second part
   };
-  void AddShare(int plate, double w, double u) {
+  void AddShare(const Hit& h, double w, double u) {
     int s = 0;
-    while (s < n_share_ && share_[s].plate != plate) ++s;
-    if (s == n_share_) share_[n_share_++].plate = plate;
+    while (s < n_share_ && share_[s].plate != h.plate) ++s;
+    if (s == n_share_) share_[n_share_++].plate = h.plate;
     share_[s].w += w;
     share_[s].wu += w * u;
+    if (sp_.Plate(h.plate).InPart1(h.x.tri)) share_[s].w1 += w;
   }
   const SharpPlates& sp_;
   const int c_;

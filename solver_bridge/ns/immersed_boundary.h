@@ -119,6 +119,9 @@ struct IbPoint {
   int body2 = -1;
   double w2 = 0;
   double ub2 = 0;
+  // The shares of `body`'s and body2's parts of the forcing on their plates' second parts
+  // (PlateMesh::part; sharp plates), 0 otherwise.
+  double part1 = 0, part1_2 = 0;
   // A face whose two pressure nodes a zero-thickness plate separates (plate.h): its flux is
   // the plate's, so the projection leaves it alone and the Poisson operator does not couple
   // its two cells (PoissonSolver::SetCutFaces).

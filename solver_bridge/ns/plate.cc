@@ -69,6 +69,9 @@ void ValidatePlateMesh(const PlateMesh& m, const std::string& who) {
       if (m.triangles[t][c] < 0 || m.triangles[t][c] >= nv)
         throw MakeError(who, ": triangle ", t, " refers to vertex ", m.triangles[t][c], " (",
                         nv, " vertices)");
+  if (!m.part.empty() && m.part.size() != m.triangles.size())
+    throw MakeError(who, ": part has ", m.part.size(), " entries but triangles has ",
+                    m.triangles.size());
 }
 
 namespace {

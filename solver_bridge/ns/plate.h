@@ -50,7 +50,9 @@
 // closed body (wing root in the thorax) the closed body's velocity is imposed.
 // Forces: total from the momentum balance of the direct forcing (as for closed bodies);
 // moment and power from the forcing, M = sum (x - x_ref) x f_b, P = -sum f_b . u_b (f_b: the
-// fluid's force on the body through each row); pressure from probes on both sides (markers on
+// fluid's force on the body through each row), and of a sharp plate with two parts (PlateMesh::
+// part) the second part's share of each: a row's forcing goes to the parts by the weights of
+// its lines, each line to the part of the triangle it crosses; pressure from probes on both sides (markers on
 // the mid-surface for a sharp plate, on the slab's faces +-T_eff/2 otherwise), viscous =
 // total - pressure. The split is qualitative (probes 1.8-2.8 h out); the total, moment and
 // power are the reliable numbers. Accuracy: benchmarks/RESULTS.md.
@@ -70,6 +72,10 @@ struct PlateMesh {
   std::vector<Eigen::Vector3d> vertices, velocities;  // lab frame, per vertex
   std::vector<Eigen::Vector3i> triangles;             // vertex indices of the mid-surface
   double thickness = 0;                               // physical thickness (0: zero-thickness)
+  // Per triangle: 1 where it belongs to the plate's second part (a wing's hindwing, behind
+  // the fore/hindwing boundary), else 0; empty: one part. The sharp model reports that part's
+  // share of the forcing (BodyForce::part1_*).
+  std::vector<unsigned char> part;
 };
 using PlateCallback = std::function<void(double t, PlateMesh&)>;
 
@@ -118,6 +124,8 @@ class PlateBody : public Body {
                  PlateCrossing out[6]) const;
   // Vertex velocities interpolated at barycentric weights on a triangle.
   Eigen::Vector3d VelocityOn(int tri, const Eigen::Vector3d& bary) const;
+  // Whether a triangle belongs to the second part (PlateMesh::part).
+  bool InPart1(int tri) const { return !mesh_.part.empty() && mesh_.part[size_t(tri)] != 0; }
 
   const PlateMesh& mesh() const { return mesh_; }
   double EffectiveThickness() const { return t_eff_; }

@@ -276,26 +276,27 @@ void Solver::Reassemble() {
 
 // The immersed rows' forces on the bodies, summed on this rank: per row r of body b the force
 // f_r gives F += f_r, M += (x_r − x_ref) × f_r, P −= f_r · u_b. A point shared by two bodies
-// gives the fraction w2 of its forcing to body2.
+// gives the fraction w2 of its forcing to body2. A plate's second part (PlateMesh::part) gets
+// the row's share part1 of its body's forcing, summed apart as well.
 class RowForceSum {
  public:
   static constexpr int kPer = 7;  // F(3) M(3) P
   RowForceSum(const Grid& grid, const Eigen::Vector3d& reference, int bodies)
-      : grid_(grid), reference_(reference), local_(size_t(kPer * bodies), 0.0) {}
+      : grid_(grid), reference_(reference), bodies_(bodies),
+        local_(size_t(2 * kPer * bodies), 0.0) {}
   void Add(int c, const IbPoint& q, double f_row) {
-    for (int part = 0; part < (q.body2 >= 0 ? 2 : 1); ++part) {
-      const double fr = f_row * (part == 0 ? 1 - q.w2 : q.w2);
-      double* acc = &local_[size_t(kPer * (part == 0 ? q.body : q.body2))];
-      acc[c] += fr;
-      Eigen::Vector3d fv = Eigen::Vector3d::Zero();
-      fv[c] = fr;
-      const Eigen::Vector3d mr =
-          (grid_.Position(c, int(q.i), int(q.j), int(q.k)) - reference_).cross(fv);
-      for (int d = 0; d < 3; ++d) acc[3 + d] += mr[d];
-      acc[6] -= fr * (part == 0 ? q.ub : q.ub2);
+    const Eigen::Vector3d lever = grid_.Position(c, int(q.i), int(q.j), int(q.k)) - reference_;
+    for (int share = 0; share < (q.body2 >= 0 ? 2 : 1); ++share) {
+      const double fr = f_row * (share == 0 ? 1 - q.w2 : q.w2);
+      const int b = share == 0 ? q.body : q.body2;
+      const double ub = share == 0 ? q.ub : q.ub2;
+      Accumulate(c, lever, fr, ub, &local_[size_t(kPer * b)]);
+      const double part1 = share == 0 ? q.part1 : q.part1_2;
+      if (part1 > 0) Accumulate(c, lever, part1 * fr, ub, &local_[size_t(kPer * (bodies_ + b))]);
     }
   }
-  // The sums over all ranks: body b's entries at kPer * b.
+  // The sums over all ranks: body b's entries at kPer * b, its second part's at
+  // kPer * (bodies + b).
   std::vector<double> Global() const {
     std::vector<double> global(local_.size(), 0.0);
     MPI_Allreduce(local_.data(), global.data(), int(local_.size()), MPI_DOUBLE, MPI_SUM,
@@ -304,8 +305,17 @@ class RowForceSum {
   }
 
  private:
+  static void Accumulate(int c, const Eigen::Vector3d& lever, double fr, double ub, double* acc) {
+    acc[c] += fr;
+    Eigen::Vector3d fv = Eigen::Vector3d::Zero();
+    fv[c] = fr;
+    const Eigen::Vector3d mr = lever.cross(fv);
+    for (int d = 0; d < 3; ++d) acc[3 + d] += mr[d];
+    acc[6] -= fr * ub;
+  }
   const Grid& grid_;
   const Eigen::Vector3d reference_;
+  const int bodies_;
   std::vector<double> local_;
 };
 
@@ -499,6 +509,10 @@ void Solver::ComputeForces(double dt, const std::vector<Eigen::Vector3d>& mom_ol
     f.total = Eigen::Vector3d(g[0], g[1], g[2]) + (body.Momentum() - mom_old[b]) / dt;
     f.moment = Eigen::Vector3d(g[3], g[4], g[5]);
     f.power = g[6];
+    const double* g1 = &fg[size_t(RowForceSum::kPer * (nb + b))];
+    f.part1_total = Eigen::Vector3d(g1[0], g1[1], g1[2]);
+    f.part1_moment = Eigen::Vector3d(g1[3], g1[4], g1[5]);
+    f.part1_power = g1[6];
     const double spacing = opt_.probe_spacing > 0 ? opt_.probe_spacing : hmin;
     SurfaceStress(grid_, ul_, pl_, body.Surface(spacing), opt_.re, opt_.moment_reference, &f);
     // The probe-based wall shear is too far from the wall on coarse grids; the viscous part

@@ -133,6 +133,42 @@ TEST(NsBackend, SampleRunsWithFiniteMirrorSymmetricForcesAndUnitsScaleWithRho) {
 
 // The steady revolving case (§4.3) immerses the right wing only: the left's forces are zero,
 // the right's finite, and there is no gap between wings to report.
+// With a fore/hindwing boundary (§6b) the wings' forces are split per part: resolved, the
+// hindwing's share finite and a real fraction of the wing's (not 0, not all), and mirror
+// symmetric like the wings themselves. The split's identity (the parts add up to the plate's
+// force) is NsSharpPlate.ForcesSplitIntoThePlatesParts.
+TEST(NsBackend, ForcesArePerPartWithAHindwingBoundary) {
+  AeroCase c = SymmetricSampleCase();
+  const Planform& wing = c.morphology.wing;
+  HindwingBoundary hb;
+  for (auto [frac, point] : {std::pair{0.2, &hb.a}, std::pair{0.85, &hb.b}}) {
+    double lo = 0, hi = 0;
+    ASSERT_TRUE(wing.ChordAt(frac * c.wing_length_mm, &lo, &hi));
+    *point = Eigen::Vector2d(frac * c.wing_length_mm, lo + 0.55 * (hi - lo));
+  }
+  c.morphology.hindwing_boundary = hb;
+  const AeroResult r = RunNs(c, Tiny(), Progress());
+  EXPECT_TRUE(r.parts_resolved);
+  double hind = 0, whole = 0, fmax = 0;
+  for (const ForceSample& f : r.history.wings[0]) fmax = std::max(fmax, f.force_uN.norm());
+  for (size_t i = 0; i < r.history.t_s.size(); ++i) {
+    const ForceSample &a = r.history.wings[0][i], &b = r.history.wings[1][i];
+    ASSERT_TRUE(a.hindwing_force_uN.allFinite() && std::isfinite(a.hindwing_power_uW));
+    EXPECT_NEAR(a.hindwing_force_uN.x(), b.hindwing_force_uN.x(), 1e-3 * fmax) << i;
+    EXPECT_NEAR(a.hindwing_force_uN.y(), -b.hindwing_force_uN.y(), 1e-3 * fmax) << i;
+    EXPECT_NEAR(a.hindwing_force_uN.z(), b.hindwing_force_uN.z(), 1e-3 * fmax) << i;
+    hind += a.hindwing_force_uN.norm();
+    whole += a.force_uN.norm();
+  }
+  EXPECT_GT(hind, 0.05 * whole);
+  EXPECT_LT(hind, 0.95 * whole);
+  // The slab model does not split its forcing: the parts are not reported.
+  NsOptions slab = Tiny();
+  slab.plate_model = "slab";
+  slab.cycles = 0.02;
+  EXPECT_FALSE(RunNs(c, slab, Progress()).parts_resolved);
+}
+
 TEST(NsBackend, RevolvingCaseImmersesOneWing) {
   const AeroCase c = SymmetricSampleCase();
   const AeroCase rv = RevolvingCase(c, InstantAtR2(c, Side::kRight, 0.12 * c.Period()));

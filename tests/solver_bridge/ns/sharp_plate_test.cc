@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <petscsys.h>
 
+#include "core/error.h"
 #include "solver_bridge/ns/plate.h"
 #include "solver_bridge/ns/solver.h"
 
@@ -208,6 +209,91 @@ TEST(NsSharpPlate, ClosedSurfaceHasTheSpheresDrag) {
   std::printf("h = D/6: C_D surface %.4f, closed body %.4f (White 4.2415)\n", surface, body);
   EXPECT_NEAR(surface, 4.2415, 0.05 * 4.2415);
   EXPECT_NEAR(body, 4.2415, 0.12 * 4.2415);
+}
+
+}  // namespace wingbeat::ns
+
+namespace wingbeat::ns {
+namespace {
+
+// Two unit plates (normals along x, chord along z) approaching each other from x = ∓x0 at 0.5 U
+// each while rising at 0.3 U, with the triangles whose centroids lie at z > z_split marked as
+// each plate's second part (`invert`: those at z < z_split). Rows shared by the two plates near
+// contact exercise both bodies' shares.
+std::vector<StepRecord> ApproachingPartedPlates(bool invert, double z_split, int steps) {
+  const double h = 1.0 / 8;
+  const Axis a = Axis::Stretched(-2, 2, -0.75, 0.75, h, 1.3);
+  Grid grid(PETSC_COMM_WORLD, {a, a, a}, std::array<std::array<BoundaryCondition, 2>, 3>{});
+  SolverOptions o;
+  o.re = 20;
+  o.dt = 0.25 * h;
+  o.cfl_max = 2;
+  Solver s(grid, o);
+  PlateMesh m = RectangularPlate(1, 1, 6, 6);
+  for (auto& v : m.vertices) v = Eigen::Vector3d(0, v.y() - 0.5, v.x());
+  for (const auto& t : m.triangles) {
+    const double zc = (m.vertices[size_t(t[0])].z() + m.vertices[size_t(t[1])].z() +
+                       m.vertices[size_t(t[2])].z()) / 3;
+    m.part.push_back((zc > z_split) != invert ? 1 : 0);
+  }
+  const double x0 = 0.15, speed = 0.5, rise = 0.3;
+  for (int side = 0; side < 2; ++side) {
+    const double sgn = side ? 1 : -1;
+    s.AddPlate(side ? "right" : "left", [m, sgn, x0, speed, rise](double t, PlateMesh& out) {
+      out = m;
+      for (size_t v = 0; v < out.vertices.size(); ++v) {
+        out.vertices[v].x() += sgn * (x0 - speed * t);
+        out.vertices[v].z() += rise * t;
+        out.velocities[v] = Eigen::Vector3d(-sgn * speed, 0, rise);
+      }
+    });
+  }
+  for (int k = 0; k < steps; ++k) s.Step();
+  return s.history();
+}
+
+}  // namespace
+
+// The forcing split by parts (PlateMesh::part): the parts do not change the flow (to the
+// solves' round-off), a part's share and its complement's add up to the plate's total force,
+// moment and power (to round-off), the whole plate marked gives the total itself, and an
+// unmarked plate gives 0.
+TEST(NsSharpPlate, ForcesSplitIntoThePlatesParts) {
+  const int steps = 8;
+  const auto a = ApproachingPartedPlates(false, 0.1, steps);
+  const auto b = ApproachingPartedPlates(true, 0.1, steps);
+  const auto all = ApproachingPartedPlates(false, -10, steps);
+  const auto none = ApproachingPartedPlates(true, -10, steps);
+  ASSERT_EQ(a.size(), size_t(steps));
+  for (int k = 0; k < steps; ++k)
+    for (int p = 0; p < 2; ++p) {
+      const BodyForce &fa = a[size_t(k)].forces[size_t(p)], &fb = b[size_t(k)].forces[size_t(p)];
+      const double scale = fa.total.norm() + 1e-12;
+      EXPECT_LT((fa.total - fb.total).norm(), 1e-9 * scale) << "step " << k << " plate " << p;
+      EXPECT_LT((fa.part1_total + fb.part1_total - fa.total).norm(), 1e-9 * scale);
+      EXPECT_LT((fa.part1_moment + fb.part1_moment - fa.moment).norm(),
+                1e-9 * (fa.moment.norm() + 1e-12));
+      EXPECT_NEAR(fa.part1_power + fb.part1_power, fa.power, 1e-9 * (std::abs(fa.power) + 1e-12));
+      // Neither part carries the whole force: the split is not all on one side.
+      EXPECT_GT(fa.part1_total.norm(), 0.05 * scale);
+      EXPECT_GT(fb.part1_total.norm(), 0.05 * scale);
+      const BodyForce &fall = all[size_t(k)].forces[size_t(p)];
+      EXPECT_LT((fall.part1_total - fall.total).norm(), 1e-12 * scale);
+      EXPECT_EQ(none[size_t(k)].forces[size_t(p)].part1_total, Eigen::Vector3d::Zero());
+    }
+}
+
+TEST(NsSharpPlate, PartListOfTheWrongLengthIsNamed) {
+  PlateMesh m = RectangularPlate(1, 1, 2, 2);
+  m.part.assign(3, 1);
+  try {
+    ValidatePlateMesh(m, "plate 'wing' at t = 0");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("part has 3 entries but triangles has 8"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace wingbeat::ns
