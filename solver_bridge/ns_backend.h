@@ -77,7 +77,7 @@ struct NsRunInfo {
   double warm_h = 0, warm_seconds = 0;
   long warm_cells = 0;
   // The wings' closest approach over the cycle (c̄; the clap) and its t/T: a gap below h is
-  // not resolved, and the forces of the clap converge slowly with h (benchmarks/RESULTS.md).
+  // not resolved, and the forces of the clap converge slowly with h.
   double wing_gap_min = 0, wing_gap_t_over_T = 0;
   // How far the wings' surfaces would cross the body's midplane without the clap's contact
   // (AeroCase::clap_gap_c), c̄, and the first and last t/T at which they would (−1: never).

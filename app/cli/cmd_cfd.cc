@@ -185,7 +185,7 @@ void ValidateSpheres(bool quick, double h, bool richardson) {
                                         : std::vector<double>{0.5, 1, 2, 5, 10, 20};
   ns::SphereCase c;
   // 20 cells per diameter: the error is first order in h plus ~1.4 %, so 16 cells per
-  // diameter do not hold 3 % at Re 10 (benchmarks/RESULTS.md).
+  // diameter do not hold 3 % at Re 10.
   c.h = h > 0 ? h : (quick ? 1.0 / 8 : 1.0 / 20);
   c.far = quick ? 8 : 20;
   c.ratio = quick ? 1.2 : 1.12;

@@ -55,7 +55,7 @@
 // its lines, each line to the part of the triangle it crosses; pressure from probes on both sides (markers on
 // the mid-surface for a sharp plate, on the slab's faces +-T_eff/2 otherwise), viscous =
 // total - pressure. The split is qualitative (probes 1.8-2.8 h out); the total, moment and
-// power are the reliable numbers. Accuracy: benchmarks/RESULTS.md.
+// power are the reliable numbers.
 
 #include <functional>
 #include <memory>

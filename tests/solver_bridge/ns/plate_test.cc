@@ -165,7 +165,7 @@ TEST(NsPlate, RevolvingPlateForceDoesNotDriftWithTheTimeStep) {
 
 // Two grids (h = c/6, c/8, dt ~ h): mean drag and lift of the 45 deg plate change by less than
 // the coarse-grid tolerance; the three-grid study (< 3 % on the last refinement) is
-// `wingbeat cfd plate-study` (benchmarks/RESULTS.md).
+// `wingbeat cfd plate-study`.
 TEST(NsPlate, TwoGridChangeOfTheMeanForceIsSmall) {
   PlateCase c = Coarse(45, false);
   const PlateStudy st = PlateGridStudy(PETSC_COMM_WORLD, c, {1.0 / 6, 1.0 / 8});
