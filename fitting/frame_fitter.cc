@@ -12,7 +12,6 @@
 #include "fitting/cost_functions/body_contour_cost.h"
 #include "fitting/cost_functions/image_field.h"
 #include "fitting/cost_functions/motion_prior_cost.h"
-#include "fitting/cost_functions/silhouette_edge_cost.h"
 #include "fitting/cost_functions/wing_view_cost.h"
 
 namespace wingbeat::fitting {
@@ -194,6 +193,13 @@ double FrameFitter::Overlap(const ProjectedModel& model, const Silhouette& view)
 
 namespace {
 
+// A problem that owns the manifolds given to it (each pass builds its own).
+ceres::Problem::Options OwningManifolds() {
+  ceres::Problem::Options options;
+  options.manifold_ownership = ceres::TAKE_OWNERSHIP;
+  return options;
+}
+
 ceres::Solver::Summary SolveProblem(ceres::Problem* problem, const FrameFitterOptions& options) {
   ceres::Solver::Options solver_options;
   solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
@@ -204,35 +210,6 @@ ceres::Solver::Summary SolveProblem(ceres::Problem* problem, const FrameFitterOp
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options, problem, &summary);
   return summary;
-}
-
-// Edge pixels of the membrane region that a wing must explain: the wing mask's boundary, away
-// from the opaque body and legs (whose edges the body terms or nothing explain), subsampled.
-std::vector<Eigen::Vector2d> MembraneEdges(const Silhouette& s, int step) {
-  std::vector<Eigen::Vector2d> out;
-  if (s.wing_mask.empty()) return out;
-  cv::Mat near_body;
-  cv::dilate(s.body_mask, near_body, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(7, 7)));
-  std::vector<std::vector<cv::Point>> contours;
-  cv::findContours(s.wing_mask.clone(), contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
-  for (const auto& c : contours) {
-    if (c.size() < 12) continue;  // specks
-    for (size_t i = 0; i < c.size(); i += step) {
-      const cv::Point& q = c[i];
-      if (q.x <= 1 || q.y <= 1 || q.x >= s.wing_mask.cols - 2 || q.y >= s.wing_mask.rows - 2)
-        continue;  // the roi's border is not an edge
-      if (near_body.at<uint8_t>(q)) continue;
-      out.emplace_back(q.x + s.roi.x, q.y + s.roi.y);
-    }
-  }
-  return out;
-}
-
-double DistanceToSegment(const cv::Point2f& a, const cv::Point2f& b, const Eigen::Vector2d& x) {
-  const Eigen::Vector2d pa(a.x, a.y), pb(b.x, b.y);
-  const Eigen::Vector2d d = pb - pa;
-  const double t = std::clamp((x - pa).dot(d) / std::max(d.squaredNorm(), 1e-12), 0.0, 1.0);
-  return (pa + t * d - x).norm();
 }
 
 // The wing blocks' covariance (see FrameFitResult). EigenQuaternionManifold's tangent δ turns
@@ -406,77 +383,111 @@ MembraneStep LocateMembraneStep(const Silhouette& view, const Eigen::Vector2d& p
   return out;
 }
 
-MembraneStep LocateMembraneEdge(const Silhouette& view, const Eigen::Vector2d& px,
-                                const Eigen::Vector2d& normal, double brim_px, double min_step) {
-  MembraneStep out;
+namespace {
+
+// The least-squares fit of a membrane edge's darkness profile d(u) (LocateMembraneEdge):
+//   D(u) = D_0 + D_m (1 − Φ(u − s)) + D_h (Φ(u − s) − Φ(u − s − b))
+// for an edge shift s on a grid of kShift steps, the three darknesses linear.
+class BrimEdgeProfile {
+ public:
   static constexpr double kSample = 0.5, kSearch = 4, kShift = 0.25;
-  const double sigma = std::hypot(view.optical_blur_px, 0.3);  // the lens and the pixel
-  const bool brim = brim_px >= 0.5;
-  // The profile from inside the membrane to beyond the brim's tips.
-  std::vector<double> u, d;
-  for (double s = -kSearch - 3; s <= kSearch + std::max(brim_px, 0.0) + 3 + 1e-9; s += kSample) {
-    const double v = DarknessAcross(view, px, normal, s);
-    if (!std::isfinite(v)) return out;
-    u.push_back(s);
-    d.push_back(v);
-  }
-  const int n = static_cast<int>(u.size());
-  auto phi = [&](double z) { return 0.5 * std::erfc(-z / (sigma * std::sqrt(2.0))); };
-  // u_i − s is a whole number q of shift steps (u on a 0.5 px grid, s on a 0.25 px one): Φ(q)
-  // and Φ(q − b) tabulated once per call instead of once per sample and shift.
-  static_assert(kSample == 2 * kShift);
-  const int q_lo = static_cast<int>(std::lround((u.front() - kSearch) / kShift));
-  const int q_hi = static_cast<int>(std::lround((u.back() + kSearch) / kShift));
-  std::vector<double> phi_edge(q_hi - q_lo + 1), phi_tips(q_hi - q_lo + 1);
-  for (int q = q_lo; q <= q_hi; ++q) {
-    phi_edge[q - q_lo] = phi(q * kShift);
-    phi_tips[q - q_lo] = brim ? phi(q * kShift - brim_px) : 0.0;
-  }
-  // Least squares of D(u) = D_0 + D_m (1 − Φ(u − s)) + D_h (Φ(u − s) − Φ(u − s − b)) for the
-  // edge's shift s on a grid, the three darknesses linear.
+
   struct Fit {
     double sse = 0;
-    Eigen::Vector3d coef = Eigen::Vector3d::Zero();
+    Eigen::Vector3d coef = Eigen::Vector3d::Zero();  // D_0, D_m, D_h
   };
-  std::vector<int> q0(n);  // u_i's index in shift steps, less q_lo
-  double dtd = 0, sum_d = 0;
-  for (int i = 0; i < n; ++i) {
-    q0[i] = static_cast<int>(std::lround((u[i] + kSearch) / kShift)) - q_lo;
-    dtd += d[i] * d[i];
-    sum_d += d[i];
+
+  // The profile from inside the membrane to beyond the brim's tips; false where it leaves the
+  // view's roi.
+  bool Sample(const Silhouette& view, const Eigen::Vector2d& px, const Eigen::Vector2d& normal,
+              double brim_px) {
+    brim_ = brim_px >= 0.5;
+    brim_px_ = brim_px;
+    sigma_ = std::hypot(view.optical_blur_px, 0.3);  // the lens and the pixel
+    for (double s = -kSearch - 3; s <= kSearch + std::max(brim_px, 0.0) + 3 + 1e-9; s += kSample) {
+      const double v = DarknessAcross(view, px, normal, s);
+      if (!std::isfinite(v)) return false;
+      u_.push_back(s);
+      d_.push_back(v);
+    }
+    Tabulate();
+    return true;
   }
-  // One pass: the normal equations, and the residual from them, Σr² = dᵀd − coefᵀ Aᵀd.
-  auto fit_at = [&](int j) {  // s = −kSearch + j kShift
+
+  // The fit at s = −kSearch + j kShift, in one pass: the normal equations, and the residual
+  // from them, Σr² = dᵀd − coefᵀ Aᵀd.
+  Fit At(int j) const {
     Fit f;
     // The rows are (1, a_i, b_i): the sums of their products, by hand (an Eigen rank update
     // of a 3 × 3 was a tenth of a fit's time).
     double sa = 0, sb = 0, saa = 0, sab = 0, sbb = 0, sad = 0, sbd = 0;
+    const int n = static_cast<int>(u_.size());
     for (int i = 0; i < n; ++i) {
-      const int q = q0[i] - j;
-      const double a = 1 - phi_edge[q], b = brim ? phi_edge[q] - phi_tips[q] : 0.0;
+      const int q = q0_[i] - j;
+      const double a = 1 - phi_edge_[q], b = brim_ ? phi_edge_[q] - phi_tips_[q] : 0.0;
       sa += a;
       sb += b;
       saa += a * a;
       sab += a * b;
       sbb += b * b;
-      sad += a * d[i];
-      sbd += b * d[i];
+      sad += a * d_[i];
+      sbd += b * d_[i];
     }
     Eigen::Matrix3d ata;
-    ata << n, sa, sb, sa, saa, sab, sb, sab, brim ? sbb : 1.0;
-    const Eigen::Vector3d atd(sum_d, sad, sbd);
+    ata << n, sa, sb, sa, saa, sab, sb, sab, brim_ ? sbb : 1.0;
+    const Eigen::Vector3d atd(sum_d_, sad, sbd);
     f.coef = ata.ldlt().solve(atd);
-    f.sse = dtd - f.coef.dot(atd);
+    f.sse = dtd_ - f.coef.dot(atd);
     return f;
-  };
+  }
+
+  bool brim() const { return brim_; }
+
+ private:
+  // u_i − s is a whole number q of shift steps (u on a 0.5 px grid, s on a 0.25 px one): Φ(q)
+  // and Φ(q − b) tabulated once per profile instead of once per sample and shift.
+  void Tabulate() {
+    static_assert(kSample == 2 * kShift);
+    auto phi = [&](double z) { return 0.5 * std::erfc(-z / (sigma_ * std::sqrt(2.0))); };
+    const int q_lo = static_cast<int>(std::lround((u_.front() - kSearch) / kShift));
+    const int q_hi = static_cast<int>(std::lround((u_.back() + kSearch) / kShift));
+    phi_edge_.resize(q_hi - q_lo + 1);
+    phi_tips_.resize(q_hi - q_lo + 1);
+    for (int q = q_lo; q <= q_hi; ++q) {
+      phi_edge_[q - q_lo] = phi(q * kShift);
+      phi_tips_[q - q_lo] = brim_ ? phi(q * kShift - brim_px_) : 0.0;
+    }
+    for (size_t i = 0; i < u_.size(); ++i) {
+      q0_.push_back(static_cast<int>(std::lround((u_[i] + kSearch) / kShift)) - q_lo);
+      dtd_ += d_[i] * d_[i];
+      sum_d_ += d_[i];
+    }
+  }
+
+  bool brim_ = false;
+  double brim_px_ = 0, sigma_ = 0;
+  std::vector<double> u_, d_;
+  std::vector<double> phi_edge_, phi_tips_;
+  std::vector<int> q0_;  // u_i's index in shift steps, less q_lo
+  double dtd_ = 0, sum_d_ = 0;
+};
+
+}  // namespace
+
+MembraneStep LocateMembraneEdge(const Silhouette& view, const Eigen::Vector2d& px,
+                                const Eigen::Vector2d& normal, double brim_px, double min_step) {
+  using Profile = BrimEdgeProfile;
+  MembraneStep out;
+  Profile profile;
+  if (!profile.Sample(view, px, normal, brim_px)) return out;
   // The residual is smooth in s (σ ≥ the grid): every other shift first, then the two beside
   // the least of those.
-  const int m = static_cast<int>(2 * kSearch / kShift) + 1;
-  std::vector<Fit> fits(m);
+  const int m = static_cast<int>(2 * Profile::kSearch / Profile::kShift) + 1;
+  std::vector<Profile::Fit> fits(m);
   std::vector<bool> done(m, false);
-  auto fit = [&](int j) -> const Fit& {
+  auto fit = [&](int j) -> const Profile::Fit& {
     if (!done[j]) {
-      fits[j] = fit_at(j);
+      fits[j] = profile.At(j);
       done[j] = true;
     }
     return fits[j];
@@ -490,10 +501,11 @@ MembraneStep LocateMembraneEdge(const Silhouette& view, const Eigen::Vector2d& p
   if (best == 0 || best + 1 == m) return out;  // at the search's end: the edge lies farther off
   // A parabola through the three around the least.
   const double a = fit(best - 1).sse, b = fit(best).sse, c = fit(best + 1).sse;
-  double shift = -kSearch + best * kShift;
-  if (a + c - 2 * b > 0) shift += std::clamp(0.5 * (a - c) / (a + c - 2 * b), -0.5, 0.5) * kShift;
+  double shift = -Profile::kSearch + best * Profile::kShift;
+  if (a + c - 2 * b > 0)
+    shift += std::clamp(0.5 * (a - c) / (a + c - 2 * b), -0.5, 0.5) * Profile::kShift;
   const Eigen::Vector3d& coef = fits[best].coef;
-  out.step = coef(1) - (brim ? coef(2) : 0.0);
+  out.step = coef(1) - (profile.brim() ? coef(2) : 0.0);
   if (!(out.step >= min_step) || !(coef(1) >= min_step)) return out;
   out.found = true;
   out.distance_px = shift;
@@ -557,100 +569,141 @@ BodyEdge LocateBodyEdge(const Silhouette& view, const ImageField& body_sdf,
   return edge;
 }
 
+// One outer pass of stage 1: the body pose from its ellipsoids' contours in every view, with
+// its priors toward the prediction.
+class FrameFitter::BodyPass {
+ public:
+  BodyPass(const FrameFitter& fitter, int pass, const std::vector<Silhouette>& views,
+           const std::vector<std::unique_ptr<ImageField>>& body_fields,
+           const ModelParameters* prior, FrameFitResult* result)
+      : f_(fitter), o_(fitter.options_), pass_(pass), views_(views), body_fields_(body_fields),
+        prior_(prior), result_(result), p_(result->parameters),
+        body_q_(p_.body_rotation.data()), body_t_(p_.body_translation.data()),
+        problem_(OwningManifolds()) {}
+
+  // Builds and solves the problem; false where Ceres failed.
+  bool Run() {
+    // The located edges from the second pass on: the first brings a rough start (the automatic
+    // search's, a far-off guess) near the body on the threshold's boundary, whose basin is wide.
+    locate_edges_ = o_.body_edge_from_darkness && (pass_ > 0 || o_.outer_passes == 1);
+    problem_.AddParameterBlock(body_q_, 4, new ceres::EigenQuaternionManifold);
+    problem_.AddParameterBlock(body_t_, 3);
+    int residuals = 0;
+    for (size_t c = 0; c < views_.size(); ++c) {
+      const ProjectedModel pm = f_.Project(p_, static_cast<int>(c));
+      for (size_t e = 0; e < f_.morphology_.body.ellipsoids.size(); ++e)
+        residuals += AddContour(c, e, pm);
+    }
+    if (prior_) AddPriors();
+    const ceres::Solver::Summary summary = SolveProblem(&problem_, o_);
+    result_->iterations += static_cast<int>(summary.iterations.size());
+    result_->body_cost = summary.final_cost;
+    result_->residuals = residuals;
+    if (summary.termination_type == ceres::FAILURE) return false;
+    if (pass_ == o_.outer_passes - 1)
+      result_->body_covariance = BodyCovariance(&problem_, contour_blocks_, body_q_, body_t_);
+    return true;
+  }
+
+ private:
+  // Ellipsoid e's exposed contour points in view c, one block (body_contour_cost.h); returns
+  // the residuals added.
+  int AddContour(size_t c, size_t e, const ProjectedModel& pm) {
+    const Camera& cam = f_.rig_.cameras[c];
+    const Ellipsoid& el = f_.morphology_.body.ellipsoids[e];
+    const Eigen::Vector3d helper = HelperAxis(p_, el, cam);
+    const EllipsoidContour<double> contour(body_q_, body_t_, el, cam.CenterInWorld(), helper);
+    std::vector<double> angles, offsets;
+    ContourPoints(c, e, pm, contour, &angles, &offsets);
+    if (angles.empty()) return 0;
+    auto* cost = new BodyContourCost(cam, *body_fields_[c], el, std::move(angles), helper,
+                                     o_.robust_px, std::move(offsets));
+    const int n = cost->NumResiduals();
+    contour_blocks_.push_back(problem_.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<BodyContourCost, ceres::DYNAMIC, 4, 3>(cost, n), nullptr,
+        body_q_, body_t_));
+    return n;
+  }
+
+  // The contour points' angles not hidden by another part, each with the SDF at its located
+  // edge as the offset (0: the threshold's boundary).
+  void ContourPoints(size_t c, size_t e, const ProjectedModel& pm,
+                     const EllipsoidContour<double>& contour, std::vector<double>* angles,
+                     std::vector<double>* offsets) const {
+    const Camera& cam = f_.rig_.cameras[c];
+    const Silhouette& view = views_[c];
+    const cv::Rect2f inner = InnerRoi(view.roi);
+    const Eigen::Vector2d centre_px =
+        cam.Project(p_.WorldFromBody() * f_.morphology_.body.ellipsoids[e].center_b);
+    std::vector<double> plain;  // all of them, for the plain residuals
+    int pale = 0;
+    for (int k = 0; k < o_.body_contour_points; ++k) {
+      const double angle = 2 * kPi * (k + 0.5) / o_.body_contour_points;
+      const Eigen::Vector2d pxd = cam.Project(contour.Point(angle));
+      const cv::Point2f px = ToPoint(pxd);
+      if (!inner.contains(px)) continue;
+      bool hidden = false;
+      for (size_t o = 0; o < pm.body_parts.size() && !hidden; ++o)
+        hidden = o != e && Hidden(pm.body_parts[o], pm.body_part_boxes[o], px, o_.hidden_margin_px);
+      if (hidden) continue;
+      plain.push_back(angle);
+      double offset = 0;  // the plain threshold's boundary unless the edge is found
+      if (locate_edges_) {
+        const Eigen::Vector2d t =
+            cam.Project(contour.Point(angle + 0.01)) - cam.Project(contour.Point(angle - 0.01));
+        Eigen::Vector2d normal(t.y(), -t.x());
+        normal.normalize();
+        if (normal.dot(pxd - centre_px) < 0) normal = -normal;
+        const BodyEdge edge =
+            LocateBodyEdge(view, *body_fields_[c], pxd, normal, view.body_threshold);
+        pale += edge.kind == BodyEdge::kPale;
+        if (edge.kind == BodyEdge::kHidden || edge.kind == BodyEdge::kPale) continue;
+        if (edge.kind == BodyEdge::kFound) offset = edge.sdf;
+      }
+      angles->push_back(angle);
+      offsets->push_back(offset);
+    }
+    // A body paler than opaque along most of its outline in this view (its lighting, a
+    // translucent abdomen): no edge to trust, the threshold's boundary as before. (Edges
+    // hidden by a dark neighbour stay left out.)
+    if (2 * pale > static_cast<int>(plain.size())) {
+      *angles = plain;
+      offsets->assign(plain.size(), 0.0);
+    }
+  }
+
+  // The body's priors toward the motion prediction.
+  void AddPriors() {
+    problem_.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<QuaternionPriorCost, 3, 4>(new QuaternionPriorCost(
+            prior_->body_rotation, DegToRad(o_.prior_body_rotation_deg))),
+        nullptr, body_q_);
+    problem_.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<VectorPriorCost<3>, 3, 3>(new VectorPriorCost<3>(
+            prior_->body_translation.data(), o_.prior_body_translation_mm)),
+        nullptr, body_t_);
+  }
+
+  const FrameFitter& f_;
+  const FrameFitterOptions& o_;
+  const int pass_;
+  const std::vector<Silhouette>& views_;
+  const std::vector<std::unique_ptr<ImageField>>& body_fields_;
+  const ModelParameters* prior_;
+  FrameFitResult* result_;
+  ModelParameters& p_;       // result_'s parameters
+  double* body_q_;           // the problem's blocks: p_'s body rotation and translation
+  double* body_t_;
+  ceres::Problem problem_;
+  bool locate_edges_ = false;
+  std::vector<ceres::ResidualBlockId> contour_blocks_;
+};
+
 void FrameFitter::BodyStage(const std::vector<Silhouette>& views,
                             const std::vector<std::unique_ptr<ImageField>>& body_fields,
                             const ModelParameters* prior, FrameFitResult* result) const {
-  ModelParameters& p = result->parameters;
-  auto inner_roi = [&](size_t c) { return InnerRoi(views[c].roi); };
-  // Stage 1: the body alone, from its ellipsoids' contours.
-  double* body_q = p.body_rotation.data();
-  double* body_t = p.body_translation.data();
-  for (int pass = 0; pass < options_.outer_passes; ++pass) {
-    // The located edges from the second pass on: the first brings a rough start (the automatic
-    // search's, a far-off guess) near the body on the threshold's boundary, whose basin is wide.
-    const bool locate_edges =
-        options_.body_edge_from_darkness && (pass > 0 || options_.outer_passes == 1);
-    ceres::Problem::Options problem_options;
-    problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
-    ceres::Problem problem(problem_options);
-    problem.AddParameterBlock(body_q, 4, new ceres::EigenQuaternionManifold);
-    problem.AddParameterBlock(body_t, 3);
-    int residuals = 0;
-    std::vector<ceres::ResidualBlockId> contour_blocks;
-    for (size_t c = 0; c < views.size(); ++c) {
-      const Camera& cam = rig_.cameras[c];
-      const cv::Rect2f inner = inner_roi(c);
-      const ProjectedModel pm = Project(p, static_cast<int>(c));
-      for (size_t e = 0; e < morphology_.body.ellipsoids.size(); ++e) {
-        const Ellipsoid& el = morphology_.body.ellipsoids[e];
-        const Eigen::Vector3d helper = HelperAxis(p, el, cam);
-        const EllipsoidContour<double> contour(body_q, body_t, el, cam.CenterInWorld(), helper);
-        std::vector<double> angles;  // the exposed contour points: one block (body_contour_cost.h)
-        std::vector<double> offsets;
-        std::vector<double> plain;   // all of them, for the plain residuals
-        int pale = 0;
-        const Eigen::Vector2d centre_px = cam.Project(p.WorldFromBody() * el.center_b);
-        for (int k = 0; k < options_.body_contour_points; ++k) {
-          const double angle = 2 * kPi * (k + 0.5) / options_.body_contour_points;
-          const Eigen::Vector2d pxd = cam.Project(contour.Point(angle));
-          const cv::Point2f px = ToPoint(pxd);
-          if (!inner.contains(px)) continue;
-          bool hidden = false;
-          for (size_t o = 0; o < pm.body_parts.size() && !hidden; ++o)
-            hidden = o != e && Hidden(pm.body_parts[o], pm.body_part_boxes[o], px, options_.hidden_margin_px);
-          if (hidden) continue;
-          plain.push_back(angle);
-          double offset = 0;  // the plain threshold's boundary unless the edge is found
-          if (locate_edges) {
-            const Eigen::Vector2d t = cam.Project(contour.Point(angle + 0.01)) -
-                                      cam.Project(contour.Point(angle - 0.01));
-            Eigen::Vector2d normal(t.y(), -t.x());
-            normal.normalize();
-            if (normal.dot(pxd - centre_px) < 0) normal = -normal;
-            const BodyEdge edge = LocateBodyEdge(views[c], *body_fields[c], pxd, normal,
-                                                 views[c].body_threshold);
-            pale += edge.kind == BodyEdge::kPale;
-            if (edge.kind == BodyEdge::kHidden || edge.kind == BodyEdge::kPale) continue;
-            if (edge.kind == BodyEdge::kFound) offset = edge.sdf;
-          }
-          angles.push_back(angle);
-          offsets.push_back(offset);
-        }
-        // A body paler than opaque along most of its outline in this view (its lighting, a
-        // translucent abdomen): no edge to trust, the threshold's boundary as before. (Edges
-        // hidden by a dark neighbour stay left out.)
-        if (2 * pale > static_cast<int>(plain.size())) {
-          angles = plain;
-          offsets.assign(plain.size(), 0.0);
-        }
-        if (angles.empty()) continue;
-        auto* cost = new BodyContourCost(cam, *body_fields[c], el, std::move(angles), helper,
-                                         options_.robust_px, std::move(offsets));
-        const int n = cost->NumResiduals();
-        contour_blocks.push_back(problem.AddResidualBlock(
-            new ceres::AutoDiffCostFunction<BodyContourCost, ceres::DYNAMIC, 4, 3>(cost, n),
-            nullptr, body_q, body_t));
-        residuals += n;
-      }
-    }
-    if (prior) {
-      problem.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<QuaternionPriorCost, 3, 4>(new QuaternionPriorCost(
-              prior->body_rotation, DegToRad(options_.prior_body_rotation_deg))),
-          nullptr, body_q);
-      problem.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<VectorPriorCost<3>, 3, 3>(new VectorPriorCost<3>(
-              prior->body_translation.data(), options_.prior_body_translation_mm)),
-          nullptr, body_t);
-    }
-    const ceres::Solver::Summary summary = SolveProblem(&problem, options_);
-    result->iterations += static_cast<int>(summary.iterations.size());
-    result->body_cost = summary.final_cost;
-    result->residuals = residuals;
-    if (summary.termination_type == ceres::FAILURE) break;
-    if (pass == options_.outer_passes - 1)
-      result->body_covariance = BodyCovariance(&problem, contour_blocks, body_q, body_t);
-  }
+  for (int pass = 0; pass < options_.outer_passes; ++pass)
+    if (!BodyPass(*this, pass, views, body_fields, prior, result).Run()) break;
 }
 
 double OutlineSmearOffset(const OutlineSmear& smear, const Silhouette& view, const cv::Point2f& px,
@@ -741,218 +794,252 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
                                 const OutlineSmear* smear) const {
   FrameFitResult result;
   result.parameters = initial;
-  ModelParameters& p = result.parameters;
   // Ceres aborts the process on a non-finite parameter block: a start or prior that is not a
   // pose (a caller's bug, a corrupt guess) is a flagged frame instead.
   if (!initial.AllFinite() || (prior && !prior->AllFinite())) {
     result.flag = "non_finite_start";
     return result;
   }
-
   std::vector<std::unique_ptr<ImageField>> body_fields, wing_fields;
   result.flag = PrepareFields(views, &body_fields, &wing_fields);
   if (!result.flag.empty()) return result;
-  std::vector<std::vector<Eigen::Vector2d>> edges;
-  for (size_t c = 0; c < views.size(); ++c)
-    edges.push_back(options_.edge_weight > 0 ? MembraneEdges(views[c], options_.edge_step_px)
-                                             : std::vector<Eigen::Vector2d>{});
-  auto inner_roi = [&](size_t c) { return InnerRoi(views[c].roi); };
-
   // Stage 1: the body alone, from its ellipsoids' contours.
   if (options_.fit_body) BodyStage(views, body_fields, prior, &result);
+  // Stage 2: both wings, the body held but for its roll.
+  WingStage(views, wing_fields, prior, smear, &result);
+  ScoreOverlap(views, &result);
+  return result;
+}
 
-  // Stage 2: both wings with the body held but for its roll δ about the long axis through the
-  // ellipsoids' centroid: outlines, interiors and the membrane's edges.
-  const double r = morphology_.wing.WingLength();
-  const Eigen::Vector3d centroid_b = morphology_.body.EllipsoidCentroid();
-  for (int pass = 0; pass < options_.outer_passes; ++pass) {
-    const Rigid3d body = p.WorldFromBody();
-    const std::array<Eigen::Vector3d, 2> bases = {body * morphology_.body.right_hinge_b,
-                                                  body * morphology_.body.left_hinge_b};
-    const Eigen::Vector3d axis_W = body.RotationMatrix().col(0), centroid_W = body * centroid_b;
-    const std::array<Eigen::Vector3d, 2> levers = {axis_W.cross(bases[0] - centroid_W),
-                                                   axis_W.cross(bases[1] - centroid_W)};
-    const bool fit_roll = RollFromWings(p);
-    const double tips = TipDistanceOverR(p);
-    const bool tips_apart = tips >= options_.membrane_steps_min_tip_distance_over_r;
-    const bool exposed_edges = options_.membrane_edges && pass >= 1 &&
-                               tips >= options_.membrane_edges_min_tip_distance_over_r;
-    double roll = 0;
-    ceres::Problem::Options problem_options;
-    problem_options.manifold_ownership = ceres::TAKE_OWNERSHIP;
-    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    ceres::Problem problem(problem_options);
-    std::vector<ceres::ResidualBlockId> roll_prior;
-    if (fit_roll) {
-      problem.AddParameterBlock(&roll, 1);
+void FrameFitter::ScoreOverlap(const std::vector<Silhouette>& views, FrameFitResult* result) const {
+  for (size_t c = 0; c < views.size(); ++c)
+    result->overlap.push_back(Overlap(Project(result->parameters, static_cast<int>(c)), views[c]));
+  if (MeanOverlap(*result) < options_.min_overlap) result->flag = "low_overlap";
+}
+
+// One outer pass of stage 2: both wings with the body held but for its roll δ about the long
+// axis through the ellipsoids' centroid (outlines, interiors and the membranes' edges,
+// collisions and priors), at the hinges and visibility of the linearisation point.
+class FrameFitter::WingPass {
+ public:
+  WingPass(const FrameFitter& fitter, int pass, const std::vector<Silhouette>& views,
+           const std::vector<std::unique_ptr<ImageField>>& wing_fields,
+           const ModelParameters* prior, const OutlineSmear* smear, FrameFitResult* result)
+      : f_(fitter), o_(fitter.options_), pass_(pass), views_(views), wing_fields_(wing_fields),
+        prior_(prior), smear_(smear), result_(result), p_(result->parameters),
+        r_(fitter.morphology_.wing.WingLength()), problem_(OwningManifolds()) {}
+
+  // Builds and solves the problem; false where Ceres failed.
+  bool Run() {
+    SetUp();
+    AddParameters();
+    int residuals = 0;
+    for (size_t c = 0; c < views_.size(); ++c) residuals += AddViewCosts(c);
+    AddCollisionCosts();
+    if (prior_) AddPriors();
+    const ceres::Solver::Summary summary = SolveProblem(&problem_, o_);
+    if (fit_roll_) TurnBody();
+    result_->iterations += static_cast<int>(summary.iterations.size());
+    result_->cost = summary.final_cost;
+    result_->converged = summary.termination_type == ceres::CONVERGENCE;
+    result_->residuals += residuals;
+    if (summary.termination_type == ceres::FAILURE) return false;
+    if (pass_ == o_.outer_passes - 1) {
+      WingCovariance(&problem_, summary, residuals, result_);
+      WingCosts();
+    }
+    return true;
+  }
+
+ private:
+  // The hinges and the roll's axis at the linearisation point, and what this pass fits.
+  void SetUp() {
+    body_ = p_.WorldFromBody();
+    bases_ = {body_ * f_.morphology_.body.right_hinge_b, body_ * f_.morphology_.body.left_hinge_b};
+    axis_W_ = body_.RotationMatrix().col(0);
+    centroid_W_ = body_ * f_.morphology_.body.EllipsoidCentroid();
+    levers_ = {axis_W_.cross(bases_[0] - centroid_W_), axis_W_.cross(bases_[1] - centroid_W_)};
+    fit_roll_ = f_.RollFromWings(p_);
+    // The exposed membranes' edges from the second pass on (the first brings the outline
+    // near), and not at the clap.
+    exposed_edges_ = o_.membrane_edges && pass_ >= 1 &&
+                     f_.TipDistanceOverR(p_) >= o_.membrane_edges_min_tip_distance_over_r;
+  }
+
+  void AddParameters() {
+    if (fit_roll_) {
+      problem_.AddParameterBlock(&roll_, 1);
       const double zero = 0;
-      roll_prior.push_back(problem.AddResidualBlock(
+      roll_prior_.push_back(problem_.AddResidualBlock(
           new ceres::AutoDiffCostFunction<VectorPriorCost<1>, 1, 1>(
-              new VectorPriorCost<1>(&zero, DegToRad(options_.roll_from_wings_deg))),
-          nullptr, &roll));
+              new VectorPriorCost<1>(&zero, DegToRad(o_.roll_from_wings_deg))),
+          nullptr, &roll_));
     }
     for (int w = 0; w < 2; ++w) {
-      problem.AddParameterBlock(p.wing_rotation[w].data(), 4, new ceres::EigenQuaternionManifold);
-      problem.AddParameterBlock(&p.wing_bend[w], 1);
-      problem.SetParameterLowerBound(&p.wing_bend[w], 0, -options_.max_bend_over_r * r);
-      problem.SetParameterUpperBound(&p.wing_bend[w], 0, options_.max_bend_over_r * r);
+      problem_.AddParameterBlock(p_.wing_rotation[w].data(), 4, new ceres::EigenQuaternionManifold);
+      problem_.AddParameterBlock(&p_.wing_bend[w], 1);
+      problem_.SetParameterLowerBound(&p_.wing_bend[w], 0, -o_.max_bend_over_r * r_);
+      problem_.SetParameterUpperBound(&p_.wing_bend[w], 0, o_.max_bend_over_r * r_);
     }
-    // The edge terms' loss, owned here (the problem below does not own loss functions).
-    std::unique_ptr<ceres::LossFunction> edge_loss(new ceres::HuberLoss(options_.robust_px));
+  }
+
+  // View c's outline and interior samples of both wings, one block per wing (wing_view_cost.h);
+  // returns the residuals added.
+  int AddViewCosts(size_t c) {
+    const Camera& cam = f_.rig_.cameras[c];
+    const ProjectedModel pm = f_.Project(p_, static_cast<int>(c));
     int residuals = 0;
-    std::array<std::vector<ceres::ResidualBlockId>, 2> wing_blocks;  // per-wing cost
-    for (size_t c = 0; c < views.size(); ++c) {
-      const Camera& cam = rig_.cameras[c];
-      const cv::Rect2f inner = inner_roi(c);
-      const ProjectedModel pm = Project(p, static_cast<int>(c));
-      for (Side side : {Side::kRight, Side::kLeft}) {
-        const int w = WingIndex(side);
-        double* q = p.wing_rotation[w].data();
-        double* bend = &p.wing_bend[w];
-        // The exposed outline samples and all interior samples: one block (wing_view_cost.h).
-        std::vector<WingViewCost::Sample> samples;
-        const bool with_steps = options_.membrane_step_weight > 0 && !pm.membranes[w].empty();
-        const auto& outline_px = pm.wings[w];
-        const size_t n_outline = outline_px.size();
-        const cv::Rect2f other_box = Bounds(pm.wings[1 - w]);
-        const bool smeared = smear && c < smear->per_view.size() &&
-                             smear->per_view[c][w].size() == n_outline &&
-                             !views[c].edge_darkness.empty();
-        for (size_t k = 0; k < n_outline; ++k) {
-          const cv::Point2f px = outline_px[k];
-          if (!inner.contains(px)) continue;
-          if (samples_.outline[k].x() < options_.outline_min_span * r) continue;
-          const bool behind_wing =
-              Hidden(pm.wings[1 - w], other_box, px, options_.wing_hidden_margin_px);
-          bool hidden = behind_wing;
-          for (size_t e = 0; e < pm.body_parts.size() && !hidden; ++e)
-            hidden = Hidden(pm.body_parts[e], pm.body_part_boxes[e], px, options_.body_hidden_margin_px);
-          hidden = hidden || (options_.hide_outline_on_body_mask && OnMask(views[c].body_mask,
-                                                                          views[c].roi, px));
-          // Behind the other wing, the membrane's edge where it shows through; exposed, the
-          // membrane's edge in place of the mask's boundary inside the hair brim (from the
-          // second pass: the first brings the outline near).
-          if (with_steps && ((behind_wing && tips_apart) || (!hidden && exposed_edges))) {
-            WingViewCost::Sample step;
-            if (MembraneStepSample(pm, views[c], w, k, &step)) {
-              samples.push_back(step);
-              continue;
-            }
-          }
-          if (hidden) continue;
-          const double offset =
-              smeared ? OutlineSmearOffset(*smear, views[c], px,
-                                           outline_px[(k + 1) % n_outline] -
-                                               outline_px[(k + n_outline - 1) % n_outline],
-                                           smear->per_view[c][w][k])
-                      : 0.0;
-          samples.push_back({samples_.outline[k].x(), samples_.outline[k].y(), false, offset});
-        }
-        for (const auto& s : samples_.interior) samples.push_back({s.x(), s.y(), true});
-        auto* cost = new WingViewCost(cam, *wing_fields[c], bases[w], WingSign(side), r,
-                                      std::move(samples), options_.interior_weight,
-                                      options_.interior_margin_px, options_.robust_px);
-        const int n = cost->NumResiduals();
-        if (fit_roll) {
-          cost->lever_W = levers[w];
-          wing_blocks[w].push_back(problem.AddResidualBlock(
-              new ceres::AutoDiffCostFunction<WingViewCost, ceres::DYNAMIC, 4, 1, 1>(cost, n),
-              nullptr, q, bend, &roll));
-        } else {
-          wing_blocks[w].push_back(problem.AddResidualBlock(
-              new ceres::AutoDiffCostFunction<WingViewCost, ceres::DYNAMIC, 4, 1>(cost, n),
-              nullptr, q, bend));
-        }
-        residuals += n;
-      }
-      // Each membrane edge pixel → the nearest outline segment of either wing.
-      const size_t n = samples_.outline.size();
-      for (const Eigen::Vector2d& x : edges[c]) {
-        double best = options_.edge_max_distance_px;
-        int best_w = -1;
-        size_t best_k = 0;
-        for (int w = 0; w < 2; ++w)
-          for (size_t k = 0; k < n; ++k) {
-            const double d = DistanceToSegment(pm.wings[w][k], pm.wings[w][(k + 1) % n], x);
-            if (d < best) {
-              best = d;
-              best_w = w;
-              best_k = k;
-            }
-          }
-        if (best_w < 0) continue;
-        const Side side = best_w == 0 ? Side::kRight : Side::kLeft;
-        wing_blocks[best_w].push_back(problem.AddResidualBlock(
-            new ceres::AutoDiffCostFunction<SilhouetteEdgeCost, 1, 4, 1>(new SilhouetteEdgeCost(
-                cam, x, bases[best_w], WingSign(side), samples_.outline[best_k],
-                samples_.outline[(best_k + 1) % n], r, options_.edge_weight)),
-            edge_loss.get(), p.wing_rotation[best_w].data(), &p.wing_bend[best_w]));
-        ++residuals;
-      }
-    }
-    // Wings cannot pass through the body: interior samples inside an ellipsoid cost.
     for (Side side : {Side::kRight, Side::kLeft}) {
       const int w = WingIndex(side);
-      for (const auto& s : samples_.interior) {
-        if (s.x() < options_.collision_min_span * r) continue;  // the stalk starts on the body
-        for (const Ellipsoid& el : morphology_.body.ellipsoids)
-          wing_blocks[w].push_back(problem.AddResidualBlock(
+      double* q = p_.wing_rotation[w].data();
+      double* bend = &p_.wing_bend[w];
+      std::vector<WingViewCost::Sample> samples = OutlineSamples(pm, c, w);
+      for (const auto& s : f_.samples_.interior) samples.push_back({s.x(), s.y(), true});
+      auto* cost = new WingViewCost(cam, *wing_fields_[c], bases_[w], WingSign(side), r_,
+                                    std::move(samples), o_.interior_weight,
+                                    o_.interior_margin_px, o_.robust_px);
+      const int n = cost->NumResiduals();
+      if (fit_roll_) {
+        cost->lever_W = levers_[w];
+        wing_blocks_[w].push_back(problem_.AddResidualBlock(
+            new ceres::AutoDiffCostFunction<WingViewCost, ceres::DYNAMIC, 4, 1, 1>(cost, n),
+            nullptr, q, bend, &roll_));
+      } else {
+        wing_blocks_[w].push_back(problem_.AddResidualBlock(
+            new ceres::AutoDiffCostFunction<WingViewCost, ceres::DYNAMIC, 4, 1>(cost, n),
+            nullptr, q, bend));
+      }
+      residuals += n;
+    }
+    return residuals;
+  }
+
+  // Wing w's exposed outline samples in view c: those inside the roi, beyond the stalk and not
+  // hidden by the other wing or the body, each with its exposure smear's offset. Behind the
+  // other wing, the membrane's edge where it shows through; exposed, the membrane's edge in
+  // place of the mask's boundary inside the hair brim (exposed_edges_).
+  std::vector<WingViewCost::Sample> OutlineSamples(const ProjectedModel& pm, size_t c, int w) const {
+    const Silhouette& view = views_[c];
+    const cv::Rect2f inner = InnerRoi(view.roi);
+    const bool with_steps = o_.membrane_step_weight > 0 && !pm.membranes[w].empty();
+    const auto& outline_px = pm.wings[w];
+    const size_t n_outline = outline_px.size();
+    const cv::Rect2f other_box = Bounds(pm.wings[1 - w]);
+    const bool smeared = smear_ && c < smear_->per_view.size() &&
+                         smear_->per_view[c][w].size() == n_outline && !view.edge_darkness.empty();
+    std::vector<WingViewCost::Sample> samples;
+    for (size_t k = 0; k < n_outline; ++k) {
+      const cv::Point2f px = outline_px[k];
+      if (!inner.contains(px)) continue;
+      if (f_.samples_.outline[k].x() < o_.outline_min_span * r_) continue;
+      const bool behind_wing = Hidden(pm.wings[1 - w], other_box, px, o_.wing_hidden_margin_px);
+      bool hidden = behind_wing;
+      for (size_t e = 0; e < pm.body_parts.size() && !hidden; ++e)
+        hidden = Hidden(pm.body_parts[e], pm.body_part_boxes[e], px, o_.body_hidden_margin_px);
+      hidden = hidden || (o_.hide_outline_on_body_mask && OnMask(view.body_mask, view.roi, px));
+      if (with_steps && (behind_wing || (!hidden && exposed_edges_))) {
+        WingViewCost::Sample step;
+        if (f_.MembraneStepSample(pm, view, w, k, &step)) {
+          samples.push_back(step);
+          continue;
+        }
+      }
+      if (hidden) continue;
+      const double offset =
+          smeared ? OutlineSmearOffset(*smear_, view, px,
+                                       outline_px[(k + 1) % n_outline] -
+                                           outline_px[(k + n_outline - 1) % n_outline],
+                                       smear_->per_view[c][w][k])
+                  : 0.0;
+      samples.push_back({f_.samples_.outline[k].x(), f_.samples_.outline[k].y(), false, offset});
+    }
+    return samples;
+  }
+
+  // Wings cannot pass through the body: interior samples inside an ellipsoid cost.
+  void AddCollisionCosts() {
+    for (Side side : {Side::kRight, Side::kLeft}) {
+      const int w = WingIndex(side);
+      for (const auto& s : f_.samples_.interior) {
+        if (s.x() < o_.collision_min_span * r_) continue;  // the stalk starts on the body
+        for (const Ellipsoid& el : f_.morphology_.body.ellipsoids)
+          wing_blocks_[w].push_back(problem_.AddResidualBlock(
               new ceres::AutoDiffCostFunction<BodyCollisionCost, 1, 4, 1>(new BodyCollisionCost(
-                  body, el, bases[w], WingSign(side), s.x(), s.y(), r,
-                  options_.collision_weight)),
-              nullptr, p.wing_rotation[w].data(), &p.wing_bend[w]));
-      }
-    }
-    if (prior) {
-      for (int w = 0; w < 2; ++w) {
-        wing_blocks[w].push_back(problem.AddResidualBlock(
-            new ceres::AutoDiffCostFunction<QuaternionPriorCost, 3, 4>(new QuaternionPriorCost(
-                prior->wing_rotation[w], DegToRad(options_.prior_wing_rotation_deg))),
-            nullptr, p.wing_rotation[w].data()));
-        wing_blocks[w].push_back(problem.AddResidualBlock(
-            new ceres::AutoDiffCostFunction<VectorPriorCost<1>, 1, 1>(
-                new VectorPriorCost<1>(&prior->wing_bend[w], options_.prior_bend_over_r * r)),
-            nullptr, &p.wing_bend[w]));
-      }
-    }
-    const ceres::Solver::Summary summary = SolveProblem(&problem, options_);
-    // The body turned by δ exactly, about the axis through the centroid (the outline stays).
-    if (fit_roll && std::isfinite(roll) && roll != 0) {
-      const Eigen::Matrix3d turn = Eigen::AngleAxisd(roll, axis_W).toRotationMatrix();
-      const Eigen::Quaterniond q(turn * body.RotationMatrix());
-      const Eigen::Vector3d t = centroid_W + turn * (body.translation - centroid_W);
-      p.body_rotation = {q.x(), q.y(), q.z(), q.w()};
-      p.body_translation = {t.x(), t.y(), t.z()};
-    }
-    result.iterations += static_cast<int>(summary.iterations.size());
-    result.cost = summary.final_cost;
-    result.converged = summary.termination_type == ceres::CONVERGENCE;
-    result.residuals += residuals;
-    if (summary.termination_type == ceres::FAILURE) break;
-    if (pass == options_.outer_passes - 1) {
-      WingCovariance(&problem, summary, residuals, &result);
-      // The roll's prior belongs to both wings (they set the roll together): half to each.
-      double roll_cost = 0;
-      if (!roll_prior.empty()) {
-        ceres::Problem::EvaluateOptions eval;
-        eval.residual_blocks = roll_prior;
-        if (!problem.Evaluate(eval, &roll_cost, nullptr, nullptr, nullptr)) roll_cost = NAN;
-      }
-      for (int w = 0; w < 2; ++w) {
-        ceres::Problem::EvaluateOptions eval;
-        eval.residual_blocks = wing_blocks[w];
-        eval.apply_loss_function = true;
-        double cost = 0;
-        if (problem.Evaluate(eval, &cost, nullptr, nullptr, nullptr))
-          result.wing_cost[w] = cost + 0.5 * roll_cost;
+                  body_, el, bases_[w], WingSign(side), s.x(), s.y(), r_, o_.collision_weight)),
+              nullptr, p_.wing_rotation[w].data(), &p_.wing_bend[w]));
       }
     }
   }
 
-  for (size_t c = 0; c < views.size(); ++c)
-    result.overlap.push_back(Overlap(Project(p, static_cast<int>(c)), views[c]));
-  if (MeanOverlap(result) < options_.min_overlap) result.flag = "low_overlap";
-  return result;
+  // The wings' priors toward the motion prediction.
+  void AddPriors() {
+    for (int w = 0; w < 2; ++w) {
+      wing_blocks_[w].push_back(problem_.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<QuaternionPriorCost, 3, 4>(new QuaternionPriorCost(
+              prior_->wing_rotation[w], DegToRad(o_.prior_wing_rotation_deg))),
+          nullptr, p_.wing_rotation[w].data()));
+      wing_blocks_[w].push_back(problem_.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<VectorPriorCost<1>, 1, 1>(
+              new VectorPriorCost<1>(&prior_->wing_bend[w], o_.prior_bend_over_r * r_)),
+          nullptr, &p_.wing_bend[w]));
+    }
+  }
+
+  // The body turned by δ exactly, about the axis through the centroid (the outline stays).
+  void TurnBody() {
+    if (!std::isfinite(roll_) || roll_ == 0) return;
+    const Eigen::Matrix3d turn = Eigen::AngleAxisd(roll_, axis_W_).toRotationMatrix();
+    const Eigen::Quaterniond q(turn * body_.RotationMatrix());
+    const Eigen::Vector3d t = centroid_W_ + turn * (body_.translation - centroid_W_);
+    p_.body_rotation = {q.x(), q.y(), q.z(), q.w()};
+    p_.body_translation = {t.x(), t.y(), t.z()};
+  }
+
+  // Each wing's share of the cost; the roll's prior belongs to both wings (they set the roll
+  // together): half to each.
+  void WingCosts() {
+    double roll_cost = 0;
+    if (!roll_prior_.empty()) {
+      ceres::Problem::EvaluateOptions eval;
+      eval.residual_blocks = roll_prior_;
+      if (!problem_.Evaluate(eval, &roll_cost, nullptr, nullptr, nullptr)) roll_cost = NAN;
+    }
+    for (int w = 0; w < 2; ++w) {
+      ceres::Problem::EvaluateOptions eval;
+      eval.residual_blocks = wing_blocks_[w];
+      eval.apply_loss_function = true;
+      double cost = 0;
+      if (problem_.Evaluate(eval, &cost, nullptr, nullptr, nullptr))
+        result_->wing_cost[w] = cost + 0.5 * roll_cost;
+    }
+  }
+
+  const FrameFitter& f_;
+  const FrameFitterOptions& o_;
+  const int pass_;
+  const std::vector<Silhouette>& views_;
+  const std::vector<std::unique_ptr<ImageField>>& wing_fields_;
+  const ModelParameters* prior_;
+  const OutlineSmear* smear_;
+  FrameFitResult* result_;
+  ModelParameters& p_;  // result_'s parameters, the problem's blocks
+  const double r_;      // the wing length
+  ceres::Problem problem_;
+  double roll_ = 0;     // δ
+  std::vector<ceres::ResidualBlockId> roll_prior_;
+  std::array<std::vector<ceres::ResidualBlockId>, 2> wing_blocks_;  // per-wing cost
+  Rigid3d body_;
+  std::array<Eigen::Vector3d, 2> bases_, levers_;  // the hinges, and ∂hinge / ∂δ
+  Eigen::Vector3d axis_W_, centroid_W_;
+  bool fit_roll_ = false, exposed_edges_ = false;
+};
+
+void FrameFitter::WingStage(const std::vector<Silhouette>& views,
+                            const std::vector<std::unique_ptr<ImageField>>& wing_fields,
+                            const ModelParameters* prior, const OutlineSmear* smear,
+                            FrameFitResult* result) const {
+  for (int pass = 0; pass < options_.outer_passes; ++pass)
+    if (!WingPass(*this, pass, views, wing_fields, prior, smear, result).Run()) break;
 }
 
 double MeanOverlap(const FrameFitResult& r) {

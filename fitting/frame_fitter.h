@@ -4,8 +4,7 @@
 //
 //   body:  E_b = Σ_c Σ_exposed contour pts ρ(SDF_body,c)² + prior
 //   wings: E_w = Σ_c [ Σ_exposed outline pts ρ(SDF_wing,c)² + Σ_interior pts ρ(w·max(0, SDF+m))²
-//                     + Σ_membrane edge pts ρ(n·(π(membrane pt) − located edge))²
-//                     + Σ_membrane edge px ρ(w·dist(edge, nearest wing segment))² ] + priors
+//                     + Σ_membrane edge pts ρ(n·(π(membrane pt) − located edge))² ] + priors
 //
 // The membrane-edge points (with Morphology::membrane) replace an outline point where the
 // membrane's edge can be located: through the other wing's membrane where the wing lies over
@@ -43,12 +42,6 @@ struct FrameFitterOptions {
   double robust_px = 1.5;           // Huber scale
   double interior_weight = 0.7;
   double interior_margin_px = 0.5;
-  // Membrane-edge pixels explained by a wing outline. Off by default: with the hair brim in
-  // the planform the outline terms already see the edge, and this term's nearest-segment
-  // assignment pulls a wing onto the other's edge near the body (ψ ≈ 45° read as 90°).
-  double edge_weight = 0;
-  int edge_step_px = 3;             // subsampling of the observed edge
-  double edge_max_distance_px = 25; // farther edge pixels are clutter (legs), not a wing
   // A body contour point deeper than this inside another ellipsoid is hidden, and a wing's
   // outline point deeper than `wing_hidden_margin_px` inside the other wing. The body's parts
   // move as one, so the others' outlines are exact at the linearisation point and the margin
@@ -57,7 +50,7 @@ struct FrameFitterOptions {
   //. The wings' margin allows for the other wing's own error where the two lie
   // over each other (the clap): at 0 the passes lost both wings at the clap of the heavy
   // sequence (ψ −30°…−45°). The temporal refinement, whose prior holds the wings there, uses 0
-  // (FitBatchOptions).
+  // (TemporalRefinementOptions::RefinementFrameOptions).
   double hidden_margin_px = 0;
   double wing_hidden_margin_px = 3;
   // Outline points nearer the base than this fraction of R are left out (the stalk).
@@ -72,7 +65,7 @@ struct FrameFitterOptions {
   // is something opaque the model lacks or draws smaller than the image shows (a leg, an
   // antenna, the body's blurred edge), or the other wing's membrane over this one (its points
   // there are hidden anyway with a margin of 0). For the temporal refinement
-  // (FitBatchOptions::temporal_hide_outline_on_body_mask); in the passes, whose other wing is
+  // (TemporalRefinementOptions::RefinementFrameOptions); in the passes, whose other wing is
   // less certain, it cost the sample's ψ.
   bool hide_outline_on_body_mask = false;
   // The body's contour points are fitted to its edge as the darkness shows it, not to the
@@ -94,14 +87,10 @@ struct FrameFitterOptions {
   // the mask, the more so the more it is blurred, and it is longest at the trailing edge, so
   // the mask's boundary turned the wing about its span (ψ −3.7° in the rowing, heavy rig).
   bool membrane_edges = true;
-  // Where the wing tips are nearer each other than these (fraction of R), the steps seen
-  // through the other wing, and the exposed edges, are left out (the outline keeps the mask's
-  // boundary). The clap is where the branch choice is thin: over ten sequences the exposed
-  // edges everywhere lost a heavy rig's wings at the clap (32 frames over 10°), gated at 1.0 R
-  // or with the steps also gated at 0.6 R a validation rig's left wing went 10–15° off there
-  // in every wingbeat; these values gave 5 frames over 10° in all (the mask's boundary alone:
-  // 9).
-  double membrane_steps_min_tip_distance_over_r = 0;
+  // Where the wing tips are nearer each other than this (fraction of R), the exposed edges are
+  // left out (the outline keeps the mask's boundary): the clap is where the branch choice is
+  // thin, and the exposed edges there lost a heavy rig's wings. (The steps seen through the
+  // other wing are fitted at every distance.)
   double membrane_edges_min_tip_distance_over_r = 0.6;
   double collision_weight = 20;     // wing inside a body ellipsoid (normalised depth)
   double collision_min_span = 0.35; // only wing samples beyond this fraction of R collide
@@ -129,7 +118,7 @@ struct FrameFitterOptions {
   double roll_min_tip_distance_over_r = 1.0;
   // false: stage 1 is skipped and the body pose kept as given (only its roll may move, through
   // the wings, as above), for refitting the wings of a frame whose body is already known
-  // (FitBatch::ReconcileWingbeats: a fresh body stage there turned single frames' roll by
+  // (WingbeatConsistency: a fresh body stage there turned single frames' roll by
   // 5–10° on the heavy rigs).
   bool fit_body = true;
   int max_iterations = 30;
@@ -163,9 +152,8 @@ struct FrameFitResult {
   double cost = 0;              // final Ceres cost of the wings (½ Σ ρ)
   double body_cost = 0;         // ... of the body
   // Each wing's share of `cost` (its own terms and priors, half the roll's prior when the wings
-  // set the roll; the edge term goes to the wing its pixel was assigned to). The wings interact
-  // only through the visibility decided between passes and, where they set it, the body's
-  // roll, so a start that helps one wing is judged on that wing and the combination refitted.
+  // set the roll): how well each wing is explained on its own. The wings interact only through
+  // the visibility decided between passes and, where they set it, the body's roll.
   std::array<double, 2> wing_cost{NAN, NAN};
   int residuals = 0;
   int iterations = 0;
@@ -303,9 +291,20 @@ class FrameFitter {
   std::string PrepareFields(const std::vector<Silhouette>& views,
                             std::vector<std::unique_ptr<ImageField>>* body_fields,
                             std::vector<std::unique_ptr<ImageField>>* wing_fields) const;
+  // Stage 1: the body pose from its ellipsoids' contours, over the outer passes.
   void BodyStage(const std::vector<Silhouette>& views,
                  const std::vector<std::unique_ptr<ImageField>>& body_fields,
                  const ModelParameters* prior, FrameFitResult* result) const;
+  // Stage 2: both wings, the body held but for its roll, over the outer passes.
+  void WingStage(const std::vector<Silhouette>& views,
+                 const std::vector<std::unique_ptr<ImageField>>& wing_fields,
+                 const ModelParameters* prior, const OutlineSmear* smear,
+                 FrameFitResult* result) const;
+  // One outer pass of each stage: its Ceres problem, built and solved (frame_fitter.cc).
+  class BodyPass;
+  class WingPass;
+  // The overlaps per view, and the flag where their mean is low.
+  void ScoreOverlap(const std::vector<Silhouette>& views, FrameFitResult* result) const;
 
   CameraRig rig_;
   Morphology morphology_;

@@ -35,7 +35,7 @@ struct FitOpts {
   bool fast = false, one_way = false;
   std::optional<int> first, end;
   double beta = 0, redetect = 0, optical_blur = 0.8;
-  double wingbeat_consistency = fitting::FitBatchOptions{}.wingbeat_consistency_deg;
+  double wingbeat_consistency = fitting::WingbeatConsistencyOptions{}.max_deviation_deg;
   std::string edge_correction = "refinement";
   std::string roll_from_wings = "all";
   std::string body_edges = "located";
@@ -193,26 +193,29 @@ fitting::FitBatchOptions BatchOptions(const FitOpts& o) {
   options.end_frame = o.end;
   options.beta_ref_deg = o.beta;
   options.threads = o.threads;
-  if (o.fast) options.confident_cost_ratio = 1.3;
-  options.redetect_overlap_drop = o.redetect;
-  // Forward only (--one-way, --fast) it still runs: it needs no second pass.
-  options.wingbeat_consistency_deg = o.wingbeat_consistency;
+  options.resume = o.resume;
+  options.checkpoint_every = o.checkpoint_every;
+  if (o.fast) options.tracking.confident_cost_ratio = 1.3;
+  options.tracking.redetect_overlap_drop = o.redetect;
   // Both ways by default: the backward pass keeps wings the forward one loses (a turned rig)
   // and improves the sample, for twice the time.
-  options.bidirectional = !o.one_way && !o.fast;
+  options.tracking.bidirectional = !o.one_way && !o.fast;
   // --fast goes both ways after all where its forward pass left the other wingbeats.
-  if (o.fast && !o.one_way) options.backward_if_inconsistent = 0.05;
-  options.resume = o.resume;
-  options.temporal_sweeps = o.temporal.value_or(30);
-  options.checkpoint_every = o.checkpoint_every;
+  if (o.fast && !o.one_way) options.tracking.backward_if_inconsistent = 0.05;
+  // Forward only (--one-way, --fast) it still runs: it needs no second pass.
+  options.consistency.max_deviation_deg = o.wingbeat_consistency;
+  options.refinement.sweeps = o.temporal.value_or(30);
   options.silhouette.optical_blur_px = o.optical_blur;
   options.silhouette.edge_correction = o.edge_correction == "all";
-  options.temporal_edge_correction = o.edge_correction != "off";
-  options.frame.body_edge_from_darkness = o.body_edges == "located";
-  if (o.membrane_steps == "off") options.frame.membrane_step_weight = 0;
-  options.frame.membrane_edges = o.membrane_steps == "on";
+  options.refinement.edge_correction = o.edge_correction != "off";
+  // The body edges and membrane steps apply to the passes and the refinement alike.
+  for (fitting::FrameFitterOptions* frame : {&options.frame, &options.refinement.frame}) {
+    frame->body_edge_from_darkness = o.body_edges == "located";
+    if (o.membrane_steps == "off") frame->membrane_step_weight = 0;
+    frame->membrane_edges = o.membrane_steps == "on";
+  }
   options.frame.roll_from_wings_deg = o.roll_from_wings == "all" ? o.roll_from_wings_sigma : 0;
-  if (o.roll_from_wings == "off") options.temporal_roll_from_wings_deg = 0;
+  if (o.roll_from_wings == "off") options.refinement.frame.roll_from_wings_deg = 0;
   return options;
 }
 

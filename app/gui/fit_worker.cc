@@ -32,8 +32,8 @@ void FitWorker::run() {
     // (forward only and unrefined, the sample's ψ is 2–3° RMS instead of 1°). The frames come
     // to the views as the forward pass fits them; the merge and the refinement then revise
     // them all at the end.
-    options.bidirectional = true;
-    options.temporal_sweeps = 30;
+    options.tracking.bidirectional = true;
+    options.refinement.sweeps = 30;
     // FitBatch reports progress but not the frames; its checkpoint file has them. Written after
     // every frame, it holds frames up to the one before the reported one when the callback runs
     // (FitBatch reports, then checkpoints): the views trail the fit by one frame, and the last

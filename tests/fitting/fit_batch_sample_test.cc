@@ -53,8 +53,8 @@ bool SynthesizeSixWingbeats(const fs::path& rec, const std::string& extra) {
 fitting::FitBatchOptions CliOptions() {
   fitting::FitBatchOptions o;
   o.wingbeats = 6;
-  o.bidirectional = true;
-  o.temporal_sweeps = 30;
+  o.tracking.bidirectional = true;
+  o.refinement.sweeps = 30;
   return o;
 }
 
@@ -80,9 +80,9 @@ void ExpectIssueTargets(const fitting::FitAccuracy& a) {
 TEST(FitBatchSample, RefinementHidesOutlinePointsInsideTheOtherWing) {
   test::ScratchDir dir("fitbatch_margin");
   fitting::FitBatchOptions o = CliOptions();  // six wingbeats: six claps
-  ASSERT_EQ(o.temporal_wing_hidden_margin_px, 0);  // the default
+  ASSERT_EQ(o.refinement.frame.wing_hidden_margin_px, 0);  // the default
   const fitting::FitAccuracy hidden = FitSample(o, dir.path() / "hidden.json");
-  o.temporal_wing_hidden_margin_px = 3;
+  o.refinement.frame.wing_hidden_margin_px = 3;
   const fitting::FitAccuracy margin = FitSample(o, dir.path() / "margin.json");
   EXPECT_LT(hidden.rms_psi_deg, margin.rms_psi_deg - 0.2);
   EXPECT_LT(hidden.max_angle_error_deg, margin.max_angle_error_deg - 2);
@@ -99,17 +99,17 @@ TEST(FitBatchSample, RefinementRunsUntilTheFramesStopMoving) {
   test::ScratchDir dir("fitbatch_converged");
   fitting::FitBatchOptions o;
   o.wingbeats = 6;
-  o.temporal_sweeps = 4;
-  o.temporal_tolerance_deg = 0;  // every frame in every sweep
-  o.temporal_tolerance_bend_over_r = 0;
+  o.refinement.sweeps = 4;
+  o.refinement.tolerance_deg = 0;  // every frame in every sweep
+  o.refinement.tolerance_bend_over_r = 0;
   int sweeps = 0;
   const fitting::FitAccuracy four =
       FitSample(o, dir.path() / "four.json", test::SourceDir() / "sample_frames", &sweeps);
   EXPECT_EQ(sweeps, 4);
   const fitting::FitBatchOptions defaults;
-  o.temporal_tolerance_deg = defaults.temporal_tolerance_deg;
-  o.temporal_tolerance_bend_over_r = defaults.temporal_tolerance_bend_over_r;
-  o.temporal_sweeps = 60;
+  o.refinement.tolerance_deg = defaults.refinement.tolerance_deg;
+  o.refinement.tolerance_bend_over_r = defaults.refinement.tolerance_bend_over_r;
+  o.refinement.sweeps = 60;
   const fitting::FitAccuracy converged =
       FitSample(o, dir.path() / "converged.json", test::SourceDir() / "sample_frames", &sweeps);
   std::printf("converged in %d sweeps\n", sweeps);
@@ -142,10 +142,10 @@ TEST(FitBatchSample, CachesSaveWorkNotTheAnswer) {
   auto run = [&](int cache_mb, const std::string& name, long* decoded, int* silhouettes) {
     fitting::FitBatchOptions o;
     o.end_frame = recording.SyncBegin() + frames;
-    o.bidirectional = true;
-    o.temporal_sweeps = 30;
-    o.frame_cache_mb = cache_mb;
-    o.temporal_cache_mb = cache_mb;
+    o.tracking.bidirectional = true;
+    o.refinement.sweeps = 30;
+    o.frame_access.cache_mb = cache_mb;
+    o.refinement.cache_mb = cache_mb;
     FrameKinematics initial;
     fitting::ModelParameters::FromFrame(truth.frames.front(), truth.beta_ref, up)
         .ToFrame(DegToRad(o.beta_ref_deg), up, &initial);
@@ -222,7 +222,7 @@ TEST(FitBatchSample, ReconcileWingbeatsRefitsFramesThatLeftTheOtherWingbeats) {
 // The heavy rig (blur 1.3 px, 40 µs exposure, turned 40° and tilted 12°) with the sample's
 // noise. Extrapolating the body's rotation like the wings' lets the roll's frame-to-frame noise,
 // doubled by the step, swing it within a wingbeat, and the wings follow; the prediction holds
-// the body's rotation (fit_batch.h) and keeps the wings. The refinement hides the outline
+// the body's rotation (tracker.h) and keeps the wings. The refinement hides the outline
 // points that fall on the body mask (legs, antennae, the body's blur), which must lower ψ and
 // the flagged count against keeping them.
 TEST(FitBatchSample, TracksTheBlurredTurnedRigTheOldPredictionLost) {
@@ -231,8 +231,7 @@ TEST(FitBatchSample, TracksTheBlurredTurnedRigTheOldPredictionLost) {
   ASSERT_TRUE(SynthesizeSixWingbeats(
       rec, "--noise 0.35 --blur 1.3 --shutter-us 40 --rig-turn 40 --rig-tilt 12 --seed 1"));
   fitting::FitBatchOptions o = CliOptions();
-  ASSERT_EQ(o.body_rotation_damping, 0);  // the default
-  ASSERT_TRUE(o.temporal_hide_outline_on_body_mask);  // the default
+  ASSERT_TRUE(o.refinement.frame.hide_outline_on_body_mask);  // the default
   const fitting::FitAccuracy held = FitSample(o, dir.path() / "held.json", rec);
   EXPECT_LE(held.frames_flagged, 4);
   EXPECT_LE(held.frames_over_10deg, 1);
@@ -242,7 +241,7 @@ TEST(FitBatchSample, TracksTheBlurredTurnedRigTheOldPredictionLost) {
   EXPECT_LT(held.rms_dm_over_r, 0.012);
   EXPECT_LT(held.rms_body_position_um, 1.5);  // issue 4: 5 µm
   EXPECT_LT(held.rms_body_roll_deg, 1.0);     // issue 4: 1°
-  o.temporal_hide_outline_on_body_mask = false;
+  o.refinement.frame.hide_outline_on_body_mask = false;
   const fitting::FitAccuracy on_clutter = FitSample(o, dir.path() / "on_clutter.json", rec);
   EXPECT_LT(held.rms_psi_deg, on_clutter.rms_psi_deg - 0.03);
   EXPECT_LT(held.frames_flagged, on_clutter.frames_flagged);

@@ -90,7 +90,7 @@ TEST(FrameFitter, APaleBodyFallsBackToTheThresholdsBoundary) {
   }
 }
 
-// FrameFitterOptions::fit_body false (FitBatch::ReconcileWingbeats' refits): the body pose is
+// FrameFitterOptions::fit_body false (WingbeatConsistency's refits): the body pose is
 // kept as given, but for the roll the wings may set about the ellipsoids' centroid, and the
 // wings are fitted around it. From the truth's body with the right wing turned 15° about its
 // span, the wing comes back; from a body 27 µm off, the body stays where it was given, which

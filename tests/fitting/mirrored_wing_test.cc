@@ -1,4 +1,4 @@
-// The merge's mirrored starts (fit_batch.h, MirroredWing): one wing replaced by the mirror
+// The merge's mirrored starts (pass_merge.h, MirroredWing): one wing replaced by the mirror
 // image of the other. With the body level (no roll) the insect frame's X–Z plane is the body's
 // plane of symmetry, so the mirrored wing's span, chord and normal must be the reflections of
 // the other wing's across the plane spanned by the body axis and the vertical, and its base the
@@ -10,7 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "core/conventions.h"
-#include "fitting/fit_batch.h"
+#include "fitting/pass_merge.h"
 
 namespace wingbeat {
 namespace {

@@ -1,4 +1,4 @@
-// The temporal refinement's prior (fit_batch.h): rows of P = Δ³ᵀΔ³. The conditional mean
+// The temporal refinement's prior (temporal_refinement.h): rows of P = Δ³ᵀΔ³. The conditional mean
 // −Σ_{k≠i} P_ik x_k / P_ii must reproduce any quadratic sequence exactly (Δ³ annihilates it),
 // at the ends of a run as well as inside; P is symmetric and its rows sum to zero. The roll's
 // wingbeat mean (WingbeatMean) must remove a wingbeat-periodic error everywhere, keep a steady
@@ -10,7 +10,8 @@
 #include <gtest/gtest.h>
 
 #include "core/truth_io.h"
-#include "fitting/fit_batch.h"
+#include "fitting/temporal_refinement.h"
+#include "fitting/wingbeat_consistency.h"
 #include "tests/test_support.h"
 
 namespace wingbeat {

@@ -61,7 +61,7 @@ void ExpectResumeEqualsStraight(const fitting::FitBatchOptions& base, const std:
     EXPECT_LT(partial.frames.size(), straight.frames.size());
     std::ifstream in(out);
     const nlohmann::json state = nlohmann::json::parse(in).at("resume");
-    if (stop > 40 && !base.bidirectional) {
+    if (stop > 40 && !base.tracking.bidirectional) {
       EXPECT_GT(state.at("period_frames").get<double>(), 20) << "the period is part of the state";
     }
     fitting::FitBatchOptions resume = base;
@@ -78,8 +78,8 @@ TEST(FitResume, ForwardOnlyResumedEqualsUninterrupted) {
   fitting::FitBatchOptions o;
   o.end_frame = 56;
   o.checkpoint_every = 10;
-  o.confident_cost_ratio = 1.3;  // the fast mode: its cost and overlap of the last frame
-  o.redetect_overlap_drop = 0.05;  // the recent overlaps
+  o.tracking.confident_cost_ratio = 1.3;  // the fast mode: its cost and overlap of the last frame
+  o.tracking.redetect_overlap_drop = 0.05;  // the recent overlaps
   // Stopped after the checkpoint at frame 40, by when the first wingbeat has set the period of
   // the periodic start (frame k - period's wings). Resumed without the period, frames
   // 40-55 differ by up to 0.15 rad.
@@ -90,8 +90,8 @@ TEST(FitResume, BothWaysWithRefinementResumedEqualsUninterrupted) {
   fitting::FitBatchOptions o;
   o.end_frame = 14;
   o.checkpoint_every = 4;
-  o.bidirectional = true;
-  o.temporal_sweeps = 3;
+  o.tracking.bidirectional = true;
+  o.refinement.sweeps = 3;
   ExpectResumeEqualsStraight(o, "fitresume_both", {9});
 }
 
