@@ -35,100 +35,60 @@ namespace wingbeat::fitting {
 class ImageField;
 
 struct FrameFitterOptions {
-  int outline_points = 48;          // per wing
-  int span_stations = 8;            // interior samples: span × chord stations
-  int chord_stations = 3;
-  int body_contour_points = 24;     // per ellipsoid and view
-  double robust_px = 1.5;           // Huber scale
-  double interior_weight = 0.7;
-  double interior_margin_px = 0.5;
-  // A body contour point deeper than this inside another ellipsoid is hidden, and a wing's
-  // outline point deeper than `wing_hidden_margin_px` inside the other wing. The body's parts
-  // move as one, so the others' outlines are exact at the linearisation point and the margin
-  // is 0: a point just inside the head or abdomen lies inside the union's mask, and at 3 px
-  // those points pulled the body's roll by −3° to −7° on turned rigs
-  //. The wings' margin allows for the other wing's own error where the two lie
-  // over each other (the clap): at 0 the passes lost both wings at the clap of the heavy
-  // sequence (ψ −30°…−45°). The temporal refinement, whose prior holds the wings there, uses 0
-  // (TemporalRefinementOptions::RefinementFrameOptions).
+  int outline_points = 48;           // outline samples per wing
+  int span_stations = 8;             // interior samples: span × chord stations
+  int chord_stations = 3;            // ... (chord stations)
+  int body_contour_points = 24;      // contour points per ellipsoid and view
+  double robust_px = 1.5;            // Huber scale of every image residual (px)
+  double interior_weight = 0.7;      // weight of the interior samples' residuals
+  double interior_margin_px = 0.5;   // interior samples must lie this far inside the mask
+  // A body contour point deeper than this inside another ellipsoid is hidden: the parts move
+  // as one, so a point just inside another lies inside the union's mask (0: exact).
   double hidden_margin_px = 0;
+  // A wing's outline point deeper than this inside the other wing is hidden: the margin allows
+  // for the other wing's own error where the two lie over each other (the clap).
   double wing_hidden_margin_px = 3;
-  // Outline points nearer the base than this fraction of R are left out (the stalk).
-  double outline_min_span = 0;
-  // The same for a wing's outline point inside a body part. The body is opaque and its outline
-  // sharp, so a point even just inside it is not on the membrane's boundary: at 3 px such points
-  // pulled d_m toward 0 at the rear reversal, and wings slid behind the body on a turned rig
-  // (sample d_m/R 0.0227 → 0.0166, ψ 2.41° → 2.05°; rig turned 40°, 84 frames: φ 62° → 7°).
+  double outline_min_span = 0;  // outline points nearer the base than this × R are left out
+  // A wing's outline point deeper than this inside a body part is hidden: the body is opaque
+  // and its outline sharp, so a point inside it is not on the membrane's boundary.
   double body_hidden_margin_px = 0.5;
-  // true: a wing's outline point on the body mask (darkness ≥ SilhouetteOptions::body_threshold)
-  // is hidden as well. A membrane alone is far paler (≈ 0.3–0.5), so there the mask's boundary
-  // is something opaque the model lacks or draws smaller than the image shows (a leg, an
-  // antenna, the body's blurred edge), or the other wing's membrane over this one (its points
-  // there are hidden anyway with a margin of 0). For the temporal refinement
-  // (TemporalRefinementOptions::RefinementFrameOptions); in the passes, whose other wing is
-  // less certain, it cost the sample's ψ.
+  // A wing's outline point on the body mask is hidden as well (there the mask's boundary is a
+  // leg, an antenna or the body's blur); off in the passes, whose other wing is less certain.
   bool hide_outline_on_body_mask = false;
-  // The body's contour points are fitted to its edge as the darkness shows it, not to the
-  // threshold's boundary (LocateBodyEdge): a blurred edge crosses body_threshold 0.6–1 px inside
-  // the body against the bright background but outside it beside a membrane, so which sides a
-  // wing lay beside set the body's position and roll.
-  // From the second outer pass on (the first brings a rough start near on the threshold's);
-  // a body paler than opaque in a view keeps the threshold's boundary there.
+  // The body's contour fitted to its edge as the darkness shows it (LocateBodyEdge), not to
+  // the threshold's boundary, which a blurred edge crosses on different sides of the edge.
   bool body_edge_from_darkness = true;
-  // Where a wing lies over the other (the fling, the clap) its outline there is hidden, but the
-  // edge of its membrane shows through the other membrane as a step in darkness (≈ 0.1–0.3:
-  // two membranes are darker than one). With the membrane's outline in the morphology, each
-  // hidden outline sample's membrane point is fitted to the step located along its normal
-  // (LocateMembraneStep), with this weight; 0 leaves them out.
+  // Weight of each hidden outline sample's membrane point fitted to its edge seen through the
+  // other membrane (LocateMembraneStep; two membranes are darker than one); 0 leaves them out.
   double membrane_step_weight = 1;
-  // ... and, from the second outer pass on, each exposed outline sample's membrane point is
-  // fitted to the membrane's edge located there instead of the outline to the wing mask's
-  // boundary: the brim of hairs (D ≈ 0.1–0.25, near the wing threshold) is only partly inside
-  // the mask, the more so the more it is blurred, and it is longest at the trailing edge, so
-  // the mask's boundary turned the wing about its span (ψ −3.7° in the rowing, heavy rig).
+  // From the second outer pass on, each exposed outline sample's membrane point is fitted to
+  // the membrane's edge (LocateMembraneEdge) instead of the mask's boundary in the hair brim.
   bool membrane_edges = true;
-  // Where the wing tips are nearer each other than this (fraction of R), the exposed edges are
-  // left out (the outline keeps the mask's boundary): the clap is where the branch choice is
-  // thin, and the exposed edges there lost a heavy rig's wings. (The steps seen through the
-  // other wing are fitted at every distance.)
+  // The exposed edges only where the wing tips are at least this × R apart (not at the clap).
   double membrane_edges_min_tip_distance_over_r = 0.6;
-  double collision_weight = 20;     // wing inside a body ellipsoid (normalised depth)
-  double collision_min_span = 0.35; // only wing samples beyond this fraction of R collide
-  // Priors toward the motion prediction (1 σ). Weak: they only matter where the images say
+  double collision_weight = 20;      // wing inside a body ellipsoid (normalised depth)
+  double collision_min_span = 0.35;  // only wing samples beyond this fraction of R collide
+  // Priors toward the motion prediction (1 σ), weak: they matter only where the images say
   // little (a wing hidden in one view, the clap).
-  double prior_body_rotation_deg = 15;
-  double prior_body_translation_mm = 0.05;
-  double prior_wing_rotation_deg = 25;
-  double prior_bend_over_r = 0.05;
-  double max_bend_over_r = 0.3;
-  // > 0: the body's roll about its long axis is fitted with the wings (stage 2), through the
-  // hinges they hang from, with this σ toward the body stage's roll; 0: the body stage's roll
-  // is kept. The body's outline barely shows roll (σ ≈ 1.7–2.2° per frame from its residuals)
-  // and what it showed was biased (a rig turned 40°, rendered without noise or blur: roll 3.6°
-  // off; with 10° here: 0.6°; the outline's located edges alone get 0.5° there). The wings place the hinges
-  // only as well as the wing model
-  // matches the image: the marginal hairs the model lacks bias them as much (sample, 10°:
-  // roll 3.9°), so the default 1° lets them correct the outline by about a degree a frame,
-  // which holds the roll where the outline alone lets it wander (heavy sequence with less
-  // noise: ±15° within a wingbeat, then the wings lost).
+  double prior_body_rotation_deg = 15;     // the body's rotation
+  double prior_body_translation_mm = 0.05; // the body's position
+  double prior_wing_rotation_deg = 25;     // each wing's rotation
+  double prior_bend_over_r = 0.05;         // each wing's bend d_m / R
+  double max_bend_over_r = 0.3;            // bound on |d_m| / R
+  // > 0: the body's roll is fitted with the wings (through the hinges they hang from) with
+  // this σ toward the body stage's roll, which the outline alone shows poorly; 0: kept.
   double roll_from_wings_deg = 1;
-  // ... where the wing tips are at least this far apart (fraction of R). Nearer, the wings
-  // approach or leave the clap, their outlines merge and the roll they set flipped them there
-  // (heavy: 18 frames > 10° at 0.4 R, none at 1.0 R).
+  // ... only where the wing tips are at least this × R apart (at the clap they merge).
   double roll_min_tip_distance_over_r = 1.0;
-  // false: stage 1 is skipped and the body pose kept as given (only its roll may move, through
-  // the wings, as above), for refitting the wings of a frame whose body is already known
-  // (WingbeatConsistency: a fresh body stage there turned single frames' roll by
-  // 5–10° on the heavy rigs).
+  // false: stage 1 is skipped and the body pose kept (but for its roll, as above), to refit
+  // the wings of a frame whose body is known (WingbeatConsistency).
   bool fit_body = true;
-  int max_iterations = 30;
-  // Ceres stops when the cost changes by less than this fraction. 1e-5 instead of 1e-7: the
-  // sample fits 1.3× faster with the same accuracy (1e-4 loses a fraction of a degree of φ).
-  double function_tolerance = 1e-5;
-  int outer_passes = 2;
-  int num_threads = 1;
-  double min_overlap = 0.55;        // mean IoU below this flags the frame
-  int roi_margin_px = 25;
+  int max_iterations = 30;           // Ceres iterations per outer pass and stage
+  double function_tolerance = 1e-5;  // Ceres stops when the cost changes by less than this
+  int outer_passes = 2;              // visibility and located edges re-decided between passes
+  int num_threads = 1;               // Ceres threads per fit
+  double min_overlap = 0.55;         // mean IoU below this flags the frame
+  int roi_margin_px = 25;            // margin of the rois around the projected model
   void Check() const;
 };
 

@@ -27,28 +27,21 @@ namespace wingbeat::fitting {
 
 struct TemporalRefinementOptions {
   int sweeps = 0;  // the most sweeps it runs (0: off; `wingbeat fit` runs up to 30)
-  // A frame is refitted while it or a frame within 3 moved by more than this in the sweep
-  // before (either wing's rotation, degrees) ...
+  // A frame is refitted while it or a frame within 3 turned a wing by more than this (deg) in
+  // the sweep before ...
   double tolerance_deg = 0.1;
-  double tolerance_bend_over_r = 0.001;  // ... or its bend d_m / R by more than this
-  // The body's roll in the prior: its mean over one wingbeat around the frame (WingbeatMean)
-  // instead of the neighbours' interpolation. A body of nearly round sections shows its roll
-  // only through small asymmetries of its outline, so each frame's roll carries an error at
-  // the wingbeat frequency that a smoothness prior cannot remove and a wingbeat's mean does.
-  // Needs the wingbeat period (found while fitting); off for shorter records.
+  double tolerance_bend_over_r = 0.001;  // ... or changed a bend d_m / R by more than this
+  // The body's roll in the prior: its mean over one wingbeat around the frame (WingbeatMean),
+  // which removes the roll's error at the wingbeat frequency a smoothness prior cannot.
   bool roll_over_wingbeat = true;
-  // The membranes' edges corrected for blur and the darkness behind them
-  // (SilhouetteOptions::edge_correction) in the refinement, whatever the passes use.
+  // The membranes' edges corrected for blur and the darkness behind them (SilhouetteOptions::
+  // edge_correction) in the refinement, whatever the passes use.
   bool edge_correction = true;
-  // With the edge correction, each outline point also allows for how far its edge moved
-  // during the exposure (OutlineSmear, from the neighbours' fits; needs the shutter time).
+  // With the edge correction, each outline point allows for its edge's smear during the
+  // exposure (OutlineSmear, from the neighbours' fits; needs the shutter time).
   bool exposure_smear = true;
-  // Each frame's silhouettes are kept from sweep to sweep, up to this much memory (MiB; 0:
-  // none kept, each refit makes its own).
-  int cache_mb = 1024;
-  // The refits' own options (RefinementFrameOptions): the prior σ's, and sharper image terms
-  // than the passes can use, since the refinement starts near the right branch and its prior
-  // carries a wing through frames that say little.
+  int cache_mb = 1024;  // memory for the silhouettes kept from sweep to sweep (MiB; 0: none)
+  // The refits' own single-frame options (RefinementFrameOptions; its prior_* are the σ's).
   FrameFitterOptions frame = RefinementFrameOptions();
   void Check() const;
 

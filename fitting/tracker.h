@@ -21,22 +21,19 @@ namespace wingbeat::fitting {
 struct TrackingOptions {
   // Also start from the wings of one wingbeat ago (period from the wingbeats fitted so far).
   bool periodic_start = true;
-  // > 0 (fast mode): fit the prediction and the last fit first and skip the other starts when
-  // the better of the two costs ≤ this × the last frame's and its overlap is within 0.02 of
-  // the last frame's (`wingbeat fit --fast`: 1.3). 0: every start on every frame.
+  // > 0 (fast mode, `--fast`: 1.3): fit the prediction and the last fit first and skip the
+  // other starts when one costs ≤ this × the last frame's at an overlap within 0.02; 0: off.
   double confident_cost_ratio = 0;
-  // Re-detect the wings (SearchWingOrientations over the whole dark region, then full fits)
-  // in a frame whose mean overlap falls more than this below its best of the last 10 valid
-  // frames, in both passes (0: never; `wingbeat fit --redetect`). It rescues sequences where
-  // the tracker loses the wings, at the price of re-detecting in most frames of a hard one.
+  // Search the wings afresh (re-detection) where the mean overlap falls more than this below
+  // its best of the last 10 valid frames (0: never; `--redetect`).
   double redetect_overlap_drop = 0;
   // A first frame that fits badly from the given guess is fitted from the automatic search.
   bool recover_bad_guess = true;
-  // After the forward pass, track the same frames backward (from the last fit) and merge
-  // (PassMerge): for sequences where a wing is lost at a stroke reversal.
+  // Also track backward from the last fit and merge the passes (PassMerge; `wingbeat fit`
+  // unless --one-way or --fast).
   bool bidirectional = false;
   // Forward only: where the first consistency check refits, or the pass flagged, more than
-  // this fraction of the frames, the run starts again both ways with every start (0: never).
+  // this fraction of the frames, run again both ways with every start (0: never).
   double backward_if_inconsistent = 0;
   void Check() const;
 };
