@@ -93,6 +93,7 @@ void FrameFitterOptions::Check() const {
     throw MakeError("fit options: roll_from_wings_deg in [0, 90], got ", roll_from_wings_deg);
   if (!(outline_min_span >= 0 && outline_min_span < 0.8))
     throw MakeError("fit options: outline_min_span in [0, 0.8)");
+  fold.Check();
 }
 
 cv::Rect ProjectedModel::BoundingBox() const {
@@ -852,6 +853,7 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
         auto* cost = new WingViewCost(cam, *wing_fields[c], bases[w], WingSign(side), r,
                                       std::move(samples), options_.interior_weight,
                                       options_.interior_margin_px, options_.robust_px);
+        cost->fold = morphology_.Fold(p.wing_fold[w]);  // γ held here (stage 3 fits it)
         const int n = cost->NumResiduals();
         if (fit_roll) {
           cost->lever_W = levers[w];
@@ -949,6 +951,9 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
     }
   }
 
+  // Stage 3: the hindwing fold γ where the wings are near (fold_stage.h).
+  FitHindwingFold(*this, views, wing_fields, prior, &result);
+
   for (size_t c = 0; c < views.size(); ++c)
     result.overlap.push_back(Overlap(Project(p, static_cast<int>(c)), views[c]));
   if (MeanOverlap(result) < options_.min_overlap) result.flag = "low_overlap";
@@ -990,6 +995,8 @@ void SetStandardDeviations(const FrameFitResult& fit, double beta, const Eigen::
     WingFrame& out = frame->wings[w];
     const double var_d = fit.bend_variance[w];
     out.sd_d_max_mm = std::isfinite(var_d) && var_d >= 0 ? std::sqrt(var_d) : NAN;
+    const double var_g = fit.fold_variance[w];
+    out.sd_gamma = std::isfinite(var_g) && var_g >= 0 ? std::sqrt(var_g) : NAN;
     const Eigen::Matrix3d& cov = fit.wing_rotation_covariance[w];
     if (!cov.allFinite()) continue;
     Eigen::Matrix3d jac;  // ∂(φ, θ, ψ) / ∂ω

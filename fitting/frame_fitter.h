@@ -28,6 +28,7 @@
 #include "calib/camera.h"
 #include "core/morphology.h"
 #include "fitting/cost_functions/wing_view_cost.h"
+#include "fitting/fold_stage.h"
 #include "fitting/insect_model.h"
 #include "fitting/silhouette.h"
 
@@ -140,6 +141,8 @@ struct FrameFitterOptions {
   int num_threads = 1;
   double min_overlap = 0.55;        // mean IoU below this flags the frame
   int roi_margin_px = 25;
+  // Stage 3, the hindwing fold γ (fold_stage.h); runs only with a fore/hindwing boundary.
+  FoldStageOptions fold;
   void Check() const;
 };
 
@@ -178,6 +181,8 @@ struct FrameFitResult {
   std::array<Eigen::Matrix3d, 2> wing_rotation_covariance{
       Eigen::Matrix3d::Constant(NAN), Eigen::Matrix3d::Constant(NAN)};
   std::array<double, 2> bend_variance{NAN, NAN};
+  // γ's variance (rad²) where the fold stage fitted it (fold_stage.h); NaN where γ is held.
+  std::array<double, 2> fold_variance{NAN, NAN};
   // The body pose's covariance from its outline alone (no priors; BodyCovariance in
   // frame_fitter.cc): world-frame rotation vector (rad) then translation (mm). NaN when the
   // outline does not determine it. With --roll-from-wings the roll's row is still the outline's.

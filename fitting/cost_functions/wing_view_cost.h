@@ -18,6 +18,10 @@
 //   p(ξ, η) = base + ξ e_r + η e_c + d(ξ) e_w             (insect_model.h)
 //   base = base_W + δ l_W                                  (with the roll parameter δ)
 //
+// With a fore/hindwing boundary (`fold`, §6b) the points lie on the folded surface instead,
+//   p(ξ, η) = base + ξ' e_r + η' e_c + (ζ' + d(ξ)) e_w,   (ξ', η', ζ') = w'(ξ, η; γ),
+// γ held at `fold.gamma` here; folded_wing_view_cost.h makes γ a parameter.
+//
 // δ turns the body about its long axis through the ellipsoids' centroid (l_W = x_b × (hinge −
 // centroid), to first order): the body's outline does not see roll (its ellipsoids are nearly
 // bodies of revolution), the hinges and so the wings do. Without δ, base = base_W.
@@ -81,6 +85,12 @@ struct WingViewCost {
 
   template <typename T>
   bool Evaluate(const T* wing_q, const T* bend, const T& roll, T* residual) const {
+    return Evaluate(wing_q, bend, roll, T(fold.gamma), residual);
+  }
+  // With the fold angle γ (rad) given; ignored without a boundary.
+  template <typename T>
+  bool Evaluate(const T* wing_q, const T* bend, const T& roll, const T& gamma,
+                T* residual) const {
     const Mat3<T> r_wing = QuaternionToMatrix(wing_q);
     // The world → camera map applied to the wing's frame once: p_cam = b + ξ a_r + η a_c + d a_w.
     const Mat3<T> axes_cam = cam_from_world_r.cast<T>() * r_wing;
@@ -89,11 +99,23 @@ struct WingViewCost {
     T intrinsics[kNumIntrinsics];
     for (int k = 0; k < kNumIntrinsics; ++k) intrinsics[k] = T(camera.intrinsics[k]);
     const T length(wing_length);
+    HindwingFold<T> folded;
+    folded.has_boundary = fold.has_boundary;
+    folded.a = fold.a.cast<T>();
+    folded.b = fold.b.cast<T>();
+    folded.gamma = gamma;
     for (size_t k = 0; k < samples.size(); ++k) {
       const Sample& s = samples[k];
       const T d = BendingDisplacement(T(s.xi), length, bend[0]);
-      const Vec3<T> p_cam = base_cam + T(s.xi) * axes_cam.col(1) + T(s.eta) * axes_cam.col(0) +
-                            T(sign) * d * axes_cam.col(2);
+      Vec3<T> p_cam;
+      if (fold.has_boundary) {
+        const Vec3<T> w = FoldedWingCoordinates(folded, T(s.xi), T(s.eta));
+        p_cam = base_cam + w.x() * axes_cam.col(1) + w.y() * axes_cam.col(0) +
+                T(sign) * (w.z() + d) * axes_cam.col(2);
+      } else {
+        p_cam = base_cam + T(s.xi) * axes_cam.col(1) + T(s.eta) * axes_cam.col(0) +
+                T(sign) * d * axes_cam.col(2);
+      }
       const Vec2<T> px = ProjectCameraPoint(intrinsics, p_cam);
       if (s.step) {
         const T e = T(s.step_weight) * (T(s.normal.x()) * (px.x() - T(s.target.x())) +
@@ -115,6 +137,7 @@ struct WingViewCost {
   const ImageField& sdf;
   Eigen::Vector3d base_W;
   Eigen::Vector3d lever_W = Eigen::Vector3d::Zero();  // ∂base/∂δ (mm per rad)
+  HindwingFold<double> fold;  // the §6b fold (Morphology::Fold); None: the flat wing
   double sign, wing_length;
   std::vector<Sample> samples;
   double interior_weight, interior_margin_px, huber_px;

@@ -59,6 +59,7 @@ struct RenderedInsect {
       const Eigen::Quaterniond q(r);
       p.wing_rotation[w] = {q.x(), q.y(), q.z(), q.w()};
       p.wing_bend[w] = ws.d_max_mm;
+      p.wing_fold[w] = ws.gamma;
     }
     return p;
   }
