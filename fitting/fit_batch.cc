@@ -353,14 +353,16 @@ nlohmann::json ParamsJson(const ModelParameters& p) {
   for (const auto& q : p.wing_rotation)
     for (double v : q) j.push_back(v);
   for (double v : p.wing_bend) j.push_back(v);
+  // γ (fold_stage.h), which the prediction carries, where a wing is folded.
+  if (p.wing_fold[0] != 0 || p.wing_fold[1] != 0)
+    for (double v : p.wing_fold) j.push_back(v);
   return j;
 }
 
 ModelParameters ParamsFromJson(const nlohmann::json& j, const std::string& origin) {
-  if (!j.is_array() || j.size() != 17 || !std::all_of(j.begin(), j.end(), [](const auto& v) {
-        return v.is_number();
-      }))
-    throw MakeError(origin, ": resume state: a model is not 17 numbers");
+  if (!j.is_array() || (j.size() != 17 && j.size() != 19) ||
+      !std::all_of(j.begin(), j.end(), [](const auto& v) { return v.is_number(); }))
+    throw MakeError(origin, ": resume state: a model is not 17 or 19 numbers (with γ)");
   ModelParameters p;
   size_t i = 0;
   for (double& v : p.body_rotation) v = j[i++].get<double>();
@@ -368,6 +370,8 @@ ModelParameters ParamsFromJson(const nlohmann::json& j, const std::string& origi
   for (auto& q : p.wing_rotation)
     for (double& v : q) v = j[i++].get<double>();
   for (double& v : p.wing_bend) v = j[i++].get<double>();
+  if (j.size() == 19)
+    for (double& v : p.wing_fold) v = j[i++].get<double>();
   return p;
 }
 
@@ -1390,6 +1394,7 @@ ModelParameters MirroredWing(const ModelParameters& p, int to, double beta,
   mirrored.theta = from.theta;
   mirrored.psi = from.psi;
   mirrored.d_max_mm = from.d_max_mm;
+  mirrored.gamma = from.gamma;
   ModelParameters m = ModelParameters::FromFrame(f, beta, up);
   m.body_rotation = p.body_rotation;
   m.body_translation = p.body_translation;
