@@ -12,6 +12,7 @@
 #include "fitting/cost_functions/image_field.h"
 #include "fitting/cost_functions/motion_prior_cost.h"
 #include "fitting/frame_fitter.h"
+#include "fitting/solve_stage.h"
 
 namespace wingbeat::fitting {
 namespace {
@@ -162,14 +163,7 @@ FoldSolution SolveFold(const FrameFitter& fitter, const std::vector<Silhouette>&
   for (int pass = 0; pass < o.fold.passes; ++pass) {
     FoldProblem fp;
     BuildFoldProblem(fitter, views, wing_fields, prior, free_fold, &s.parameters, &fp);
-    ceres::Solver::Options solver;
-    solver.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-    solver.max_num_iterations = o.max_iterations;
-    solver.num_threads = o.num_threads;
-    solver.function_tolerance = o.function_tolerance;
-    solver.parameter_tolerance = 1e-9;
-    ceres::Solver::Summary summary;
-    ceres::Solve(solver, &fp.problem, &summary);
+    const ceres::Solver::Summary summary = SolveProblem(&fp.problem, o);
     s.iterations += static_cast<int>(summary.iterations.size());
     s.converged = summary.termination_type == ceres::CONVERGENCE;
     s.wing_cost = WingCosts(&fp);

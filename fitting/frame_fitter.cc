@@ -14,6 +14,7 @@
 #include "fitting/cost_functions/motion_prior_cost.h"
 #include "fitting/cost_functions/silhouette_edge_cost.h"
 #include "fitting/cost_functions/wing_view_cost.h"
+#include "fitting/solve_stage.h"
 
 namespace wingbeat::fitting {
 namespace {
@@ -194,18 +195,6 @@ double FrameFitter::Overlap(const ProjectedModel& model, const Silhouette& view)
 }
 
 namespace {
-
-ceres::Solver::Summary SolveProblem(ceres::Problem* problem, const FrameFitterOptions& options) {
-  ceres::Solver::Options solver_options;
-  solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-  solver_options.max_num_iterations = options.max_iterations;
-  solver_options.num_threads = options.num_threads;
-  solver_options.function_tolerance = options.function_tolerance;
-  solver_options.parameter_tolerance = 1e-9;
-  ceres::Solver::Summary summary;
-  ceres::Solve(solver_options, problem, &summary);
-  return summary;
-}
 
 // Edge pixels of the membrane region that a wing must explain: the wing mask's boundary, away
 // from the opaque body and legs (whose edges the body terms or nothing explain), subsampled.

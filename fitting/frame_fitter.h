@@ -7,6 +7,9 @@
 //                     + Σ_membrane edge pts ρ(n·(π(membrane pt) − located edge))²
 //                     + Σ_membrane edge px ρ(w·dist(edge, nearest wing segment))² ] + priors
 //
+// and, with a fore/hindwing boundary in the morphology, a third stage fits each wing's fold γ
+// where the wings are near (fold_stage.h); the wing stage holds the γ the start carried.
+//
 // The membrane-edge points (with Morphology::membrane) replace an outline point where the
 // membrane's edge can be located: through the other wing's membrane where the wing lies over
 // it, and, from the second pass on, where it is exposed (the hair brim beyond it is pale, and

@@ -30,7 +30,8 @@ struct ModelParameters {
   std::array<double, 3> body_translation{0, 0, 0};
   std::array<std::array<double, 4>, 2> wing_rotation{{{0, 0, 0, 1}, {0, 0, 0, 1}}};
   std::array<double, 2> wing_bend{0, 0};
-  // The hindwing fold γ (rad, §6b) per wing; carried from and to the frame, not yet fitted.
+  // The hindwing fold γ (rad, §6b) per wing, carried from and to the frame; fitted by the fold
+  // stage (fold_stage.h) where the wings are near, held elsewhere.
   std::array<double, 2> wing_fold{0, 0};
 
   Rigid3d WorldFromBody() const;

@@ -16,16 +16,19 @@
 namespace wingbeat {
 namespace {
 
+// The Encarsia-like wasp with the default fore/hindwing boundary, its fling folding the
+// hindwing by up to `fold_deg` (0: no fold).
+test::RenderedInsect FoldingInsect(double fold_deg) {
+  test::RenderedInsect ins("encarsia");
+  ins.preset.morphology.hindwing_boundary =
+      synth::DefaultHindwingBoundary(ins.preset.morphology.wing);
+  if (fold_deg > 0) synth::AddFlingFold(&ins.preset.kinematics, fold_deg);
+  return ins;
+}
+
 struct FoldScene {
-  test::RenderedInsect ins{"encarsia"};
-  fitting::SilhouetteOptions so;
-  std::vector<fitting::BackgroundModel> backgrounds;
-  explicit FoldScene(double fold_deg) {
-    ins.preset.morphology.hindwing_boundary =
-        synth::DefaultHindwingBoundary(ins.preset.morphology.wing);
-    if (fold_deg > 0) synth::AddFlingFold(&ins.preset.kinematics, fold_deg);
-    backgrounds = ins.Backgrounds(so);
-  }
+  explicit FoldScene(double fold_deg)
+      : ins(FoldingInsect(fold_deg)), backgrounds(ins.Backgrounds(so)) {}
   std::vector<fitting::Silhouette> Views(const fitting::FrameFitter& fitter, int frame) const {
     const auto images = ins.Render(frame);
     std::vector<fitting::Silhouette> out;
@@ -34,6 +37,9 @@ struct FoldScene {
       out.push_back(fitting::MakeSilhouette(images[c], backgrounds[c], so, fitter.RoiFor(truth, c)));
     return out;
   }
+  test::RenderedInsect ins;
+  fitting::SilhouetteOptions so;
+  std::vector<fitting::BackgroundModel> backgrounds;
 };
 
 // The truth with each wing turned by `deg` about its span and γ = 0: the start a tracker
