@@ -13,6 +13,7 @@
 #include "fitting/cost_functions/image_field.h"
 #include "fitting/cost_functions/motion_prior_cost.h"
 #include "fitting/cost_functions/wing_view_cost.h"
+#include "fitting/solve_stage.h"
 
 namespace wingbeat::fitting {
 namespace {
@@ -92,6 +93,7 @@ void FrameFitterOptions::Check() const {
     throw MakeError("fit options: roll_from_wings_deg in [0, 90], got ", roll_from_wings_deg);
   if (!(outline_min_span >= 0 && outline_min_span < 0.8))
     throw MakeError("fit options: outline_min_span in [0, 0.8)");
+  fold.Check();
 }
 
 cv::Rect ProjectedModel::BoundingBox() const {
@@ -198,18 +200,6 @@ ceres::Problem::Options OwningManifolds() {
   ceres::Problem::Options options;
   options.manifold_ownership = ceres::TAKE_OWNERSHIP;
   return options;
-}
-
-ceres::Solver::Summary SolveProblem(ceres::Problem* problem, const FrameFitterOptions& options) {
-  ceres::Solver::Options solver_options;
-  solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-  solver_options.max_num_iterations = options.max_iterations;
-  solver_options.num_threads = options.num_threads;
-  solver_options.function_tolerance = options.function_tolerance;
-  solver_options.parameter_tolerance = 1e-9;
-  ceres::Solver::Summary summary;
-  ceres::Solve(solver_options, problem, &summary);
-  return summary;
 }
 
 // The wing blocks' covariance (see FrameFitResult). EigenQuaternionManifold's tangent δ turns
@@ -807,6 +797,8 @@ FrameFitResult FrameFitter::Fit(const std::vector<Silhouette>& views,
   if (options_.fit_body) BodyStage(views, body_fields, prior, &result);
   // Stage 2: both wings, the body held but for its roll.
   WingStage(views, wing_fields, prior, smear, &result);
+  // Stage 3: the hindwing fold γ where the wings are near (fold_stage.h).
+  FitHindwingFold(*this, views, wing_fields, prior, &result);
   ScoreOverlap(views, &result);
   return result;
 }
@@ -898,6 +890,7 @@ class FrameFitter::WingPass {
       auto* cost = new WingViewCost(cam, *wing_fields_[c], bases_[w], WingSign(side), r_,
                                     std::move(samples), o_.interior_weight,
                                     o_.interior_margin_px, o_.robust_px);
+      cost->fold = f_.morphology_.Fold(p_.wing_fold[w]);  // γ held here (stage 3 fits it)
       const int n = cost->NumResiduals();
       if (fit_roll_) {
         cost->lever_W = levers_[w];
@@ -1077,6 +1070,8 @@ void SetStandardDeviations(const FrameFitResult& fit, double beta, const Eigen::
     WingFrame& out = frame->wings[w];
     const double var_d = fit.bend_variance[w];
     out.sd_d_max_mm = std::isfinite(var_d) && var_d >= 0 ? std::sqrt(var_d) : NAN;
+    const double var_g = fit.fold_variance[w];
+    out.sd_gamma = std::isfinite(var_g) && var_g >= 0 ? std::sqrt(var_g) : NAN;
     const Eigen::Matrix3d& cov = fit.wing_rotation_covariance[w];
     if (!cov.allFinite()) continue;
     Eigen::Matrix3d jac;  // ∂(φ, θ, ψ) / ∂ω

@@ -243,6 +243,7 @@ ModelParameters MirroredWing(const ModelParameters& p, int to, double beta,
   mirrored.theta = from.theta;
   mirrored.psi = from.psi;
   mirrored.d_max_mm = from.d_max_mm;
+  mirrored.gamma = from.gamma;
   ModelParameters m = ModelParameters::FromFrame(f, beta, up);
   m.body_rotation = p.body_rotation;
   m.body_translation = p.body_translation;
