@@ -124,8 +124,10 @@ void PoissonSolver::AssembleLaplacian() {
   NS_CHECK(MatAssemblyEnd(P_, MAT_FINAL_ASSEMBLY));
   NS_CHECK(MatSetOption(P_, MAT_SYMMETRIC, PETSC_TRUE));
   NS_CHECK(MatSetOption(P_, MAT_SPD, PETSC_FALSE));
+  // The constants are removed from the right-hand side and the solution (Solve), not attached
+  // to the matrix: with a null space attached, PETSc's multigrid smoothers (Richardson + SOR)
+  // leave their fused SOR sweep for the general path, one extra MatMult per smoothing step.
   NS_CHECK(MatNullSpaceCreate(g.comm(), PETSC_TRUE, 0, nullptr, &null_));
-  NS_CHECK(MatSetNullSpace(P_, null_));
 }
 
 // Conjugate gradients (options prefix p_). The preconditioner: -p_pc_type overrides; by
@@ -160,7 +162,10 @@ void PoissonSolver::SetUpKrylovSolver() {
 }
 
 // Geometric multigrid on the DMDA's coarsenings, Galerkin coarse operators; the coarse solve's
-// factorisation shifted (the operator is singular).
+// factorisation shifted (the operator is singular). Its last pivot is rounding noise; with a
+// zero-pivot threshold relative to the row, it is shifted instead of divided by, so the
+// rounding in the restricted residual's mean does not come back as a huge constant (which,
+// with no null space on the matrix, stops CG as "indefinite").
 void PoissonSolver::SetUpMultigrid(PC pc) {
   const Grid& g = grid_;
   const int levels = DmdaMgLevels(g);
@@ -174,6 +179,8 @@ void PoissonSolver::SetUpMultigrid(PC pc) {
   NS_CHECK(PCMGSetGalerkin(pc, PC_MG_GALERKIN_BOTH));
   DefaultOption("-p_mg_coarse_pc_factor_shift_type", "nonzero");
   DefaultOption("-p_mg_coarse_redundant_pc_factor_shift_type", "nonzero");
+  DefaultOption("-p_mg_coarse_pc_factor_zeropivot", "1e-6");
+  DefaultOption("-p_mg_coarse_redundant_pc_factor_zeropivot", "1e-6");
 }
 
 void PoissonSolver::SetCutFaces(const std::vector<std::array<PetscInt, 4>>& faces) {
@@ -192,7 +199,6 @@ void PoissonSolver::SetCutFaces(const std::vector<std::array<PetscInt, 4>>& face
   }
   if (!Pcut_) {
     NS_CHECK(MatDuplicate(P_, MAT_COPY_VALUES, &Pcut_));
-    NS_CHECK(MatSetNullSpace(Pcut_, null_));
   } else {
     NS_CHECK(MatCopy(P_, Pcut_, SAME_NONZERO_PATTERN));
   }

@@ -3,8 +3,8 @@
 //   D G phi = D u* / dt,   u^{n+1} = u* - dt G phi,   p^{n+1/2} = p^{n-1/2} + phi,
 // volume-scaled so the matrix P = -V D G (sum over faces of A/delta) is symmetric positive
 // semi-definite; every non-periodic boundary is a zero-gradient (Neumann) boundary for phi
-// (normal velocities there are prescribed), so the constant is a null space, attached to the
-// matrix. Solved with PETSc KSP (CG) and a multigrid preconditioner: geometric on the DMDA
+// (normal velocities there are prescribed), so the constant is a null space, projected out of
+// the right-hand side and the solution. Solved with PETSc KSP (CG) and a multigrid preconditioner: geometric on the DMDA
 // hierarchy (the default when the sizes coarsen to >= 3 levels: N = k 2^L periodic, k 2^L + 1
 // otherwise), algebraic (GAMG, the default otherwise) or hypre (-p_pc_type hypre); one
 // Richardson/SOR sweep per level; the previous phi is the initial guess. All options take the
