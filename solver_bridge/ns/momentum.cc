@@ -2,6 +2,7 @@
 #include "solver_bridge/ns/momentum.h"
 
 #include <string>
+#include <vector>
 
 namespace wingbeat::ns {
 
@@ -63,47 +64,66 @@ void FillPressureGhosts(const Grid& g, Vec local) {
   ForEachBoundaryGhost(g, v, [](int, int, double& ghost, double inner) { ghost = inner; });
 }
 
+namespace {
+
+// One axis' weights for Convection over the indices -1..n (stored at i + 1): the linear
+// interpolation from cell i and i + 1 to the face between them (lo_w i, hi_w i + 1), the same
+// from face i and i + 1 to the centre between them (half-width over dxc), and 1 / dx, 1 / dxc.
+struct AxisStencil {
+  explicit AxisStencil(const Axis& a) {
+    for (int i = -1; i <= a.n(); ++i) {
+      const double d1 = a.dx(i), d2 = a.dx(i + 1);
+      lo_w.push_back(d2 / (d1 + d2));
+      hi_w.push_back(d1 / (d1 + d2));
+      face_lo_w.push_back(0.5 * d2 / a.dxc(i));
+      face_hi_w.push_back(0.5 * d1 / a.dxc(i));
+      inv_dx.push_back(1 / d1);
+      inv_dxc.push_back(1 / a.dxc(i));
+    }
+  }
+  std::vector<double> lo_w, hi_w, face_lo_w, face_hi_w, inv_dx, inv_dxc;
+};
+
+}  // namespace
+
+// N_c = sum_d (F_d(+) - F_d(-)) / w_d: along d = c the face values of u_c squared, across
+// (d != c) the advecting u_d interpolated to the edge times u_c interpolated across d.
 void Convection(const Grid& g, const Vec ul[3], int c, Vec out) {
   VecArray a0(ul[0], true), a1(ul[1], true), a2(ul[2], true), ao(out);
   const PetscScalar* U[3] = {a0.data(), a1.data(), a2.data()};
   const View gv = g.GhostView(nullptr), ov = g.OwnedView(ao.data());
   const Strides st = GhostStrides(g);
   const auto lo = g.lo(), m = g.m();
-  const Axis* ax[3] = {&g.axis(0), &g.axis(1), &g.axis(2)};
+  const AxisStencil ax[3] = {AxisStencil(g.axis(0)), AxisStencil(g.axis(1)),
+                             AxisStencil(g.axis(2))};
+  const PetscInt sc = st.s[c];
+  const PetscScalar* uc = U[c];
   for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
     for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
       for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i) {
         const PetscInt idx[3] = {i, j, k};
-        if (g.IsBoundaryFace(c, idx[c])) {
+        if (g.IsBoundaryFace(c, int(idx[c]))) {
           ov(i, j, k) = 0;
           continue;
         }
         const PetscInt p = gv.Index(i, j, k);
-        const PetscInt sc = st.s[c];
-        const PetscScalar* uc = U[c];
+        const PetscInt ic = idx[c] + 1;  // table index of this face along c
         double n = 0;
         for (int d = 0; d < 3; ++d) {
-          const PetscInt sd = st.s[d];
-          const int id = int(idx[d]);
-          double fp, fm;
+          const PetscInt sd = st.s[d], id = idx[d] + 1;
+          const AxisStencil& a = ax[d];
           if (d == c) {
             const double up = 0.5 * (uc[p] + uc[p + sc]), um = 0.5 * (uc[p - sc] + uc[p]);
-            fp = up * up;
-            fm = um * um;
-          } else {
-            const PetscScalar* ud = U[d];
-            const int ic = int(idx[c]);
-            const double wc0 = 0.5 * ax[c]->dx(ic + 1) / ax[c]->dxc(ic);
-            const double wc1 = 0.5 * ax[c]->dx(ic) / ax[c]->dxc(ic);
-            const double adv_p = wc0 * ud[p] + wc1 * ud[p + sc];
-            const double adv_m = wc0 * ud[p - sd] + wc1 * ud[p - sd + sc];
-            const double d0 = ax[d]->dx(id - 1), d1 = ax[d]->dx(id), d2 = ax[d]->dx(id + 1);
-            const double ucp = (d2 * uc[p] + d1 * uc[p + sd]) / (d1 + d2);
-            const double ucm = (d1 * uc[p - sd] + d0 * uc[p]) / (d0 + d1);
-            fp = adv_p * ucp;
-            fm = adv_m * ucm;
+            n += (up * up - um * um) * a.inv_dxc[id];
+            continue;
           }
-          n += (fp - fm) / g.CvWidth(c, d, id);
+          const PetscScalar* ud = U[d];
+          const double w0 = ax[c].face_lo_w[ic], w1 = ax[c].face_hi_w[ic];
+          const double adv_p = w0 * ud[p] + w1 * ud[p + sc];
+          const double adv_m = w0 * ud[p - sd] + w1 * ud[p - sd + sc];
+          const double ucp = a.lo_w[id] * uc[p] + a.hi_w[id] * uc[p + sd];
+          const double ucm = a.lo_w[id - 1] * uc[p - sd] + a.hi_w[id - 1] * uc[p];
+          n += (adv_p * ucp - adv_m * ucm) * a.inv_dx[id];
         }
         ov(i, j, k) = n;
       }
@@ -159,23 +179,21 @@ MomentumSolver::MomentumSolver(const Grid& grid) : grid_(grid) {
   for (int c = 0; c < 3; ++c) {
     NS_CHECK(DMCreateMatrix(grid_.da_star(), &A_[c]));
     NS_CHECK(MatSetOption(A_[c], MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_TRUE));
-    NS_CHECK(KSPCreate(grid_.comm(), &ksp_[c]));
-    NS_CHECK(KSPSetOptionsPrefix(ksp_[c], "vel_"));
-    NS_CHECK(KSPSetType(ksp_[c], KSPBCGS));
-    PC pc;
-    NS_CHECK(KSPGetPC(ksp_[c], &pc));
-    NS_CHECK(PCSetType(pc, PCJACOBI));
-    NS_CHECK(KSPSetTolerances(ksp_[c], 1e-8, 1e-14, PETSC_DEFAULT, 500));
-    NS_CHECK(KSPSetInitialGuessNonzero(ksp_[c], PETSC_TRUE));
   }
+  NS_CHECK(KSPCreate(grid_.comm(), &ksp_));
+  NS_CHECK(KSPSetOptionsPrefix(ksp_, "vel_"));
+  NS_CHECK(KSPSetType(ksp_, KSPBCGS));
+  PC pc;
+  NS_CHECK(KSPGetPC(ksp_, &pc));
+  NS_CHECK(PCSetType(pc, PCJACOBI));
+  NS_CHECK(KSPSetTolerances(ksp_, 1e-8, 1e-14, PETSC_DEFAULT, 500));
+  NS_CHECK(KSPSetInitialGuessNonzero(ksp_, PETSC_TRUE));
 }
 
 MomentumSolver::~MomentumSolver() {
   VecDestroy(&guess_);
-  for (int c = 0; c < 3; ++c) {
-    KSPDestroy(&ksp_[c]);
-    MatDestroy(&A_[c]);
-  }
+  KSPDestroy(&ksp_);
+  for (int c = 0; c < 3; ++c) MatDestroy(&A_[c]);
 }
 
 void MomentumSolver::Assemble(double dt, double re, const ImmersedBoundary& ib) {
@@ -241,39 +259,82 @@ void MomentumSolver::Assemble(double dt, double re, const ImmersedBoundary& ib) 
     }
     NS_CHECK(MatAssemblyBegin(A, MAT_FINAL_ASSEMBLY));
     NS_CHECK(MatAssemblyEnd(A, MAT_FINAL_ASSEMBLY));
-    NS_CHECK(KSPSetOperators(ksp_[c], A, A));
-    if (!incremental) NS_CHECK(KSPSetFromOptions(ksp_[c]));
+  }
+  if (!incremental) {
+    NS_CHECK(KSPSetOperators(ksp_, A_[0], A_[0]));
+    NS_CHECK(KSPSetFromOptions(ksp_));
   }
   assembled_ = true;
 }
 
-void MomentumSolver::BuildRhs(int c, const Vec un[3], Vec nstar, Vec pl, Vec boundary, double dt,
-                              double re, Vec rhs) const {
-  VecArray au(un[c], true), an(nstar, true), ap(pl, true), ab(boundary, true), ar(rhs);
+namespace {
+
+// Component c's control volumes along axis d over the indices -1..n (stored at i + 1): the
+// width w and the Laplacian's 1 / (w delta) towards the low and the high neighbour (MakeFluidRow
+// per row is V times these); `edge` marks the rows next to a non-periodic domain face, whose
+// boundary terms come from MakeFluidRow.
+struct CvStencil {
+  CvStencil(const Grid& g, int c, int d) {
+    const Axis& a = g.axis(d);
+    for (int i = -1; i <= a.n(); ++i) {
+      const double wd = g.CvWidth(c, d, i);
+      const double dm = d == c ? a.dx(i) : a.dxc(i - 1), dp = d == c ? a.dx(i + 1) : a.dxc(i);
+      w.push_back(wd);
+      inv_lo.push_back(1 / (wd * dm));
+      inv_hi.push_back(1 / (wd * dp));
+      edge.push_back(!a.periodic() && (i == 0 || (d != c && i == a.n() - 1)));
+    }
+  }
+  std::vector<double> w, inv_lo, inv_hi;
+  std::vector<char> edge;
+};
+
+}  // namespace
+
+void MomentumSolver::BuildRhs(int c, const Vec un[3], const Convective& n, Vec pl, Vec boundary,
+                              double dt, double re, Vec rhs) const {
+  VecArray au(un[c], true), an(n.n_new, true), ao(n.n_old, true), ap(pl, true),
+      ab(boundary, true), ar(rhs);
   const View gv = grid_.GhostView(nullptr), ov = grid_.OwnedView(nullptr);
   const Strides st = GhostStrides(grid_);
-  const PetscScalar *u = au.data(), *p = ap.data(), *nn = an.data(), *bv = ab.data();
+  const PetscScalar *u = au.data(), *p = ap.data(), *nn = an.data(), *no = ao.data(),
+                    *bv = ab.data();
   PetscScalar* r = ar.data();
   const auto lo = grid_.lo(), m = grid_.m();
-  const double nu = 0.5 / re;
-  const Axis& axc = grid_.axis(c);
+  const double nu = 0.5 / re, inv_dt = 1 / dt;
+  const CvStencil cv[3] = {CvStencil(grid_, c, 0), CvStencil(grid_, c, 1), CvStencil(grid_, c, 2)};
+  const AxisStencil axc(grid_.axis(c));
+  // Rows next to a domain face: the general row (ghost values and the boundary lift).
+  auto edge_row = [&](PetscInt i, PetscInt j, PetscInt k, PetscInt g, double rest) {
+    const FluidRow fr = MakeFluidRow(grid_, c, i, j, k, dt, re);
+    double lap = 0;
+    for (int q = 0; q < 6; ++q) {
+      const PetscInt s = st.s[q / 2] * ((q % 2) ? 1 : -1);
+      lap += fr.lap[q] * (u[g + s] - u[g]);
+    }
+    return fr.volume * rest + nu * lap + fr.lift;
+  };
   for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
     for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
       for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i) {
-        const PetscInt idx[3] = {i, j, k};
-        const PetscInt o = ov.Index(i, j, k), gidx = gv.Index(i, j, k);
-        const FluidRow fr = MakeFluidRow(grid_, c, i, j, k, dt, re);
-        if (grid_.IsBoundaryFace(c, idx[c])) {
-          r[o] = fr.volume / dt * bv[o];
+        const PetscInt idx[3] = {i, j, k}, t[3] = {i + 1, j + 1, k + 1};
+        const PetscInt o = ov.Index(i, j, k), g = gv.Index(i, j, k);
+        const double vol = cv[0].w[t[0]] * cv[1].w[t[1]] * cv[2].w[t[2]];
+        if (grid_.IsBoundaryFace(c, int(idx[c]))) {
+          r[o] = vol * inv_dt * bv[o];
+          continue;
+        }
+        const double gp = (p[g + st.s[c]] - p[g]) * axc.inv_dxc[t[c]];
+        const double rest = u[g] * inv_dt - (n.w_new * nn[o] + n.w_old * no[o]) - gp;
+        if (cv[0].edge[t[0]] || cv[1].edge[t[1]] || cv[2].edge[t[2]]) {
+          r[o] = edge_row(i, j, k, g, rest);
           continue;
         }
         double lap = 0;
-        for (int q = 0; q < 6; ++q) {
-          const PetscInt s = st.s[q / 2] * ((q % 2) ? 1 : -1);
-          lap += fr.lap[q] * (u[gidx + s] - u[gidx]);
-        }
-        const double gp = (p[gidx + st.s[c]] - p[gidx]) / axc.dxc(int(idx[c]));
-        r[o] = fr.volume * (u[gidx] / dt - nn[o] - gp) + nu * lap + fr.lift;
+        for (int d = 0; d < 3; ++d)
+          lap += cv[d].inv_lo[t[d]] * (u[g - st.s[d]] - u[g]) +
+                 cv[d].inv_hi[t[d]] * (u[g + st.s[d]] - u[g]);
+        r[o] = vol * (rest + nu * lap);
       }
 }
 
@@ -289,22 +350,23 @@ void MomentumSolver::SetIbRhs(int c, const ImmersedBoundary& ib, Vec rhs) const 
 int MomentumSolver::Solve(int c, Vec rhs, Vec x) {
   if (!guess_) NS_CHECK(VecDuplicate(x, &guess_));
   NS_CHECK(VecCopy(x, guess_));
-  NS_CHECK(KSPSolve(ksp_[c], rhs, x));
+  NS_CHECK(KSPSetOperators(ksp_, A_[c], A_[c]));
+  NS_CHECK(KSPSolve(ksp_, rhs, x));
   KSPConvergedReason reason;
-  NS_CHECK(KSPGetConvergedReason(ksp_[c], &reason));
+  NS_CHECK(KSPGetConvergedReason(ksp_, &reason));
   KSPType type;
-  NS_CHECK(KSPGetType(ksp_[c], &type));
+  NS_CHECK(KSPGetType(ksp_, &type));
   if (reason == KSP_DIVERGED_BREAKDOWN && std::string(type) == KSPBCGS) {
     // BiCGStab can break down on a rare exact cancellation (seen with two mirror-image plates
     // in a symmetric grid); the same system is solved again with GMRES from the same guess.
-    NS_CHECK(KSPSetType(ksp_[c], KSPGMRES));
+    NS_CHECK(KSPSetType(ksp_, KSPGMRES));
     NS_CHECK(VecCopy(guess_, x));
-    NS_CHECK(KSPSolve(ksp_[c], rhs, x));
-    NS_CHECK(KSPGetConvergedReason(ksp_[c], &reason));
-    NS_CHECK(KSPSetType(ksp_[c], KSPBCGS));
+    NS_CHECK(KSPSolve(ksp_, rhs, x));
+    NS_CHECK(KSPGetConvergedReason(ksp_, &reason));
+    NS_CHECK(KSPSetType(ksp_, KSPBCGS));
   }
   PetscInt its;
-  NS_CHECK(KSPGetIterationNumber(ksp_[c], &its));
+  NS_CHECK(KSPGetIterationNumber(ksp_, &its));
   if (reason == KSP_DIVERGED_NANORINF)
     throw MakeError("cfd: the solution diverged (NaN or Inf in the velocity solve, component ",
                     c, "); reduce dt / cfl or refine the grid");

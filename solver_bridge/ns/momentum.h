@@ -47,10 +47,15 @@ class MomentumSolver {
   // only the previous and the new IB rows are rewritten).
   void Assemble(double dt, double re, const ImmersedBoundary& ib);
   // Volume-scaled right-hand side of component c (fluid rows; boundary rows = value * scale).
-  // `un` ghosted u^n, `nstar` global extrapolated N, `pl` ghosted p^{n-1/2}; `boundary` a
-  // global vector holding the new boundary-face values of component c.
-  void BuildRhs(int c, const Vec un[3], Vec nstar, Vec pl, Vec boundary, double dt, double re,
-                Vec rhs) const;
+  // `un` ghosted u^n; the convection term is extrapolated, N* = w_new N^n + w_old N^{n-1}, from
+  // the global `n_new`, `n_old`; `pl` ghosted p^{n-1/2}; `boundary` a global vector holding the
+  // new boundary-face values of component c.
+  struct Convective {
+    Vec n_new, n_old;
+    double w_new, w_old;
+  };
+  void BuildRhs(int c, const Vec un[3], const Convective& n, Vec pl, Vec boundary, double dt,
+                double re, Vec rhs) const;
   // Overwrites the IB rows of rhs with their values (scaled like the assembled rows).
   void SetIbRhs(int c, const ImmersedBoundary& ib, Vec rhs) const;
   // Solves A_c x = rhs (x holds the initial guess). Returns the iteration count.
@@ -59,7 +64,7 @@ class MomentumSolver {
  private:
   const Grid& grid_;
   Mat A_[3] = {nullptr, nullptr, nullptr};
-  KSP ksp_[3] = {nullptr, nullptr, nullptr};
+  KSP ksp_ = nullptr;  // one solver for the three components: one set of work vectors
   double dt_ = 0, re_ = 1;
   bool assembled_ = false;
   std::vector<std::array<PetscInt, 3>> previous_ib_[3];  // rows of the last IB (per component)

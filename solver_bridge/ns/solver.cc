@@ -27,15 +27,15 @@ Solver::Solver(const Grid& grid, SolverOptions options)
   dt_ = dt_old_ = opt_.dt;
   DM da = grid_.da();
   for (int c = 0; c < 3; ++c) {
-    for (Vec* v : {&u_[c], &nold_[c], &nnew_[c], &rhs_[c], &bnd_[c]}) {
+    for (Vec* v : {&u_[c], &nold_[c], &bnd_[c]}) {
       NS_CHECK(DMCreateGlobalVector(da, v));
       NS_CHECK(VecSet(*v, 0));
     }
     NS_CHECK(DMCreateLocalVector(da, &ul_[c]));
     NS_CHECK(VecSet(ul_[c], 0));
-    NS_CHECK(DMCreateLocalVector(da, &maskl_[c]));
   }
-  for (Vec* v : {&p_, &phi_, &div_}) {
+  NS_CHECK(DMCreateLocalVector(da, &maskl_));
+  for (Vec* v : {&p_, &phi_, &nnew_, &rhs_}) {
     NS_CHECK(DMCreateGlobalVector(da, v));
     NS_CHECK(VecSet(*v, 0));
   }
@@ -57,9 +57,8 @@ Solver::Solver(const Grid& grid, SolverOptions options)
 
 Solver::~Solver() {
   for (int c = 0; c < 3; ++c)
-    for (Vec* v : {&u_[c], &ul_[c], &nold_[c], &nnew_[c], &rhs_[c], &bnd_[c], &maskl_[c]})
-      VecDestroy(v);
-  for (Vec* v : {&p_, &pl_, &phi_, &phil_, &div_}) VecDestroy(v);
+    for (Vec* v : {&u_[c], &ul_[c], &nold_[c], &bnd_[c]}) VecDestroy(v);
+  for (Vec* v : {&p_, &pl_, &phi_, &phil_, &nnew_, &rhs_, &maskl_}) VecDestroy(v);
 }
 
 void Solver::AddBody(std::shared_ptr<Body> body) {
@@ -191,27 +190,29 @@ void Solver::SetBoundaryFaces(double dt) {
 void Solver::ExtendPressureIntoSolids() {
   if (bodies_.empty()) return;
   const auto lo = grid_.lo(), m = grid_.m();
-  for (int c = 0; c < 3; ++c) {
-    NS_CHECK(VecSet(rhs_[c], 0));  // scratch until the next predictor
-    {
-      VecArray a(rhs_[c]);
-      const View v = grid_.OwnedView(a.data());
-      for (const IbPoint& q : ib_.points(c)) v(q.i, q.j, q.k) = 1;
-    }
-    NS_CHECK(VecSet(maskl_[c], 0));
-    NS_CHECK(DMGlobalToLocalBegin(grid_.da(), rhs_[c], INSERT_VALUES, maskl_[c]));
-    NS_CHECK(DMGlobalToLocalEnd(grid_.da(), rhs_[c], INSERT_VALUES, maskl_[c]));
+  NS_CHECK(VecSet(rhs_, 0));  // scratch until the next predictor: bit c marks component c
+  {
+    VecArray a(rhs_);
+    const View v = grid_.OwnedView(a.data());
+    for (int c = 0; c < 3; ++c)
+      for (const IbPoint& q : ib_.points(c)) {
+        double& f = v(q.i, q.j, q.k);
+        if (!(int(f) & (1 << c))) f += 1 << c;
+      }
   }
+  NS_CHECK(VecSet(maskl_, 0));
+  NS_CHECK(DMGlobalToLocalBegin(grid_.da(), rhs_, INSERT_VALUES, maskl_));
+  NS_CHECK(DMGlobalToLocalEnd(grid_.da(), rhs_, INSERT_VALUES, maskl_));
   std::vector<std::array<PetscInt, 3>> dead;
   {
-    VecArray m0(maskl_[0], true), m1(maskl_[1], true), m2(maskl_[2], true);
-    const View g0 = grid_.GhostView(m0.data()), g1 = grid_.GhostView(m1.data()),
-               g2 = grid_.GhostView(m2.data());
+    VecArray ma(maskl_, true);
+    const View g = grid_.GhostView(ma.data());
+    auto ib = [&](PetscInt i, PetscInt j, PetscInt k, int c) { return (int(g(i, j, k)) >> c) & 1; };
     for (PetscInt k = lo[2]; k < lo[2] + m[2]; ++k)
       for (PetscInt j = lo[1]; j < lo[1] + m[1]; ++j)
         for (PetscInt i = lo[0]; i < lo[0] + m[0]; ++i)
-          if (g0(i, j, k) > 0.5 && g0(i - 1, j, k) > 0.5 && g1(i, j, k) > 0.5 &&
-              g1(i, j - 1, k) > 0.5 && g2(i, j, k) > 0.5 && g2(i, j, k - 1) > 0.5)
+          if (ib(i, j, k, 0) && ib(i - 1, j, k, 0) && ib(i, j, k, 1) && ib(i, j - 1, k, 1) &&
+              ib(i, j, k, 2) && ib(i, j, k - 1, 2))
             dead.push_back({i, j, k});
   }
   long n_local = long(dead.size()), n = 0;
@@ -340,9 +341,9 @@ const StepRecord& Solver::Step() {
 
 void Solver::ProjectInitialField() {
   UpdateGhosts(u_);
-  Divergence(grid_, ul_, div_);
-  NS_CHECK(VecScale(div_, -1.0));
-  poisson_.Solve(div_, phi_);
+  Divergence(grid_, ul_, rhs_);
+  NS_CHECK(VecScale(rhs_, -1.0));
+  poisson_.Solve(rhs_, phi_);
   NS_CHECK(DMGlobalToLocalBegin(grid_.da(), phi_, INSERT_VALUES, phil_));
   NS_CHECK(DMGlobalToLocalEnd(grid_.da(), phi_, INSERT_VALUES, phil_));
   FillPressureGhosts(grid_, phil_);
@@ -391,28 +392,26 @@ void Solver::PredictVelocity(double dt, StepRecord* rec, RowForceSum& row_forces
   NS_CHECK(DMGlobalToLocalBegin(grid_.da(), p_, INSERT_VALUES, pl_));
   NS_CHECK(DMGlobalToLocalEnd(grid_.da(), p_, INSERT_VALUES, pl_));
   FillPressureGhosts(grid_, pl_);
-  for (int c = 0; c < 3; ++c) Convection(grid_, ul_, c, nnew_[c]);
-  for (int c = 0; c < 3; ++c) {
-    if (have_nold_) {
-      const double r = dt / dt_old_;
-      NS_CHECK(VecAXPBY(nold_[c], 1 + 0.5 * r, -0.5 * r, nnew_[c]));
-    } else {
-      NS_CHECK(VecCopy(nnew_[c], nold_[c]));
-    }
-  }
   SetBoundaryFaces(dt);
+  // One component at a time (the solves write u_, the right-hand sides read only ul_): N^n
+  // into nnew_, extrapolated with N^{n-1} (Adams–Bashforth, variable step; N^n alone at the
+  // first step), then nnew_ and nold_[c] swap, so that nold_[c] holds N^n for the next step.
+  const double r = dt / dt_old_;
+  const double w_new = have_nold_ ? 1 + 0.5 * r : 1, w_old = have_nold_ ? -0.5 * r : 0;
   std::vector<std::vector<double>> rhs_ib(3);
   for (int c = 0; c < 3; ++c) {
-    momentum_.BuildRhs(c, ul_, nold_[c], pl_, bnd_[c], dt, opt_.re, rhs_[c]);
+    Convection(grid_, ul_, c, nnew_);
+    momentum_.BuildRhs(c, ul_, {nnew_, nold_[c], w_new, w_old}, pl_, bnd_[c], dt, opt_.re,
+                       rhs_);
+    std::swap(nnew_, nold_[c]);
     {
-      VecArray ar(rhs_[c], true);
+      VecArray ar(rhs_, true);
       const View ov = grid_.OwnedView(ar.data());
       for (const IbPoint& q : ib_.points(c)) rhs_ib[c].push_back(ov(q.i, q.j, q.k));
     }
-    momentum_.SetIbRhs(c, ib_, rhs_[c]);
+    momentum_.SetIbRhs(c, ib_, rhs_);
+    rec->vel_iterations += momentum_.Solve(c, rhs_, u_[c]);
   }
-  for (int c = 0; c < 3; ++c) rec->vel_iterations += momentum_.Solve(c, rhs_[c], u_[c]);
-  for (int c = 0; c < 3; ++c) NS_CHECK(VecCopy(nnew_[c], nold_[c]));
   have_nold_ = true;
   UpdateGhosts(u_);
   timings_.momentum += MPI_Wtime() - t0;
@@ -452,9 +451,9 @@ void Solver::AddImmersedRowForces(double dt, const std::vector<std::vector<doubl
 // plate's C_D depends on the time step (tests/solver_bridge/ns/plate_test.cc).
 void Solver::ProjectVelocity(double dt, StepRecord* rec, RowForceSum& row_forces) {
   const double t0 = MPI_Wtime();
-  Divergence(grid_, ul_, div_);
-  NS_CHECK(VecScale(div_, -1.0 / dt));
-  rec->p_iterations = poisson_.Solve(div_, phi_);
+  Divergence(grid_, ul_, rhs_);
+  NS_CHECK(VecScale(rhs_, -1.0 / dt));
+  rec->p_iterations = poisson_.Solve(rhs_, phi_);
   NS_CHECK(DMGlobalToLocalBegin(grid_.da(), phi_, INSERT_VALUES, phil_));
   NS_CHECK(DMGlobalToLocalEnd(grid_.da(), phi_, INSERT_VALUES, phil_));
   FillPressureGhosts(grid_, phil_);
@@ -538,9 +537,9 @@ void Solver::CheckAndAdaptTimeStep(double dt, StepRecord* rec) {
   }
   if (step_ % 10 == 0) {
     UpdateGhosts(u_);
-    Divergence(grid_, ul_, div_);
+    Divergence(grid_, ul_, rhs_);
     double dmax;
-    NS_CHECK(VecNorm(div_, NORM_INFINITY, &dmax));
+    NS_CHECK(VecNorm(rhs_, NORM_INFINITY, &dmax));
     const double hmin = MinCellWidth();
     rec->max_div = dmax / (hmin * hmin * hmin);
   }

@@ -139,9 +139,11 @@ class Solver {
   ImmersedBoundary ib_;
   std::vector<std::shared_ptr<Body>> bodies_;
 
-  Vec u_[3] = {}, ul_[3] = {}, nold_[3] = {}, nnew_[3] = {}, rhs_[3] = {}, bnd_[3] = {};
-  Vec p_ = nullptr, pl_ = nullptr, phi_ = nullptr, phil_ = nullptr, div_ = nullptr;
-  Vec maskl_[3] = {};  // ghosted immersed-boundary masks (ExtendPressureIntoSolids)
+  Vec u_[3] = {}, ul_[3] = {}, nold_[3] = {}, bnd_[3] = {};
+  Vec nnew_ = nullptr;  // N^n of the component being predicted; swapped into nold_ after use
+  Vec rhs_ = nullptr;   // scratch: a predictor right-hand side, the divergence, the IB mask
+  Vec p_ = nullptr, pl_ = nullptr, phi_ = nullptr, phil_ = nullptr;
+  Vec maskl_ = nullptr;  // ghosted immersed-boundary mask, bit c for component c
   double t_ = 0, dt_ = 0, dt_old_ = 0, assembled_dt_ = -1;
   int step_ = 0;
   bool have_nold_ = false, started_ = false, ib_dirty_ = true;
