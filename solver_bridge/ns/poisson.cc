@@ -124,9 +124,6 @@ void PoissonSolver::AssembleLaplacian() {
   NS_CHECK(MatAssemblyEnd(P_, MAT_FINAL_ASSEMBLY));
   NS_CHECK(MatSetOption(P_, MAT_SYMMETRIC, PETSC_TRUE));
   NS_CHECK(MatSetOption(P_, MAT_SPD, PETSC_FALSE));
-  // The constants are removed from the right-hand side and the solution (Solve), not attached
-  // to the matrix: with a null space attached, PETSc's multigrid smoothers (Richardson + SOR)
-  // leave their fused SOR sweep for the general path, one extra MatMult per smoothing step.
   NS_CHECK(MatNullSpaceCreate(g.comm(), PETSC_TRUE, 0, nullptr, &null_));
 }
 
@@ -152,6 +149,14 @@ void PoissonSolver::SetUpKrylovSolver() {
   DefaultOption("-p_mg_levels_pc_type", "sor");
   DefaultOption("-p_mg_levels_ksp_max_it", "1");
   NS_CHECK(KSPSetInitialGuessNonzero(ksp_, PETSC_TRUE));
+  // The constants are always projected out of the right-hand side and the solution (Solve).
+  // Geometric MG: not attached to the matrix as well, since with a null space attached
+  // PETSc's Richardson + SOR smoothers leave their fused sweep for the general path (one
+  // MatMult more per smoothing step); its coarse solve keeps the iterates bounded
+  // (SetUpMultigrid). The algebraic preconditioners keep it attached (their coarse solves do
+  // not).
+  attach_null_ = std::strcmp(type, "mg") != 0;
+  if (attach_null_) NS_CHECK(MatSetNullSpace(P_, null_));
   if (std::strcmp(type, "mg") == 0) {
     SetUpMultigrid(pc);
   } else {
@@ -199,6 +204,7 @@ void PoissonSolver::SetCutFaces(const std::vector<std::array<PetscInt, 4>>& face
   }
   if (!Pcut_) {
     NS_CHECK(MatDuplicate(P_, MAT_COPY_VALUES, &Pcut_));
+    if (attach_null_) NS_CHECK(MatSetNullSpace(Pcut_, null_));
   } else {
     NS_CHECK(MatCopy(P_, Pcut_, SAME_NONZERO_PATTERN));
   }
