@@ -204,10 +204,12 @@ std::string Grid::Describe() const {
 }
 
 VecArray::VecArray(Vec v, bool read_only) : v_(v), ro_(read_only) {
+  if (!v_) return;
   if (ro_) NS_CHECK(VecGetArrayRead(v_, const_cast<const PetscScalar**>(&a_)));
   else NS_CHECK(VecGetArray(v_, &a_));
 }
 VecArray::~VecArray() {
+  if (!v_) return;
   if (ro_) VecRestoreArrayRead(v_, const_cast<const PetscScalar**>(&a_));
   else VecRestoreArray(v_, &a_);
 }

@@ -132,7 +132,7 @@ class Grid {
   PetscInt gxs_ = 0, gys_ = 0, gzs_ = 0, gxm_ = 0, gym_ = 0, gzm_ = 0;
 };
 
-// RAII read/write access to a Vec's array.
+// RAII read/write access to a Vec's array (a null Vec gives a null array).
 class VecArray {
  public:
   VecArray(Vec v, bool read_only = false);

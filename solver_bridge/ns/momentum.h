@@ -49,7 +49,7 @@ class MomentumSolver {
   // Volume-scaled right-hand side of component c (fluid rows; boundary rows = value * scale).
   // `un` ghosted u^n; the convection term is extrapolated, N* = w_new N^n + w_old N^{n-1}, from
   // the global `n_new`, `n_old`; `pl` ghosted p^{n-1/2}; `boundary` a global vector holding the
-  // new boundary-face values of component c.
+  // new boundary-face values of component c (may be null where axis c is periodic).
   struct Convective {
     Vec n_new, n_old;
     double w_new, w_old;

@@ -28,6 +28,7 @@ Solver::Solver(const Grid& grid, SolverOptions options)
   DM da = grid_.da();
   for (int c = 0; c < 3; ++c) {
     for (Vec* v : {&u_[c], &nold_[c], &bnd_[c]}) {
+      if (v == &bnd_[c] && grid_.axis(c).periodic()) continue;  // no boundary faces
       NS_CHECK(DMCreateGlobalVector(da, v));
       NS_CHECK(VecSet(*v, 0));
     }

@@ -139,7 +139,8 @@ class Solver {
   ImmersedBoundary ib_;
   std::vector<std::shared_ptr<Body>> bodies_;
 
-  Vec u_[3] = {}, ul_[3] = {}, nold_[3] = {}, bnd_[3] = {};
+  Vec u_[3] = {}, ul_[3] = {}, nold_[3] = {};
+  Vec bnd_[3] = {};  // boundary-face values of u_c; null on a periodic axis c
   Vec nnew_ = nullptr;  // N^n of the component being predicted; swapped into nold_ after use
   Vec rhs_ = nullptr;   // scratch: a predictor right-hand side, the divergence, the IB mask
   Vec p_ = nullptr, pl_ = nullptr, phi_ = nullptr, phil_ = nullptr;
