@@ -4,8 +4,9 @@
 // volume-scaled so the matrix P = -V D G (sum over faces of A/delta) is symmetric positive
 // semi-definite; every non-periodic boundary is a zero-gradient (Neumann) boundary for phi
 // (normal velocities there are prescribed), so the constant is a null space, projected out of
-// the right-hand side and the solution (and attached to the matrix, except for geometric MG). Solved with PETSc KSP (CG) and a multigrid preconditioner: geometric on the DMDA
-// hierarchy (the default when the sizes coarsen to >= 3 levels: N = k 2^L periodic, k 2^L + 1
+// the right-hand side and the solution (and attached to the matrix, except for geometric MG).
+// Solved with PETSc KSP (CG) and a multigrid preconditioner: geometric on the DMDA hierarchy
+// (the default when the sizes coarsen to >= 3 levels: N = k 2^L periodic, k 2^L + 1
 // otherwise), algebraic (GAMG, the default otherwise) or hypre (-p_pc_type hypre); one
 // Richardson/SOR sweep per level; the previous phi is the initial guess. All options take the
 // prefix "p_".
