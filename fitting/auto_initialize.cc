@@ -71,6 +71,7 @@ struct Candidate {
   double score = 0;
   Eigen::Matrix3d world_from_wing = Eigen::Matrix3d::Identity();
 };
+bool ByScore(const Candidate& a, const Candidate& b) { return a.score < b.score; }
 
 void StoreRotation(const Eigen::Matrix3d& r, std::array<double, 4>* q) {
   const Eigen::Quaterniond quat(r);
@@ -221,156 +222,205 @@ BodyBlob DetectBodyBlob(const Silhouette& view, double opening_px, int min_pixel
   return blob;
 }
 
-std::array<std::vector<Eigen::Matrix3d>, 2> SearchWingOrientations(
-    const FrameFitter& fitter, const std::vector<Silhouette>& views, const ModelParameters& pb,
-    const Eigen::Vector3d& up, const AutoInitOptions& options, long* evaluations) {
-  const CameraRig& rig = fitter.rig();
-  const Morphology& morph = fitter.morphology();
-  const FrameFitterOptions& fo = fitter.options();
-  std::vector<std::unique_ptr<ImageField>> fields;
-  for (const Silhouette& s : views) fields.push_back(std::make_unique<ImageField>(s.wing_sdf, s.roi));
-  const PlanformSamples& samples = fitter.samples();
-  const double r_wing = morph.wing.WingLength();
-  const double delta = fo.robust_px;
-  // A hidden outline point costs as much as a visible one `hidden_residual_px` off: less, and
-  // the coarse grid (whose points are all somewhat off) prefers wings tucked behind the body.
-  const double hidden_h = HuberResidual(options.hidden_residual_px, delta);
-  const double hidden_cost = 0.5 * hidden_h * hidden_h;
-  const double through_body_cost = 2 * delta * delta * views.size();
-  std::vector<Eigen::Vector3d> grid;  // (φ, θ, ψ) in rad
+namespace {
+
+// The wing search's score S (auto_initialize.h) of one wing's orientations with the body held.
+class WingScorer {
+ public:
+  WingScorer(const FrameFitter& fitter, const std::vector<Silhouette>& views,
+             const ModelParameters& pb, const AutoInitOptions& options)
+      : fitter_(fitter), views_(views), body_(pb.WorldFromBody()), body_r_(body_.RotationMatrix()) {
+    const FrameFitterOptions& fo = fitter.options();
+    for (const Silhouette& s : views) fields_.push_back(std::make_unique<ImageField>(s.wing_sdf, s.roi));
+    for (size_t c = 0; c < views.size(); ++c) projected_.push_back(fitter.Project(pb, static_cast<int>(c)));
+    // A hidden outline point costs as much as a visible one `hidden_residual_px` off: less, and
+    // the coarse grid (whose points are all somewhat off) prefers wings tucked behind the body.
+    const double hidden_h = HuberResidual(options.hidden_residual_px, fo.robust_px);
+    hidden_cost_ = 0.5 * hidden_h * hidden_h;
+    through_body_cost_ = 2 * fo.robust_px * fo.robust_px * views.size();
+  }
+  void SetSide(Side side) {
+    const BodyMorphology& b = fitter_.morphology().body;
+    side_ = side;
+    base_ = body_ * (side == Side::kRight ? b.right_hinge_b : b.left_hinge_b);
+  }
+  // Right wings point to the body's right (y_b), left wings to its left, within kMinSideward.
+  bool Allowed(const Eigen::Matrix3d& rw) const {
+    return WingSign(side_) * rw.col(1).dot(body_r_.col(1)) >= kMinSideward;
+  }
+  // S for one orientation of this side's wing, unbent.
+  double Score(const Eigen::Matrix3d& rw) const {
+    double s = 0;
+    for (size_t c = 0; c < views_.size(); ++c) {
+      AddOutlineCost(c, rw, &s);
+      AddInteriorCost(c, rw, &s);
+    }
+    return s;
+  }
+
+ private:
+  void AddOutlineCost(size_t c, const Eigen::Matrix3d& rw, double* sum) const {
+    const FrameFitterOptions& fo = fitter_.options();
+    const Camera& cam = fitter_.rig().cameras[c];
+    double& s = *sum;
+    for (const auto& q : fitter_.samples().outline) {
+      const Eigen::Vector2d px = cam.Project(base_ + q.x() * rw.col(1) + q.y() * rw.col(0));
+      const cv::Point2f pt(static_cast<float>(px.x()), static_cast<float>(px.y()));
+      bool hidden = false;
+      for (const auto& part : projected_[c].body_parts)
+        hidden = hidden || (part.size() >= 3 &&
+                            cv::pointPolygonTest(part, pt, true) > fo.body_hidden_margin_px);
+      if (hidden) {
+        s += hidden_cost_;
+        continue;
+      }
+      const double h = HuberResidual(fields_[c]->At(px.x(), px.y()), fo.robust_px);
+      s += 0.5 * h * h;
+    }
+  }
+  void AddInteriorCost(size_t c, const Eigen::Matrix3d& rw, double* sum) const {
+    const FrameFitterOptions& fo = fitter_.options();
+    const Camera& cam = fitter_.rig().cameras[c];
+    const double r_wing = fitter_.morphology().wing.WingLength();
+    double& s = *sum;
+    for (const auto& q : fitter_.samples().interior) {
+      const Eigen::Vector3d p = base_ + q.x() * rw.col(1) + q.y() * rw.col(0);
+      if (c == 0 && q.x() > fo.collision_min_span * r_wing && InsideBody(body_, fitter_.morphology().body, p))
+        s += through_body_cost_;  // through the body: never a real pose
+      const Eigen::Vector2d px = cam.Project(p);
+      const double e = std::max(0.0, fields_[c]->At(px.x(), px.y()) + fo.interior_margin_px);
+      const double h = HuberResidual(fo.interior_weight * e, fo.robust_px);
+      s += 0.5 * h * h;
+    }
+  }
+
+  const FrameFitter& fitter_;
+  const std::vector<Silhouette>& views_;
+  const Rigid3d body_;
+  const Eigen::Matrix3d body_r_;
+  std::vector<std::unique_ptr<ImageField>> fields_;
+  std::vector<ProjectedModel> projected_;
+  double hidden_cost_ = 0, through_body_cost_ = 0;
+  Side side_ = Side::kRight;
+  Eigen::Vector3d base_ = Eigen::Vector3d::Zero();
+};
+
+// (φ, θ, ψ) in rad: the span azimuth, its elevation and the pitch all the way round.
+std::vector<Eigen::Vector3d> OrientationGrid(const AutoInitOptions& options) {
+  std::vector<Eigen::Vector3d> grid;
   for (int i = 0; i < options.phi_steps; ++i)
     for (double theta : options.theta_deg)
       for (int j = 0; j < options.psi_steps; ++j)
         grid.emplace_back(-kPi + 2 * kPi * i / options.phi_steps, DegToRad(theta),
                           2 * kPi * j / options.psi_steps);
+  return grid;
+}
 
-  const Rigid3d body = pb.WorldFromBody();
-  const Eigen::Matrix3d body_r = body.RotationMatrix();
-  const Eigen::Matrix3d world_from_insect = WorldFromInsectRotation<double>(body_r.col(0), up);
-  std::vector<ProjectedModel> projected;
-  for (size_t c = 0; c < views.size(); ++c) projected.push_back(fitter.Project(pb, static_cast<int>(c)));
+// Every grid orientation of one wing scored (not allowed: infinite), best first.
+std::vector<Candidate> ScoreGrid(const WingScorer& scorer, const std::vector<Eigen::Vector3d>& grid,
+                                 const Eigen::Matrix3d& world_from_insect, Side side, int threads) {
+  std::vector<Candidate> scored(grid.size());
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (size_t g = 0; g < grid.size(); ++g) {
+    const WingAxes<double> a = WingAxesInInsect(grid[g](0), grid[g](1), grid[g](2), 0.0, side);
+    Eigen::Matrix3d rw;
+    rw.col(0) = world_from_insect * a.e_c;
+    rw.col(1) = world_from_insect * a.e_r;
+    rw.col(2) = rw.col(0).cross(rw.col(1));
+    scored[g] = {scorer.Allowed(rw) ? scorer.Score(rw) : INFINITY, rw};
+  }
+  std::sort(scored.begin(), scored.end(), ByScore);
+  return scored;
+}
+
+// The first `n` finite candidates of `from` (sorted) at least `separation_deg` from each other.
+std::vector<Candidate> PickDistinct(const std::vector<Candidate>& from, size_t n, double separation_deg) {
+  std::vector<Candidate> out;
+  for (const Candidate& cand : from) {
+    if (!std::isfinite(cand.score) || out.size() >= n) break;
+    bool distinct = true;
+    for (const Candidate& k : out)
+      distinct = distinct && RotationAngleDeg(k.world_from_wing, cand.world_from_wing) >= separation_deg;
+    if (distinct) out.push_back(cand);
+  }
+  return out;
+}
+
+// The grid is coarse next to the cost's basin (15° turns the tip by tens of pixels): a pattern
+// search over small turns about the world axes (10°, 5°, 2.5°) refines each seed in place;
+// returns the number of orientations scored.
+long RefineByTurns(const WingScorer& scorer, std::vector<Candidate>* seeds, int threads) {
+  long refined = 0;
+#pragma omp parallel for num_threads(threads) schedule(dynamic) reduction(+ : refined)
+  for (size_t i = 0; i < seeds->size(); ++i) {
+    Candidate& cand = (*seeds)[i];
+    for (double step : {10.0, 5.0, 2.5})
+      for (int iter = 0; iter < 4; ++iter) {
+        bool improved = false;
+        for (int axis = 0; axis < 3; ++axis)
+          for (double sgn : {-1.0, 1.0}) {
+            const Eigen::Matrix3d rw =
+                Eigen::AngleAxisd(sgn * DegToRad(step), Eigen::Vector3d::Unit(axis)).toRotationMatrix() *
+                cand.world_from_wing;
+            if (!scorer.Allowed(rw)) continue;
+            const double sc = scorer.Score(rw);
+            ++refined;
+            if (sc < cand.score) {
+              cand = {sc, rw};
+              improved = true;
+            }
+          }
+        if (!improved) break;
+      }
+  }
+  return refined;
+}
+
+}  // namespace
+
+std::array<std::vector<Eigen::Matrix3d>, 2> SearchWingOrientations(
+    const FrameFitter& fitter, const std::vector<Silhouette>& views, const ModelParameters& pb,
+    const Eigen::Vector3d& up, const AutoInitOptions& options, long* evaluations) {
+  const std::vector<Eigen::Vector3d> grid = OrientationGrid(options);
+  const Eigen::Matrix3d world_from_insect =
+      WorldFromInsectRotation<double>(pb.WorldFromBody().RotationMatrix().col(0), up);
+  WingScorer scorer(fitter, views, pb, options);
   std::array<std::vector<Eigen::Matrix3d>, 2> kept;
   long count = 0;
   for (Side side : {Side::kRight, Side::kLeft}) {
-    const int w = WingIndex(side);
-    const double sign = WingSign(side);
-    const Eigen::Vector3d base =
-        body * (side == Side::kRight ? morph.body.right_hinge_b : morph.body.left_hinge_b);
-    // S above for one orientation of this wing, unbent.
-    auto score = [&](const Eigen::Matrix3d& rw) {
-      double s = 0;
-      for (size_t c = 0; c < views.size(); ++c) {
-        const Camera& cam = rig.cameras[c];
-        for (const auto& q : samples.outline) {
-          const Eigen::Vector2d px = cam.Project(base + q.x() * rw.col(1) + q.y() * rw.col(0));
-          const cv::Point2f pt(static_cast<float>(px.x()), static_cast<float>(px.y()));
-          bool hidden = false;
-          for (const auto& part : projected[c].body_parts)
-            hidden = hidden || (part.size() >= 3 &&
-                                cv::pointPolygonTest(part, pt, true) > fo.body_hidden_margin_px);
-          if (hidden) {
-            s += hidden_cost;
-            continue;
-          }
-          const double h = HuberResidual(fields[c]->At(px.x(), px.y()), delta);
-          s += 0.5 * h * h;
-        }
-        for (const auto& q : samples.interior) {
-          const Eigen::Vector3d p = base + q.x() * rw.col(1) + q.y() * rw.col(0);
-          if (c == 0 && q.x() > fo.collision_min_span * r_wing && InsideBody(body, morph.body, p))
-            s += through_body_cost;  // through the body: never a real pose
-          const Eigen::Vector2d px = cam.Project(p);
-          const double e = std::max(0.0, fields[c]->At(px.x(), px.y()) + fo.interior_margin_px);
-          const double h = HuberResidual(fo.interior_weight * e, delta);
-          s += 0.5 * h * h;
-        }
-      }
-      return s;
-    };
-    auto allowed = [&](const Eigen::Matrix3d& rw) {
-      return sign * rw.col(1).dot(body_r.col(1)) >= kMinSideward;
-    };
-    std::vector<Candidate> scored(grid.size());
-#pragma omp parallel for num_threads(options.threads) schedule(static)
-    for (size_t g = 0; g < grid.size(); ++g) {
-      const WingAxes<double> a = WingAxesInInsect(grid[g](0), grid[g](1), grid[g](2), 0.0, side);
-      Eigen::Matrix3d rw;
-      rw.col(0) = world_from_insect * a.e_c;
-      rw.col(1) = world_from_insect * a.e_r;
-      rw.col(2) = rw.col(0).cross(rw.col(1));
-      scored[g] = {allowed(rw) ? score(rw) : INFINITY, rw};
-    }
+    scorer.SetSide(side);
+    const std::vector<Candidate> scored = ScoreGrid(scorer, grid, world_from_insect, side, options.threads);
     count += static_cast<long>(grid.size());
-    // The grid is coarse next to the cost's basin (15° turns the tip by tens of pixels):
-    // refine the best few grid points by a pattern search over small turns about the world
-    // axes (10°, 5°, 2.5°), then keep the best distinct ones.
-    auto by_score = [](const Candidate& a, const Candidate& b) { return a.score < b.score; };
-    std::sort(scored.begin(), scored.end(), by_score);
-    auto pick = [](const std::vector<Candidate>& from, size_t n, double separation_deg) {
-      std::vector<Candidate> out;
-      for (const Candidate& cand : from) {
-        if (!std::isfinite(cand.score) || out.size() >= n) break;
-        bool distinct = true;
-        for (const Candidate& k : out)
-          distinct = distinct && RotationAngleDeg(k.world_from_wing, cand.world_from_wing) >= separation_deg;
-        if (distinct) out.push_back(cand);
-      }
-      return out;
-    };
-    std::vector<Candidate> seeds = pick(scored, options.refined_per_wing, 10);
-    long refined = 0;
-#pragma omp parallel for num_threads(options.threads) schedule(dynamic) reduction(+ : refined)
-    for (size_t i = 0; i < seeds.size(); ++i) {
-      Candidate& cand = seeds[i];
-      for (double step : {10.0, 5.0, 2.5})
-        for (int iter = 0; iter < 4; ++iter) {
-          bool improved = false;
-          for (int axis = 0; axis < 3; ++axis)
-            for (double sgn : {-1.0, 1.0}) {
-              const Eigen::Matrix3d rw =
-                  Eigen::AngleAxisd(sgn * DegToRad(step), Eigen::Vector3d::Unit(axis)).toRotationMatrix() *
-                  cand.world_from_wing;
-              if (!allowed(rw)) continue;
-              const double sc = score(rw);
-              ++refined;
-              if (sc < cand.score) {
-                cand = {sc, rw};
-                improved = true;
-              }
-            }
-          if (!improved) break;
-        }
-    }
-    count += refined;
-    std::sort(seeds.begin(), seeds.end(), by_score);
-    for (const Candidate& c : pick(seeds, options.candidates_per_wing, options.min_separation_deg))
-      kept[w].push_back(c.world_from_wing);
+    std::vector<Candidate> seeds = PickDistinct(scored, options.refined_per_wing, 10);
+    count += RefineByTurns(scorer, &seeds, options.threads);
+    std::sort(seeds.begin(), seeds.end(), ByScore);
+    for (const Candidate& c : PickDistinct(seeds, options.candidates_per_wing, options.min_separation_deg))
+      kept[WingIndex(side)].push_back(c.world_from_wing);
   }
   if (evaluations) *evaluations += count;
   return kept;
 }
 
-AutoInitResult AutoInitialize(const FrameFitter& tracking_fitter,
-                              const std::vector<Silhouette>& views, const Eigen::Vector3d& up,
-                              const AutoInitOptions& options) {
-  options.Check();
-  // The search fits its rough starts (roll 0, the axis from the blobs) with the simpler body
-  // terms: the body on its threshold's boundary, contour points up to 3 px inside
-  // another ellipsoid kept. The tracker's exact visibility and located edges
-  // (FrameFitterOptions) are for the last fraction of a pixel and the roll; from the search's
-  // starts the 0 px margin lost the sample's frame 50 (mean overlap 0.59 instead of 0.75) and
-  // frame 45 dropped from 0.72 to 0.69. The batch fits the frame again from the result.
+namespace {
+
+// The search's fitter: the tracker's options with the simpler body terms for its rough starts
+// (roll 0, the axis from the blobs): the body on its threshold's boundary, contour points up to
+// 3 px inside another ellipsoid kept. The tracker's exact visibility and located edges
+// (FrameFitterOptions) are for the last fraction of a pixel and the roll; from the search's
+// starts the 0 px margin lost the sample's frame 50 (mean overlap 0.59 instead of 0.75) and
+// frame 45 dropped from 0.72 to 0.69. The batch fits the frame again from the result.
+FrameFitter SearchFitter(const FrameFitter& tracking_fitter) {
   FrameFitterOptions search_options = tracking_fitter.options();
   search_options.body_edge_from_darkness = false;
   search_options.hidden_margin_px = 3;
-  const FrameFitter fitter(tracking_fitter.rig(), tracking_fitter.morphology(), search_options);
-  const CameraRig& rig = fitter.rig();
-  const Morphology& morph = fitter.morphology();
+  return FrameFitter(tracking_fitter.rig(), tracking_fitter.morphology(), search_options);
+}
+
+// Every view shows an insect and a body core; returns the cores' raw centroids triangulated.
+Eigen::Vector3d CheckViewsShowABody(const CameraRig& rig, const std::vector<Silhouette>& views,
+                                    const AutoInitOptions& options) {
   if (views.size() != rig.cameras.size())
     throw MakeError("auto-init: ", views.size(), " views for ", rig.cameras.size(), " cameras");
-  AutoInitResult result;
-
-  // --- Body: where it is and which way its long axis points.
   std::vector<PointObservation> raw;
   for (size_t c = 0; c < views.size(); ++c) {
     const Silhouette& s = views[c];
@@ -387,23 +437,39 @@ AutoInitResult AutoInitialize(const FrameFitter& tracking_fitter,
                       " pixels darker than its body threshold, darkness ", s.body_threshold, ")");
     raw.push_back({&rig.cameras[c], Eigen::Vector2d(m.m10 / m.m00 + s.roi.x, m.m01 / m.m00 + s.roi.y)});
   }
-  const Eigen::Vector3d x_raw = TriangulatePoint(raw).point_W;
-  // The thickest part (largest volume) sets the opening that removes thinner appendages.
-  double thickest_mm = 0, best_volume = 0;
-  Eigen::Vector3d center_b = Eigen::Vector3d::Zero();
-  double volume_sum = 0;
-  for (const Ellipsoid& e : morph.body.ellipsoids) {
+  return TriangulatePoint(raw).point_W;
+}
+
+// The body's volume centroid (body frame) and the thickness of its thickest (largest) part.
+struct BodyShape {
+  Eigen::Vector3d centroid_b = Eigen::Vector3d::Zero();
+  double thickest_mm = 0;
+};
+BodyShape ShapeOf(const BodyMorphology& body) {
+  BodyShape shape;
+  double best_volume = 0, volume_sum = 0;
+  for (const Ellipsoid& e : body.ellipsoids) {
     const double v = e.semi_axes.prod();
-    center_b += v * e.center_b;
+    shape.centroid_b += v * e.center_b;
     volume_sum += v;
     if (v > best_volume) {
       best_volume = v;
-      thickest_mm = 2 * e.semi_axes.minCoeff();
+      shape.thickest_mm = 2 * e.semi_axes.minCoeff();
     }
   }
-  center_b /= volume_sum;
-  // A grey, blurred body's core is thinner than the body (its mask holds only the darkest
-  // middle): where the opening leaves nothing, it is halved until a core remains.
+  if (volume_sum > 0) shape.centroid_b /= volume_sum;
+  return shape;
+}
+
+// Per view the body core candidates (DetectBodyBlobs), opened by a fraction of the thickest
+// part's projected width to remove thinner appendages. A grey, blurred body's core is thinner
+// than the body (its mask holds only the darkest middle): where the opening leaves nothing, it
+// is halved until a core remains.
+std::vector<std::vector<BodyBlob>> BodyCandidates(const CameraRig& rig, const BodyMorphology& body,
+                                                  const std::vector<Silhouette>& views,
+                                                  const Eigen::Vector3d& x_raw,
+                                                  const AutoInitOptions& options) {
+  const double thickest_mm = ShapeOf(body).thickest_mm;
   std::vector<std::vector<BodyBlob>> candidates;
   for (size_t c = 0; c < views.size(); ++c) {
     const double ppm = rig.cameras[c].PixelsPerMmAt(x_raw);
@@ -411,7 +477,7 @@ AutoInitResult AutoInitialize(const FrameFitter& tracking_fitter,
     for (double px = opening_px; candidates.size() <= c; px *= 0.5) {
       std::vector<BodyBlob> found =
           DetectBodyBlobs(views[c], px < 3 ? 0 : px, options.min_body_pixels, options.body_candidates,
-                          0.6 * morph.body.BodyLength() * ppm);
+                          0.6 * body.BodyLength() * ppm);
       if (!found.empty() || px < 3) candidates.push_back(std::move(found));
     }
     if (candidates.back().empty())
@@ -419,68 +485,105 @@ AutoInitResult AutoInitialize(const FrameFitter& tracking_fitter,
                       "': no body core of at least ", options.min_body_pixels,
                       " pixels darker than its body threshold ", views[c].body_threshold);
   }
-  result.blobs = ConsistentBlobs(rig, candidates);
+  return candidates;
+}
+
+// The chosen cores triangulated into X₀ (result's body centre and residual); throws where the
+// cameras disagree by more than half a body length.
+TriangulatedPoint LocateBody(const CameraRig& rig, const BodyMorphology& body, AutoInitResult* result) {
   std::vector<PointObservation> cores;
-  for (size_t c = 0; c < views.size(); ++c) cores.push_back({&rig.cameras[c], result.blobs[c].centroid});
+  for (size_t c = 0; c < rig.cameras.size(); ++c) cores.push_back({&rig.cameras[c], result->blobs[c].centroid});
   const TriangulatedPoint x0 = TriangulatePoint(cores);
-  result.body_center_W = x0.point_W;
-  result.body_center_rms_px = x0.rms_px;
-  const double body_px = morph.body.BodyLength() * rig.cameras[0].PixelsPerMmAt(x0.point_W);
+  result->body_center_W = x0.point_W;
+  result->body_center_rms_px = x0.rms_px;
+  const double body_px = body.BodyLength() * rig.cameras[0].PixelsPerMmAt(x0.point_W);
   if (x0.rms_px > 0.5 * body_px)
     throw MakeError("auto-init: the cameras disagree on where the body is (its centroids "
                     "triangulate to ", x0.rms_px, " px RMS): check the calibration");
-  std::vector<Eigen::Matrix<double, 2, 3>> jacobians;
-  Eigen::MatrixXd normals(views.size(), 3);
-  for (size_t c = 0; c < views.size(); ++c) {
-    jacobians.push_back(ProjectionJacobian(rig.cameras[c], x0.point_W));
-    const BodyBlob& b = result.blobs[c];
-    Eigen::Vector3d n = jacobians.back().transpose() * Eigen::Vector2d(-b.axis.y(), b.axis.x());
+  return x0;
+}
+
+// The 3-D long axis from the views' image axes (auto_initialize.h), with each view's
+// projection Jacobian at X₀.
+Eigen::Vector3d BodyAxis(const CameraRig& rig, const std::vector<BodyBlob>& blobs,
+                         const Eigen::Vector3d& x0, std::vector<Eigen::Matrix<double, 2, 3>>* jacobians) {
+  Eigen::MatrixXd normals(blobs.size(), 3);
+  for (size_t c = 0; c < blobs.size(); ++c) {
+    jacobians->push_back(ProjectionJacobian(rig.cameras[c], x0));
+    const BodyBlob& b = blobs[c];
+    Eigen::Vector3d n = jacobians->back().transpose() * Eigen::Vector2d(-b.axis.y(), b.axis.x());
     normals.row(c) = b.elongation * n.normalized().transpose();
   }
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(normals, Eigen::ComputeFullV);
-  const Eigen::Vector3d axis = svd.matrixV().col(2).normalized();
+  return svd.matrixV().col(2).normalized();
+}
 
-  // Head-first and abdomen-first, roll zero, centred on the observed cores, then fitted.
-  std::vector<FrameFitResult> bodies;
-  for (double sign : {1.0, -1.0}) {
-    const Eigen::Vector3d x_b = sign * axis;
-    Eigen::Vector3d y_b = up.cross(x_b);
-    if (y_b.norm() < 1e-6) y_b = x_b.unitOrthogonal();  // body vertical: roll is arbitrary
-    y_b.normalize();
-    Eigen::Matrix3d r;
-    r << x_b, y_b, x_b.cross(y_b);
-    ModelParameters p;
-    StoreRotation(r, &p.body_rotation);
-    Eigen::Vector3d t = x0.point_W - r * center_b;
-    for (int iter = 0; iter < 2; ++iter) {
-      for (int k = 0; k < 3; ++k) p.body_translation[k] = t(k);
-      Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
-      Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
-      for (size_t c = 0; c < views.size(); ++c) {
-        Eigen::Vector2d m;
-        if (!ModelBodyCentroid(fitter.Project(p, static_cast<int>(c)), &m)) continue;
-        a += jacobians[c].transpose() * jacobians[c];
-        rhs += jacobians[c].transpose() * (result.blobs[c].centroid - m);
-      }
-      if (a.determinant() != 0) t += a.ldlt().solve(rhs);
-    }
+// The body along x_b, roll zero, translated so its projected centroid lies on the views' cores
+// (two Gauss–Newton steps on the centroids' offsets).
+ModelParameters UprightBodyOnCores(const FrameFitter& fitter, const Eigen::Vector3d& x_b,
+                                   const Eigen::Vector3d& up, const Eigen::Vector3d& x0,
+                                   const BodyShape& shape, const std::vector<BodyBlob>& blobs,
+                                   const std::vector<Eigen::Matrix<double, 2, 3>>& jacobians) {
+  Eigen::Vector3d y_b = up.cross(x_b);
+  if (y_b.norm() < 1e-6) y_b = x_b.unitOrthogonal();  // body vertical: roll is arbitrary
+  y_b.normalize();
+  Eigen::Matrix3d r;
+  r << x_b, y_b, x_b.cross(y_b);
+  ModelParameters p;
+  StoreRotation(r, &p.body_rotation);
+  Eigen::Vector3d t = x0 - r * shape.centroid_b;
+  for (int iter = 0; iter < 2; ++iter) {
     for (int k = 0; k < 3; ++k) p.body_translation[k] = t(k);
-    bodies.push_back(fitter.FitBody(views, p, nullptr));
+    Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+    for (size_t c = 0; c < blobs.size(); ++c) {
+      Eigen::Vector2d m;
+      if (!ModelBodyCentroid(fitter.Project(p, static_cast<int>(c)), &m)) continue;
+      a += jacobians[c].transpose() * jacobians[c];
+      rhs += jacobians[c].transpose() * (blobs[c].centroid - m);
+    }
+    if (a.determinant() != 0) t += a.ldlt().solve(rhs);
   }
-  // The head/abdomen choice is usually plain from the body alone (the ellipsoids differ):
-  // carry a hypothesis on only if its body cost is within `body_cost_ratio` of the best.
+  for (int k = 0; k < 3; ++k) p.body_translation[k] = t(k);
+  return p;
+}
+
+// Head-first and abdomen-first bodies fitted; the head/abdomen choice is usually plain from the
+// body alone (the ellipsoids differ): a hypothesis goes on only if its body cost is within
+// `body_cost_ratio` of the best.
+std::vector<FrameFitResult> BodyHypotheses(const FrameFitter& fitter, const std::vector<Silhouette>& views,
+                                           const Eigen::Vector3d& up, const AutoInitOptions& options,
+                                           AutoInitResult* result) {
+  const CameraRig& rig = fitter.rig();
+  const BodyMorphology& body = fitter.morphology().body;
+  result->blobs = ConsistentBlobs(rig, BodyCandidates(rig, body, views, CheckViewsShowABody(rig, views, options), options));
+  const TriangulatedPoint x0 = LocateBody(rig, body, result);
+  std::vector<Eigen::Matrix<double, 2, 3>> jacobians;
+  const Eigen::Vector3d axis = BodyAxis(rig, result->blobs, x0.point_W, &jacobians);
+  const BodyShape shape = ShapeOf(body);
+  std::vector<FrameFitResult> bodies;
+  for (double sign : {1.0, -1.0})
+    bodies.push_back(fitter.FitBody(
+        views, UprightBodyOnCores(fitter, sign * axis, up, x0.point_W, shape, result->blobs, jacobians),
+        nullptr));
   const double best_body = std::min(bodies[0].body_cost, bodies[1].body_cost);
   std::erase_if(bodies, [&](const FrameFitResult& b) {
     return !(b.body_cost <= options.body_cost_ratio * best_body) || !b.flag.empty();
   });
   if (bodies.empty()) throw MakeError("auto-init: the body fit failed from both directions");
-  result.body_hypotheses = static_cast<int>(bodies.size());
+  result->body_hypotheses = static_cast<int>(bodies.size());
+  return bodies;
+}
 
-  // --- Wings: a coarse search per wing with each body held, then full fits of the pairings.
+// Every pairing of each body's right and left wing candidates, unbent.
+std::vector<ModelParameters> WingStarts(const FrameFitter& fitter, const std::vector<Silhouette>& views,
+                                        const std::vector<FrameFitResult>& bodies,
+                                        const Eigen::Vector3d& up, const AutoInitOptions& options,
+                                        long* orientations_scored) {
   std::vector<ModelParameters> starts;
   for (const FrameFitResult& body_fit : bodies) {
     const auto kept = SearchWingOrientations(fitter, views, body_fit.parameters, up, options,
-                                             &result.orientations_scored);
+                                             orientations_scored);
     for (const Eigen::Matrix3d& right : kept[0])
       for (const Eigen::Matrix3d& left : kept[1]) {
         ModelParameters p = body_fit.parameters;
@@ -492,14 +595,13 @@ AutoInitResult AutoInitialize(const FrameFitter& tracking_fitter,
   }
   if (starts.empty())
     throw MakeError("auto-init: no wing orientation could be scored (the planform has no samples?)");
+  return starts;
+}
 
-  std::vector<FrameFitResult> fits(starts.size());
-#pragma omp parallel for num_threads(options.threads) schedule(dynamic)
-  for (size_t i = 0; i < starts.size(); ++i) fits[i] = fitter.Fit(views, starts[i], nullptr);
-  result.full_fits = static_cast<int>(fits.size());
-  // The lowest cost among the fits that explain nearly as much of the silhouettes as the best
-  // one: the cost alone prefers a wing tucked behind the body or the other wing (its hidden
-  // outline points leave the cost), the overlap does not.
+// The lowest cost among the fits that explain nearly as much of the silhouettes as the best
+// one: the cost alone prefers a wing tucked behind the body or the other wing (its hidden
+// outline points leave the cost), the overlap does not.
+size_t ChooseFit(const std::vector<FrameFitResult>& fits, const AutoInitOptions& options) {
   double best_overlap = 0;
   for (const FrameFitResult& f : fits) best_overlap = std::max(best_overlap, MeanOverlap(f));
   size_t best = fits.size();
@@ -508,15 +610,36 @@ AutoInitResult AutoInitialize(const FrameFitter& tracking_fitter,
         (best == fits.size() ||
          fits[i].cost + fits[i].body_cost < fits[best].cost + fits[best].body_cost))
       best = i;
+  return best;
+}
+
+double RollDeg(const ModelParameters& p, const Eigen::Vector3d& up) {
+  return RadToDeg(BodyAnglesFromPose<double>(p.WorldFromBody().RotationMatrix(), up).roll);
+}
+
+}  // namespace
+
+AutoInitResult AutoInitialize(const FrameFitter& tracking_fitter,
+                              const std::vector<Silhouette>& views, const Eigen::Vector3d& up,
+                              const AutoInitOptions& options) {
+  options.Check();
+  const FrameFitter fitter = SearchFitter(tracking_fitter);
+  AutoInitResult result;
+  const std::vector<FrameFitResult> bodies = BodyHypotheses(fitter, views, up, options, &result);
+  const std::vector<ModelParameters> starts =
+      WingStarts(fitter, views, bodies, up, options, &result.orientations_scored);
+  std::vector<FrameFitResult> fits(starts.size());
+#pragma omp parallel for num_threads(options.threads) schedule(dynamic)
+  for (size_t i = 0; i < starts.size(); ++i) fits[i] = fitter.Fit(views, starts[i], nullptr);
+  result.full_fits = static_cast<int>(fits.size());
+  const FrameFitResult& chosen = fits[ChooseFit(fits, options)];
   // The roll hypotheses for a fit that rolled well away from the upright start: on frames
   // whose fit stays near it, the cost's differences between rolls are the model's bias, not the
   // roll (the renderer's frames: 14° off where the fit alone was within 4°).
-  const bool rolled = std::abs(RadToDeg(BodyAnglesFromPose<double>(
-                          fits[best].parameters.WorldFromBody().RotationMatrix(), up).roll)) >
-                      0.5 * options.roll_search_deg;
+  const bool rolled = std::abs(RollDeg(chosen.parameters, up)) > 0.5 * options.roll_search_deg;
   result.fit = options.roll_hypotheses && rolled
-                   ? ResolveRoll(fitter, views, fits[best], up, options, &result.roll_hypotheses)
-                   : fits[best];
+                   ? ResolveRoll(fitter, views, chosen, up, options, &result.roll_hypotheses)
+                   : chosen;
   return result;
 }
 
@@ -547,9 +670,6 @@ size_t ChooseRoll(const std::vector<RollCandidate>& candidates, const AutoInitOp
 
 namespace {
 
-double RollDeg(const ModelParameters& p, const Eigen::Vector3d& up) {
-  return RadToDeg(BodyAnglesFromPose<double>(p.WorldFromBody().RotationMatrix(), up).roll);
-}
 
 // `p` with the body turned about its long axis to `roll_deg` (yaw and body angle kept) about
 // the ellipsoids' volume centroid, so the outline stays and the hinges move; the wings keep
@@ -576,14 +696,7 @@ RollCandidate Describe(const FrameFitResult& f, const Eigen::Vector3d& up) {
 FrameFitResult ResolveRoll(const FrameFitter& fitter, const std::vector<Silhouette>& views,
                            const FrameFitResult& fit, const Eigen::Vector3d& up,
                            const AutoInitOptions& options, std::vector<RollCandidate>* hypotheses) {
-  const BodyMorphology& body = fitter.morphology().body;
-  Eigen::Vector3d centroid_b = Eigen::Vector3d::Zero();
-  double volume = 0;
-  for (const Ellipsoid& e : body.ellipsoids) {
-    centroid_b += e.semi_axes.prod() * e.center_b;
-    volume += e.semi_axes.prod();
-  }
-  if (volume > 0) centroid_b /= volume;
+  const Eigen::Vector3d centroid_b = ShapeOf(fitter.morphology().body).centroid_b;
   const double roll = RollDeg(fit.parameters, up);
   // Mirrored about the upright, then the rolls around the upright (a flier's roll stays
   // within some ±15°); those near the fit's own roll or one already listed add nothing.
