@@ -111,11 +111,12 @@ struct AutoInitResult {
 };
 
 // `views`: one silhouette per camera of the fitter's rig over the whole dark region (e.g.
-// FitBatch::StartSilhouettes(k), whose bodies come from the still parts of the frames around:
-// WithStillBody). Throws wingbeat::Error naming the camera when a view
-// has no opaque body or the views do not agree on where it is. The fits use the fitter's
-// options, but the body on its threshold's boundary (body_edge_from_darkness off) and with
-// contour points up to 3 px inside another ellipsoid (hidden_margin_px 3): auto_initialize.cc.
+// FitBatch::StartSilhouettes(k), whose bodies come from the still parts of the frames around,
+// WithStillBody, on the cameras tracking takes them from). Throws wingbeat::Error naming the
+// camera when a view has no opaque body or the views do not agree on where it is. The fits use
+// the fitter's options, but the body on its threshold's boundary (body_edge_from_darkness off)
+// and with contour points up to 3 px inside another ellipsoid (hidden_margin_px 3):
+// auto_initialize.cc.
 AutoInitResult AutoInitialize(const FrameFitter& fitter, const std::vector<Silhouette>& views,
                               const Eigen::Vector3d& up, const AutoInitOptions& options = {});
 

@@ -300,9 +300,7 @@ std::vector<Silhouette> FitBatch::Silhouettes(int k, const ModelParameters* pred
 }
 
 std::vector<Silhouette> FitBatch::StartSilhouettes(int k) {
-  std::vector<Silhouette> views = Silhouettes(k, nullptr);
-  UseStillBodies(k, true, &views);
-  return views;
+  return Silhouettes(k, nullptr);  // the still bodies where tracking takes them
 }
 
 namespace {

@@ -233,8 +233,8 @@ class FitBatch {
   // The silhouettes of synchronized frame k, each around the predicted model's projection.
   std::vector<Silhouette> Silhouettes(int k, const ModelParameters* predicted,
                                       const SilhouetteOptions* options = nullptr);
-  // Silhouettes(k, nullptr) with every view's body from the still parts of the frames around k
-  // (UseStillBodies): the automatic search's views.
+  // The automatic search's views: Silhouettes(k, nullptr), whose bodies come from the still
+  // parts of the frames around k on the cameras tracking takes them from (UseStillBodies).
   std::vector<Silhouette> StartSilhouettes(int k);
   FrameFitter& fitter() { return fitter_; }
   const std::vector<BackgroundModel>& backgrounds() const { return backgrounds_; }
