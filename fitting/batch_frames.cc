@@ -64,13 +64,12 @@ std::vector<std::vector<cv::Mat>> BatchFrames::NearbyFrames(int k) {
   return nearby;
 }
 
-void BatchFrames::UseStillBodies(int k, bool every_camera, std::vector<Silhouette>* views) {
-  if (!every_camera && std::find(still_body_.begin(), still_body_.end(), 1) == still_body_.end())
-    return;
+void BatchFrames::UseStillBodies(int k, std::vector<Silhouette>* views) {
+  if (std::find(still_body_.begin(), still_body_.end(), 1) == still_body_.end()) return;
   const std::vector<std::vector<cv::Mat>> nearby = NearbyFrames(k);
 #pragma omp parallel for num_threads(threads_) schedule(dynamic)
   for (int c = 0; c < static_cast<int>(views->size()); ++c)
-    if (every_camera || still_body_[c])
+    if (still_body_[c])
       (*views)[c] = WithStillBody((*views)[c], nearby[c], backgrounds_[c], silhouette_);
 }
 
@@ -133,14 +132,12 @@ std::vector<Silhouette> BatchFrames::Silhouettes(int k, const ModelParameters* p
     views[c] = MakeSilhouette(frames[c], backgrounds_[c], so,
                               roi.empty() ? cv::Rect(0, 0, 1, 1) : roi);
   }
-  UseStillBodies(k, false, &views);
+  UseStillBodies(k, &views);
   return views;
 }
 
 std::vector<Silhouette> BatchFrames::StartSilhouettes(int k) {
-  std::vector<Silhouette> views = Silhouettes(k, nullptr);
-  UseStillBodies(k, true, &views);
-  return views;
+  return Silhouettes(k, nullptr);  // the still bodies where tracking takes them
 }
 
 }  // namespace wingbeat::fitting

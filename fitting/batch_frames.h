@@ -38,12 +38,12 @@ class BatchFrames {
   // The silhouettes of synchronized frame k, each around the predicted model's projection
   // (nullptr: around the frame's whole dark region).
   std::vector<Silhouette> Silhouettes(int k, const ModelParameters* predicted);
-  // Silhouettes(k, nullptr) with every view's body from the still parts of the frames around k:
-  // the automatic search's views.
+  // The automatic search's views: Silhouettes(k, nullptr), whose bodies come from the still
+  // parts of the frames around k on the cameras tracking takes them from (UseStillBodies).
   std::vector<Silhouette> StartSilhouettes(int k);
   // `views` with their bodies from the still parts of the frames around k (WithStillBody) on
-  // every camera, or only on the cameras whose frames are darker than their still body.
-  void UseStillBodies(int k, bool every_camera, std::vector<Silhouette>* views);
+  // the cameras whose frames are darker than their still body.
+  void UseStillBodies(int k, std::vector<Silhouette>* views);
 
   const std::vector<BackgroundModel>& backgrounds() const { return backgrounds_; }
   const SilhouetteOptions& silhouette() const { return silhouette_; }

@@ -43,7 +43,7 @@ struct SilhouetteOptions {
   // `edge_darkness_smoothing_px`, its maximum nearby, at most `edge_darkness_cap`).
   // σ = √(optical_blur_px² + 0.7²): the optics' blur and the darkness' own smoothing below.
   // Off here by default; the batch's temporal refinement turns it on for its own silhouettes
-  // (FitBatchOptions::temporal_edge_correction; `wingbeat fit --edge-correction
+  // (FitBatchOptions::refinement.edge_correction; `wingbeat fit --edge-correction
   // off|refinement|all`). In the passes it biased the left wing's ψ at the rear reversal
   // (t/T 0.41–0.49) by +6°…12° in every wingbeat of the sample, and with the heavy sequence's
   // true blur it turned wings over. 0.8 px suits the project's

@@ -376,7 +376,7 @@ void TemporalRefinement::MakeMissingViews(Chunk* chunk) {
         MakeSilhouette(images[t][c], frames_->backgrounds()[c], silhouette_, rois[t][c]);
   }
   for (int t : misses)
-    frames_->UseStillBodies((*series_frames_)[chunk->frames[t]].frame, false, &chunk->views[t]);
+    frames_->UseStillBodies((*series_frames_)[chunk->frames[t]].frame, &chunk->views[t]);
   const size_t cache_cap = static_cast<size_t>(options_.cache_mb) << 20;
   for (int t : misses) {
     const int i = chunk->frames[t];
