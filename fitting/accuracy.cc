@@ -1,5 +1,6 @@
 #include "fitting/accuracy.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -9,6 +10,29 @@
 #include "core/json_io.h"
 
 namespace wingbeat::fitting {
+namespace {
+
+// γ's errors: over the wing-frames where the truth folds (> 1°), and |γ| where it does not.
+struct FoldScore {
+  double sum2 = 0, max_elsewhere = 0;
+  int n = 0;
+  void Add(double truth_rad, double fit_rad) {
+    if (RadToDeg(truth_rad) > 1) {
+      const double e = RadToDeg(fit_rad - truth_rad);
+      sum2 += e * e;
+      ++n;
+    } else {
+      max_elsewhere = std::max(max_elsewhere, std::abs(RadToDeg(fit_rad)));
+    }
+  }
+  void Into(FitAccuracy* a) const {
+    a->fold_wing_frames = n;
+    a->rms_gamma_fold_deg = n > 0 ? std::sqrt(sum2 / n) : 0;
+    a->max_gamma_elsewhere_deg = max_elsewhere;
+  }
+};
+
+}  // namespace
 
 FitAccuracy CompareWithTruth(const KinematicSeries& fit, const KinematicSeries& truth) {
   std::map<int, size_t> truth_index;
@@ -16,6 +40,7 @@ FitAccuracy CompareWithTruth(const KinematicSeries& fit, const KinematicSeries& 
   FitAccuracy a;
   double s_phi = 0, s_theta = 0, s_psi = 0, s_dm = 0, s_pos = 0, s_axis = 0, s_roll = 0;
   int wings = 0;
+  FoldScore fold;
   for (size_t i = 0; i < fit.frames.size(); ++i) {
     const FrameKinematics& f = fit.frames[i];
     if (!f.valid) {
@@ -59,6 +84,7 @@ FitAccuracy CompareWithTruth(const KinematicSeries& fit, const KinematicSeries& 
       s_theta += dtheta * dtheta;
       s_psi += dpsi * dpsi;
       s_dm += ddm * ddm;
+      fold.Add(tw.gamma, f.Wing(side).gamma);
       ++wings;
       worst = std::max({worst, std::abs(dphi), std::abs(dtheta), std::abs(dpsi)});
     }
@@ -77,6 +103,7 @@ FitAccuracy CompareWithTruth(const KinematicSeries& fit, const KinematicSeries& 
     a.rms_body_angle_deg = std::sqrt(s_axis / a.frames_compared);
     a.rms_body_roll_deg = std::sqrt(s_roll / a.frames_compared);
   }
+  fold.Into(&a);
   return a;
 }
 
@@ -91,7 +118,15 @@ std::string FitAccuracy::Table() const {
                 frames_compared, frames_flagged, rms_phi_deg, rms_theta_deg, rms_psi_deg,
                 rms_dm_over_r, rms_body_position_um, rms_body_angle_deg, rms_body_roll_deg, max_angle_error_deg,
                 frames_over_10deg);
-  return buf;
+  std::string out = buf;
+  if (fold_wing_frames > 0) {
+    std::snprintf(buf, sizeof(buf),
+                  "  hindwing fold gamma: RMS %.2f deg over %d folded wing-frames, at most %.1f deg "
+                  "where the truth is flat (target <= 3 deg, no spurious fold > 5 deg)\n",
+                  rms_gamma_fold_deg, fold_wing_frames, max_gamma_elsewhere_deg);
+    out += buf;
+  }
+  return out;
 }
 
 void FitAccuracy::WriteCsv(const std::string& path) const {

@@ -28,6 +28,10 @@ struct FitAccuracy {
   double rms_body_position_um = 0;
   double rms_body_angle_deg = 0;   // long-axis direction error
   double rms_body_roll_deg = 0;    // roll about the long axis (barely observable in the outline)
+  // The hindwing fold γ (§6b): RMS over the wing-frames whose true γ exceeds 1° (the fold),
+  // and the largest fitted |γ| over the others; fold_wing_frames 0 when the truth never folds.
+  int fold_wing_frames = 0;
+  double rms_gamma_fold_deg = 0, max_gamma_elsewhere_deg = 0;
   std::vector<FrameError> frames;  // every compared frame, in the fit's order
   std::string Table() const;
   // frame,time_s,right_dphi_deg,...,left_ddm_over_R,body_position_um,body_axis_deg,body_roll_deg

@@ -94,8 +94,7 @@ void BuildFoldProblem(const FrameFitter& fitter, const std::vector<Silhouette>& 
   const Rigid3d body = p->WorldFromBody();
   const std::array<Eigen::Vector3d, 2> bases = {body * m.body.right_hinge_b,
                                                 body * m.body.left_hinge_b};
-  const bool steps = o.membrane_step_weight > 0 && m.HasMembrane() &&
-                     fitter.TipDistanceOverR(*p) >= o.membrane_steps_min_tip_distance_over_r;
+  const bool steps = o.membrane_step_weight > 0 && m.HasMembrane();
   ceres::Problem& problem = out->problem;
   for (int w = 0; w < 2; ++w) AddWingParameters(fitter, free_fold, w, p, &problem);
   for (size_t c = 0; c < views.size(); ++c) {

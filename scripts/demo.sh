@@ -49,4 +49,18 @@ if command -v mpirun >/dev/null 2>&1 && [ "$(nproc)" -ge 2 ]; then
 fi
 "${NS[@]}" aero "$OUT/analysis/kinematics.json" --backend ns --preset quick -o "$OUT/aero_ns" --force
 echo
+echo "== the hindwing fold: a rendered fling whose hindwings fold up to 75 deg, fitted with gamma, its forces per part"
+# Cheng & Sun's fling: the forewings open about the hindwings' leading edges while the hindwings
+# stay together (docs/conventions.md section 6b). Rendered with the fold, fitted with the
+# renderer's own cameras (no calibration step, to keep the demo short), analysed, and its
+# quasi-steady forces split into the forewings' and hindwings' shares.
+FOLD="$OUT/fling_fold"
+$WB synth "$FOLD/recording" --fling-fold 75 --wingbeats 2.5 --no-calibration --force | tail -1
+$WB fit "$FOLD/recording/recording.json" --calibration "$FOLD/recording/truth/cameras_true.json" \
+  --wingbeats 2 -o "$FOLD/fits.json" --force | grep -E "fitted|RMS|gamma"
+$WB analyse "$FOLD/fits.json" --recording "$FOLD/recording/recording.json" -o "$FOLD/analysis" \
+  --force | tail -1
+$WB aero "$FOLD/analysis/kinematics.json" --preset quick -o "$FOLD/aero" --force |
+  grep -E "^recorded|^fore/hind|^fling"
+echo
 echo "outputs in $OUT/"
