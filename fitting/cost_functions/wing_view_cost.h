@@ -29,7 +29,7 @@
 // so ½ Σ r_k² equals Σ ½ ρ(e_k²) with ρ = ceres::HuberLoss(δ): the same cost as one block
 // per sample with that loss. One block per wing and view computes the wing's axes, the
 // camera's rotation and its intrinsics once per evaluation instead of once per sample; with
-// a block per sample that repeated set-up was most of a fit's time (benchmarks/RESULTS.md).
+// a block per sample that repeated set-up was most of a fit's time.
 
 #include <cmath>
 #include <vector>

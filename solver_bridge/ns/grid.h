@@ -29,7 +29,7 @@ void ThrowOnPetscError(PetscErrorCode code, const char* what);
 // One axis: face coordinates, with two ghost cells each side (mirrored widths on a
 // non-periodic axis, wrapped on a periodic one).
 // Cell-count multiple the case builders ask Axis::Stretched for: (n - 1) % 8 == 0 gives the
-// geometric multigrid >= 4 levels (measured on the aero and plate grids, benchmarks/RESULTS.md).
+// geometric multigrid >= 4 levels (the fastest on the aero and plate grids).
 constexpr int kMgCellMultiple = 8;
 
 class Axis {

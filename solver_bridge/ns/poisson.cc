@@ -129,8 +129,8 @@ void PoissonSolver::AssembleLaplacian() {
 
 // Conjugate gradients (options prefix p_). The preconditioner: -p_pc_type overrides; by
 // default geometric multigrid on the DMDA when the grid coarsens to >= 3 levels, else GAMG;
-// both with one Richardson/SOR sweep per level (the cheapest per step of those measured,
-// benchmarks/RESULTS.md), and the previous φ as the initial guess.
+// both with one Richardson/SOR sweep per level (the cheapest per step of those measured), and
+// the previous φ as the initial guess.
 void PoissonSolver::SetUpKrylovSolver() {
   const Grid& g = grid_;
   NS_CHECK(KSPCreate(g.comm(), &ksp_));

@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "solver_bridge/ns/plate.h"
 #include "solver_bridge/ns/solver.h"
+#include "tests/solver_bridge/ns/clap_box.h"
 
 namespace wingbeat::ns {
 namespace {
@@ -221,35 +222,16 @@ namespace {
 // each plate's second part (`invert`: those at z < z_split). Rows shared by the two plates near
 // contact exercise both bodies' shares.
 std::vector<StepRecord> ApproachingPartedPlates(bool invert, double z_split, int steps) {
-  const double h = 1.0 / 8;
-  const Axis a = Axis::Stretched(-2, 2, -0.75, 0.75, h, 1.3);
-  Grid grid(PETSC_COMM_WORLD, {a, a, a}, std::array<std::array<BoundaryCondition, 2>, 3>{});
-  SolverOptions o;
-  o.re = 20;
-  o.dt = 0.25 * h;
-  o.cfl_max = 2;
-  Solver s(grid, o);
-  PlateMesh m = RectangularPlate(1, 1, 6, 6);
-  for (auto& v : m.vertices) v = Eigen::Vector3d(0, v.y() - 0.5, v.x());
+  ClapBox box(0.25 * ClapBox::kH);
+  PlateMesh m = ClapPlate();
   for (const auto& t : m.triangles) {
     const double zc = (m.vertices[size_t(t[0])].z() + m.vertices[size_t(t[1])].z() +
                        m.vertices[size_t(t[2])].z()) / 3;
     m.part.push_back((zc > z_split) != invert ? 1 : 0);
   }
-  const double x0 = 0.15, speed = 0.5, rise = 0.3;
-  for (int side = 0; side < 2; ++side) {
-    const double sgn = side ? 1 : -1;
-    s.AddPlate(side ? "right" : "left", [m, sgn, x0, speed, rise](double t, PlateMesh& out) {
-      out = m;
-      for (size_t v = 0; v < out.vertices.size(); ++v) {
-        out.vertices[v].x() += sgn * (x0 - speed * t);
-        out.vertices[v].z() += rise * t;
-        out.velocities[v] = Eigen::Vector3d(-sgn * speed, 0, rise);
-      }
-    });
-  }
-  for (int k = 0; k < steps; ++k) s.Step();
-  return s.history();
+  AddApproachingPlates(box.solver, 0.15, 0.5, 0.3, m);
+  for (int k = 0; k < steps; ++k) box.solver.Step();
+  return box.solver.history();
 }
 
 }  // namespace
