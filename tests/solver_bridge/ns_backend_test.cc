@@ -15,6 +15,7 @@
 #include "core/truth_io.h"
 #include "solver_bridge/aero.h"
 #include "solver_bridge/ns_backend.h"
+#include "synth/kinematics_model.h"
 #include "tests/solver_bridge/sample_analysis.h"
 #include "tests/test_support.h"
 
@@ -139,14 +140,7 @@ TEST(NsBackend, SampleRunsWithFiniteMirrorSymmetricForcesAndUnitsScaleWithRho) {
 // force) is NsSharpPlate.ForcesSplitIntoThePlatesParts.
 TEST(NsBackend, ForcesArePerPartWithAHindwingBoundary) {
   AeroCase c = SymmetricSampleCase();
-  const Planform& wing = c.morphology.wing;
-  HindwingBoundary hb;
-  for (auto [frac, point] : {std::pair{0.2, &hb.a}, std::pair{0.85, &hb.b}}) {
-    double lo = 0, hi = 0;
-    ASSERT_TRUE(wing.ChordAt(frac * c.wing_length_mm, &lo, &hi));
-    *point = Eigen::Vector2d(frac * c.wing_length_mm, lo + 0.55 * (hi - lo));
-  }
-  c.morphology.hindwing_boundary = hb;
+  c.morphology.hindwing_boundary = synth::DefaultHindwingBoundary(c.morphology.wing);
   const AeroResult r = RunNs(c, Tiny(), Progress());
   EXPECT_TRUE(r.parts_resolved);
   double hind = 0, whole = 0, fmax = 0;
